@@ -1,0 +1,18 @@
+//! PFP Studio application crate: the command-line interface (and, later, the desktop GUI).
+//! It is the only crate that knows about user interaction; the libraries below it never print.
+
+pub mod cli;
+pub mod image;
+pub mod rollout;
+pub mod stats;
+pub mod paths;
+
+/// Sets up the `tracing` subscriber once, from `RUST_LOG` (default: warnings only).
+pub fn init_tracing() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .init();
+}

@@ -1,0 +1,1 @@
+//! Virtual SO-101 servo bus (in progress).

@@ -1,0 +1,347 @@
+//! The servo bus: one transaction at a time, per-packet timeouts from the baud rate, bounded
+//! retries, and a count of every failure.
+
+use std::time::{Duration, Instant};
+
+use crate::error::{Error, Result};
+use crate::protocol::{self, BROADCAST_ID, Frame, FrameError, OVERHEAD, StatusErrors};
+use crate::registers::Register;
+use crate::transport::{SerialTransport, Transport};
+
+/// Knobs of the bus.
+#[derive(Debug, Clone, Copy)]
+pub struct BusConfig {
+    /// Extra attempts after a failed read or write (LeRobot: 2).
+    pub retries: u8,
+    /// Slack added to every reply's wire time: the USB adapter's latency and the servo's
+    /// return delay (LeRobot: 50 ms).
+    pub latency: Duration,
+}
+
+impl Default for BusConfig {
+    fn default() -> Self {
+        Self { retries: 2, latency: Duration::from_millis(50) }
+    }
+}
+
+/// Counters of what happened on the bus. Every failed attempt is counted once by kind;
+/// `failures` counts transactions that failed after all retries.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct BusStats {
+    pub transactions: u64,
+    pub retries: u64,
+    pub timeouts: u64,
+    pub corrupt: u64,
+    pub wrong_id: u64,
+    pub wrong_length: u64,
+    pub servo_errors: u64,
+    pub failures: u64,
+}
+
+impl BusStats {
+    /// Failed attempts of any kind.
+    pub fn failed_attempts(&self) -> u64 {
+        self.timeouts + self.corrupt + self.wrong_id + self.wrong_length + self.servo_errors
+    }
+}
+
+/// A servo bus over any [`Transport`].
+pub struct Bus {
+    transport: Box<dyn Transport>,
+    config: BusConfig,
+    stats: BusStats,
+    rx: Vec<u8>,
+    tx: Vec<u8>,
+}
+
+impl std::fmt::Debug for Bus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Bus").field("port", &self.transport.name()).field("stats", &self.stats).finish()
+    }
+}
+
+impl Bus {
+    /// Opens a serial port at `baud` with the default configuration.
+    pub fn open(path: &str, baud: u32) -> Result<Self> {
+        Ok(Self::new(Box::new(SerialTransport::open(path, baud)?), BusConfig::default()))
+    }
+
+    pub fn new(transport: Box<dyn Transport>, config: BusConfig) -> Self {
+        Self { transport, config, stats: BusStats::default(), rx: Vec::new(), tx: Vec::new() }
+    }
+
+    pub fn port(&self) -> &str {
+        self.transport.name()
+    }
+
+    pub fn baud_rate(&self) -> u32 {
+        self.transport.baud_rate()
+    }
+
+    pub fn set_baud_rate(&mut self, baud: u32) -> Result<()> {
+        self.transport.set_baud_rate(baud).map_err(|e| self.io_error(e))
+    }
+
+    pub fn stats(&self) -> BusStats {
+        self.stats
+    }
+
+    pub fn config(&self) -> BusConfig {
+        self.config
+    }
+
+    /// Time of one byte on the wire (start, 8 data, stop bits).
+    pub fn byte_time(&self) -> Duration {
+        Duration::from_nanos(10_000_000_000 / u64::from(self.baud_rate().max(1)))
+    }
+
+    /// How long to wait for `reply_bytes`: their wire time, three bytes of slack and the latency.
+    pub fn packet_timeout(&self, reply_bytes: usize) -> Duration {
+        self.byte_time() * (reply_bytes as u32 + 3) + self.config.latency
+    }
+
+    /// PING `id`; `Ok(())` when it answers.
+    pub fn ping(&mut self, id: u8) -> Result<()> {
+        self.with_retries(|bus| bus.transact(id, protocol::PING, &[], &[(id, 0)]).map(drop))
+    }
+
+    /// PING to every id; the ids that answered, in order.
+    pub fn broadcast_ping(&mut self) -> Result<Vec<u8>> {
+        self.send(BROADCAST_ID, protocol::PING, &[])?;
+        let timeout = self.packet_timeout(OVERHEAD * usize::from(protocol::MAX_ID));
+        let deadline = Instant::now() + timeout;
+        let mut ids = Vec::new();
+        loop {
+            match self.next_frame(deadline, BROADCAST_ID, (protocol::PING, timeout)) {
+                Ok(frame) => ids.push(frame.id),
+                Err(Error::Timeout { .. }) => break,
+                Err(e) if e.is_retryable() => {
+                    tracing::debug!("broadcast ping: {e}");
+                    self.stats.corrupt += 1;
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        ids.sort_unstable();
+        ids.dedup();
+        Ok(ids)
+    }
+
+    /// READ `len` bytes from `addr` of servo `id`.
+    pub fn read_bytes(&mut self, id: u8, addr: u8, len: u8) -> Result<Vec<u8>> {
+        let expect = [(id, usize::from(len))];
+        let mut frames = self.with_retries(|bus| bus.transact(id, protocol::READ, &[addr, len], &expect))?;
+        Ok(frames.pop().map(|f| f.params).unwrap_or_default())
+    }
+
+    /// READ one register, decoded (sign-magnitude where the register is signed).
+    pub fn read_register(&mut self, id: u8, reg: Register) -> Result<i32> {
+        let bytes = self.read_bytes(id, reg.addr, reg.len)?;
+        Ok(decode_value(reg, &bytes))
+    }
+
+    /// WRITE bytes at `addr`; waits for the status packet unless `id` is the broadcast id.
+    pub fn write_bytes(&mut self, id: u8, addr: u8, data: &[u8]) -> Result<()> {
+        self.write_instruction(id, protocol::WRITE, addr, data)
+    }
+
+    /// WRITE one register, encoded (sign-magnitude where the register is signed).
+    pub fn write_register(&mut self, id: u8, reg: Register, value: i32) -> Result<()> {
+        let data = encode_value(reg, value)?;
+        self.write_bytes(id, reg.addr, &data)
+    }
+
+    /// REG_WRITE: stored by the servo, applied on [`Bus::action`].
+    pub fn reg_write(&mut self, id: u8, addr: u8, data: &[u8]) -> Result<()> {
+        self.write_instruction(id, protocol::REG_WRITE, addr, data)
+    }
+
+    /// ACTION (broadcast, no reply): every servo applies its pending REG_WRITE.
+    pub fn action(&mut self) -> Result<()> {
+        self.send(BROADCAST_ID, protocol::ACTION, &[])
+    }
+
+    /// SYNC_READ `len` bytes at `addr` from each id; one data vector per id, in order.
+    pub fn sync_read(&mut self, addr: u8, len: u8, ids: &[u8]) -> Result<Vec<Vec<u8>>> {
+        let mut params = vec![addr, len];
+        params.extend_from_slice(ids);
+        let expect: Vec<(u8, usize)> = ids.iter().map(|id| (*id, usize::from(len))).collect();
+        let frames = self.with_retries(|bus| bus.transact(BROADCAST_ID, protocol::SYNC_READ, &params, &expect))?;
+        Ok(frames.into_iter().map(|f| f.params).collect())
+    }
+
+    /// SYNC_WRITE `len` bytes at `addr` to each `(id, data)`; no reply.
+    pub fn sync_write(&mut self, addr: u8, len: u8, items: &[(u8, &[u8])]) -> Result<()> {
+        let mut params = vec![addr, len];
+        for (id, data) in items {
+            if data.len() != usize::from(len) {
+                return Err(Error::WrongLength { id: *id, expected: usize::from(len), got: data.len() });
+            }
+            params.push(*id);
+            params.extend_from_slice(data);
+        }
+        self.send(BROADCAST_ID, protocol::SYNC_WRITE, &params)
+    }
+
+    fn write_instruction(&mut self, id: u8, code: u8, addr: u8, data: &[u8]) -> Result<()> {
+        let mut params = Vec::with_capacity(data.len() + 1);
+        params.push(addr);
+        params.extend_from_slice(data);
+        if id == BROADCAST_ID {
+            return self.send(id, code, &params);
+        }
+        self.with_retries(|bus| bus.transact(id, code, &params, &[(id, 0)]).map(drop))
+    }
+
+    fn with_retries<T>(&mut self, mut attempt: impl FnMut(&mut Self) -> Result<T>) -> Result<T> {
+        self.stats.transactions += 1;
+        let mut tries = 0;
+        loop {
+            match attempt(self) {
+                Ok(v) => return Ok(v),
+                Err(e) => {
+                    self.count(&e);
+                    if !e.is_retryable() || tries >= self.config.retries {
+                        self.stats.failures += 1;
+                        return Err(e);
+                    }
+                    tries += 1;
+                    self.stats.retries += 1;
+                    tracing::trace!("retry {tries} after: {e}");
+                }
+            }
+        }
+    }
+
+    fn count(&mut self, e: &Error) {
+        match e {
+            Error::Timeout { .. } => self.stats.timeouts += 1,
+            Error::Corrupt { .. } => self.stats.corrupt += 1,
+            Error::WrongId { .. } => self.stats.wrong_id += 1,
+            Error::WrongLength { .. } => self.stats.wrong_length += 1,
+            Error::Servo { .. } => self.stats.servo_errors += 1,
+            _ => {}
+        }
+    }
+
+    /// One attempt: send, then receive one status packet per `(id, data length)`.
+    fn transact(&mut self, id: u8, code: u8, params: &[u8], expect: &[(u8, usize)]) -> Result<Vec<Frame>> {
+        self.send(id, code, params)?;
+        let reply_bytes: usize = expect.iter().map(|(_, n)| OVERHEAD + n).sum();
+        let timeout = self.packet_timeout(reply_bytes);
+        let deadline = Instant::now() + timeout;
+        let mut frames = Vec::with_capacity(expect.len());
+        for &(want_id, want_len) in expect {
+            let result = self.next_frame(deadline, want_id, (code, timeout)).and_then(|frame| {
+                if frame.id != want_id {
+                    Err(Error::WrongId { expected: want_id, got: frame.id })
+                } else if frame.code != 0 {
+                    Err(Error::Servo { id: frame.id, errors: StatusErrors(frame.code) })
+                } else if frame.params.len() != want_len {
+                    Err(Error::WrongLength { id: frame.id, expected: want_len, got: frame.params.len() })
+                } else {
+                    Ok(frame)
+                }
+            });
+            match result {
+                Ok(frame) => frames.push(frame),
+                Err(e) => {
+                    if !matches!(e, Error::Timeout { .. }) {
+                        self.drain()?;
+                    }
+                    return Err(e);
+                }
+            }
+        }
+        Ok(frames)
+    }
+
+    fn send(&mut self, id: u8, code: u8, params: &[u8]) -> Result<()> {
+        self.tx.clear();
+        protocol::encode_into(&mut self.tx, id, code, params);
+        self.rx.clear();
+        let result = self.transport.clear_input().and_then(|()| self.transport.write_all(&self.tx));
+        tracing::trace!(id, instruction = protocol::instruction_name(code), bytes = self.tx.len(), "sent");
+        result.map_err(|e| self.io_error(e))
+    }
+
+    /// Reads until one whole frame is in `rx`, skipping noise before a header.
+    fn next_frame(&mut self, deadline: Instant, want_id: u8, what: (u8, Duration)) -> Result<Frame> {
+        let mut buf = [0u8; 256];
+        loop {
+            if let Some(start) = protocol::find_header(&self.rx) {
+                self.rx.drain(..start);
+                match protocol::parse_frame(&self.rx) {
+                    Ok((frame, used)) => {
+                        self.rx.drain(..used);
+                        return Ok(frame);
+                    }
+                    Err(FrameError::Incomplete { .. }) => {}
+                    Err(e) => {
+                        self.rx.drain(..1);
+                        return Err(Error::Corrupt { id: want_id, reason: e.to_string() });
+                    }
+                }
+            } else {
+                // Keep a trailing FF: it may be the first half of a header.
+                let keep = usize::from(self.rx.last() == Some(&0xFF));
+                let cut = self.rx.len() - keep;
+                self.rx.drain(..cut);
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                return Err(Error::Timeout {
+                    id: want_id,
+                    instruction: protocol::instruction_name(what.0),
+                    timeout_ms: what.1.as_secs_f64() * 1e3,
+                    received: self.rx.len(),
+                });
+            }
+            let n = self.transport.read(&mut buf, deadline - now).map_err(|e| self.io_error(e))?;
+            self.rx.extend_from_slice(&buf[..n]);
+        }
+    }
+
+    /// After a damaged reply: wait for the line to go quiet so the next attempt starts clean.
+    fn drain(&mut self) -> Result<()> {
+        let quiet = self.byte_time() * 20 + Duration::from_millis(2);
+        let give_up = Instant::now() + self.packet_timeout(OVERHEAD * 8);
+        let mut buf = [0u8; 256];
+        while Instant::now() < give_up {
+            let n = self.transport.read(&mut buf, quiet).map_err(|e| self.io_error(e))?;
+            if n == 0 {
+                break;
+            }
+        }
+        self.rx.clear();
+        Ok(())
+    }
+
+    fn io_error(&self, source: std::io::Error) -> Error {
+        Error::Io { port: self.transport.name().to_owned(), source }
+    }
+}
+
+/// Little-endian bytes of `value` for `reg`, sign-magnitude where the register is signed.
+pub fn encode_value(reg: Register, value: i32) -> Result<Vec<u8>> {
+    let out_of_range = || Error::OutOfRange { register: reg.name, value: i64::from(value), max: reg.max_magnitude() };
+    let raw: u32 = match reg.sign_bit {
+        Some(bit) => u32::from(protocol::encode_sign_magnitude(value, bit).ok_or_else(out_of_range)?),
+        None => u32::try_from(value).ok().filter(|v| *v <= reg.max_magnitude()).ok_or_else(out_of_range)?,
+    };
+    Ok(raw.to_le_bytes()[..usize::from(reg.len)].to_vec())
+}
+
+/// Decodes little-endian bytes of `reg`.
+pub fn decode_value(reg: Register, bytes: &[u8]) -> i32 {
+    let raw = bytes.iter().take(4).rev().fold(0u32, |acc, b| (acc << 8) | u32::from(*b));
+    match reg.sign_bit {
+        // Registers are at most 2 bytes wide, so the raw value fits 16 bits.
+        Some(bit) => protocol::decode_sign_magnitude(raw as u16, bit),
+        None => raw as i32,
+    }
+}
+
+#[cfg(test)]
+#[path = "bus_tests.rs"]
+mod tests;

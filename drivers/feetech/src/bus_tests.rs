@@ -1,0 +1,136 @@
+use std::collections::VecDeque;
+use std::io;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use super::*;
+use crate::protocol::{StatusErrors, encode_status};
+use crate::registers::{GOAL_POSITION, HOMING_OFFSET, ID};
+
+/// In-memory transport: each write pops the next scripted reply into the input.
+#[derive(Default)]
+struct Fake {
+    replies: VecDeque<Vec<u8>>,
+    input: VecDeque<u8>,
+    sent: Arc<Mutex<Vec<Vec<u8>>>>,
+}
+
+impl Transport for Fake {
+    fn write_all(&mut self, bytes: &[u8]) -> io::Result<()> {
+        self.sent.lock().unwrap().push(bytes.to_vec());
+        if let Some(reply) = self.replies.pop_front() {
+            self.input.extend(reply);
+        }
+        Ok(())
+    }
+    fn read(&mut self, buf: &mut [u8], _timeout: Duration) -> io::Result<usize> {
+        let n = buf.len().min(self.input.len());
+        for b in buf.iter_mut().take(n) {
+            *b = self.input.pop_front().unwrap();
+        }
+        Ok(n)
+    }
+    fn clear_input(&mut self) -> io::Result<()> {
+        self.input.clear();
+        Ok(())
+    }
+    fn baud_rate(&self) -> u32 {
+        1_000_000
+    }
+    fn set_baud_rate(&mut self, _baud: u32) -> io::Result<()> {
+        Ok(())
+    }
+    fn name(&self) -> &str {
+        "fake"
+    }
+}
+
+fn bus(replies: Vec<Vec<u8>>) -> (Bus, Arc<Mutex<Vec<Vec<u8>>>>) {
+    let fake = Fake { replies: replies.into(), ..Fake::default() };
+    let sent = fake.sent.clone();
+    let config = BusConfig { retries: 2, latency: Duration::from_millis(1) };
+    (Bus::new(Box::new(fake), config), sent)
+}
+
+fn ok(id: u8, params: &[u8]) -> Vec<u8> {
+    encode_status(id, StatusErrors(0), params)
+}
+
+#[test]
+fn timeout_follows_lerobots_formula() {
+    let (bus, _) = bus(vec![]);
+    assert_eq!(bus.byte_time(), Duration::from_micros(10));
+    assert_eq!(bus.packet_timeout(10), Duration::from_micros(130) + Duration::from_millis(1));
+}
+
+#[test]
+fn sync_read_returns_one_vector_per_id() {
+    let reply = [ok(1, &[0x00, 0x08]), ok(2, &[0xFF, 0x07])].concat();
+    let (mut bus, sent) = bus(vec![reply]);
+    let data = bus.sync_read(56, 2, &[1, 2]).unwrap();
+    assert_eq!(data, vec![vec![0x00, 0x08], vec![0xFF, 0x07]]);
+    assert_eq!(sent.lock().unwrap()[0], protocol::encode_instruction(0xFE, protocol::SYNC_READ, &[56, 2, 1, 2]));
+}
+
+#[test]
+fn noise_before_the_header_is_skipped() {
+    let reply = [vec![0x00, 0x13, 0xFF], ok(1, &[0x01])].concat();
+    let (mut bus, _) = bus(vec![reply]);
+    assert_eq!(bus.read_bytes(1, 5, 1).unwrap(), vec![0x01]);
+    assert_eq!(bus.stats().failed_attempts(), 0);
+}
+
+#[test]
+fn a_corrupt_reply_is_retried_and_counted() {
+    let mut bad = ok(1, &[0x00, 0x08]);
+    bad[5] ^= 0x40;
+    let (mut bus, sent) = bus(vec![bad, ok(1, &[0x00, 0x08])]);
+    assert_eq!(bus.read_register(1, GOAL_POSITION).unwrap(), 2048);
+    assert_eq!(sent.lock().unwrap().len(), 2);
+    let stats = bus.stats();
+    assert_eq!((stats.corrupt, stats.retries, stats.failures), (1, 1, 0));
+}
+
+#[test]
+fn silence_fails_after_the_retries_with_a_timeout() {
+    let (mut bus, sent) = bus(vec![]);
+    let err = bus.ping(3).unwrap_err();
+    assert!(matches!(err, Error::Timeout { id: 3, instruction: "PING", .. }), "{err}");
+    assert_eq!(sent.lock().unwrap().len(), 3);
+    assert_eq!(bus.stats().timeouts, 3);
+    assert_eq!(bus.stats().failures, 1);
+}
+
+#[test]
+fn a_reply_from_another_servo_is_a_wrong_id() {
+    let (mut bus, _) = bus(vec![ok(2, &[]), ok(2, &[]), ok(2, &[])]);
+    let err = bus.ping(1).unwrap_err();
+    assert!(matches!(err, Error::WrongId { expected: 1, got: 2 }), "{err}");
+    assert_eq!(bus.stats().wrong_id, 3);
+}
+
+#[test]
+fn servo_error_bits_are_surfaced_not_retried() {
+    let reply = encode_status(4, StatusErrors(StatusErrors::OVERLOAD), &[]);
+    let (mut bus, sent) = bus(vec![reply]);
+    let err = bus.write_register(4, GOAL_POSITION, 100).unwrap_err();
+    assert_eq!(err.to_string(), "servo 4 reports: overload");
+    assert_eq!(sent.lock().unwrap().len(), 1);
+}
+
+#[test]
+fn sync_write_sends_one_packet_and_waits_for_nothing() {
+    let (mut bus, sent) = bus(vec![]);
+    bus.sync_write(42, 2, &[(1, &[0x00, 0x08]), (2, &[0x10, 0x00])]).unwrap();
+    let expected = protocol::encode_instruction(0xFE, protocol::SYNC_WRITE, &[42, 2, 1, 0x00, 0x08, 2, 0x10, 0x00]);
+    assert_eq!(sent.lock().unwrap()[0], expected);
+}
+
+#[test]
+fn values_encode_by_register_kind() {
+    assert_eq!(encode_value(HOMING_OFFSET, -100).unwrap(), vec![100, 0x08]);
+    assert_eq!(encode_value(ID, 6).unwrap(), vec![6]);
+    assert!(matches!(encode_value(HOMING_OFFSET, 2073), Err(Error::OutOfRange { max: 2047, .. })));
+    assert!(encode_value(ID, 300).is_err());
+    assert_eq!(decode_value(HOMING_OFFSET, &[100, 0x08]), -100);
+}

@@ -1,0 +1,25 @@
+//! Hardware-free types at the bottom of the dependency graph: what a policy sees
+//! ([`Observation`]), what it does ([`Action`]) and what it believes about the scene
+//! ([`SceneState`]). The simulator, the drivers, the policies and the app all speak these.
+
+mod action;
+mod observation;
+mod scene_state;
+
+pub use action::{Action, ARM_JOINTS, MAX_ARM_DELTA_RAD};
+pub use observation::{Observation, IMAGE_SIDE, PROPRIO_DIM};
+pub use scene_state::{SceneState, SCENE_STATE_DIM};
+
+/// Anything that maps an observation to an action plus its predicted scene state.
+///
+/// The state is `None` for policies that have no scene-state bottleneck.
+pub trait Policy {
+    /// Error type of this policy's inference.
+    type Error: std::error::Error + Send + Sync + 'static;
+
+    /// One control step.
+    fn act(&mut self, observation: &Observation) -> Result<(Action, Option<SceneState>), Self::Error>;
+
+    /// Clears any per-episode memory (called at every reset).
+    fn reset(&mut self) {}
+}

@@ -1,0 +1,225 @@
+//! The benchmark environment: reset, step, grasp assist and success detection.
+
+use mujoco_rs::prelude::*;
+use mujoco_rs::renderer::MjRenderer;
+
+use pfp_api::{Action, SceneState, ARM_JOINTS};
+
+use crate::knobs::{self, EpisodeSample};
+use crate::rng::EpisodeRng;
+use crate::{DomainSet, SimError, SimPaths, Task, SUBSTEPS};
+
+mod ids;
+mod observe;
+
+pub(crate) use ids::Ids;
+
+/// Gripper joint target when the gripper command is "open", radians.
+pub(crate) const GRIPPER_OPEN_RAD: f64 = 1.0;
+/// Gripper joint target when the command is "close" (its lower limit), radians.
+pub(crate) const GRIPPER_CLOSED_RAD: f64 = -0.17;
+/// A joint target may lead the measured joint by at most this much (anti-windup), radians.
+const MAX_GOAL_LEAD_RAD: f64 = 0.35;
+/// Contact bits: a free cube collides with the arm and the table; a held cube only with the
+/// table (the grasp assist holds it, so jaw penetration must not fight the weld).
+const CUBE_FREE_CONTACT: i32 = 1;
+const CUBE_HELD_CONTACT: i32 = 4;
+
+/// Where an episode stands after a step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct EpisodeStatus {
+    /// Control steps taken in this episode.
+    pub steps: u32,
+    /// The cube has been placed (released, resting, within tolerance) for enough steps.
+    pub success: bool,
+    /// The episode is over: success, step limit, or the cube fell off the table.
+    pub done: bool,
+    /// The grasp assist currently holds the cube.
+    pub held: bool,
+    /// Consecutive control steps the cube has been placed.
+    pub placed_steps: u32,
+}
+
+/// One benchmark instance: a MuJoCo model and data, and (once an image is asked for) an
+/// offscreen renderer. Not `Send`: create one per thread.
+pub struct Env {
+    pub(crate) data: MjData<Box<MjModel>>,
+    pub(crate) ids: Ids,
+    pub(crate) task: Task,
+    domains: DomainSet,
+    renderer: Option<MjRenderer>,
+    pub(crate) sample: Option<EpisodeSample>,
+    goal_rad: [f64; ARM_JOINTS],
+    pub(crate) home_rad: [f64; ARM_JOINTS],
+    status: EpisodeStatus,
+}
+
+impl std::fmt::Debug for Env {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Env").field("status", &self.status).finish_non_exhaustive()
+    }
+}
+
+impl Env {
+    /// Loads the scene and domain file; fails clearly if the set-up has not been run.
+    pub fn new(paths: &SimPaths) -> Result<Self, SimError> {
+        paths.check()?;
+        let domains = DomainSet::load(&paths.domains)?;
+        let model = MjModel::from_xml(&paths.scene)
+            .map_err(|e| SimError::Model { path: paths.scene.clone(), message: e.to_string() })?;
+        let mut data = MjData::new(Box::new(model));
+        let ids = Ids::find(&mut data)?;
+        let mut env = Self {
+            data,
+            ids,
+            task: Task::default(),
+            domains,
+            renderer: None,
+            sample: None,
+            goal_rad: [0.0; ARM_JOINTS],
+            home_rad: [0.0; ARM_JOINTS],
+            status: EpisodeStatus::default(),
+        };
+        env.home_rad = crate::ik::home_pose(&mut env);
+        Ok(env)
+    }
+
+    /// The task parameters.
+    pub fn task(&self) -> &Task {
+        &self.task
+    }
+
+    /// The domains this environment knows.
+    pub fn domains(&self) -> &DomainSet {
+        &self.domains
+    }
+
+    /// Starts an episode: samples and applies the domain's knobs, places cube, target and arm.
+    /// The same seed and domain give the same episode, bit for bit.
+    pub fn reset(&mut self, seed: u64, domain: &str) -> Result<EpisodeStatus, SimError> {
+        let domain = self.domains.get(domain)?.clone();
+        let mut rng = EpisodeRng::new(seed);
+        let s = knobs::sample(&domain, &self.task, &mut rng);
+        self.data.reset();
+        knobs::apply(&mut self.data, &self.ids, &s);
+        let ids = self.ids.clone();
+        let arm: [f64; ARM_JOINTS] = std::array::from_fn(|i| self.home_rad[i] + s.arm_jitter_rad[i]);
+        {
+            let qpos = self.data.qpos_mut();
+            for (i, q) in arm.iter().enumerate() {
+                qpos[ids.arm_qpos[i]] = *q;
+            }
+            qpos[ids.gripper_qpos] = GRIPPER_OPEN_RAD;
+            let c = ids.cube_qpos;
+            qpos[c..c + 7].copy_from_slice(&[s.cube_xy[0], s.cube_xy[1], s.cube_half, 1.0, 0.0, 0.0, 0.0]);
+        }
+        {
+            let ctrl = self.data.ctrl_mut();
+            ctrl[..ARM_JOINTS].copy_from_slice(&arm);
+            ctrl[ARM_JOINTS] = GRIPPER_OPEN_RAD;
+        }
+        self.data.mocap_pos_mut()[ids.target_mocap] = [s.target_xy[0], s.target_xy[1], 0.0005];
+        self.set_cube_contact(CUBE_FREE_CONTACT);
+        self.data.eq_active_mut()[ids.grasp_weld] = false;
+        self.data.forward();
+        self.goal_rad = arm;
+        self.sample = Some(s);
+        self.status = EpisodeStatus::default();
+        Ok(self.status)
+    }
+
+    /// Applies one action for one control step (`SUBSTEPS` physics steps) and updates the
+    /// episode status. Arm deltas are clipped; targets stay within the joint ranges.
+    pub fn step(&mut self, action: Action) -> EpisodeStatus {
+        let a = action.clipped();
+        let q = self.arm_qpos();
+        for i in 0..ARM_JOINTS {
+            let [lo, hi] = self.ids.arm_ctrl_range[i];
+            let goal = self.goal_rad[i] + f64::from(a.arm_delta_rad[i]);
+            let goal = goal.clamp(q[i] - MAX_GOAL_LEAD_RAD, q[i] + MAX_GOAL_LEAD_RAD);
+            self.goal_rad[i] = goal.clamp(lo, hi);
+        }
+        let gripper = if a.close_gripper { GRIPPER_CLOSED_RAD } else { GRIPPER_OPEN_RAD };
+        {
+            let ctrl = self.data.ctrl_mut();
+            ctrl[..ARM_JOINTS].copy_from_slice(&self.goal_rad);
+            ctrl[ARM_JOINTS] = gripper;
+        }
+        self.update_grasp(a.close_gripper);
+        for _ in 0..SUBSTEPS {
+            self.data.step();
+        }
+        self.update_status();
+        self.status
+    }
+
+    /// The status of the current episode.
+    pub fn status(&self) -> EpisodeStatus {
+        self.status
+    }
+
+    /// Privileged 15-D scene state of the current simulator state (the seed's definition,
+    /// with `p_ee` the grasp point between the jaws).
+    pub fn scene_state(&self) -> SceneState {
+        let f = |p: [f64; 3]| p.map(|v| v as f32);
+        SceneState::from_positions(f(self.cube_pos()), f(self.target_pos()), f(self.grasp_point()), self.status.held)
+    }
+
+    /// Grasp assist: closing the gripper with the cube centre within the grasp tolerance of the
+    /// grasp point welds the cube to the gripper with the cube centred between the jaws (its
+    /// orientation kept); opening releases it. A badly placed grasp simply does not activate.
+    fn update_grasp(&mut self, close: bool) {
+        let held = self.status.held;
+        if close && !held && dist(self.grasp_point(), self.cube_pos()) <= self.task.grasp_tolerance_m {
+            self.activate_weld();
+            self.set_cube_contact(CUBE_HELD_CONTACT);
+            self.status.held = true;
+        } else if !close && held {
+            self.data.eq_active_mut()[self.ids.grasp_weld] = false;
+            self.set_cube_contact(CUBE_FREE_CONTACT);
+            self.status.held = false;
+        }
+    }
+
+    fn update_status(&mut self) {
+        let cube = self.cube_pos();
+        let target = self.target_pos();
+        let half = self.cube_half();
+        let s = &mut self.status;
+        s.steps += 1;
+        let xy = ((cube[0] - target[0]).powi(2) + (cube[1] - target[1]).powi(2)).sqrt();
+        let placed = !s.held && xy <= self.task.place_tolerance_m && cube[2] <= half + 0.01;
+        s.placed_steps = if placed { s.placed_steps + 1 } else { 0 };
+        s.success = s.success || s.placed_steps >= self.task.success_hold_steps;
+        let fell = cube[2] < -0.05;
+        s.done = s.success || fell || s.steps >= self.task.max_steps;
+    }
+
+    fn set_cube_contact(&mut self, bits: i32) {
+        // SAFETY: changes two values of one existing geom; the cube's contact bits are never 0,
+        // so it stays in the broadphase and no model size or address table changes.
+        let model = unsafe { self.data.model_mut() };
+        model.geom_contype_mut()[self.ids.cube_geom] = bits;
+        model.geom_conaffinity_mut()[self.ids.cube_geom] = bits;
+    }
+
+    /// Sets the weld's relative pose so the cube centre sits at the grasp point, then enables it.
+    fn activate_weld(&mut self) {
+        let rel = observe::weld_relpose(self);
+        let eq = self.ids.grasp_weld;
+        // SAFETY: writes the 11 numbers of one existing weld constraint (anchor, relative pose,
+        // torque scale) in place; no size or address table changes.
+        unsafe {
+            let model = self.data.model_mut();
+            let d = &mut model.eq_data_mut()[eq];
+            d[0..3].copy_from_slice(&[0.0; 3]);
+            d[3..10].copy_from_slice(&rel);
+            d[10] = 1.0;
+        }
+        self.data.eq_active_mut()[eq] = true;
+    }
+}
+
+pub(crate) fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}

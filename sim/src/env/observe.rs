@@ -1,0 +1,122 @@
+//! Reading the simulator: proprioception, positions, images.
+
+use mujoco_rs::prelude::*;
+use mujoco_rs::renderer::MjRenderer;
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
+
+use pfp_api::{Observation, ARM_JOINTS, IMAGE_SIDE, PROPRIO_DIM};
+
+use super::Env;
+use crate::SimError;
+
+impl Env {
+    /// Arm joint positions, radians.
+    pub fn arm_qpos(&self) -> [f64; ARM_JOINTS] {
+        let q = self.data.qpos();
+        self.ids.arm_qpos.map(|i| q[i])
+    }
+
+    /// Current arm joint targets, radians.
+    pub fn arm_goal(&self) -> [f64; ARM_JOINTS] {
+        self.goal_rad
+    }
+
+    /// Cube centre, world frame.
+    pub fn cube_pos(&self) -> [f64; 3] {
+        self.data.xpos()[self.ids.cube_body]
+    }
+
+    /// Cube half edge in this episode.
+    pub fn cube_half(&self) -> f64 {
+        self.data.model().geom_size()[self.ids.cube_geom][0]
+    }
+
+    /// Placement target (centre of the marker on the table), world frame.
+    pub fn target_pos(&self) -> [f64; 3] {
+        let p = self.data.mocap_pos()[self.ids.target_mocap];
+        [p[0], p[1], 0.0]
+    }
+
+    /// The grasp point between the fingertips, world frame (the benchmark's `p_ee`).
+    pub fn grasp_point(&self) -> [f64; 3] {
+        let p = self.data.site_xpos()[self.ids.site];
+        let r = self.data.site_xmat()[self.ids.site];
+        let o = self.ids.grasp_offset;
+        std::array::from_fn(|i| p[i] + r[3 * i] * o[0] + r[3 * i + 1] * o[1] + r[3 * i + 2] * o[2])
+    }
+
+    /// The gripper's approach axis (the site's x axis), world frame.
+    pub(crate) fn approach_axis(&self) -> [f64; 3] {
+        let r = self.data.site_xmat()[self.ids.site];
+        [r[0], r[3], r[6]]
+    }
+
+    /// The 11-D proprioception: arm joint positions, arm joint velocities, gripper opening.
+    pub fn proprio(&self) -> [f32; PROPRIO_DIM] {
+        let (q, v) = (self.data.qpos(), self.data.qvel());
+        let mut p = [0.0; PROPRIO_DIM];
+        for i in 0..ARM_JOINTS {
+            p[i] = q[self.ids.arm_qpos[i]] as f32;
+            p[ARM_JOINTS + i] = v[self.ids.arm_dof[i]] as f32;
+        }
+        p[10] = q[self.ids.gripper_qpos] as f32;
+        p
+    }
+
+    /// The policy's observation: the 96×96 overview image and the proprioception.
+    pub fn observation(&mut self) -> Result<Observation, SimError> {
+        let image = self.render_overview(IMAGE_SIDE as u32)?;
+        Ok(Observation { image, proprio: self.proprio() })
+    }
+
+    /// Renders the overview camera at `side × side` pixels (RGB, top row first). The 96-pixel
+    /// renderer is kept between calls; other sizes build a renderer for the call.
+    pub fn render_overview(&mut self, side: u32) -> Result<Vec<u8>, SimError> {
+        let max = self.data.model().vis().global.offwidth.min(self.data.model().vis().global.offheight);
+        let max = u32::try_from(max).unwrap_or(0);
+        if side > max {
+            return Err(SimError::ImageTooLarge { size: side, max });
+        }
+        let render = |r: &mut MjRenderer, data: &mut MjData<Box<MjModel>>| -> Result<Vec<u8>, SimError> {
+            r.sync_data(data).map_err(|e| SimError::Render(e.to_string()))?;
+            r.render().map_err(|e| SimError::Render(e.to_string()))?;
+            r.rgb_flat().map(<[u8]>::to_vec).ok_or_else(|| SimError::Render("no RGB buffer".into()))
+        };
+        if side as usize == IMAGE_SIDE {
+            if self.renderer.is_none() {
+                self.renderer = Some(self.build_renderer(side)?);
+            }
+            match self.renderer.as_mut() {
+                Some(r) => render(r, &mut self.data),
+                None => Err(SimError::Render("renderer unavailable".into())),
+            }
+        } else {
+            let mut r = self.build_renderer(side)?;
+            render(&mut r, &mut self.data)
+        }
+    }
+
+    fn build_renderer(&self, side: u32) -> Result<MjRenderer, SimError> {
+        MjRenderer::builder()
+            .width(side)
+            .height(side)
+            .num_visual_internal_geom(0)
+            .camera(MjvCamera::new_fixed(self.ids.camera))
+            .build(self.data.model())
+            .map_err(|e| SimError::Render(e.to_string()))
+    }
+}
+
+/// The weld's relative pose (position, quaternion) of the cube in the gripper body frame that
+/// puts the cube centre at the grasp point and keeps the cube's current orientation.
+pub(super) fn weld_relpose(env: &Env) -> [f64; 7] {
+    let d = &env.data;
+    let b = env.ids.gripper_body;
+    let x1 = Vector3::from(d.xpos()[b]);
+    let m = d.xmat()[b];
+    let r1 = Matrix3::new(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8]);
+    let rel_pos = r1.transpose() * (Vector3::from(env.grasp_point()) - x1);
+    let q = |v: [f64; 4]| UnitQuaternion::from_quaternion(Quaternion::new(v[0], v[1], v[2], v[3]));
+    let rel_q = q(d.xquat()[b]).inverse() * q(d.xquat()[env.ids.cube_body]);
+    [rel_pos.x, rel_pos.y, rel_pos.z, rel_q.w, rel_q.i, rel_q.j, rel_q.k]
+}

@@ -1,0 +1,89 @@
+//! Differential inverse kinematics from MuJoCo's Jacobian: move the grasp point to a position
+//! with the gripper pointing straight down, wrist roll held near a reference.
+
+use nalgebra::{SMatrix, SVector, Vector3};
+
+use pfp_api::ARM_JOINTS;
+
+use crate::Env;
+
+/// Largest grasp-point displacement asked of one IK step, metres.
+const MAX_STEP_M: f64 = 0.02;
+/// Weight of the pointing-down rows relative to position rows (metres per radian).
+const ORIENT_WEIGHT: f64 = 0.08;
+/// Weight of the wrist-roll row.
+const ROLL_WEIGHT: f64 = 0.02;
+/// Damping of the least-squares solve.
+const DAMPING: f64 = 0.01;
+
+/// Joint-space step (radians) that moves the grasp point toward `desired` and the approach
+/// axis toward world −z, from the current simulator state.
+pub(crate) fn ik_delta(env: &Env, desired: [f64; 3], roll_ref_rad: f64) -> [f64; ARM_JOINTS] {
+    let d = &env.data;
+    let g = env.grasp_point();
+    let (jacp, jacr) = d.jac(true, true, &g, env.ids.gripper_body);
+    let nv = d.model().ffi().nv as usize;
+    let col = |jac: &[f64], row: usize, j: usize| jac[row * nv + env.ids.arm_dof[j]];
+
+    let mut e_pos = Vector3::from(desired) - Vector3::from(g);
+    if e_pos.norm() > MAX_STEP_M {
+        e_pos *= MAX_STEP_M / e_pos.norm();
+    }
+    let a = Vector3::from(env.approach_axis());
+    let down = -Vector3::z();
+    let e_rot = a.cross(&down);
+    // Two directions perpendicular to the approach axis: rotation about the axis is the roll.
+    let u1 = if a.x.abs() < 0.9 { a.cross(&Vector3::x()) } else { a.cross(&Vector3::y()) }.normalize();
+    let u2 = a.cross(&u1);
+
+    let mut jm = SMatrix::<f64, 6, ARM_JOINTS>::zeros();
+    let mut e = SVector::<f64, 6>::zeros();
+    for j in 0..ARM_JOINTS {
+        for r in 0..3 {
+            jm[(r, j)] = col(&jacp, r, j);
+        }
+        let w = Vector3::new(col(&jacr, 0, j), col(&jacr, 1, j), col(&jacr, 2, j));
+        jm[(3, j)] = ORIENT_WEIGHT * u1.dot(&w);
+        jm[(4, j)] = ORIENT_WEIGHT * u2.dot(&w);
+    }
+    jm[(5, 4)] = ROLL_WEIGHT;
+    e.fixed_rows_mut::<3>(0).copy_from(&e_pos);
+    e[3] = ORIENT_WEIGHT * u1.dot(&e_rot);
+    e[4] = ORIENT_WEIGHT * u2.dot(&e_rot);
+    let roll = d.qpos()[env.ids.arm_qpos[4]];
+    e[5] = ROLL_WEIGHT * (roll_ref_rad - roll);
+
+    let jt = jm.transpose();
+    let lhs = jt * jm + SMatrix::<f64, ARM_JOINTS, ARM_JOINTS>::identity() * DAMPING * DAMPING;
+    let rhs = jt * e;
+    match lhs.cholesky() {
+        Some(ch) => {
+            let dq = ch.solve(&rhs);
+            std::array::from_fn(|i| dq[i])
+        }
+        // The damped normal matrix is positive definite; keep still if numerics say otherwise.
+        None => [0.0; ARM_JOINTS],
+    }
+}
+
+/// Home pose: the gripper pointing down, 15 cm above the table in front of the base, found by
+/// iterating the IK kinematically from the model's zero pose (deterministic).
+pub(crate) fn home_pose(env: &mut Env) -> [f64; ARM_JOINTS] {
+    let ids = env.ids.clone();
+    let mut q = [0.0; ARM_JOINTS];
+    for _ in 0..300 {
+        {
+            let qpos = env.data.qpos_mut();
+            for i in 0..ARM_JOINTS {
+                qpos[ids.arm_qpos[i]] = q[i];
+            }
+        }
+        env.data.forward();
+        let dq = ik_delta(env, [0.16, 0.0, 0.16], 0.0);
+        for i in 0..ARM_JOINTS {
+            let [lo, hi] = ids.arm_ctrl_range[i];
+            q[i] = (q[i] + dq[i]).clamp(lo, hi);
+        }
+    }
+    q
+}

@@ -1,0 +1,29 @@
+//! The hardened SO-101 pick-and-place benchmark on MuJoCo, and its privileged scripted oracle.
+//!
+//! * [`Env`]: `reset(seed, domain)`, `step(action)`, observations (96×96 RGB from the fixed
+//!   overview camera + 11-D proprioception) and the privileged 15-D scene state.
+//! * [`Domain`]: the `train` and held-out `target` simulators of `assets/domains.toml`.
+//! * [`Oracle`]: a reactive scripted teacher with full state, returning action and state label.
+//! * [`meshes`]: deterministic decimation of the official meshes, run once at set-up.
+//!
+//! This is the one crate that wraps MuJoCo's C API; its few `unsafe` blocks (model edits
+//! between episodes) carry `// SAFETY:` comments.
+#![allow(unsafe_code)]
+
+mod domain;
+mod env;
+mod error;
+mod ik;
+mod knobs;
+pub mod meshes;
+mod oracle;
+mod paths;
+mod rng;
+mod task;
+
+pub use domain::{Domain, DomainSet};
+pub use env::{Env, EpisodeStatus};
+pub use error::SimError;
+pub use oracle::{Oracle, OraclePhase};
+pub use paths::SimPaths;
+pub use task::{Task, CONTROL_HZ, SUBSTEPS};
