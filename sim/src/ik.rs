@@ -19,6 +19,58 @@ const DAMPING: f64 = 0.01;
 /// Joint-space step (radians) that moves the grasp point toward `desired` and the approach
 /// axis toward world −z, from the current simulator state.
 pub(crate) fn ik_delta(env: &Env, desired: [f64; 3], roll_ref_rad: f64) -> [f64; ARM_JOINTS] {
+    let (jm, e) = task_rows(env, desired, roll_ref_rad);
+    // Joints at a limit that the solution would push further are locked and the solve repeated,
+    // so the other joints do the work (the joint targets are clamped to the ranges anyway).
+    let q = env.arm_qpos();
+    let goal = env.arm_goal();
+    let mut locked = [false; ARM_JOINTS];
+    let mut dq = solve(&jm, &e, &locked);
+    for _ in 0..2 {
+        let mut changed = false;
+        for j in 0..ARM_JOINTS {
+            let [lo, hi] = env.ids.arm_ctrl_range[j];
+            let at_hi = q[j].max(goal[j]) >= hi - LIMIT_MARGIN_RAD && dq[j] > 0.0;
+            let at_lo = q[j].min(goal[j]) <= lo + LIMIT_MARGIN_RAD && dq[j] < 0.0;
+            if !locked[j] && (at_hi || at_lo) {
+                locked[j] = true;
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+        dq = solve(&jm, &e, &locked);
+    }
+    dq
+}
+
+/// Margin inside a joint range within which a joint counts as at its limit.
+const LIMIT_MARGIN_RAD: f64 = 0.02;
+
+type Rows = (SMatrix<f64, 6, ARM_JOINTS>, SVector<f64, 6>);
+
+fn solve(jm: &SMatrix<f64, 6, ARM_JOINTS>, e: &SVector<f64, 6>, locked: &[bool; ARM_JOINTS]) -> [f64; ARM_JOINTS] {
+    let mut jm = *jm;
+    for (j, l) in locked.iter().enumerate() {
+        if *l {
+            jm.column_mut(j).fill(0.0);
+        }
+    }
+    let jt = jm.transpose();
+    let lhs = jt * jm + SMatrix::<f64, ARM_JOINTS, ARM_JOINTS>::identity() * DAMPING * DAMPING;
+    match lhs.cholesky() {
+        Some(ch) => {
+            let dq = ch.solve(&(jt * e));
+            std::array::from_fn(|i| dq[i])
+        }
+        // The damped normal matrix is positive definite; keep still if numerics say otherwise.
+        None => [0.0; ARM_JOINTS],
+    }
+}
+
+/// Position, pointing-down and wrist-roll rows with their errors, for the current state.
+fn task_rows(env: &Env, desired: [f64; 3], roll_ref_rad: f64) -> Rows {
     let d = &env.data;
     let g = env.grasp_point();
     let (jacp, jacr) = d.jac(true, true, &g, env.ids.gripper_body);
@@ -52,21 +104,13 @@ pub(crate) fn ik_delta(env: &Env, desired: [f64; 3], roll_ref_rad: f64) -> [f64;
     e[4] = ORIENT_WEIGHT * u2.dot(&e_rot);
     let roll = d.qpos()[env.ids.arm_qpos[4]];
     e[5] = ROLL_WEIGHT * (roll_ref_rad - roll);
-
-    let jt = jm.transpose();
-    let lhs = jt * jm + SMatrix::<f64, ARM_JOINTS, ARM_JOINTS>::identity() * DAMPING * DAMPING;
-    let rhs = jt * e;
-    match lhs.cholesky() {
-        Some(ch) => {
-            let dq = ch.solve(&rhs);
-            std::array::from_fn(|i| dq[i])
-        }
-        // The damped normal matrix is positive definite; keep still if numerics say otherwise.
-        None => [0.0; ARM_JOINTS],
-    }
+    (jm, e)
 }
 
-/// Home pose: the gripper pointing down, 15 cm above the table in front of the base, found by
+/// Grasp-point position of the home pose, metres.
+const HOME_M: [f64; 3] = [0.22, 0.0, 0.11];
+
+/// Home pose: the gripper pointing down above the middle of the workspace, found by
 /// iterating the IK kinematically from the model's zero pose (deterministic).
 pub(crate) fn home_pose(env: &mut Env) -> [f64; ARM_JOINTS] {
     let ids = env.ids.clone();
@@ -79,7 +123,7 @@ pub(crate) fn home_pose(env: &mut Env) -> [f64; ARM_JOINTS] {
             }
         }
         env.data.forward();
-        let dq = ik_delta(env, [0.16, 0.0, 0.16], 0.0);
+        let dq = ik_delta(env, HOME_M, 0.0);
         for i in 0..ARM_JOINTS {
             let [lo, hi] = ids.arm_ctrl_range[i];
             q[i] = (q[i] + dq[i]).clamp(lo, hi);

@@ -120,3 +120,10 @@ pub(super) fn weld_relpose(env: &Env) -> [f64; 7] {
     let rel_q = q(d.xquat()[b]).inverse() * q(d.xquat()[env.ids.cube_body]);
     [rel_pos.x, rel_pos.y, rel_pos.z, rel_q.w, rel_q.i, rel_q.j, rel_q.k]
 }
+
+impl Env {
+    /// Read-only access to the MuJoCo model and data (for tests, tools and overlays).
+    pub fn data(&self) -> &MjData<Box<MjModel>> {
+        &self.data
+    }
+}

@@ -1,0 +1,130 @@
+//! Fault injection, parsed from `drop=0.05,corrupt=0.01,...`.
+
+use std::time::Duration;
+
+/// What goes wrong on the virtual bus. Probabilities apply to each status packet.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Faults {
+    /// Reply not sent.
+    pub drop: f64,
+    /// One byte of the reply flipped.
+    pub corrupt: f64,
+    /// Reply sent `late_ms` late.
+    pub late: f64,
+    pub late_ms: u64,
+    /// This servo stops answering `dead_after` after start.
+    pub dead: Option<u8>,
+    pub dead_after: Duration,
+    /// The whole bus is unplugged this long after start.
+    pub unplug_after: Option<Duration>,
+    /// Seed of the fault dice (runs are reproducible).
+    pub seed: u64,
+}
+
+impl Default for Faults {
+    fn default() -> Self {
+        Self {
+            drop: 0.0,
+            corrupt: 0.0,
+            late: 0.0,
+            late_ms: 80,
+            dead: None,
+            dead_after: Duration::ZERO,
+            unplug_after: None,
+            seed: 1,
+        }
+    }
+}
+
+/// A fault list that does not parse.
+#[derive(Debug, thiserror::Error)]
+#[error("bad fault `{item}`: {reason} (known: drop, corrupt, late, late_ms, dead, dead_after, unplug_after, seed)")]
+pub struct FaultsError {
+    pub item: String,
+    pub reason: String,
+}
+
+impl std::str::FromStr for Faults {
+    type Err = FaultsError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let mut faults = Faults::default();
+        for item in s.split(',').map(str::trim).filter(|i| !i.is_empty()) {
+            let bad = |reason: &str| FaultsError { item: item.to_owned(), reason: reason.to_owned() };
+            let (key, value) = item.split_once('=').ok_or_else(|| bad("expected key=value"))?;
+            let number = || value.parse::<f64>().map_err(|_| bad("not a number"));
+            let probability = || number().and_then(|p| if (0.0..=1.0).contains(&p) { Ok(p) } else { Err(bad("probability must be in 0..1")) });
+            let seconds = || number().and_then(|s| Duration::try_from_secs_f64(s).map_err(|_| bad("not a duration in seconds")));
+            match key {
+                "drop" => faults.drop = probability()?,
+                "corrupt" => faults.corrupt = probability()?,
+                "late" => faults.late = probability()?,
+                "late_ms" => faults.late_ms = value.parse().map_err(|_| bad("not a whole number"))?,
+                "dead" => faults.dead = Some(value.parse().map_err(|_| bad("not a servo id"))?),
+                "dead_after" => faults.dead_after = seconds()?,
+                "unplug_after" => faults.unplug_after = Some(seconds()?),
+                "seed" => faults.seed = value.parse().map_err(|_| bad("not a whole number"))?,
+                _ => return Err(bad("unknown fault")),
+            }
+        }
+        Ok(faults)
+    }
+}
+
+/// Small deterministic generator (xorshift64*) for the fault dice.
+#[derive(Debug, Clone)]
+pub struct Dice(u64);
+
+impl Dice {
+    pub fn new(seed: u64) -> Self {
+        Self(seed.max(1))
+    }
+
+    /// Uniform in [0, 1).
+    pub fn next_f64(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        let v = self.0.wrapping_mul(0x2545_F491_4F6C_DD1D);
+        (v >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    pub fn roll(&mut self, probability: f64) -> bool {
+        probability > 0.0 && self.next_f64() < probability
+    }
+
+    /// Uniform in 0..n (n > 0).
+    pub fn below(&mut self, n: usize) -> usize {
+        ((self.next_f64() * n as f64) as usize).min(n.saturating_sub(1))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_fault_list_parses() {
+        let f: Faults = "drop=0.05, corrupt=0.01,dead=3,unplug_after=2.5,seed=9".parse().unwrap();
+        assert_eq!(f.drop, 0.05);
+        assert_eq!(f.corrupt, 0.01);
+        assert_eq!(f.dead, Some(3));
+        assert_eq!(f.unplug_after, Some(Duration::from_millis(2500)));
+        assert_eq!(f.seed, 9);
+        assert_eq!("".parse::<Faults>().unwrap(), Faults::default());
+    }
+
+    #[test]
+    fn bad_fault_lists_say_why() {
+        assert!("drop=2".parse::<Faults>().unwrap_err().to_string().contains("probability"));
+        assert!("wobble=1".parse::<Faults>().unwrap_err().to_string().contains("unknown fault"));
+        assert!("drop".parse::<Faults>().is_err());
+    }
+
+    #[test]
+    fn dice_hit_about_the_asked_rate() {
+        let mut d = Dice::new(7);
+        let hits = (0..100_000).filter(|_| d.roll(0.05)).count();
+        assert!((4_000..6_000).contains(&hits), "{hits}");
+    }
+}

@@ -1,0 +1,203 @@
+//! One virtual STS3215: its control table (EEPROM guarded by Lock), the homing offset applied
+//! to Present_Position, limits on goals, and motion toward the goal at a plausible speed.
+
+use std::time::Duration;
+
+use pfp_feetech::protocol::{decode_sign_magnitude, encode_sign_magnitude};
+use pfp_feetech::registers::{self as reg, EEPROM_END, Register, STS3215_MODEL, TABLE_SIZE};
+
+/// Top speed of an STS3215 at 12 V, ticks per second (about 0.22 s per 60°).
+pub const MAX_SPEED_TICKS_PER_S: f64 = 3400.0;
+
+/// How the servo moves while torque is off: left alone, or moved by a hand (scripted).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HandMotion {
+    /// Centre of the motion, actual ticks.
+    pub center: f64,
+    /// Half the swing, ticks.
+    pub amplitude: f64,
+    pub period_s: f64,
+}
+
+/// A virtual servo.
+#[derive(Debug, Clone)]
+pub struct Servo {
+    table: [u8; TABLE_SIZE],
+    /// Shaft position in ticks before the homing offset (the "actual" position).
+    actual: f64,
+    velocity: f64,
+    hand: Option<HandMotion>,
+    pending: Option<(u8, Vec<u8>)>,
+}
+
+/// Goals a servo received, for checks that no unsafe goal ever reached the bus.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReceivedGoal {
+    pub id: u8,
+    pub goal: i32,
+    /// The servo's position limits when it arrived.
+    pub min: i32,
+    pub max: i32,
+}
+
+impl Servo {
+    /// A servo fresh from the factory, shaft at `actual` ticks: id 1 unless told, 1 Mbaud,
+    /// return delay 500 µs, Lock on.
+    pub fn factory(id: u8, actual: f64) -> Self {
+        let mut s = Self { table: [0; TABLE_SIZE], actual, velocity: 0.0, hand: None, pending: None };
+        let defaults: [(Register, i32); 18] = [
+            (reg::FIRMWARE_MAJOR, 3),
+            (reg::FIRMWARE_MINOR, 10),
+            (reg::MODEL_NUMBER, i32::from(STS3215_MODEL)),
+            (reg::ID, i32::from(id)),
+            (reg::BAUD_RATE, 0),
+            (reg::RETURN_DELAY_TIME, 250),
+            (reg::MIN_POSITION_LIMIT, 0),
+            (reg::MAX_POSITION_LIMIT, 4095),
+            (reg::MAX_TORQUE_LIMIT, 1000),
+            (reg::PHASE, 0x1C),
+            (reg::P_COEFFICIENT, 32),
+            (reg::D_COEFFICIENT, 32),
+            (reg::PROTECTION_CURRENT, 500),
+            (reg::OVERLOAD_TORQUE, 80),
+            (reg::TORQUE_LIMIT, 1000),
+            (reg::LOCK, 1),
+            (reg::PRESENT_VOLTAGE, 120),
+            (reg::PRESENT_TEMPERATURE, 30),
+        ];
+        for (r, v) in defaults {
+            s.set(r, v);
+        }
+        s.refresh();
+        let present = s.get(reg::PRESENT_POSITION);
+        s.set(reg::GOAL_POSITION, present);
+        s
+    }
+
+    pub fn with_hand(mut self, hand: Option<HandMotion>) -> Self {
+        self.hand = hand;
+        self
+    }
+
+    pub fn id(&self) -> u8 {
+        self.table[usize::from(reg::ID.addr)]
+    }
+
+    pub fn baud(&self) -> u32 {
+        reg::baud_from_code(self.table[usize::from(reg::BAUD_RATE.addr)]).unwrap_or(reg::DEFAULT_BAUD)
+    }
+
+    /// Return delay: Return_Delay_Time × 2 µs.
+    pub fn return_delay(&self) -> Duration {
+        Duration::from_micros(2 * u64::from(self.table[usize::from(reg::RETURN_DELAY_TIME.addr)]))
+    }
+
+    pub fn torque_on(&self) -> bool {
+        self.table[usize::from(reg::TORQUE_ENABLE.addr)] != 0
+    }
+
+    /// A register's value, decoded.
+    pub fn get(&self, r: Register) -> i32 {
+        let a = usize::from(r.addr);
+        let raw = if r.len == 2 { u16::from_le_bytes([self.table[a], self.table[a + 1]]) } else { u16::from(self.table[a]) };
+        match r.sign_bit {
+            Some(bit) => decode_sign_magnitude(raw, bit),
+            None => i32::from(raw),
+        }
+    }
+
+    fn set(&mut self, r: Register, value: i32) {
+        let raw = match r.sign_bit {
+            Some(bit) => encode_sign_magnitude(value, bit).unwrap_or(0),
+            None => value.clamp(0, 0xFFFF) as u16,
+        };
+        let a = usize::from(r.addr);
+        let bytes = raw.to_le_bytes();
+        self.table[a] = bytes[0];
+        if r.len == 2 {
+            self.table[a + 1] = bytes[1];
+        }
+    }
+
+    /// Moves the shaft for `dt` (`t` is the time since power-on, for the hand script).
+    pub fn advance(&mut self, dt: f64, t: f64) {
+        let before = self.actual;
+        if self.torque_on() {
+            let target = f64::from(self.clamped_goal() + self.get(reg::HOMING_OFFSET));
+            let step = MAX_SPEED_TICKS_PER_S * dt;
+            self.actual += (target - self.actual).clamp(-step, step);
+        } else if let Some(h) = self.hand {
+            self.actual = h.center + h.amplitude * (std::f64::consts::TAU * t / h.period_s).sin();
+        }
+        if dt > 0.0 {
+            self.velocity = (self.actual - before) / dt;
+        }
+        self.refresh();
+    }
+
+    fn clamped_goal(&self) -> i32 {
+        let (min, max) = (self.get(reg::MIN_POSITION_LIMIT), self.get(reg::MAX_POSITION_LIMIT));
+        let goal = self.get(reg::GOAL_POSITION);
+        if min < max { goal.clamp(min, max) } else { goal }
+    }
+
+    /// Writes the Present_* registers from the shaft state.
+    fn refresh(&mut self) {
+        let present = (self.actual.round() as i32 - self.get(reg::HOMING_OFFSET)).rem_euclid(4096);
+        self.set(reg::PRESENT_POSITION, present);
+        self.set(reg::PRESENT_VELOCITY, (self.velocity.round() as i32).clamp(-32767, 32767));
+        self.table[usize::from(reg::MOVING.addr)] = u8::from(self.velocity.abs() > 1.0);
+    }
+
+    /// READ: `len` bytes from `addr` (zeros past the table).
+    pub fn read(&self, addr: u8, len: u8) -> Vec<u8> {
+        (usize::from(addr)..usize::from(addr) + usize::from(len)).map(|a| self.table.get(a).copied().unwrap_or(0)).collect()
+    }
+
+    /// WRITE: EEPROM bytes are ignored while Lock = 1; read-only bytes always. Returns the goal
+    /// received if the write set Goal_Position.
+    pub fn write(&mut self, addr: u8, data: &[u8]) -> Option<ReceivedGoal> {
+        let locked = self.table[usize::from(reg::LOCK.addr)] != 0;
+        let was_on = self.torque_on();
+        for (i, byte) in data.iter().enumerate() {
+            let a = usize::from(addr) + i;
+            let read_only = a < usize::from(reg::ID.addr) || a >= usize::from(reg::PRESENT_POSITION.addr) && a < 80;
+            let eeprom_locked = a < usize::from(EEPROM_END) && locked;
+            if a < TABLE_SIZE && !read_only && !eeprom_locked {
+                self.table[a] = *byte;
+            }
+        }
+        if !was_on && self.torque_on() {
+            // On torque-on the servo holds where it is.
+            let present = self.get(reg::PRESENT_POSITION);
+            self.set(reg::GOAL_POSITION, present);
+        }
+        let goal_addr = usize::from(reg::GOAL_POSITION.addr);
+        let touched = usize::from(addr) <= goal_addr && goal_addr < usize::from(addr) + data.len();
+        touched.then(|| ReceivedGoal {
+            id: self.id(),
+            goal: self.get(reg::GOAL_POSITION),
+            min: self.get(reg::MIN_POSITION_LIMIT),
+            max: self.get(reg::MAX_POSITION_LIMIT),
+        })
+    }
+
+    pub fn reg_write(&mut self, addr: u8, data: &[u8]) {
+        self.pending = Some((addr, data.to_vec()));
+    }
+
+    pub fn action(&mut self) -> Option<ReceivedGoal> {
+        let (addr, data) = self.pending.take()?;
+        self.write(addr, &data)
+    }
+
+    /// RESET: factory table, keeping the id and the shaft.
+    pub fn reset(&mut self) {
+        let fresh = Servo::factory(self.id(), self.actual).with_hand(self.hand);
+        *self = fresh;
+    }
+}
+
+#[cfg(test)]
+#[path = "servo_tests.rs"]
+mod tests;
