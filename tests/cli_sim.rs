@@ -1,0 +1,105 @@
+//! The `pfp` binary's simulator commands, run as a user runs them: eval, render, bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn pfp(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pfp")).args(args).output().expect("run pfp")
+}
+
+fn pfp_in(root: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pfp")).env("PFP_ROOT", root).args(args).output().expect("run pfp")
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").canonicalize().expect("repo root")
+}
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("pfp-cli-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn eval_writes_the_summary_and_does_not_depend_on_workers() {
+    let dir = temp("eval");
+    let run = |workers: &str, file: &str| {
+        let json = dir.join(file);
+        let j = json.to_str().expect("utf-8");
+        let out = pfp(&["eval", "--policy", "oracle", "--domain", "train", "--episodes", "6", "--seed", "40", "--workers", workers, "--json", j]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        let line = String::from_utf8_lossy(&out.stdout).into_owned();
+        assert!(line.contains("success rate"), "{line}");
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(json).expect("json")).expect("valid json");
+        v
+    };
+    let one = run("1", "one.json");
+    let two = run("2", "two.json");
+    for key in ["policy", "domain", "episodes", "successes", "success_rate", "wilson95", "mean_steps", "steps_per_s"] {
+        assert!(one.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(one["policy"], "oracle");
+    assert_eq!(one["episodes"], 6);
+    let w = one["wilson95"].as_array().expect("interval");
+    let rate = one["success_rate"].as_f64().expect("rate");
+    assert!(w[0].as_f64().expect("low") <= rate && rate <= w[1].as_f64().expect("high"));
+    assert_eq!(one["results"], two["results"], "per-episode results are independent of the workers");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn render_writes_a_png_of_the_requested_size() {
+    let dir = temp("render");
+    let file = dir.join("overview.png");
+    let out = pfp(&["render", "--domain", "target", "--seed", "3", "--size", "160", "--out", file.to_str().expect("utf-8")]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&file).expect("png")));
+    let reader = decoder.read_info().expect("png header");
+    assert_eq!((reader.info().width, reader.info().height), (160, 160));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_input_gives_a_clear_error_and_a_non_zero_exit() {
+    let unknown = pfp(&["eval", "--policy", "oracle", "--domain", "tropics", "--episodes", "1"]);
+    assert!(!unknown.status.success());
+    assert!(stderr(&unknown).contains("unknown domain `tropics`"), "{}", stderr(&unknown));
+
+    let policy = pfp(&["eval", "--policy", "nowhere.onnx", "--episodes", "1"]);
+    assert!(!policy.status.success());
+    assert!(stderr(&policy).contains("unknown policy"), "{}", stderr(&policy));
+
+    let too_big = pfp(&["render", "--out", "/dev/null", "--size", "4096"]);
+    assert!(!too_big.status.success());
+
+    // A root whose domain file is malformed.
+    let root = temp("malformed");
+    std::fs::create_dir_all(root.join("assets")).expect("assets");
+    std::os::unix::fs::symlink(repo().join("assets/scene.xml"), root.join("assets/scene.xml")).expect("link");
+    std::os::unix::fs::symlink(repo().join("third_party"), root.join("third_party")).expect("link");
+    std::fs::write(root.join("assets/domains.toml"), "[train]\ncamera = 3\n").expect("write");
+    let malformed = pfp_in(&root, &["eval", "--policy", "oracle", "--episodes", "1"]);
+    assert!(!malformed.status.success());
+    assert!(stderr(&malformed).contains("invalid domain file"), "{}", stderr(&malformed));
+    std::fs::remove_dir_all(&root).ok();
+
+    // A root where the set-up has not been run.
+    let bare = temp("bare");
+    std::fs::create_dir_all(bare.join("assets")).expect("assets");
+    for f in ["scene.xml", "domains.toml"] {
+        std::fs::copy(repo().join("assets").join(f), bare.join("assets").join(f)).expect("copy");
+    }
+    for args in [&["eval", "--policy", "oracle", "--episodes", "1"][..], &["render", "--out", "/dev/null"][..]] {
+        let missing = pfp_in(&bare, args);
+        assert!(!missing.status.success());
+        let text = stderr(&missing);
+        assert!(text.contains("missing set-up file") && text.contains("setup"), "{text}");
+        assert!(!text.contains("panicked"), "{text}");
+    }
+    std::fs::remove_dir_all(&bare).ok();
+}

@@ -149,6 +149,9 @@ impl Env {
         for _ in 0..SUBSTEPS {
             self.data.step();
         }
+        // mj_step leaves positions one integration step behind qpos; bring them up to date so
+        // that the state, the image and the oracle all see the same configuration.
+        self.data.forward();
         self.update_status();
         self.status
     }

@@ -1,0 +1,80 @@
+//! Each target-domain knob really changes the loaded MuJoCo model, between episodes.
+
+mod common;
+
+use pfp_sim::Env;
+
+struct Knobs {
+    cam_pos: [f64; 3],
+    cam_quat: [f64; 4],
+    fovy: f64,
+    diffuse: [f32; 3],
+    ambient: [f32; 3],
+    rgba: Vec<[f32; 4]>,
+    cube_size: [f64; 3],
+    cube_mass: f64,
+    cube_friction: f64,
+    cube_z: f64,
+}
+
+fn knobs(env: &Env) -> Knobs {
+    let m = env.data().model();
+    let cam = m.camera("overview").expect("camera").id;
+    let light = m.light("key").expect("light").id;
+    let geom = m.geom("cube").expect("geom").id;
+    let body = m.body("cube").expect("body").id;
+    let mats = ["cube", "table", "target"].map(|n| m.material(n).expect("material").id);
+    Knobs {
+        cam_pos: m.cam_pos()[cam],
+        cam_quat: m.cam_quat()[cam],
+        fovy: m.cam_fovy()[cam],
+        diffuse: m.light_diffuse()[light],
+        ambient: m.light_ambient()[light],
+        rgba: mats.iter().map(|&i| m.mat_rgba()[i]).collect(),
+        cube_size: m.geom_size()[geom],
+        cube_mass: m.body_mass()[body],
+        cube_friction: m.geom_friction()[geom][0],
+        cube_z: env.cube_pos()[2],
+    }
+}
+
+#[test]
+fn every_target_knob_changes_the_model() {
+    let mut env = common::env();
+    env.reset(9, "train").expect("train");
+    let train = knobs(&env);
+    let train_image = env.observation().expect("render").image;
+    env.reset(9, "target").expect("target");
+    let target = knobs(&env);
+    let target_image = env.observation().expect("render").image;
+
+    assert_ne!(train.cam_pos, target.cam_pos, "camera position");
+    assert_ne!(train.cam_quat, target.cam_quat, "camera orientation");
+    assert!((train.fovy - target.fovy).abs() > 1.0, "field of view");
+    assert_ne!(train.diffuse, target.diffuse, "light diffuse");
+    assert_ne!(train.ambient, target.ambient, "light ambient");
+    for (i, name) in ["cube", "table", "target"].iter().enumerate() {
+        assert_ne!(train.rgba[i], target.rgba[i], "{name} colour");
+    }
+    assert!(target.cube_size[0] > train.cube_size[0], "cube size");
+    assert!((target.cube_z - target.cube_size[0]).abs() < 1e-9, "the cube rests on the table at its new size");
+    assert!(target.cube_mass > train.cube_mass, "cube mass");
+    assert!(target.cube_friction < train.cube_friction, "cube friction");
+    let differing = train_image.iter().zip(&target_image).filter(|(a, b)| a != b).count();
+    assert!(differing > train_image.len() / 4, "the picture changes ({differing} bytes)");
+
+    // Switching back restores the training values: knobs never leak between episodes.
+    env.reset(9, "train").expect("train again");
+    let again = knobs(&env);
+    assert_eq!(again.cam_pos, train.cam_pos);
+    assert_eq!(again.cube_size, train.cube_size);
+    assert_eq!(again.cube_mass, train.cube_mass);
+}
+
+#[test]
+fn unknown_domain_is_a_clear_error() {
+    let mut env = common::env();
+    let err = env.reset(0, "tropics").expect_err("unknown");
+    let text = err.to_string();
+    assert!(text.contains("tropics") && text.contains("target") && text.contains("train"), "{text}");
+}
