@@ -1,8 +1,8 @@
 //! Headless rollouts across worker threads. Episode `i` always uses seed `seed + i` and its
 //! result lands in slot `i`, so results do not depend on the number of workers.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use pfp_sim::{Env, Oracle, SimPaths};
@@ -40,32 +40,47 @@ pub fn run_episodes(
         let handles: Vec<_> = (0..workers.clamp(1, episodes.max(1)))
             .map(|w| {
                 let (next, results) = (&next, &results);
-                std::thread::Builder::new().name(format!("rollout-{w}")).spawn_scoped(scope, move || -> anyhow::Result<()> {
-                    let mut env = Env::new(paths)?;
-                    loop {
-                        let i = next.fetch_add(1, Ordering::Relaxed);
-                        if i >= episodes {
-                            return Ok(());
+                std::thread::Builder::new()
+                    .name(format!("rollout-{w}"))
+                    .spawn_scoped(scope, move || -> anyhow::Result<()> {
+                        let mut env = Env::new(paths)?;
+                        loop {
+                            let i = next.fetch_add(1, Ordering::Relaxed);
+                            if i >= episodes {
+                                return Ok(());
+                            }
+                            let r = run_one(&mut env, policy, domain, seed.wrapping_add(i as u64))?;
+                            results
+                                .lock()
+                                .map_err(|_| anyhow::anyhow!("a worker panicked"))?[i] = Some(r);
+                            progress();
                         }
-                        let r = run_one(&mut env, policy, domain, seed.wrapping_add(i as u64))?;
-                        results.lock().map_err(|_| anyhow::anyhow!("a worker panicked"))?[i] = Some(r);
-                        progress();
-                    }
-                })
+                    })
             })
             .collect::<Result<_, _>>()?;
         for h in handles {
-            h.join().map_err(|_| anyhow::anyhow!("a rollout worker panicked"))??;
+            h.join()
+                .map_err(|_| anyhow::anyhow!("a rollout worker panicked"))??;
         }
         Ok(())
     })?;
     let wall_s = start.elapsed().as_secs_f64();
-    let results = results.into_inner().map_err(|_| anyhow::anyhow!("a worker panicked"))?;
-    let results = results.into_iter().collect::<Option<Vec<_>>>().ok_or_else(|| anyhow::anyhow!("an episode did not finish"))?;
+    let results = results
+        .into_inner()
+        .map_err(|_| anyhow::anyhow!("a worker panicked"))?;
+    let results = results
+        .into_iter()
+        .collect::<Option<Vec<_>>>()
+        .ok_or_else(|| anyhow::anyhow!("an episode did not finish"))?;
     Ok((results, wall_s))
 }
 
-fn run_one(env: &mut Env, policy: &PolicyChoice, domain: &str, seed: u64) -> anyhow::Result<EpisodeResult> {
+fn run_one(
+    env: &mut Env,
+    policy: &PolicyChoice,
+    domain: &str,
+    seed: u64,
+) -> anyhow::Result<EpisodeResult> {
     let mut status = env.reset(seed, domain)?;
     match policy {
         PolicyChoice::Oracle => {
@@ -76,5 +91,9 @@ fn run_one(env: &mut Env, policy: &PolicyChoice, domain: &str, seed: u64) -> any
             }
         }
     }
-    Ok(EpisodeResult { seed, success: status.success, steps: status.steps })
+    Ok(EpisodeResult {
+        seed,
+        success: status.success,
+        steps: status.steps,
+    })
 }

@@ -22,7 +22,10 @@ mod tests {
     fn matches_published_intervals() {
         // The seed's Table 1: 0.84 of 600 gives [0.81, 0.87].
         let [lo, hi] = wilson95(504, 600);
-        assert!((lo - 0.8088).abs() < 1e-3 && (hi - 0.8672).abs() < 1e-3, "{lo} {hi}");
+        assert!(
+            (lo - 0.8088).abs() < 1e-3 && (hi - 0.8672).abs() < 1e-3,
+            "{lo} {hi}"
+        );
         assert!(wilson95(0, 100)[0].abs() < 1e-12);
         assert!((wilson95(0, 100)[1] - 0.037).abs() < 1e-3);
         assert_eq!(wilson95(0, 0), [0.0, 1.0]);

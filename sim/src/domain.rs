@@ -58,9 +58,14 @@ pub struct DomainSet {
 impl DomainSet {
     /// Reads and validates a domain file.
     pub fn load(path: &Path) -> Result<Self, SimError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| SimError::Io { path: path.to_owned(), source })?;
-        Self::parse(&text).map_err(|message| SimError::DomainFile { path: path.to_owned(), message })
+        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        Self::parse(&text).map_err(|message| SimError::DomainFile {
+            path: path.to_owned(),
+            message,
+        })
     }
 
     /// Parses and validates domain TOML text.
@@ -77,10 +82,12 @@ impl DomainSet {
 
     /// The domain of that name.
     pub fn get(&self, name: &str) -> Result<&Domain, SimError> {
-        self.domains.get(name).ok_or_else(|| SimError::UnknownDomain {
-            name: name.to_owned(),
-            known: self.names().join(", "),
-        })
+        self.domains
+            .get(name)
+            .ok_or_else(|| SimError::UnknownDomain {
+                name: name.to_owned(),
+                known: self.names().join(", "),
+            })
     }
 
     /// Domain names, sorted.
@@ -101,10 +108,16 @@ impl Domain {
         ];
         for (name, [lo, hi], min, max) in ranges {
             if !(lo <= hi && lo >= min && hi <= max) {
-                return Err(format!("{name} = [{lo}, {hi}] must be ordered and within [{min}, {max}]"));
+                return Err(format!(
+                    "{name} = [{lo}, {hi}] must be ordered and within [{min}, {max}]"
+                ));
             }
         }
-        let colours = [("cube_rgb", self.cube_rgb), ("table_rgb", self.table_rgb), ("target_rgb", self.target_rgb)];
+        let colours = [
+            ("cube_rgb", self.cube_rgb),
+            ("table_rgb", self.table_rgb),
+            ("target_rgb", self.target_rgb),
+        ];
         for (name, rgb) in colours {
             if rgb.iter().any(|c| !(0.0..=1.0).contains(c)) {
                 return Err(format!("{name} components must be within [0, 1]"));
@@ -154,9 +167,17 @@ mod tests {
     #[test]
     fn rejects_unknown_keys_and_bad_ranges() {
         let typo = ONE.replace("color_jitter", "colour_jitter");
-        assert!(DomainSet::parse(&typo).expect_err("typo").contains("unknown field"));
+        assert!(
+            DomainSet::parse(&typo)
+                .expect_err("typo")
+                .contains("unknown field")
+        );
         let reversed = ONE.replace("cube_mass_kg = [0.05, 0.05]", "cube_mass_kg = [0.1, 0.05]");
-        assert!(DomainSet::parse(&reversed).expect_err("reversed").contains("cube_mass_kg"));
+        assert!(
+            DomainSet::parse(&reversed)
+                .expect_err("reversed")
+                .contains("cube_mass_kg")
+        );
         assert!(DomainSet::parse("[train]\nlight_diffuse = 1").is_err());
     }
 }

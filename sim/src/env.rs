@@ -3,11 +3,11 @@
 use mujoco_rs::prelude::*;
 use mujoco_rs::renderer::MjRenderer;
 
-use pfp_api::{Action, SceneState, ARM_JOINTS};
+use pfp_api::{ARM_JOINTS, Action, SceneState};
 
 use crate::knobs::{self, EpisodeSample};
 use crate::rng::EpisodeRng;
-use crate::{DomainSet, SimError, SimPaths, Task, SUBSTEPS};
+use crate::{DomainSet, SUBSTEPS, SimError, SimPaths, Task};
 
 mod ids;
 mod observe;
@@ -56,7 +56,9 @@ pub struct Env {
 
 impl std::fmt::Debug for Env {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Env").field("status", &self.status).finish_non_exhaustive()
+        f.debug_struct("Env")
+            .field("status", &self.status)
+            .finish_non_exhaustive()
     }
 }
 
@@ -65,8 +67,10 @@ impl Env {
     pub fn new(paths: &SimPaths) -> Result<Self, SimError> {
         paths.check()?;
         let domains = DomainSet::load(&paths.domains)?;
-        let model = MjModel::from_xml(&paths.scene)
-            .map_err(|e| SimError::Model { path: paths.scene.clone(), message: e.to_string() })?;
+        let model = MjModel::from_xml(&paths.scene).map_err(|e| SimError::Model {
+            path: paths.scene.clone(),
+            message: e.to_string(),
+        })?;
         let mut data = MjData::new(Box::new(model));
         let ids = Ids::find(&mut data)?;
         let mut env = Self {
@@ -103,7 +107,8 @@ impl Env {
         self.data.reset();
         knobs::apply(&mut self.data, &self.ids, &s);
         let ids = self.ids.clone();
-        let arm: [f64; ARM_JOINTS] = std::array::from_fn(|i| self.home_rad[i] + s.arm_jitter_rad[i]);
+        let arm: [f64; ARM_JOINTS] =
+            std::array::from_fn(|i| self.home_rad[i] + s.arm_jitter_rad[i]);
         {
             let qpos = self.data.qpos_mut();
             for (i, q) in arm.iter().enumerate() {
@@ -111,7 +116,15 @@ impl Env {
             }
             qpos[ids.gripper_qpos] = GRIPPER_OPEN_RAD;
             let c = ids.cube_qpos;
-            qpos[c..c + 7].copy_from_slice(&[s.cube_xy[0], s.cube_xy[1], s.cube_half, 1.0, 0.0, 0.0, 0.0]);
+            qpos[c..c + 7].copy_from_slice(&[
+                s.cube_xy[0],
+                s.cube_xy[1],
+                s.cube_half,
+                1.0,
+                0.0,
+                0.0,
+                0.0,
+            ]);
         }
         {
             let ctrl = self.data.ctrl_mut();
@@ -139,7 +152,11 @@ impl Env {
             let goal = goal.clamp(q[i] - MAX_GOAL_LEAD_RAD, q[i] + MAX_GOAL_LEAD_RAD);
             self.goal_rad[i] = goal.clamp(lo, hi);
         }
-        let gripper = if a.close_gripper { GRIPPER_CLOSED_RAD } else { GRIPPER_OPEN_RAD };
+        let gripper = if a.close_gripper {
+            GRIPPER_CLOSED_RAD
+        } else {
+            GRIPPER_OPEN_RAD
+        };
         {
             let ctrl = self.data.ctrl_mut();
             ctrl[..ARM_JOINTS].copy_from_slice(&self.goal_rad);
@@ -165,7 +182,12 @@ impl Env {
     /// with `p_ee` the grasp point between the jaws).
     pub fn scene_state(&self) -> SceneState {
         let f = |p: [f64; 3]| p.map(|v| v as f32);
-        SceneState::from_positions(f(self.cube_pos()), f(self.target_pos()), f(self.grasp_point()), self.status.held)
+        SceneState::from_positions(
+            f(self.cube_pos()),
+            f(self.target_pos()),
+            f(self.grasp_point()),
+            self.status.held,
+        )
     }
 
     /// Grasp assist: closing the gripper with the cube centre within the grasp tolerance of the
@@ -173,7 +195,10 @@ impl Env {
     /// orientation kept); opening releases it. A badly placed grasp simply does not activate.
     fn update_grasp(&mut self, close: bool) {
         let held = self.status.held;
-        if close && !held && dist(self.grasp_point(), self.cube_pos()) <= self.task.grasp_tolerance_m {
+        if close
+            && !held
+            && dist(self.grasp_point(), self.cube_pos()) <= self.task.grasp_tolerance_m
+        {
             self.activate_weld();
             self.set_cube_contact(CUBE_HELD_CONTACT);
             self.status.held = true;

@@ -9,7 +9,10 @@ pub enum SimError {
     MissingFile { path: PathBuf, what: &'static str },
     /// Reading or writing a file failed.
     #[error("cannot access {path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     /// The domain TOML could not be parsed or is inconsistent.
     #[error("invalid domain file {path}: {message}")]
     DomainFile { path: PathBuf, message: String },

@@ -50,7 +50,11 @@ const LIMIT_MARGIN_RAD: f64 = 0.02;
 
 type Rows = (SMatrix<f64, 6, ARM_JOINTS>, SVector<f64, 6>);
 
-fn solve(jm: &SMatrix<f64, 6, ARM_JOINTS>, e: &SVector<f64, 6>, locked: &[bool; ARM_JOINTS]) -> [f64; ARM_JOINTS] {
+fn solve(
+    jm: &SMatrix<f64, 6, ARM_JOINTS>,
+    e: &SVector<f64, 6>,
+    locked: &[bool; ARM_JOINTS],
+) -> [f64; ARM_JOINTS] {
     let mut jm = *jm;
     for (j, l) in locked.iter().enumerate() {
         if *l {
@@ -85,7 +89,12 @@ fn task_rows(env: &Env, desired: [f64; 3], roll_ref_rad: f64) -> Rows {
     let down = -Vector3::z();
     let e_rot = a.cross(&down);
     // Two directions perpendicular to the approach axis: rotation about the axis is the roll.
-    let u1 = if a.x.abs() < 0.9 { a.cross(&Vector3::x()) } else { a.cross(&Vector3::y()) }.normalize();
+    let u1 = if a.x.abs() < 0.9 {
+        a.cross(&Vector3::x())
+    } else {
+        a.cross(&Vector3::y())
+    }
+    .normalize();
     let u2 = a.cross(&u1);
 
     let mut jm = SMatrix::<f64, 6, ARM_JOINTS>::zeros();

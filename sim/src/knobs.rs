@@ -41,7 +41,8 @@ pub(crate) fn sample(domain: &Domain, task: &Task, rng: &mut EpisodeRng) -> Epis
     let light_diffuse = rng.uniform(domain.light_diffuse);
     let light_ambient = rng.uniform(domain.light_ambient);
     let cj = domain.color_jitter;
-    let colour = |rgb: [f64; 3], rng: &mut EpisodeRng| rgb.map(|c| (c + rng.jitter(cj)).clamp(0.0, 1.0));
+    let colour =
+        |rgb: [f64; 3], rng: &mut EpisodeRng| rgb.map(|c| (c + rng.jitter(cj)).clamp(0.0, 1.0));
     let cube_rgb = colour(domain.cube_rgb, rng);
     let table_rgb = colour(domain.table_rgb, rng);
     let target_rgb = colour(domain.target_rgb, rng);
@@ -108,7 +109,8 @@ mod tests {
     #[test]
     fn look_at_points_the_optical_axis_at_the_target() {
         let q = look_at_quat([0.6, 0.0, 0.5], [0.2, 0.0, 0.0]);
-        let rot = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]));
+        let rot =
+            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]));
         let forward = rot * -Vector3::z();
         let want = Vector3::new(-0.4, 0.0, -0.5).normalize();
         assert!((forward - want).norm() < 1e-9, "{forward:?}");

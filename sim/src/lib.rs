@@ -26,4 +26,4 @@ pub use env::{Env, EpisodeStatus};
 pub use error::SimError;
 pub use oracle::{Oracle, OraclePhase};
 pub use paths::SimPaths;
-pub use task::{Task, CONTROL_HZ, SUBSTEPS};
+pub use task::{CONTROL_HZ, SUBSTEPS, Task};

@@ -33,29 +33,54 @@ pub struct MeshReport {
 /// Decimates every `.stl` of `from` into `out` (same file names), in sorted order.
 pub fn decimate_dir(from: &Path, out: &Path) -> Result<Vec<MeshReport>, SimError> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(from)
-        .map_err(|source| SimError::Io { path: from.to_owned(), source })?
+        .map_err(|source| SimError::Io {
+            path: from.to_owned(),
+            source,
+        })?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x.eq_ignore_ascii_case("stl")))
         .collect();
     files.sort();
     if files.is_empty() {
-        return Err(SimError::MissingFile { path: from.to_owned(), what: "official SO-101 meshes" });
+        return Err(SimError::MissingFile {
+            path: from.to_owned(),
+            what: "official SO-101 meshes",
+        });
     }
-    std::fs::create_dir_all(out).map_err(|source| SimError::Io { path: out.to_owned(), source })?;
-    files.iter().map(|f| decimate_file(f, &out.join(f.file_name().unwrap_or_default()))).collect()
+    std::fs::create_dir_all(out).map_err(|source| SimError::Io {
+        path: out.to_owned(),
+        source,
+    })?;
+    files
+        .iter()
+        .map(|f| decimate_file(f, &out.join(f.file_name().unwrap_or_default())))
+        .collect()
 }
 
 /// Decimates one binary or ASCII STL file.
 pub fn decimate_file(input: &Path, output: &Path) -> Result<MeshReport, SimError> {
-    let mesh_err = |message: String| SimError::Mesh { path: input.to_owned(), message };
-    let file = File::open(input).map_err(|source| SimError::Io { path: input.to_owned(), source })?;
+    let mesh_err = |message: String| SimError::Mesh {
+        path: input.to_owned(),
+        message,
+    };
+    let file = File::open(input).map_err(|source| SimError::Io {
+        path: input.to_owned(),
+        source,
+    })?;
     let mesh = stl_io::read_stl(&mut BufReader::new(file)).map_err(|e| mesh_err(e.to_string()))?;
     let vertices: Vec<[f32; 3]> = mesh.vertices.iter().map(|v| v.0).collect();
     let triangles: Vec<[usize; 3]> = mesh.faces.iter().map(|f| f.vertices).collect();
     let (welded, indices) = weld(&vertices, &triangles);
     let target = (MAX_FACES * 3).min(indices.len());
     let simplified = if indices.len() > MAX_FACES * 3 {
-        meshopt::simplify_decoder(&indices, &welded, target, 0.02, meshopt::SimplifyOptions::None, None)
+        meshopt::simplify_decoder(
+            &indices,
+            &welded,
+            target,
+            0.02,
+            meshopt::SimplifyOptions::None,
+            None,
+        )
     } else {
         indices.clone()
     };
@@ -65,16 +90,31 @@ pub fn decimate_file(input: &Path, output: &Path) -> Result<MeshReport, SimError
     let tris: Vec<stl_io::Triangle> = simplified
         .chunks_exact(3)
         .map(|t| {
-            let v = [welded[t[0] as usize], welded[t[1] as usize], welded[t[2] as usize]];
-            stl_io::Triangle { normal: stl_io::Normal::new(normal(v)), vertices: v.map(stl_io::Vertex::new) }
+            let v = [
+                welded[t[0] as usize],
+                welded[t[1] as usize],
+                welded[t[2] as usize],
+            ];
+            stl_io::Triangle {
+                normal: stl_io::Normal::new(normal(v)),
+                vertices: v.map(stl_io::Vertex::new),
+            }
         })
         .collect();
-    let out = File::create(output).map_err(|source| SimError::Io { path: output.to_owned(), source })?;
-    stl_io::write_stl(&mut BufWriter::new(out), tris.iter())
-        .map_err(|source| SimError::Io { path: output.to_owned(), source })?;
+    let out = File::create(output).map_err(|source| SimError::Io {
+        path: output.to_owned(),
+        source,
+    })?;
+    stl_io::write_stl(&mut BufWriter::new(out), tris.iter()).map_err(|source| SimError::Io {
+        path: output.to_owned(),
+        source,
+    })?;
     let used: Vec<[f32; 3]> = simplified.iter().map(|&i| welded[i as usize]).collect();
     Ok(MeshReport {
-        name: input.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
+        name: input
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
         faces_before: triangles.len(),
         faces_after: simplified.len() / 3,
         bbox_before: bbox(&vertices),
@@ -110,9 +150,17 @@ fn weld(vertices: &[[f32; 3]], triangles: &[[usize; 3]]) -> (Vec<[f32; 3]>, Vec<
 fn normal([a, b, c]: [[f32; 3]; 3]) -> [f32; 3] {
     let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
     let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
-    let n = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
+    let n = [
+        u[1] * v[2] - u[2] * v[1],
+        u[2] * v[0] - u[0] * v[2],
+        u[0] * v[1] - u[1] * v[0],
+    ];
     let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-    if len > 0.0 { n.map(|x| x / len) } else { [0.0, 0.0, 1.0] }
+    if len > 0.0 {
+        n.map(|x| x / len)
+    } else {
+        [0.0, 0.0, 1.0]
+    }
 }
 
 fn bbox(points: &[[f32; 3]]) -> [[f32; 3]; 2] {
@@ -132,7 +180,12 @@ mod tests {
 
     #[test]
     fn weld_merges_close_vertices_and_drops_collapsed_triangles() {
-        let v = [[0.0, 0.0, 0.0], [0.0004, 0.0, 0.0], [0.01, 0.0, 0.0], [0.0, 0.01, 0.0]];
+        let v = [
+            [0.0, 0.0, 0.0],
+            [0.0004, 0.0, 0.0],
+            [0.01, 0.0, 0.0],
+            [0.0, 0.01, 0.0],
+        ];
         let (w, idx) = weld(&v, &[[0, 1, 2], [0, 2, 3]]);
         assert_eq!(w.len(), 3);
         assert_eq!(idx, vec![0, 1, 2]);

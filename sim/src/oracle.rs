@@ -3,7 +3,7 @@
 //! Its phase is a function of the current state only (never of a step index), so it can label
 //! any state a student visits. Each call returns the action and the 15-D state label.
 
-use pfp_api::{Action, SceneState, ARM_JOINTS, MAX_ARM_DELTA_RAD};
+use pfp_api::{ARM_JOINTS, Action, MAX_ARM_DELTA_RAD, SceneState};
 
 use crate::Env;
 
@@ -49,7 +49,14 @@ impl Oracle {
         for (out, d) in arm_delta_rad.iter_mut().zip(dq) {
             *out = ((GAIN * d) as f32).clamp(-MAX_ARM_DELTA_RAD, MAX_ARM_DELTA_RAD);
         }
-        (Action { arm_delta_rad, close_gripper: close }, env.scene_state(), phase)
+        (
+            Action {
+                arm_delta_rad,
+                close_gripper: close,
+            },
+            env.scene_state(),
+            phase,
+        )
     }
 }
 
@@ -90,7 +97,11 @@ fn plan(env: &Env) -> (OraclePhase, [f64; 3], bool) {
 
     let placed = xy_dist(c, t) <= 0.7 * task.place_tolerance_m && c[2] <= half + 0.01;
     if placed {
-        return (OraclePhase::Retreat, [g[0], g[1], half + HOVER_M + 0.03], false);
+        return (
+            OraclePhase::Retreat,
+            [g[0], g[1], half + HOVER_M + 0.03],
+            false,
+        );
     }
     let err = xy_dist(g, c);
     let low = g[2] < c[2] + 0.6 * HOVER_M;
@@ -100,7 +111,11 @@ fn plan(env: &Env) -> (OraclePhase, [f64; 3], bool) {
     if err < 0.008 && (g[2] - c[2]).abs() < 0.008 {
         return (OraclePhase::Grasp, [c[0], c[1], c[2]], true);
     }
-    (OraclePhase::Approach, [c[0], c[1], c[2] + HOVER_M * ramp(err)], false)
+    (
+        OraclePhase::Approach,
+        [c[0], c[1], c[2] + HOVER_M * ramp(err)],
+        false,
+    )
 }
 
 fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {

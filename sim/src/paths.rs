@@ -15,7 +15,10 @@ pub struct SimPaths {
 impl SimPaths {
     /// Paths under a repository root.
     pub fn under(root: &Path) -> Self {
-        Self { scene: root.join("assets/scene.xml"), domains: root.join("assets/domains.toml") }
+        Self {
+            scene: root.join("assets/scene.xml"),
+            domains: root.join("assets/domains.toml"),
+        }
     }
 
     /// Checks that the scene, the official robot file and its decimated meshes exist, so that a
@@ -28,7 +31,11 @@ impl SimPaths {
         if !self.domains.is_file() {
             return missing(self.domains.clone(), "the domain definitions");
         }
-        let root = self.scene.parent().and_then(Path::parent).unwrap_or(Path::new("."));
+        let root = self
+            .scene
+            .parent()
+            .and_then(Path::parent)
+            .unwrap_or(Path::new("."));
         let so101 = root.join("third_party/so101");
         let robot = so101.join("so101_new_calib.xml");
         if !robot.is_file() {

@@ -13,7 +13,11 @@ impl EpisodeRng {
 
     /// Uniform in `[lo, hi]` (exactly `lo` when the range is empty).
     pub(crate) fn uniform(&mut self, [lo, hi]: [f64; 2]) -> f64 {
-        if hi > lo { self.0.random_range(lo..=hi) } else { lo }
+        if hi > lo {
+            self.0.random_range(lo..=hi)
+        } else {
+            lo
+        }
     }
 
     /// Uniform in `[-half_width, half_width]`.

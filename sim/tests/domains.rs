@@ -57,11 +57,21 @@ fn every_target_knob_changes_the_model() {
         assert_ne!(train.rgba[i], target.rgba[i], "{name} colour");
     }
     assert!(target.cube_size[0] > train.cube_size[0], "cube size");
-    assert!((target.cube_z - target.cube_size[0]).abs() < 1e-9, "the cube rests on the table at its new size");
+    assert!(
+        (target.cube_z - target.cube_size[0]).abs() < 1e-9,
+        "the cube rests on the table at its new size"
+    );
     assert!(target.cube_mass > train.cube_mass, "cube mass");
     assert!(target.cube_friction < train.cube_friction, "cube friction");
-    let differing = train_image.iter().zip(&target_image).filter(|(a, b)| a != b).count();
-    assert!(differing > train_image.len() / 4, "the picture changes ({differing} bytes)");
+    let differing = train_image
+        .iter()
+        .zip(&target_image)
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(
+        differing > train_image.len() / 4,
+        "the picture changes ({differing} bytes)"
+    );
 
     // Switching back restores the training values: knobs never leak between episodes.
     env.reset(9, "train").expect("train again");
@@ -76,5 +86,8 @@ fn unknown_domain_is_a_clear_error() {
     let mut env = common::env();
     let err = env.reset(0, "tropics").expect_err("unknown");
     let text = err.to_string();
-    assert!(text.contains("tropics") && text.contains("target") && text.contains("train"), "{text}");
+    assert!(
+        text.contains("tropics") && text.contains("target") && text.contains("train"),
+        "{text}"
+    );
 }

@@ -13,7 +13,7 @@ fn run_oracle(env: &mut Env, seed: u64, domain: &str) -> (Vec<EpisodeStatus>, Ve
         let (a, _, _) = Oracle.act(env);
         status = env.step(a);
         statuses.push(status);
-        if status.steps % 20 == 0 {
+        if status.steps.is_multiple_of(20) {
             frames.push(env.observation().expect("render").image);
         }
     }
@@ -25,7 +25,10 @@ fn same_seed_and_domain_give_identical_bytes_and_outcomes() {
     let (mut a, mut b) = (common::env(), common::env());
     let run_a = run_oracle(&mut a, 5, "target");
     let run_b = run_oracle(&mut b, 5, "target");
-    assert!(run_a == run_b, "two environments, same seed: same statuses and frames");
+    assert!(
+        run_a == run_b,
+        "two environments, same seed: same statuses and frames"
+    );
     // Reusing an environment after another episode changes nothing either.
     run_oracle(&mut a, 6, "train");
     assert!(run_oracle(&mut a, 5, "target") == run_a);
@@ -41,7 +44,11 @@ fn the_oracle_succeeds_and_success_needs_a_held_placement() {
     assert!(last.success && last.done);
     // Success is declared only after the cube has been placed for five consecutive steps.
     let first = statuses.iter().position(|s| s.success).expect("success");
-    assert!(statuses[first - 4..=first].iter().all(|s| s.placed_steps >= 1 && !s.held));
+    assert!(
+        statuses[first - 4..=first]
+            .iter()
+            .all(|s| s.placed_steps >= 1 && !s.held)
+    );
     assert!(statuses[..first].iter().all(|s| !s.success));
 }
 
@@ -70,7 +77,10 @@ fn dropping_the_cube_off_target_fails() {
         assert!(!status.done, "the oracle reaches transport");
     }
     assert!(status.held);
-    status = env.step(Action { close_gripper: false, ..Action::default() });
+    status = env.step(Action {
+        close_gripper: false,
+        ..Action::default()
+    });
     assert!(!status.held, "opening releases the grasp");
     for _ in 0..60 {
         status = env.step(Action::default());
@@ -86,7 +96,10 @@ fn closing_away_from_the_cube_does_not_grasp() {
     let mut env = common::env();
     env.reset(8, "train").expect("reset");
     // At the home pose the cube is far beyond the grasp tolerance.
-    let status = env.step(Action { close_gripper: true, ..Action::default() });
+    let status = env.step(Action {
+        close_gripper: true,
+        ..Action::default()
+    });
     assert!(!status.held);
     let far = pfp_sim_dist(env.grasp_point(), env.cube_pos());
     assert!(far > env.task().grasp_tolerance_m, "{far}");

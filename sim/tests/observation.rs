@@ -11,15 +11,31 @@ fn observation_has_the_documented_shapes_and_ranges() {
     env.reset(3, "train").expect("reset");
     let obs = env.observation().expect("render");
     assert_eq!(obs.image.len(), IMAGE_SIDE * IMAGE_SIDE * 3);
-    let (min, max) = obs.image.iter().fold((255u8, 0u8), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+    let (min, max) = obs
+        .image
+        .iter()
+        .fold((255u8, 0u8), |(lo, hi), &v| (lo.min(v), hi.max(v)));
     assert!(max - min > 100, "the image has contrast ({min}..{max})");
     assert_eq!(obs.proprio.len(), PROPRIO_DIM);
     let model = env.data().model();
     let ranges = model.jnt_range();
-    for (i, name) in ["shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll", "gripper"].iter().enumerate() {
+    for (i, name) in [
+        "shoulder_pan",
+        "shoulder_lift",
+        "elbow_flex",
+        "wrist_flex",
+        "wrist_roll",
+        "gripper",
+    ]
+    .iter()
+    .enumerate()
+    {
         let j = model.joint(name).expect("joint").id;
         let q = f64::from(obs.proprio[if i < 5 { i } else { 10 }]);
-        assert!(q >= ranges[j][0] - 0.06 && q <= ranges[j][1] + 0.06, "{name} = {q} outside its range");
+        assert!(
+            q >= ranges[j][0] - 0.06 && q <= ranges[j][1] + 0.06,
+            "{name} = {q} outside its range"
+        );
     }
     assert!(obs.proprio.iter().all(|v| v.is_finite()));
     // Velocities are zero at reset and move once the oracle acts.
@@ -35,7 +51,11 @@ fn scene_state_matches_mujoco_positions() {
     env.reset(11, "target").expect("reset");
     for _ in 0..40 {
         let (a, label, _) = Oracle.act(&env);
-        assert_eq!(label, env.scene_state(), "the oracle labels the state it acts on");
+        assert_eq!(
+            label,
+            env.scene_state(),
+            "the oracle labels the state it acts on"
+        );
         env.step(a);
     }
     let s = env.scene_state().0.map(f64::from);
@@ -48,7 +68,10 @@ fn scene_state_matches_mujoco_positions() {
     let ee = env.grasp_point();
     for i in 0..3 {
         assert!((s[i] - cube[i]).abs() < 1e-6, "p_obj[{i}]");
-        assert!((s[3 + i] - [target[0], target[1], 0.0][i]).abs() < 1e-6, "p_tgt[{i}]");
+        assert!(
+            (s[3 + i] - [target[0], target[1], 0.0][i]).abs() < 1e-6,
+            "p_tgt[{i}]"
+        );
         assert!((s[6 + i] - (s[i] - s[3 + i])).abs() < 1e-6, "p_obj - p_tgt");
         assert!((s[9 + i] - (ee[i] - cube[i])).abs() < 1e-6, "p_ee - p_obj");
     }
@@ -57,5 +80,12 @@ fn scene_state_matches_mujoco_positions() {
     assert!((s[13] - norm(&s[6..9])).abs() < 1e-6);
     assert_eq!(s[14], if env.status().held { 1.0 } else { 0.0 });
     let site = d.site_xpos()[m.site("gripperframe").expect("site").id];
-    assert!((0..3).map(|i| (site[i] - ee[i]).powi(2)).sum::<f64>().sqrt() < 0.05, "grasp point near the fingertip frame");
+    assert!(
+        (0..3)
+            .map(|i| (site[i] - ee[i]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+            < 0.05,
+        "grasp point near the fingertip frame"
+    );
 }

@@ -5,8 +5,13 @@ use pfp_api::ARM_JOINTS;
 use crate::SimError;
 
 /// Names of the five arm joints (their actuators carry the same names), base to wrist.
-pub const ARM_JOINT_NAMES: [&str; ARM_JOINTS] =
-    ["shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll"];
+pub const ARM_JOINT_NAMES: [&str; ARM_JOINTS] = [
+    "shoulder_pan",
+    "shoulder_lift",
+    "elbow_flex",
+    "wrist_flex",
+    "wrist_roll",
+];
 
 /// Indices into the model that the benchmark uses, looked up once by name.
 #[derive(Debug, Clone)]
@@ -32,7 +37,10 @@ pub(crate) struct Ids {
 }
 
 fn missing(kind: &'static str, name: &str) -> SimError {
-    SimError::MissingName { kind, name: name.to_owned() }
+    SimError::MissingName {
+        kind,
+        name: name.to_owned(),
+    }
 }
 
 impl Ids {
@@ -48,7 +56,11 @@ impl Ids {
         let dofadr = |n: &str| joint(n).map(|id| m.jnt_dofadr()[id] as usize);
         let body = |n: &str| m.body(n).map(|b| b.id).ok_or_else(|| missing("body", n));
         let geom = |n: &str| m.geom(n).map(|g| g.id).ok_or_else(|| missing("geom", n));
-        let mat = |n: &str| m.material(n).map(|g| g.id).ok_or_else(|| missing("material", n));
+        let mat = |n: &str| {
+            m.material(n)
+                .map(|g| g.id)
+                .ok_or_else(|| missing("material", n))
+        };
         let mut arm_qpos = [0; ARM_JOINTS];
         let mut arm_dof = [0; ARM_JOINTS];
         let mut arm_ctrl_range = [[0.0; 2]; ARM_JOINTS];
@@ -62,7 +74,8 @@ impl Ids {
             arm_ctrl_range[i] = m.actuator_ctrlrange()[i];
         }
         let target_body = body("target")?;
-        let target_mocap = usize::try_from(m.body_mocapid()[target_body]).map_err(|_| missing("mocap body", "target"))?;
+        let target_mocap = usize::try_from(m.body_mocapid()[target_body])
+            .map_err(|_| missing("mocap body", "target"))?;
         let ids = Self {
             arm_qpos,
             arm_dof,
@@ -72,14 +85,26 @@ impl Ids {
             cube_body: body("cube")?,
             cube_geom: geom("cube")?,
             gripper_body: body("gripper")?,
-            site: m.site("gripperframe").map(|s| s.id).ok_or_else(|| missing("site", "gripperframe"))?,
-            camera: m.camera("overview").map(|c| c.id).ok_or_else(|| missing("camera", "overview"))?,
-            light: m.light("key").map(|l| l.id).ok_or_else(|| missing("light", "key"))?,
+            site: m
+                .site("gripperframe")
+                .map(|s| s.id)
+                .ok_or_else(|| missing("site", "gripperframe"))?,
+            camera: m
+                .camera("overview")
+                .map(|c| c.id)
+                .ok_or_else(|| missing("camera", "overview"))?,
+            light: m
+                .light("key")
+                .map(|l| l.id)
+                .ok_or_else(|| missing("light", "key"))?,
             cube_mat: mat("cube")?,
             table_mat: mat("table")?,
             target_mat: mat("target")?,
             target_mocap,
-            grasp_weld: m.equality("grasp").map(|e| e.id).ok_or_else(|| missing("equality", "grasp"))?,
+            grasp_weld: m
+                .equality("grasp")
+                .map(|e| e.id)
+                .ok_or_else(|| missing("equality", "grasp"))?,
             grasp_offset: [0.0; 3],
         };
         Ok((ids, [geom("fixed_jaw_pad")?, geom("moving_jaw_pad")?]))
@@ -87,7 +112,11 @@ impl Ids {
 }
 
 /// Midpoint of the two fingertip pads with the jaws 40 mm apart, in the gripperframe site frame.
-fn grasp_offset(ids: &Ids, [pad_a, pad_b]: [usize; 2], data: &mut MjData<Box<MjModel>>) -> [f64; 3] {
+fn grasp_offset(
+    ids: &Ids,
+    [pad_a, pad_b]: [usize; 2],
+    data: &mut MjData<Box<MjModel>>,
+) -> [f64; 3] {
     data.qpos_mut()[ids.gripper_qpos] = 0.46;
     data.forward();
     let (a, b) = (data.geom_xpos()[pad_a], data.geom_xpos()[pad_b]);

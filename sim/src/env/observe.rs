@@ -4,7 +4,7 @@ use mujoco_rs::prelude::*;
 use mujoco_rs::renderer::MjRenderer;
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 
-use pfp_api::{Observation, ARM_JOINTS, IMAGE_SIDE, PROPRIO_DIM};
+use pfp_api::{ARM_JOINTS, IMAGE_SIDE, Observation, PROPRIO_DIM};
 
 use super::Env;
 use crate::SimError;
@@ -66,22 +66,35 @@ impl Env {
     /// The policy's observation: the 96×96 overview image and the proprioception.
     pub fn observation(&mut self) -> Result<Observation, SimError> {
         let image = self.render_overview(IMAGE_SIDE as u32)?;
-        Ok(Observation { image, proprio: self.proprio() })
+        Ok(Observation {
+            image,
+            proprio: self.proprio(),
+        })
     }
 
     /// Renders the overview camera at `side × side` pixels (RGB, top row first). The 96-pixel
     /// renderer is kept between calls; other sizes build a renderer for the call.
     pub fn render_overview(&mut self, side: u32) -> Result<Vec<u8>, SimError> {
-        let max = self.data.model().vis().global.offwidth.min(self.data.model().vis().global.offheight);
+        let max = self
+            .data
+            .model()
+            .vis()
+            .global
+            .offwidth
+            .min(self.data.model().vis().global.offheight);
         let max = u32::try_from(max).unwrap_or(0);
         if side > max {
             return Err(SimError::ImageTooLarge { size: side, max });
         }
-        let render = |r: &mut MjRenderer, data: &mut MjData<Box<MjModel>>| -> Result<Vec<u8>, SimError> {
-            r.sync_data(data).map_err(|e| SimError::Render(e.to_string()))?;
-            r.render().map_err(|e| SimError::Render(e.to_string()))?;
-            r.rgb_flat().map(<[u8]>::to_vec).ok_or_else(|| SimError::Render("no RGB buffer".into()))
-        };
+        let render =
+            |r: &mut MjRenderer, data: &mut MjData<Box<MjModel>>| -> Result<Vec<u8>, SimError> {
+                r.sync_data(data)
+                    .map_err(|e| SimError::Render(e.to_string()))?;
+                r.render().map_err(|e| SimError::Render(e.to_string()))?;
+                r.rgb_flat()
+                    .map(<[u8]>::to_vec)
+                    .ok_or_else(|| SimError::Render("no RGB buffer".into()))
+            };
         if side as usize == IMAGE_SIDE {
             if self.renderer.is_none() {
                 self.renderer = Some(self.build_renderer(side)?);
@@ -118,7 +131,9 @@ pub(super) fn weld_relpose(env: &Env) -> [f64; 7] {
     let rel_pos = r1.transpose() * (Vector3::from(env.grasp_point()) - x1);
     let q = |v: [f64; 4]| UnitQuaternion::from_quaternion(Quaternion::new(v[0], v[1], v[2], v[3]));
     let rel_q = q(d.xquat()[b]).inverse() * q(d.xquat()[env.ids.cube_body]);
-    [rel_pos.x, rel_pos.y, rel_pos.z, rel_q.w, rel_q.i, rel_q.j, rel_q.k]
+    [
+        rel_pos.x, rel_pos.y, rel_pos.z, rel_q.w, rel_q.i, rel_q.j, rel_q.k,
+    ]
 }
 
 impl Env {

@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# The main job: set up (idempotent), then a headless benchmark run with the privileged oracle on
+# both domains, printing the success rates, and the overview images of the first episode.
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+"$root/scripts/setup.sh"
+pfp="$root/target/debug/pfp"
+mkdir -p "$root/out"
+for domain in train target; do
+  "$pfp" eval --policy oracle --domain "$domain" --episodes 200 --seed 0 --json "$root/out/eval-oracle-$domain.json"
+  "$pfp" render --domain "$domain" --seed 0 --size 480 --out "$root/out/overview-$domain.png"
+done
