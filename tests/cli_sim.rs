@@ -4,15 +4,25 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn pfp(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pfp")).args(args).output().expect("run pfp")
+    Command::new(env!("CARGO_BIN_EXE_pfp"))
+        .args(args)
+        .output()
+        .expect("run pfp")
 }
 
 fn pfp_in(root: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pfp")).env("PFP_ROOT", root).args(args).output().expect("run pfp")
+    Command::new(env!("CARGO_BIN_EXE_pfp"))
+        .env("PFP_ROOT", root)
+        .args(args)
+        .output()
+        .expect("run pfp")
 }
 
 fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").canonicalize().expect("repo root")
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .canonicalize()
+        .expect("repo root")
 }
 
 fn temp(name: &str) -> PathBuf {
@@ -31,16 +41,40 @@ fn eval_writes_the_summary_and_does_not_depend_on_workers() {
     let run = |workers: &str, file: &str| {
         let json = dir.join(file);
         let j = json.to_str().expect("utf-8");
-        let out = pfp(&["eval", "--policy", "oracle", "--domain", "train", "--episodes", "6", "--seed", "40", "--workers", workers, "--json", j]);
+        let out = pfp(&[
+            "eval",
+            "--policy",
+            "oracle",
+            "--domain",
+            "train",
+            "--episodes",
+            "6",
+            "--seed",
+            "40",
+            "--workers",
+            workers,
+            "--json",
+            j,
+        ]);
         assert!(out.status.success(), "{}", stderr(&out));
         let line = String::from_utf8_lossy(&out.stdout).into_owned();
         assert!(line.contains("success rate"), "{line}");
-        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(json).expect("json")).expect("valid json");
+        let v: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(json).expect("json")).expect("valid json");
         v
     };
     let one = run("1", "one.json");
     let two = run("2", "two.json");
-    for key in ["policy", "domain", "episodes", "successes", "success_rate", "wilson95", "mean_steps", "steps_per_s"] {
+    for key in [
+        "policy",
+        "domain",
+        "episodes",
+        "successes",
+        "success_rate",
+        "wilson95",
+        "mean_steps",
+        "steps_per_s",
+    ] {
         assert!(one.get(key).is_some(), "missing {key}");
     }
     assert_eq!(one["policy"], "oracle");
@@ -48,7 +82,10 @@ fn eval_writes_the_summary_and_does_not_depend_on_workers() {
     let w = one["wilson95"].as_array().expect("interval");
     let rate = one["success_rate"].as_f64().expect("rate");
     assert!(w[0].as_f64().expect("low") <= rate && rate <= w[1].as_f64().expect("high"));
-    assert_eq!(one["results"], two["results"], "per-episode results are independent of the workers");
+    assert_eq!(
+        one["results"], two["results"],
+        "per-episode results are independent of the workers"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -56,9 +93,21 @@ fn eval_writes_the_summary_and_does_not_depend_on_workers() {
 fn render_writes_a_png_of_the_requested_size() {
     let dir = temp("render");
     let file = dir.join("overview.png");
-    let out = pfp(&["render", "--domain", "target", "--seed", "3", "--size", "160", "--out", file.to_str().expect("utf-8")]);
+    let out = pfp(&[
+        "render",
+        "--domain",
+        "target",
+        "--seed",
+        "3",
+        "--size",
+        "160",
+        "--out",
+        file.to_str().expect("utf-8"),
+    ]);
     assert!(out.status.success(), "{}", stderr(&out));
-    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&file).expect("png")));
+    let decoder = png::Decoder::new(std::io::BufReader::new(
+        std::fs::File::open(&file).expect("png"),
+    ));
     let reader = decoder.read_info().expect("png header");
     assert_eq!((reader.info().width, reader.info().height), (160, 160));
     std::fs::remove_dir_all(&dir).ok();
@@ -66,13 +115,29 @@ fn render_writes_a_png_of_the_requested_size() {
 
 #[test]
 fn bad_input_gives_a_clear_error_and_a_non_zero_exit() {
-    let unknown = pfp(&["eval", "--policy", "oracle", "--domain", "tropics", "--episodes", "1"]);
+    let unknown = pfp(&[
+        "eval",
+        "--policy",
+        "oracle",
+        "--domain",
+        "tropics",
+        "--episodes",
+        "1",
+    ]);
     assert!(!unknown.status.success());
-    assert!(stderr(&unknown).contains("unknown domain `tropics`"), "{}", stderr(&unknown));
+    assert!(
+        stderr(&unknown).contains("unknown domain `tropics`"),
+        "{}",
+        stderr(&unknown)
+    );
 
     let policy = pfp(&["eval", "--policy", "nowhere.onnx", "--episodes", "1"]);
     assert!(!policy.status.success());
-    assert!(stderr(&policy).contains("unknown policy"), "{}", stderr(&policy));
+    assert!(
+        stderr(&policy).contains("unknown policy"),
+        "{}",
+        stderr(&policy)
+    );
 
     let too_big = pfp(&["render", "--out", "/dev/null", "--size", "4096"]);
     assert!(!too_big.status.success());
@@ -80,12 +145,20 @@ fn bad_input_gives_a_clear_error_and_a_non_zero_exit() {
     // A root whose domain file is malformed.
     let root = temp("malformed");
     std::fs::create_dir_all(root.join("assets")).expect("assets");
-    std::os::unix::fs::symlink(repo().join("assets/scene.xml"), root.join("assets/scene.xml")).expect("link");
+    std::os::unix::fs::symlink(
+        repo().join("assets/scene.xml"),
+        root.join("assets/scene.xml"),
+    )
+    .expect("link");
     std::os::unix::fs::symlink(repo().join("third_party"), root.join("third_party")).expect("link");
     std::fs::write(root.join("assets/domains.toml"), "[train]\ncamera = 3\n").expect("write");
     let malformed = pfp_in(&root, &["eval", "--policy", "oracle", "--episodes", "1"]);
     assert!(!malformed.status.success());
-    assert!(stderr(&malformed).contains("invalid domain file"), "{}", stderr(&malformed));
+    assert!(
+        stderr(&malformed).contains("invalid domain file"),
+        "{}",
+        stderr(&malformed)
+    );
     std::fs::remove_dir_all(&root).ok();
 
     // A root where the set-up has not been run.
@@ -94,11 +167,17 @@ fn bad_input_gives_a_clear_error_and_a_non_zero_exit() {
     for f in ["scene.xml", "domains.toml"] {
         std::fs::copy(repo().join("assets").join(f), bare.join("assets").join(f)).expect("copy");
     }
-    for args in [&["eval", "--policy", "oracle", "--episodes", "1"][..], &["render", "--out", "/dev/null"][..]] {
+    for args in [
+        &["eval", "--policy", "oracle", "--episodes", "1"][..],
+        &["render", "--out", "/dev/null"][..],
+    ] {
         let missing = pfp_in(&bare, args);
         assert!(!missing.status.success());
         let text = stderr(&missing);
-        assert!(text.contains("missing set-up file") && text.contains("setup"), "{text}");
+        assert!(
+            text.contains("missing set-up file") && text.contains("setup"),
+            "{text}"
+        );
         assert!(!text.contains("panicked"), "{text}");
     }
     std::fs::remove_dir_all(&bare).ok();

@@ -3,9 +3,9 @@
 
 pub mod cli;
 pub mod image;
+pub mod paths;
 pub mod rollout;
 pub mod stats;
-pub mod paths;
 
 /// Sets up the `tracing` subscriber once, from `RUST_LOG` (default: warnings only).
 pub fn init_tracing() {

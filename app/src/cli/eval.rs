@@ -2,7 +2,7 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 
-use crate::rollout::{run_episodes, EpisodeResult, PolicyChoice};
+use crate::rollout::{EpisodeResult, PolicyChoice, run_episodes};
 use crate::stats::wilson95;
 
 #[derive(Debug, clap::Args)]
@@ -56,14 +56,26 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     paths.check()?;
     let domains = pfp_sim::DomainSet::load(&paths.domains)?;
     domains.get(&args.domain)?;
-    let workers = args.workers.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let workers = args
+        .workers
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let n = args.episodes as usize;
     let bar = indicatif::ProgressBar::new(n as u64).with_style(
-        indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} episodes {elapsed} eta {eta}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        indicatif::ProgressStyle::with_template(
+            "{prefix} [{bar:30}] {pos}/{len} episodes {elapsed} eta {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     bar.set_prefix(format!("eval {} on {}", args.policy, args.domain));
-    let (results, wall_s) = run_episodes(&paths, &policy, &args.domain, n, args.seed, workers, &|| bar.inc(1))?;
+    let (results, wall_s) = run_episodes(
+        &paths,
+        &policy,
+        &args.domain,
+        n,
+        args.seed,
+        workers,
+        &|| bar.inc(1),
+    )?;
     bar.finish_and_clear();
 
     let successes = results.iter().filter(|r| r.success).count();
@@ -84,8 +96,15 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     };
     println!(
         "{} on {}: {}/{} succeeded, success rate {:.3} (Wilson 95% [{:.3}, {:.3}]), mean {:.1} steps, {:.0} steps/s",
-        summary.policy, summary.domain, successes, n, summary.success_rate,
-        summary.wilson95[0], summary.wilson95[1], summary.mean_steps, summary.steps_per_s
+        summary.policy,
+        summary.domain,
+        successes,
+        n,
+        summary.success_rate,
+        summary.wilson95[0],
+        summary.wilson95[1],
+        summary.mean_steps,
+        summary.steps_per_s
     );
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&summary)?;

@@ -1,8 +1,15 @@
 //! Command-line definition: one file per subcommand.
 
+mod bus;
+mod bus_emulate;
+mod bus_scan;
+mod calibrate;
 mod eval;
+mod find_port;
 mod render;
 mod setup_meshes;
+mod setup_motors;
+mod teleop;
 
 use clap::{Parser, Subcommand};
 
@@ -22,6 +29,16 @@ pub enum Command {
     Render(render::RenderArgs),
     /// Decimates the official SO-101 meshes for fast software rendering (run by the set-up).
     SetupMeshes(setup_meshes::SetupMeshesArgs),
+    /// Servo-bus tools: a virtual SO-101 on a pseudo-terminal, a scan of a bus.
+    Bus(bus::BusArgs),
+    /// Records an arm's homing offsets and joint ranges into a LeRobot calibration file.
+    Calibrate(calibrate::CalibrateArgs),
+    /// Gives the six motors ids 1..6 and 1 Mbaud, one motor at a time.
+    SetupMotors(setup_motors::SetupMotorsArgs),
+    /// Finds the arm's serial port (the one that disappears when unplugged).
+    FindPort(find_port::FindPortArgs),
+    /// The leader arm drives the follower; prints the loop rate and error counts.
+    Teleop(teleop::TeleopArgs),
 }
 
 impl Cli {
@@ -30,6 +47,11 @@ impl Cli {
             Command::Eval(args) => eval::run(args),
             Command::Render(args) => render::run(args),
             Command::SetupMeshes(args) => setup_meshes::run(args),
+            Command::Bus(args) => bus::run(args),
+            Command::Calibrate(args) => calibrate::run(args),
+            Command::SetupMotors(args) => setup_motors::run(args),
+            Command::FindPort(args) => find_port::run(args),
+            Command::Teleop(args) => teleop::run(args),
         }
     }
 }

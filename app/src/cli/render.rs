@@ -24,6 +24,13 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     let rgb = env.render_overview(args.size)?;
     crate::image::write_png(&args.out, args.size, args.size, &rgb)
         .with_context(|| format!("writing {}", args.out.display()))?;
-    println!("wrote {} ({}×{} px, domain {}, seed {})", args.out.display(), args.size, args.size, args.domain, args.seed);
+    println!(
+        "wrote {} ({}×{} px, domain {}, seed {})",
+        args.out.display(),
+        args.size,
+        args.size,
+        args.domain,
+        args.seed
+    );
     Ok(())
 }

@@ -70,7 +70,15 @@ impl VirtualBus {
     pub fn new(servos: Vec<Servo>, faults: Faults) -> Self {
         let now = Instant::now();
         let dice = Dice::new(faults.seed);
-        Self { servos, faults, stats: EmulatorStats::default(), goals: GoalLog::default(), dice, start: now, last: now }
+        Self {
+            servos,
+            faults,
+            stats: EmulatorStats::default(),
+            goals: GoalLog::default(),
+            dice,
+            start: now,
+            last: now,
+        }
     }
 
     pub fn elapsed(&self) -> Duration {
@@ -79,7 +87,9 @@ impl VirtualBus {
 
     /// Bus speed: that of the first servo (all share one line).
     pub fn baud(&self) -> u32 {
-        self.servos.first().map_or(pfp_feetech::registers::DEFAULT_BAUD, Servo::baud)
+        self.servos
+            .first()
+            .map_or(pfp_feetech::registers::DEFAULT_BAUD, Servo::baud)
     }
 
     /// Moves every shaft up to `now`.
@@ -102,7 +112,11 @@ impl VirtualBus {
         match frame.code {
             protocol::PING => answering.extend(targets.iter().map(|i| (*i, Vec::new()))),
             protocol::READ if p.len() == 2 => {
-                answering.extend(targets.iter().map(|i| (*i, self.servos[*i].read(p[0], p[1]))));
+                answering.extend(
+                    targets
+                        .iter()
+                        .map(|i| (*i, self.servos[*i].read(p[0], p[1]))),
+                );
             }
             protocol::WRITE | protocol::REG_WRITE if !p.is_empty() => {
                 for i in &targets {
@@ -152,17 +166,26 @@ impl VirtualBus {
         if frame.id == BROADCAST_ID && !matches!(frame.code, protocol::PING | protocol::SYNC_READ) {
             answering.clear();
         }
-        answering.into_iter().filter_map(|(i, data)| self.reply(i, frame.id, data)).collect()
+        answering
+            .into_iter()
+            .filter_map(|(i, data)| self.reply(i, frame.id, data))
+            .collect()
     }
 
     fn servo_indices(&self, id: u8) -> Vec<usize> {
-        (0..self.servos.len()).filter(|i| id == BROADCAST_ID || self.servos[*i].id() == id).collect()
+        (0..self.servos.len())
+            .filter(|i| id == BROADCAST_ID || self.servos[*i].id() == id)
+            .collect()
     }
 
     fn reply(&mut self, index: usize, request_id: u8, data: Vec<u8>) -> Option<Reply> {
         let servo = &self.servos[index];
         // A servo answers with the id it was addressed by (an id change applies after).
-        let id = if request_id == BROADCAST_ID { servo.id() } else { request_id };
+        let id = if request_id == BROADCAST_ID {
+            servo.id()
+        } else {
+            request_id
+        };
         let (baud, return_delay) = (servo.baud(), servo.return_delay());
         if self.faults.dead == Some(servo.id()) && self.elapsed() >= self.faults.dead_after {
             self.stats.silent_dead += 1;
@@ -185,6 +208,11 @@ impl VirtualBus {
             Duration::ZERO
         };
         self.stats.replies += 1;
-        Some(Reply { bytes, baud, return_delay, late })
+        Some(Reply {
+            bytes,
+            baud,
+            return_delay,
+            late,
+        })
     }
 }

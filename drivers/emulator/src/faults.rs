@@ -38,7 +38,9 @@ impl Default for Faults {
 
 /// A fault list that does not parse.
 #[derive(Debug, thiserror::Error)]
-#[error("bad fault `{item}`: {reason} (known: drop, corrupt, late, late_ms, dead, dead_after, unplug_after, seed)")]
+#[error(
+    "bad fault `{item}`: {reason} (known: drop, corrupt, late, late_ms, dead, dead_after, unplug_after, seed)"
+)]
 pub struct FaultsError {
     pub item: String,
     pub reason: String,
@@ -50,16 +52,35 @@ impl std::str::FromStr for Faults {
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let mut faults = Faults::default();
         for item in s.split(',').map(str::trim).filter(|i| !i.is_empty()) {
-            let bad = |reason: &str| FaultsError { item: item.to_owned(), reason: reason.to_owned() };
-            let (key, value) = item.split_once('=').ok_or_else(|| bad("expected key=value"))?;
+            let bad = |reason: &str| FaultsError {
+                item: item.to_owned(),
+                reason: reason.to_owned(),
+            };
+            let (key, value) = item
+                .split_once('=')
+                .ok_or_else(|| bad("expected key=value"))?;
             let number = || value.parse::<f64>().map_err(|_| bad("not a number"));
-            let probability = || number().and_then(|p| if (0.0..=1.0).contains(&p) { Ok(p) } else { Err(bad("probability must be in 0..1")) });
-            let seconds = || number().and_then(|s| Duration::try_from_secs_f64(s).map_err(|_| bad("not a duration in seconds")));
+            let probability = || {
+                number().and_then(|p| {
+                    if (0.0..=1.0).contains(&p) {
+                        Ok(p)
+                    } else {
+                        Err(bad("probability must be in 0..1"))
+                    }
+                })
+            };
+            let seconds = || {
+                number().and_then(|s| {
+                    Duration::try_from_secs_f64(s).map_err(|_| bad("not a duration in seconds"))
+                })
+            };
             match key {
                 "drop" => faults.drop = probability()?,
                 "corrupt" => faults.corrupt = probability()?,
                 "late" => faults.late = probability()?,
-                "late_ms" => faults.late_ms = value.parse().map_err(|_| bad("not a whole number"))?,
+                "late_ms" => {
+                    faults.late_ms = value.parse().map_err(|_| bad("not a whole number"))?
+                }
                 "dead" => faults.dead = Some(value.parse().map_err(|_| bad("not a servo id"))?),
                 "dead_after" => faults.dead_after = seconds()?,
                 "unplug_after" => faults.unplug_after = Some(seconds()?),
@@ -100,12 +121,15 @@ impl Dice {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
     #[test]
     fn a_fault_list_parses() {
-        let f: Faults = "drop=0.05, corrupt=0.01,dead=3,unplug_after=2.5,seed=9".parse().unwrap();
+        let f: Faults = "drop=0.05, corrupt=0.01,dead=3,unplug_after=2.5,seed=9"
+            .parse()
+            .unwrap();
         assert_eq!(f.drop, 0.05);
         assert_eq!(f.corrupt, 0.01);
         assert_eq!(f.dead, Some(3));
@@ -116,8 +140,20 @@ mod tests {
 
     #[test]
     fn bad_fault_lists_say_why() {
-        assert!("drop=2".parse::<Faults>().unwrap_err().to_string().contains("probability"));
-        assert!("wobble=1".parse::<Faults>().unwrap_err().to_string().contains("unknown fault"));
+        assert!(
+            "drop=2"
+                .parse::<Faults>()
+                .unwrap_err()
+                .to_string()
+                .contains("probability")
+        );
+        assert!(
+            "wobble=1"
+                .parse::<Faults>()
+                .unwrap_err()
+                .to_string()
+                .contains("unknown fault")
+        );
         assert!("drop".parse::<Faults>().is_err());
     }
 

@@ -44,7 +44,13 @@ impl Servo {
     /// A servo fresh from the factory, shaft at `actual` ticks: id 1 unless told, 1 Mbaud,
     /// return delay 500 µs, Lock on.
     pub fn factory(id: u8, actual: f64) -> Self {
-        let mut s = Self { table: [0; TABLE_SIZE], actual, velocity: 0.0, hand: None, pending: None };
+        let mut s = Self {
+            table: [0; TABLE_SIZE],
+            actual,
+            velocity: 0.0,
+            hand: None,
+            pending: None,
+        };
         let defaults: [(Register, i32); 18] = [
             (reg::FIRMWARE_MAJOR, 3),
             (reg::FIRMWARE_MINOR, 10),
@@ -84,7 +90,8 @@ impl Servo {
     }
 
     pub fn baud(&self) -> u32 {
-        reg::baud_from_code(self.table[usize::from(reg::BAUD_RATE.addr)]).unwrap_or(reg::DEFAULT_BAUD)
+        reg::baud_from_code(self.table[usize::from(reg::BAUD_RATE.addr)])
+            .unwrap_or(reg::DEFAULT_BAUD)
     }
 
     /// Return delay: Return_Delay_Time × 2 µs.
@@ -99,7 +106,11 @@ impl Servo {
     /// A register's value, decoded.
     pub fn get(&self, r: Register) -> i32 {
         let a = usize::from(r.addr);
-        let raw = if r.len == 2 { u16::from_le_bytes([self.table[a], self.table[a + 1]]) } else { u16::from(self.table[a]) };
+        let raw = if r.len == 2 {
+            u16::from_le_bytes([self.table[a], self.table[a + 1]])
+        } else {
+            u16::from(self.table[a])
+        };
         match r.sign_bit {
             Some(bit) => decode_sign_magnitude(raw, bit),
             None => i32::from(raw),
@@ -136,22 +147,34 @@ impl Servo {
     }
 
     fn clamped_goal(&self) -> i32 {
-        let (min, max) = (self.get(reg::MIN_POSITION_LIMIT), self.get(reg::MAX_POSITION_LIMIT));
+        let (min, max) = (
+            self.get(reg::MIN_POSITION_LIMIT),
+            self.get(reg::MAX_POSITION_LIMIT),
+        );
         let goal = self.get(reg::GOAL_POSITION);
-        if min < max { goal.clamp(min, max) } else { goal }
+        if min < max {
+            goal.clamp(min, max)
+        } else {
+            goal
+        }
     }
 
     /// Writes the Present_* registers from the shaft state.
     fn refresh(&mut self) {
         let present = (self.actual.round() as i32 - self.get(reg::HOMING_OFFSET)).rem_euclid(4096);
         self.set(reg::PRESENT_POSITION, present);
-        self.set(reg::PRESENT_VELOCITY, (self.velocity.round() as i32).clamp(-32767, 32767));
+        self.set(
+            reg::PRESENT_VELOCITY,
+            (self.velocity.round() as i32).clamp(-32767, 32767),
+        );
         self.table[usize::from(reg::MOVING.addr)] = u8::from(self.velocity.abs() > 1.0);
     }
 
     /// READ: `len` bytes from `addr` (zeros past the table).
     pub fn read(&self, addr: u8, len: u8) -> Vec<u8> {
-        (usize::from(addr)..usize::from(addr) + usize::from(len)).map(|a| self.table.get(a).copied().unwrap_or(0)).collect()
+        (usize::from(addr)..usize::from(addr) + usize::from(len))
+            .map(|a| self.table.get(a).copied().unwrap_or(0))
+            .collect()
     }
 
     /// WRITE: EEPROM bytes are ignored while Lock = 1; read-only bytes always. Returns the goal
@@ -161,7 +184,8 @@ impl Servo {
         let was_on = self.torque_on();
         for (i, byte) in data.iter().enumerate() {
             let a = usize::from(addr) + i;
-            let read_only = a < usize::from(reg::ID.addr) || a >= usize::from(reg::PRESENT_POSITION.addr) && a < 80;
+            let read_only = a < usize::from(reg::ID.addr)
+                || a >= usize::from(reg::PRESENT_POSITION.addr) && a < 80;
             let eeprom_locked = a < usize::from(EEPROM_END) && locked;
             if a < TABLE_SIZE && !read_only && !eeprom_locked {
                 self.table[a] = *byte;

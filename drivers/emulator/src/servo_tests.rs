@@ -1,3 +1,5 @@
+#![allow(clippy::unwrap_used)]
+
 use super::*;
 
 fn unlocked(id: u8) -> Servo {
@@ -59,7 +61,11 @@ fn torque_off_stays_put_or_follows_the_hand() {
     let mut still = Servo::factory(1, 1000.0);
     still.advance(1.0, 1.0);
     assert_eq!(still.get(reg::PRESENT_POSITION), 1000);
-    let hand = HandMotion { center: 2000.0, amplitude: 500.0, period_s: 4.0 };
+    let hand = HandMotion {
+        center: 2000.0,
+        amplitude: 500.0,
+        period_s: 4.0,
+    };
     let mut moved = Servo::factory(1, 2000.0).with_hand(Some(hand));
     moved.advance(1.0, 1.0);
     assert_eq!(moved.get(reg::PRESENT_POSITION), 2500);

@@ -18,7 +18,9 @@ pub struct Safety {
 
 impl Default for Safety {
     fn default() -> Self {
-        Self { max_step_ticks: 150 }
+        Self {
+            max_step_ticks: 150,
+        }
     }
 }
 
@@ -41,7 +43,10 @@ pub struct So101Arm {
 
 impl std::fmt::Debug for So101Arm {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("So101Arm").field("bus", &self.bus).field("role", &self.role).finish()
+        f.debug_struct("So101Arm")
+            .field("bus", &self.bus)
+            .field("role", &self.role)
+            .finish()
     }
 }
 
@@ -52,18 +57,32 @@ pub fn check_motors(bus: &mut Bus) -> Result<()> {
         if bus.ping(motor.id).is_ok() {
             let model = bus.read_register(motor.id, reg::MODEL_NUMBER)?;
             if model != i32::from(STS3215_MODEL) {
-                return Err(Error::WrongModel { id: motor.id, expected: STS3215_MODEL, got: model as u16 });
+                return Err(Error::WrongModel {
+                    id: motor.id,
+                    expected: STS3215_MODEL,
+                    got: model as u16,
+                });
             }
             found.push(motor.id);
         }
     }
     if found.is_empty() {
-        return Err(Error::NoServos { port: bus.port().to_owned(), baud: bus.baud_rate() });
+        return Err(Error::NoServos {
+            port: bus.port().to_owned(),
+            baud: bus.baud_rate(),
+        });
     }
     if found.len() < MOTORS.len() {
-        let missing: Vec<String> =
-            MOTORS.iter().filter(|m| !found.contains(&m.id)).map(|m| format!("{} (id {})", m.name, m.id)).collect();
-        return Err(Error::MissingMotors { port: bus.port().to_owned(), missing: missing.join(", "), found });
+        let missing: Vec<String> = MOTORS
+            .iter()
+            .filter(|m| !found.contains(&m.id))
+            .map(|m| format!("{} (id {})", m.name, m.id))
+            .collect();
+        return Err(Error::MissingMotors {
+            port: bus.port().to_owned(),
+            missing: missing.join(", "),
+            found,
+        });
     }
     Ok(())
 }
@@ -74,7 +93,14 @@ impl So101Arm {
     pub fn connect(mut bus: Bus, role: ArmRole) -> Result<Self> {
         check_motors(&mut bus)?;
         so101::configure(&mut bus, role)?;
-        Ok(Self { bus, role, calibration: None, safety: Safety::default(), last_goal: None, torque_on: false })
+        Ok(Self {
+            bus,
+            role,
+            calibration: None,
+            safety: Safety::default(),
+            last_goal: None,
+            torque_on: false,
+        })
     }
 
     pub fn role(&self) -> ArmRole {
@@ -112,14 +138,20 @@ impl So101Arm {
             differs |= held != [c.homing_offset, c.range_min, c.range_max];
         }
         if differs {
-            tracing::info!(port = self.bus.port(), "writing the calibration file to the motors");
+            tracing::info!(
+                port = self.bus.port(),
+                "writing the calibration file to the motors"
+            );
             self.torque_off()?;
             so101::torque_off_unlocked(&mut self.bus)?;
             for motor in MOTORS {
                 let c = calibration.motor(&motor)?;
-                self.bus.write_register(motor.id, reg::HOMING_OFFSET, c.homing_offset)?;
-                self.bus.write_register(motor.id, reg::MIN_POSITION_LIMIT, c.range_min)?;
-                self.bus.write_register(motor.id, reg::MAX_POSITION_LIMIT, c.range_max)?;
+                self.bus
+                    .write_register(motor.id, reg::HOMING_OFFSET, c.homing_offset)?;
+                self.bus
+                    .write_register(motor.id, reg::MIN_POSITION_LIMIT, c.range_min)?;
+                self.bus
+                    .write_register(motor.id, reg::MAX_POSITION_LIMIT, c.range_max)?;
                 self.bus.write_register(motor.id, reg::LOCK, 1)?;
             }
         }
@@ -144,7 +176,10 @@ impl So101Arm {
     pub fn torque_off(&mut self) -> Result<()> {
         let mut first_error = None;
         for id in IDS {
-            let r = self.bus.write_register(id, reg::TORQUE_ENABLE, 0).and_then(|()| self.bus.write_register(id, reg::LOCK, 0));
+            let r = self
+                .bus
+                .write_register(id, reg::TORQUE_ENABLE, 0)
+                .and_then(|()| self.bus.write_register(id, reg::LOCK, 0));
             if let Err(e) = r {
                 let fatal = e.is_fatal();
                 first_error.get_or_insert(e);
@@ -190,7 +225,9 @@ impl So101Arm {
         let calibration = self.calibration.as_ref().ok_or(Error::NotCalibrated)?;
         let mut out = [0.0; 6];
         for (i, motor) in MOTORS.iter().enumerate() {
-            out[i] = calibration.motor(motor)?.normalize(state.position[i], motor.mode);
+            out[i] = calibration
+                .motor(motor)?
+                .normalize(state.position[i], motor.mode);
         }
         Ok(out)
     }
@@ -216,7 +253,9 @@ impl So101Arm {
             let mut goal = goal_ticks[i].clamp(c.range_min, c.range_max);
             if let Some(last) = self.last_goal {
                 let step = self.safety.max_step_ticks.max(1);
-                goal = goal.clamp(last[i] - step, last[i] + step).clamp(c.range_min, c.range_max);
+                goal = goal
+                    .clamp(last[i] - step, last[i] + step)
+                    .clamp(c.range_min, c.range_max);
             }
             out[i] = goal;
         }
@@ -228,7 +267,11 @@ impl So101Arm {
     pub fn write_goals(&mut self, goal_ticks: [i32; 6]) -> Result<[i32; 6]> {
         let goals = self.safe_goals(goal_ticks)?;
         let bytes: Vec<[u8; 2]> = goals.iter().map(|g| (*g as u16).to_le_bytes()).collect();
-        let items: Vec<(u8, &[u8])> = IDS.iter().zip(&bytes).map(|(id, b)| (*id, &b[..])).collect();
+        let items: Vec<(u8, &[u8])> = IDS
+            .iter()
+            .zip(&bytes)
+            .map(|(id, b)| (*id, &b[..]))
+            .collect();
         self.bus.sync_write(reg::GOAL_POSITION.addr, 2, &items)?;
         self.last_goal = Some(goals);
         tracing::trace!(port = self.bus.port(), ?goals, "goals");

@@ -20,7 +20,10 @@ pub struct BusConfig {
 
 impl Default for BusConfig {
     fn default() -> Self {
-        Self { retries: 2, latency: Duration::from_millis(50) }
+        Self {
+            retries: 2,
+            latency: Duration::from_millis(50),
+        }
     }
 }
 
@@ -56,18 +59,30 @@ pub struct Bus {
 
 impl std::fmt::Debug for Bus {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Bus").field("port", &self.transport.name()).field("stats", &self.stats).finish()
+        f.debug_struct("Bus")
+            .field("port", &self.transport.name())
+            .field("stats", &self.stats)
+            .finish()
     }
 }
 
 impl Bus {
     /// Opens a serial port at `baud` with the default configuration.
     pub fn open(path: &str, baud: u32) -> Result<Self> {
-        Ok(Self::new(Box::new(SerialTransport::open(path, baud)?), BusConfig::default()))
+        Ok(Self::new(
+            Box::new(SerialTransport::open(path, baud)?),
+            BusConfig::default(),
+        ))
     }
 
     pub fn new(transport: Box<dyn Transport>, config: BusConfig) -> Self {
-        Self { transport, config, stats: BusStats::default(), rx: Vec::new(), tx: Vec::new() }
+        Self {
+            transport,
+            config,
+            stats: BusStats::default(),
+            rx: Vec::new(),
+            tx: Vec::new(),
+        }
     }
 
     pub fn port(&self) -> &str {
@@ -79,7 +94,9 @@ impl Bus {
     }
 
     pub fn set_baud_rate(&mut self, baud: u32) -> Result<()> {
-        self.transport.set_baud_rate(baud).map_err(|e| self.io_error(e))
+        self.transport
+            .set_baud_rate(baud)
+            .map_err(|e| self.io_error(e))
     }
 
     pub fn stats(&self) -> BusStats {
@@ -130,7 +147,8 @@ impl Bus {
     /// READ `len` bytes from `addr` of servo `id`.
     pub fn read_bytes(&mut self, id: u8, addr: u8, len: u8) -> Result<Vec<u8>> {
         let expect = [(id, usize::from(len))];
-        let mut frames = self.with_retries(|bus| bus.transact(id, protocol::READ, &[addr, len], &expect))?;
+        let mut frames =
+            self.with_retries(|bus| bus.transact(id, protocol::READ, &[addr, len], &expect))?;
         Ok(frames.pop().map(|f| f.params).unwrap_or_default())
     }
 
@@ -166,7 +184,9 @@ impl Bus {
         let mut params = vec![addr, len];
         params.extend_from_slice(ids);
         let expect: Vec<(u8, usize)> = ids.iter().map(|id| (*id, usize::from(len))).collect();
-        let frames = self.with_retries(|bus| bus.transact(BROADCAST_ID, protocol::SYNC_READ, &params, &expect))?;
+        let frames = self.with_retries(|bus| {
+            bus.transact(BROADCAST_ID, protocol::SYNC_READ, &params, &expect)
+        })?;
         Ok(frames.into_iter().map(|f| f.params).collect())
     }
 
@@ -175,7 +195,11 @@ impl Bus {
         let mut params = vec![addr, len];
         for (id, data) in items {
             if data.len() != usize::from(len) {
-                return Err(Error::WrongLength { id: *id, expected: usize::from(len), got: data.len() });
+                return Err(Error::WrongLength {
+                    id: *id,
+                    expected: usize::from(len),
+                    got: data.len(),
+                });
             }
             params.push(*id);
             params.extend_from_slice(data);
@@ -225,24 +249,42 @@ impl Bus {
     }
 
     /// One attempt: send, then receive one status packet per `(id, data length)`.
-    fn transact(&mut self, id: u8, code: u8, params: &[u8], expect: &[(u8, usize)]) -> Result<Vec<Frame>> {
+    fn transact(
+        &mut self,
+        id: u8,
+        code: u8,
+        params: &[u8],
+        expect: &[(u8, usize)],
+    ) -> Result<Vec<Frame>> {
         self.send(id, code, params)?;
         let reply_bytes: usize = expect.iter().map(|(_, n)| OVERHEAD + n).sum();
         let timeout = self.packet_timeout(reply_bytes);
         let deadline = Instant::now() + timeout;
         let mut frames = Vec::with_capacity(expect.len());
         for &(want_id, want_len) in expect {
-            let result = self.next_frame(deadline, want_id, (code, timeout)).and_then(|frame| {
-                if frame.id != want_id {
-                    Err(Error::WrongId { expected: want_id, got: frame.id })
-                } else if frame.code != 0 {
-                    Err(Error::Servo { id: frame.id, errors: StatusErrors(frame.code) })
-                } else if frame.params.len() != want_len {
-                    Err(Error::WrongLength { id: frame.id, expected: want_len, got: frame.params.len() })
-                } else {
-                    Ok(frame)
-                }
-            });
+            let result = self
+                .next_frame(deadline, want_id, (code, timeout))
+                .and_then(|frame| {
+                    if frame.id != want_id {
+                        Err(Error::WrongId {
+                            expected: want_id,
+                            got: frame.id,
+                        })
+                    } else if frame.code != 0 {
+                        Err(Error::Servo {
+                            id: frame.id,
+                            errors: StatusErrors(frame.code),
+                        })
+                    } else if frame.params.len() != want_len {
+                        Err(Error::WrongLength {
+                            id: frame.id,
+                            expected: want_len,
+                            got: frame.params.len(),
+                        })
+                    } else {
+                        Ok(frame)
+                    }
+                });
             match result {
                 Ok(frame) => frames.push(frame),
                 Err(e) => {
@@ -260,13 +302,26 @@ impl Bus {
         self.tx.clear();
         protocol::encode_into(&mut self.tx, id, code, params);
         self.rx.clear();
-        let result = self.transport.clear_input().and_then(|()| self.transport.write_all(&self.tx));
-        tracing::trace!(id, instruction = protocol::instruction_name(code), bytes = self.tx.len(), "sent");
+        let result = self
+            .transport
+            .clear_input()
+            .and_then(|()| self.transport.write_all(&self.tx));
+        tracing::trace!(
+            id,
+            instruction = protocol::instruction_name(code),
+            bytes = self.tx.len(),
+            "sent"
+        );
         result.map_err(|e| self.io_error(e))
     }
 
     /// Reads until one whole frame is in `rx`, skipping noise before a header.
-    fn next_frame(&mut self, deadline: Instant, want_id: u8, what: (u8, Duration)) -> Result<Frame> {
+    fn next_frame(
+        &mut self,
+        deadline: Instant,
+        want_id: u8,
+        what: (u8, Duration),
+    ) -> Result<Frame> {
         let mut buf = [0u8; 256];
         loop {
             if let Some(start) = protocol::find_header(&self.rx) {
@@ -279,7 +334,10 @@ impl Bus {
                     Err(FrameError::Incomplete { .. }) => {}
                     Err(e) => {
                         self.rx.drain(..1);
-                        return Err(Error::Corrupt { id: want_id, reason: e.to_string() });
+                        return Err(Error::Corrupt {
+                            id: want_id,
+                            reason: e.to_string(),
+                        });
                     }
                 }
             } else {
@@ -297,7 +355,10 @@ impl Bus {
                     received: self.rx.len(),
                 });
             }
-            let n = self.transport.read(&mut buf, deadline - now).map_err(|e| self.io_error(e))?;
+            let n = self
+                .transport
+                .read(&mut buf, deadline - now)
+                .map_err(|e| self.io_error(e))?;
             self.rx.extend_from_slice(&buf[..n]);
         }
     }
@@ -308,7 +369,10 @@ impl Bus {
         let give_up = Instant::now() + self.packet_timeout(OVERHEAD * 8);
         let mut buf = [0u8; 256];
         while Instant::now() < give_up {
-            let n = self.transport.read(&mut buf, quiet).map_err(|e| self.io_error(e))?;
+            let n = self
+                .transport
+                .read(&mut buf, quiet)
+                .map_err(|e| self.io_error(e))?;
             if n == 0 {
                 break;
             }
@@ -318,23 +382,39 @@ impl Bus {
     }
 
     fn io_error(&self, source: std::io::Error) -> Error {
-        Error::Io { port: self.transport.name().to_owned(), source }
+        Error::Io {
+            port: self.transport.name().to_owned(),
+            source,
+        }
     }
 }
 
 /// Little-endian bytes of `value` for `reg`, sign-magnitude where the register is signed.
 pub fn encode_value(reg: Register, value: i32) -> Result<Vec<u8>> {
-    let out_of_range = || Error::OutOfRange { register: reg.name, value: i64::from(value), max: reg.max_magnitude() };
+    let out_of_range = || Error::OutOfRange {
+        register: reg.name,
+        value: i64::from(value),
+        max: reg.max_magnitude(),
+    };
     let raw: u32 = match reg.sign_bit {
-        Some(bit) => u32::from(protocol::encode_sign_magnitude(value, bit).ok_or_else(out_of_range)?),
-        None => u32::try_from(value).ok().filter(|v| *v <= reg.max_magnitude()).ok_or_else(out_of_range)?,
+        Some(bit) => {
+            u32::from(protocol::encode_sign_magnitude(value, bit).ok_or_else(out_of_range)?)
+        }
+        None => u32::try_from(value)
+            .ok()
+            .filter(|v| *v <= reg.max_magnitude())
+            .ok_or_else(out_of_range)?,
     };
     Ok(raw.to_le_bytes()[..usize::from(reg.len)].to_vec())
 }
 
 /// Decodes little-endian bytes of `reg`.
 pub fn decode_value(reg: Register, bytes: &[u8]) -> i32 {
-    let raw = bytes.iter().take(4).rev().fold(0u32, |acc, b| (acc << 8) | u32::from(*b));
+    let raw = bytes
+        .iter()
+        .take(4)
+        .rev()
+        .fold(0u32, |acc, b| (acc << 8) | u32::from(*b));
     match reg.sign_bit {
         // Registers are at most 2 bytes wide, so the raw value fits 16 bits.
         Some(bit) => protocol::decode_sign_magnitude(raw as u16, bit),

@@ -1,3 +1,5 @@
+#![allow(clippy::unwrap_used)]
+
 use std::collections::VecDeque;
 use std::io;
 use std::sync::{Arc, Mutex};
@@ -46,9 +48,15 @@ impl Transport for Fake {
 }
 
 fn bus(replies: Vec<Vec<u8>>) -> (Bus, Arc<Mutex<Vec<Vec<u8>>>>) {
-    let fake = Fake { replies: replies.into(), ..Fake::default() };
+    let fake = Fake {
+        replies: replies.into(),
+        ..Fake::default()
+    };
     let sent = fake.sent.clone();
-    let config = BusConfig { retries: 2, latency: Duration::from_millis(1) };
+    let config = BusConfig {
+        retries: 2,
+        latency: Duration::from_millis(1),
+    };
     (Bus::new(Box::new(fake), config), sent)
 }
 
@@ -60,7 +68,10 @@ fn ok(id: u8, params: &[u8]) -> Vec<u8> {
 fn timeout_follows_lerobots_formula() {
     let (bus, _) = bus(vec![]);
     assert_eq!(bus.byte_time(), Duration::from_micros(10));
-    assert_eq!(bus.packet_timeout(10), Duration::from_micros(130) + Duration::from_millis(1));
+    assert_eq!(
+        bus.packet_timeout(10),
+        Duration::from_micros(130) + Duration::from_millis(1)
+    );
 }
 
 #[test]
@@ -69,7 +80,10 @@ fn sync_read_returns_one_vector_per_id() {
     let (mut bus, sent) = bus(vec![reply]);
     let data = bus.sync_read(56, 2, &[1, 2]).unwrap();
     assert_eq!(data, vec![vec![0x00, 0x08], vec![0xFF, 0x07]]);
-    assert_eq!(sent.lock().unwrap()[0], protocol::encode_instruction(0xFE, protocol::SYNC_READ, &[56, 2, 1, 2]));
+    assert_eq!(
+        sent.lock().unwrap()[0],
+        protocol::encode_instruction(0xFE, protocol::SYNC_READ, &[56, 2, 1, 2])
+    );
 }
 
 #[test]
@@ -95,7 +109,17 @@ fn a_corrupt_reply_is_retried_and_counted() {
 fn silence_fails_after_the_retries_with_a_timeout() {
     let (mut bus, sent) = bus(vec![]);
     let err = bus.ping(3).unwrap_err();
-    assert!(matches!(err, Error::Timeout { id: 3, instruction: "PING", .. }), "{err}");
+    assert!(
+        matches!(
+            err,
+            Error::Timeout {
+                id: 3,
+                instruction: "PING",
+                ..
+            }
+        ),
+        "{err}"
+    );
     assert_eq!(sent.lock().unwrap().len(), 3);
     assert_eq!(bus.stats().timeouts, 3);
     assert_eq!(bus.stats().failures, 1);
@@ -105,7 +129,16 @@ fn silence_fails_after_the_retries_with_a_timeout() {
 fn a_reply_from_another_servo_is_a_wrong_id() {
     let (mut bus, _) = bus(vec![ok(2, &[]), ok(2, &[]), ok(2, &[])]);
     let err = bus.ping(1).unwrap_err();
-    assert!(matches!(err, Error::WrongId { expected: 1, got: 2 }), "{err}");
+    assert!(
+        matches!(
+            err,
+            Error::WrongId {
+                expected: 1,
+                got: 2
+            }
+        ),
+        "{err}"
+    );
     assert_eq!(bus.stats().wrong_id, 3);
 }
 
@@ -121,8 +154,13 @@ fn servo_error_bits_are_surfaced_not_retried() {
 #[test]
 fn sync_write_sends_one_packet_and_waits_for_nothing() {
     let (mut bus, sent) = bus(vec![]);
-    bus.sync_write(42, 2, &[(1, &[0x00, 0x08]), (2, &[0x10, 0x00])]).unwrap();
-    let expected = protocol::encode_instruction(0xFE, protocol::SYNC_WRITE, &[42, 2, 1, 0x00, 0x08, 2, 0x10, 0x00]);
+    bus.sync_write(42, 2, &[(1, &[0x00, 0x08]), (2, &[0x10, 0x00])])
+        .unwrap();
+    let expected = protocol::encode_instruction(
+        0xFE,
+        protocol::SYNC_WRITE,
+        &[42, 2, 1, 0x00, 0x08, 2, 0x10, 0x00],
+    );
     assert_eq!(sent.lock().unwrap()[0], expected);
 }
 
@@ -130,7 +168,10 @@ fn sync_write_sends_one_packet_and_waits_for_nothing() {
 fn values_encode_by_register_kind() {
     assert_eq!(encode_value(HOMING_OFFSET, -100).unwrap(), vec![100, 0x08]);
     assert_eq!(encode_value(ID, 6).unwrap(), vec![6]);
-    assert!(matches!(encode_value(HOMING_OFFSET, 2073), Err(Error::OutOfRange { max: 2047, .. })));
+    assert!(matches!(
+        encode_value(HOMING_OFFSET, 2073),
+        Err(Error::OutOfRange { max: 2047, .. })
+    ));
     assert!(encode_value(ID, 300).is_err());
     assert_eq!(decode_value(HOMING_OFFSET, &[100, 0x08]), -100);
 }

@@ -31,7 +31,8 @@ pub fn begin(arm: &mut So101Arm) -> Result<[i32; 6]> {
         // Present is 0..4095, so the offset is −2047..2048; 2048 does not fit the 11-bit
         // magnitude and is the same turn position as 2047 within one tick.
         offsets[i] = (present[i] - 2047).clamp(-2047, 2047);
-        arm.bus_mut().write_register(*id, reg::HOMING_OFFSET, offsets[i])?;
+        arm.bus_mut()
+            .write_register(*id, reg::HOMING_OFFSET, offsets[i])?;
     }
     Ok(offsets)
 }
@@ -46,22 +47,30 @@ pub struct RangeRecorder {
 
 impl Default for RangeRecorder {
     fn default() -> Self {
-        Self { min: [i32::MAX; 6], max: [i32::MIN; 6], samples: 0 }
+        Self {
+            min: [i32::MAX; 6],
+            max: [i32::MIN; 6],
+            samples: 0,
+        }
     }
 }
 
 impl RangeRecorder {
     pub fn update(&mut self, position: &[i32; 6]) {
-        for i in 0..6 {
-            self.min[i] = self.min[i].min(position[i]);
-            self.max[i] = self.max[i].max(position[i]);
+        for (i, p) in position.iter().enumerate() {
+            self.min[i] = self.min[i].min(*p);
+            self.max[i] = self.max[i].max(*p);
         }
         self.samples += 1;
     }
 }
 
 /// Writes the recorded ranges as position limits and returns the calibration.
-pub fn finish(arm: &mut So101Arm, offsets: [i32; 6], ranges: &RangeRecorder) -> Result<Calibration> {
+pub fn finish(
+    arm: &mut So101Arm,
+    offsets: [i32; 6],
+    ranges: &RangeRecorder,
+) -> Result<Calibration> {
     let mut motors = BTreeMap::new();
     for (i, motor) in MOTORS.iter().enumerate() {
         let (range_min, range_max) = if motor.name == FULL_TURN_MOTOR {
@@ -77,7 +86,13 @@ pub fn finish(arm: &mut So101Arm, offsets: [i32; 6], ranges: &RangeRecorder) -> 
         }
         motors.insert(
             motor.name.to_owned(),
-            MotorCalibration { id: motor.id, drive_mode: 0, homing_offset: offsets[i], range_min, range_max },
+            MotorCalibration {
+                id: motor.id,
+                drive_mode: 0,
+                homing_offset: offsets[i],
+                range_min,
+                range_max,
+            },
         );
     }
     let bus = arm.bus_mut();

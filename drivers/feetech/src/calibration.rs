@@ -34,12 +34,20 @@ impl Calibration {
     /// Reads and checks a file: it must be valid JSON in LeRobot's format for the SO-101.
     pub fn load(path: &Path) -> Result<Self> {
         let shown = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| Error::Calibration { path: shown.clone(), reason: e.to_string() })?;
-        let calibration: Calibration = serde_json::from_str(&text)
-            .map_err(|e| Error::Calibration { path: shown.clone(), reason: format!("not a LeRobot calibration: {e}") })?;
+        let text = std::fs::read_to_string(path).map_err(|e| Error::Calibration {
+            path: shown.clone(),
+            reason: e.to_string(),
+        })?;
+        let calibration: Calibration =
+            serde_json::from_str(&text).map_err(|e| Error::Calibration {
+                path: shown.clone(),
+                reason: format!("not a LeRobot calibration: {e}"),
+            })?;
         calibration.validate().map_err(|e| match e {
-            Error::CalibrationMismatch { reason } => Error::Calibration { path: shown, reason },
+            Error::CalibrationMismatch { reason } => Error::Calibration {
+                path: shown,
+                reason,
+            },
             other => other,
         })?;
         Ok(calibration)
@@ -48,12 +56,17 @@ impl Calibration {
     /// Writes the file (pretty JSON, LeRobot's layout), creating parent folders.
     pub fn save(&self, path: &Path) -> Result<()> {
         let shown = path.display().to_string();
-        let io = |e: std::io::Error| Error::Calibration { path: shown.clone(), reason: e.to_string() };
+        let io = |e: std::io::Error| Error::Calibration {
+            path: shown.clone(),
+            reason: e.to_string(),
+        };
         if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
             std::fs::create_dir_all(parent).map_err(io)?;
         }
-        let text = serde_json::to_string_pretty(self)
-            .map_err(|e| Error::Calibration { path: shown.clone(), reason: e.to_string() })?;
+        let text = serde_json::to_string_pretty(self).map_err(|e| Error::Calibration {
+            path: shown.clone(),
+            reason: e.to_string(),
+        })?;
         std::fs::write(path, text + "\n").map_err(io)
     }
 
@@ -62,7 +75,10 @@ impl Calibration {
         let mismatch = |reason: String| Err(Error::CalibrationMismatch { reason });
         for name in self.motors.keys() {
             if !MOTORS.iter().any(|m| m.name == name) {
-                return mismatch(format!("unknown motor `{name}` (an SO-101 has {})", motor_names()));
+                return mismatch(format!(
+                    "unknown motor `{name}` (an SO-101 has {})",
+                    motor_names()
+                ));
             }
         }
         for motor in MOTORS {
@@ -70,13 +86,22 @@ impl Calibration {
                 return mismatch(format!("motor `{}` is missing", motor.name));
             };
             if c.id != motor.id {
-                return mismatch(format!("`{}` has id {}, the SO-101 uses {}", motor.name, c.id, motor.id));
+                return mismatch(format!(
+                    "`{}` has id {}, the SO-101 uses {}",
+                    motor.name, c.id, motor.id
+                ));
             }
             if c.drive_mode > 1 {
-                return mismatch(format!("`{}` has drive_mode {} (0 or 1)", motor.name, c.drive_mode));
+                return mismatch(format!(
+                    "`{}` has drive_mode {} (0 or 1)",
+                    motor.name, c.drive_mode
+                ));
             }
             if c.homing_offset.abs() > 2047 {
-                return mismatch(format!("`{}` homing_offset {} exceeds ±2047", motor.name, c.homing_offset));
+                return mismatch(format!(
+                    "`{}` homing_offset {} exceeds ±2047",
+                    motor.name, c.homing_offset
+                ));
             }
             if !(0..=MAX_POSITION).contains(&c.range_min)
                 || !(0..=MAX_POSITION).contains(&c.range_max)
@@ -95,7 +120,9 @@ impl Calibration {
     pub fn motor(&self, motor: &Motor) -> Result<&MotorCalibration> {
         self.motors
             .get(motor.name)
-            .ok_or_else(|| Error::CalibrationMismatch { reason: format!("motor `{}` is missing", motor.name) })
+            .ok_or_else(|| Error::CalibrationMismatch {
+                reason: format!("motor `{}` is missing", motor.name),
+            })
     }
 }
 
@@ -115,7 +142,8 @@ impl MotorCalibration {
     /// Raw position ticks to LeRobot's normalized value in `mode`.
     pub fn normalize(&self, raw: i32, mode: NormMode) -> f64 {
         let inverted = self.drive_mode == 1;
-        let bounded = f64::from(raw.clamp(self.range_min, self.range_max)) - f64::from(self.range_min);
+        let bounded =
+            f64::from(raw.clamp(self.range_min, self.range_max)) - f64::from(self.range_min);
         match mode {
             NormMode::RangeM100To100 => {
                 let v = bounded / self.span() * 200.0 - 100.0;

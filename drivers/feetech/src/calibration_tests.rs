@@ -1,3 +1,5 @@
+#![allow(clippy::unwrap_used)]
+
 use super::*;
 
 const LEROBOT_FILE: &str = r#"{
@@ -28,13 +30,31 @@ fn a_lerobot_file_loads_validates_and_round_trips() {
 #[test]
 fn other_motors_or_bad_numbers_are_rejected_with_the_reason() {
     let renamed = LEROBOT_FILE.replace("shoulder_pan", "waist");
-    assert!(parse(&renamed).validate().unwrap_err().to_string().contains("unknown motor `waist`"));
+    assert!(
+        parse(&renamed)
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("unknown motor `waist`")
+    );
     let wrong_id = LEROBOT_FILE.replace("\"id\": 6", "\"id\": 7");
-    assert!(parse(&wrong_id).validate().unwrap_err().to_string().contains("`gripper` has id 7"));
+    assert!(
+        parse(&wrong_id)
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("`gripper` has id 7")
+    );
     let inverted = LEROBOT_FILE.replace("\"range_min\": 2016", "\"range_min\": 3500");
     assert!(parse(&inverted).validate().is_err());
     let big_offset = LEROBOT_FILE.replace("-977", "2073");
-    assert!(parse(&big_offset).validate().unwrap_err().to_string().contains("2073"));
+    assert!(
+        parse(&big_offset)
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("2073")
+    );
 }
 
 #[test]
@@ -47,7 +67,13 @@ fn malformed_json_is_a_calibration_error() {
 }
 
 fn motor() -> MotorCalibration {
-    MotorCalibration { id: 1, drive_mode: 0, homing_offset: 0, range_min: 1000, range_max: 3000 }
+    MotorCalibration {
+        id: 1,
+        drive_mode: 0,
+        homing_offset: 0,
+        range_min: 1000,
+        range_max: 3000,
+    }
 }
 
 #[test]
@@ -67,7 +93,11 @@ fn normalization_matches_lerobot_formulas() {
 fn unnormalize_inverts_and_stays_in_range() {
     let m = motor();
     for raw in [1000, 1234, 2000, 2999, 3000] {
-        for mode in [NormMode::RangeM100To100, NormMode::Range0To100, NormMode::Degrees] {
+        for mode in [
+            NormMode::RangeM100To100,
+            NormMode::Range0To100,
+            NormMode::Degrees,
+        ] {
             assert_eq!(m.unnormalize(m.normalize(raw, mode), mode), raw);
         }
     }

@@ -7,11 +7,24 @@ use crate::protocol::StatusErrors;
 #[non_exhaustive]
 pub enum Error {
     #[error("cannot open serial port {port}: {source}")]
-    Open { port: String, source: serialport::Error },
+    Open {
+        port: String,
+        source: serialport::Error,
+    },
     #[error("serial port {port} failed (unplugged?): {source}")]
-    Io { port: String, source: std::io::Error },
-    #[error("no reply from servo {id} to {instruction} within {timeout_ms:.1} ms ({received} bytes received)")]
-    Timeout { id: u8, instruction: &'static str, timeout_ms: f64, received: usize },
+    Io {
+        port: String,
+        source: std::io::Error,
+    },
+    #[error(
+        "no reply from servo {id} to {instruction} within {timeout_ms:.1} ms ({received} bytes received)"
+    )]
+    Timeout {
+        id: u8,
+        instruction: &'static str,
+        timeout_ms: f64,
+        received: usize,
+    },
     #[error("corrupted reply from servo {id}: {reason}")]
     Corrupt { id: u8, reason: String },
     #[error("expected a reply from servo {expected}, got one from {got}")]
@@ -21,13 +34,23 @@ pub enum Error {
     #[error("servo {id} reports: {errors}")]
     Servo { id: u8, errors: StatusErrors },
     #[error("{register} = {value} does not fit (|value| <= {max})")]
-    OutOfRange { register: &'static str, value: i64, max: u32 },
+    OutOfRange {
+        register: &'static str,
+        value: i64,
+        max: u32,
+    },
     #[error("servo {id} has model number {got}, expected {expected} (STS3215)")]
     WrongModel { id: u8, expected: u16, got: u16 },
-    #[error("no servo answered on {port} at {baud} baud: is it a servo bus, powered, at that speed?")]
+    #[error(
+        "no servo answered on {port} at {baud} baud: is it a servo bus, powered, at that speed?"
+    )]
     NoServos { port: String, baud: u32 },
     #[error("motors missing on {port}: {missing}; found ids {found:?} (run `pfp setup-motors`)")]
-    MissingMotors { port: String, missing: String, found: Vec<u8> },
+    MissingMotors {
+        port: String,
+        missing: String,
+        found: Vec<u8>,
+    },
     #[error("calibration file {path}: {reason}")]
     Calibration { path: String, reason: String },
     #[error("calibration does not match the arm: {reason}")]

@@ -102,7 +102,9 @@ pub fn parse_frame(buf: &[u8]) -> Result<(Frame, usize), FrameError> {
         if buf.iter().any(|b| *b != 0xFF) {
             return Err(FrameError::NoHeader);
         }
-        return Err(FrameError::Incomplete { needed: 4 - buf.len() });
+        return Err(FrameError::Incomplete {
+            needed: 4 - buf.len(),
+        });
     }
     if buf[..2] != HEADER {
         return Err(FrameError::NoHeader);
@@ -121,14 +123,24 @@ pub fn parse_frame(buf: &[u8]) -> Result<(Frame, usize), FrameError> {
     }
     let total = 4 + len as usize;
     if buf.len() < total {
-        return Err(FrameError::Incomplete { needed: total - buf.len() });
+        return Err(FrameError::Incomplete {
+            needed: total - buf.len(),
+        });
     }
     let computed = checksum(&buf[2..total - 1]);
     let received = buf[total - 1];
     if computed != received {
-        return Err(FrameError::BadChecksum { id, computed, received });
+        return Err(FrameError::BadChecksum {
+            id,
+            computed,
+            received,
+        });
     }
-    let frame = Frame { id, code: buf[4], params: buf[5..total - 1].to_vec() };
+    let frame = Frame {
+        id,
+        code: buf[4],
+        params: buf[5..total - 1].to_vec(),
+    };
     Ok((frame, total))
 }
 
@@ -213,7 +225,11 @@ pub fn encode_sign_magnitude(value: i32, sign_bit: u8) -> Option<u16> {
 pub fn decode_sign_magnitude(raw: u16, sign_bit: u8) -> i32 {
     let sign_bit = sign_bit.min(15);
     let magnitude = i32::from(raw) & ((1i32 << sign_bit) - 1);
-    if raw & (1u16 << sign_bit) != 0 { -magnitude } else { magnitude }
+    if raw & (1u16 << sign_bit) != 0 {
+        -magnitude
+    } else {
+        magnitude
+    }
 }
 
 #[cfg(test)]

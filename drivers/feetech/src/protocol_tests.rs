@@ -1,10 +1,15 @@
+#![allow(clippy::unwrap_used)]
+
 use super::*;
 use proptest::prelude::*;
 
 #[test]
 fn ping_packet_matches_the_datasheet() {
     // PING id 1: FF FF 01 02 01 FB
-    assert_eq!(encode_instruction(1, PING, &[]), [0xFF, 0xFF, 0x01, 0x02, 0x01, 0xFB]);
+    assert_eq!(
+        encode_instruction(1, PING, &[]),
+        [0xFF, 0xFF, 0x01, 0x02, 0x01, 0xFB]
+    );
 }
 
 #[test]
@@ -42,7 +47,14 @@ fn status_packet_decodes() {
     let bytes = [0xFF, 0xFF, 0x01, 0x04, 0x00, 0x00, 0x08, 0xF2];
     let (frame, used) = parse_frame(&bytes).unwrap();
     assert_eq!(used, 8);
-    assert_eq!(frame, Frame { id: 1, code: 0, params: vec![0x00, 0x08] });
+    assert_eq!(
+        frame,
+        Frame {
+            id: 1,
+            code: 0,
+            params: vec![0x00, 0x08]
+        }
+    );
 }
 
 #[test]
@@ -50,17 +62,30 @@ fn bad_checksum_is_reported_with_the_id() {
     let bytes = [0xFF, 0xFF, 0x03, 0x02, 0x00, 0x00];
     assert_eq!(
         parse_frame(&bytes),
-        Err(FrameError::BadChecksum { id: 3, computed: 0xFA, received: 0x00 })
+        Err(FrameError::BadChecksum {
+            id: 3,
+            computed: 0xFA,
+            received: 0x00
+        })
     );
 }
 
 #[test]
 fn short_input_is_incomplete_not_an_error() {
     let bytes = [0xFF, 0xFF, 0x01, 0x04, 0x00];
-    assert_eq!(parse_frame(&bytes), Err(FrameError::Incomplete { needed: 3 }));
-    assert_eq!(parse_frame(&[0xFF]), Err(FrameError::Incomplete { needed: 3 }));
+    assert_eq!(
+        parse_frame(&bytes),
+        Err(FrameError::Incomplete { needed: 3 })
+    );
+    assert_eq!(
+        parse_frame(&[0xFF]),
+        Err(FrameError::Incomplete { needed: 3 })
+    );
     assert_eq!(parse_frame(&[0x12, 0xFF]), Err(FrameError::NoHeader));
-    assert_eq!(parse_frame(&[0xFF, 0xFF, 0x01, 0x01]), Err(FrameError::BadLength { len: 1 }));
+    assert_eq!(
+        parse_frame(&[0xFF, 0xFF, 0x01, 0x01]),
+        Err(FrameError::BadLength { len: 1 })
+    );
 }
 
 #[test]

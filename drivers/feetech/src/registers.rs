@@ -18,11 +18,21 @@ pub struct Register {
 
 impl Register {
     const fn unsigned(name: &'static str, addr: u8, len: u8) -> Self {
-        Self { name, addr, len, sign_bit: None }
+        Self {
+            name,
+            addr,
+            len,
+            sign_bit: None,
+        }
     }
 
     const fn signed(name: &'static str, addr: u8, len: u8, sign_bit: u8) -> Self {
-        Self { name, addr, len, sign_bit: Some(sign_bit) }
+        Self {
+            name,
+            addr,
+            len,
+            sign_bit: Some(sign_bit),
+        }
     }
 
     /// Whether the register lives in EEPROM (written only with `Lock` = 0).
@@ -119,6 +129,7 @@ pub fn code_from_baud(baud: u32) -> Option<u8> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

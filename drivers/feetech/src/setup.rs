@@ -19,8 +19,12 @@ pub fn port_that_disappeared(before: &[String], after: &[String]) -> Result<Stri
     let gone: Vec<&String> = before.iter().filter(|p| !after.contains(p)).collect();
     match gone.as_slice() {
         [one] => Ok((*one).clone()),
-        [] => Err(Error::Setup("no port disappeared: was the arm's USB cable unplugged?".into())),
-        many => Err(Error::Setup(format!("several ports disappeared ({many:?}): unplug only the arm"))),
+        [] => Err(Error::Setup(
+            "no port disappeared: was the arm's USB cable unplugged?".into(),
+        )),
+        many => Err(Error::Setup(format!(
+            "several ports disappeared ({many:?}): unplug only the arm"
+        ))),
     }
 }
 
@@ -49,7 +53,10 @@ pub fn find_single_motor(port: &str) -> Result<(u8, u32)> {
             }
         }
     }
-    Err(Error::NoServos { port: port.to_owned(), baud: DEFAULT_BAUD })
+    Err(Error::NoServos {
+        port: port.to_owned(),
+        baud: DEFAULT_BAUD,
+    })
 }
 
 /// Gives the one connected motor the id of `motor` and 1 Mbaud.
@@ -58,7 +65,11 @@ pub fn setup_motor(port: &str, motor: Motor) -> Result<SetupOutcome> {
     let mut bus = Bus::open(port, from_baud)?;
     let model = bus.read_register(from_id, reg::MODEL_NUMBER)?;
     if model != i32::from(STS3215_MODEL) {
-        return Err(Error::WrongModel { id: from_id, expected: STS3215_MODEL, got: model as u16 });
+        return Err(Error::WrongModel {
+            id: from_id,
+            expected: STS3215_MODEL,
+            got: model as u16,
+        });
     }
     if from_id == motor.id && from_baud == DEFAULT_BAUD {
         return Ok(SetupOutcome::AlreadySet);
@@ -84,6 +95,7 @@ pub fn setup_motor(port: &str, motor: Motor) -> Result<SetupOutcome> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
@@ -95,7 +107,10 @@ mod tests {
     fn the_unplugged_port_is_found() {
         let before = names(&["/dev/ttyACM0", "/dev/ttyACM1"]);
         let after = names(&["/dev/ttyACM0"]);
-        assert_eq!(port_that_disappeared(&before, &after).unwrap(), "/dev/ttyACM1");
+        assert_eq!(
+            port_that_disappeared(&before, &after).unwrap(),
+            "/dev/ttyACM1"
+        );
         assert!(port_that_disappeared(&before, &before).is_err());
         assert!(port_that_disappeared(&before, &[]).is_err());
     }

@@ -26,12 +26,36 @@ pub struct Motor {
 
 /// The six motors, in id order.
 pub const MOTORS: [Motor; 6] = [
-    Motor { id: 1, name: "shoulder_pan", mode: NormMode::RangeM100To100 },
-    Motor { id: 2, name: "shoulder_lift", mode: NormMode::RangeM100To100 },
-    Motor { id: 3, name: "elbow_flex", mode: NormMode::RangeM100To100 },
-    Motor { id: 4, name: "wrist_flex", mode: NormMode::RangeM100To100 },
-    Motor { id: 5, name: "wrist_roll", mode: NormMode::RangeM100To100 },
-    Motor { id: 6, name: "gripper", mode: NormMode::Range0To100 },
+    Motor {
+        id: 1,
+        name: "shoulder_pan",
+        mode: NormMode::RangeM100To100,
+    },
+    Motor {
+        id: 2,
+        name: "shoulder_lift",
+        mode: NormMode::RangeM100To100,
+    },
+    Motor {
+        id: 3,
+        name: "elbow_flex",
+        mode: NormMode::RangeM100To100,
+    },
+    Motor {
+        id: 4,
+        name: "wrist_flex",
+        mode: NormMode::RangeM100To100,
+    },
+    Motor {
+        id: 5,
+        name: "wrist_roll",
+        mode: NormMode::RangeM100To100,
+    },
+    Motor {
+        id: 6,
+        name: "gripper",
+        mode: NormMode::Range0To100,
+    },
 ];
 
 /// Ids in order, for sync reads and writes.

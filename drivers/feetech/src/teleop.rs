@@ -20,7 +20,11 @@ pub struct TeleopConfig {
 
 impl Default for TeleopConfig {
     fn default() -> Self {
-        Self { fps: 60.0, duration: None, max_consecutive_failures: 10 }
+        Self {
+            fps: 60.0,
+            duration: None,
+            max_consecutive_failures: 10,
+        }
     }
 }
 
@@ -116,7 +120,9 @@ fn cycle(
     report: &mut TeleopReport,
     start: Instant,
 ) -> Result<CycleSample, Error> {
-    let leader_pos = leader.read_normalized().inspect_err(|_| report.leader_read_errors += 1)?;
+    let leader_pos = leader
+        .read_normalized()
+        .inspect_err(|_| report.leader_read_errors += 1)?;
     let follower_pos = match follower.read_normalized() {
         Ok(p) => Some(p),
         Err(e) if e.is_fatal() => {
@@ -129,8 +135,15 @@ fn cycle(
             None
         }
     };
-    let goals = follower.write_normalized(leader_pos).inspect_err(|_| report.follower_write_errors += 1)?;
-    let sample = CycleSample { t: start.elapsed(), leader: leader_pos, follower: follower_pos, goals };
+    let goals = follower
+        .write_normalized(leader_pos)
+        .inspect_err(|_| report.follower_write_errors += 1)?;
+    let sample = CycleSample {
+        t: start.elapsed(),
+        leader: leader_pos,
+        follower: follower_pos,
+        goals,
+    };
     tracing::trace!(?sample.goals, "teleop cycle");
     Ok(sample)
 }

@@ -31,7 +31,10 @@ pub struct SerialTransport {
 
 impl std::fmt::Debug for SerialTransport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("SerialTransport").field("name", &self.name).field("baud", &self.baud).finish()
+        f.debug_struct("SerialTransport")
+            .field("name", &self.name)
+            .field("baud", &self.baud)
+            .finish()
     }
 }
 
@@ -45,11 +48,19 @@ impl SerialTransport {
             .flow_control(serialport::FlowControl::None)
             .timeout(Duration::from_millis(50))
             .open()
-            .map_err(|source| Error::Open { port: path.to_owned(), source })?;
-        let mut transport = Self { port, name: path.to_owned(), baud };
-        transport
-            .clear_input()
-            .map_err(|source| Error::Io { port: path.to_owned(), source })?;
+            .map_err(|source| Error::Open {
+                port: path.to_owned(),
+                source,
+            })?;
+        let mut transport = Self {
+            port,
+            name: path.to_owned(),
+            baud,
+        };
+        transport.clear_input().map_err(|source| Error::Io {
+            port: path.to_owned(),
+            source,
+        })?;
         Ok(transport)
     }
 }
@@ -73,7 +84,9 @@ impl Transport for SerialTransport {
     }
 
     fn clear_input(&mut self) -> io::Result<()> {
-        self.port.clear(serialport::ClearBuffer::Input).map_err(io::Error::from)
+        self.port
+            .clear(serialport::ClearBuffer::Input)
+            .map_err(io::Error::from)
     }
 
     fn baud_rate(&self) -> u32 {

@@ -18,7 +18,11 @@ impl Action {
     /// The same action with every arm delta clipped to `±MAX_ARM_DELTA_RAD` (NaN becomes 0).
     pub fn clipped(mut self) -> Self {
         for d in &mut self.arm_delta_rad {
-            *d = if d.is_nan() { 0.0 } else { d.clamp(-MAX_ARM_DELTA_RAD, MAX_ARM_DELTA_RAD) };
+            *d = if d.is_nan() {
+                0.0
+            } else {
+                d.clamp(-MAX_ARM_DELTA_RAD, MAX_ARM_DELTA_RAD)
+            };
         }
         self
     }
@@ -26,7 +30,14 @@ impl Action {
     /// Flat 6-vector `[delta_0..delta_4, gripper]` with the gripper as 1.0 (close) or 0.0.
     pub fn to_vec6(&self) -> [f32; 6] {
         let d = self.arm_delta_rad;
-        [d[0], d[1], d[2], d[3], d[4], if self.close_gripper { 1.0 } else { 0.0 }]
+        [
+            d[0],
+            d[1],
+            d[2],
+            d[3],
+            d[4],
+            if self.close_gripper { 1.0 } else { 0.0 },
+        ]
     }
 }
 
@@ -36,9 +47,15 @@ mod tests {
 
     #[test]
     fn clipping_bounds_deltas_and_clears_nan() {
-        let a = Action { arm_delta_rad: [1.0, -1.0, 0.01, f32::NAN, 0.0], close_gripper: true };
+        let a = Action {
+            arm_delta_rad: [1.0, -1.0, 0.01, f32::NAN, 0.0],
+            close_gripper: true,
+        };
         let c = a.clipped();
-        assert_eq!(c.arm_delta_rad, [MAX_ARM_DELTA_RAD, -MAX_ARM_DELTA_RAD, 0.01, 0.0, 0.0]);
+        assert_eq!(
+            c.arm_delta_rad,
+            [MAX_ARM_DELTA_RAD, -MAX_ARM_DELTA_RAD, 0.01, 0.0, 0.0]
+        );
         assert_eq!(c.to_vec6()[5], 1.0);
     }
 }

@@ -6,9 +6,9 @@ mod action;
 mod observation;
 mod scene_state;
 
-pub use action::{Action, ARM_JOINTS, MAX_ARM_DELTA_RAD};
-pub use observation::{Observation, IMAGE_SIDE, PROPRIO_DIM};
-pub use scene_state::{SceneState, SCENE_STATE_DIM};
+pub use action::{ARM_JOINTS, Action, MAX_ARM_DELTA_RAD};
+pub use observation::{IMAGE_SIDE, Observation, PROPRIO_DIM};
+pub use scene_state::{SCENE_STATE_DIM, SceneState};
 
 /// Anything that maps an observation to an action plus its predicted scene state.
 ///
@@ -18,7 +18,10 @@ pub trait Policy {
     type Error: std::error::Error + Send + Sync + 'static;
 
     /// One control step.
-    fn act(&mut self, observation: &Observation) -> Result<(Action, Option<SceneState>), Self::Error>;
+    fn act(
+        &mut self,
+        observation: &Observation,
+    ) -> Result<(Action, Option<SceneState>), Self::Error>;
 
     /// Clears any per-episode memory (called at every reset).
     fn reset(&mut self) {}

@@ -59,7 +59,12 @@ mod tests {
 
     #[test]
     fn layout_matches_the_seed() {
-        let s = SceneState::from_positions([0.2, 0.1, 0.015], [0.2, -0.1, 0.0], [0.2, 0.1, 0.055], true);
+        let s = SceneState::from_positions(
+            [0.2, 0.1, 0.015],
+            [0.2, -0.1, 0.0],
+            [0.2, 0.1, 0.055],
+            true,
+        );
         assert_eq!(s.cube_pos(), [0.2, 0.1, 0.015]);
         assert_eq!(s.target_pos(), [0.2, -0.1, 0.0]);
         assert!((s.0[7] - 0.2).abs() < 1e-6);

@@ -1,0 +1,131 @@
+//! `pfp teleop`: the leader arm drives the follower through both calibrations.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
+
+use anyhow::Context as _;
+use clap::Args;
+use pfp_feetech::teleop::{TeleopConfig, teleoperate};
+use pfp_feetech::{ArmRole, Bus, BusConfig, Calibration, Safety, SerialTransport, So101Arm};
+
+#[derive(Debug, Args)]
+pub struct TeleopArgs {
+    /// Serial port of the leader arm.
+    #[arg(long)]
+    pub leader: String,
+    /// Serial port of the follower arm.
+    #[arg(long)]
+    pub follower: String,
+    /// Leader calibration (LeRobot JSON). Default: LeRobot's place for `so101_leader/leader`.
+    #[arg(long)]
+    pub leader_calibration: Option<PathBuf>,
+    /// Follower calibration (LeRobot JSON). Default: LeRobot's place for `so101_follower/follower`.
+    #[arg(long)]
+    pub follower_calibration: Option<PathBuf>,
+    /// Loop rate.
+    #[arg(long, default_value_t = 60.0)]
+    pub fps: f64,
+    /// Stop after this many seconds (default: run until killed).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+    /// Largest goal change per cycle, ticks (4096 per turn).
+    #[arg(long, default_value_t = Safety::default().max_step_ticks)]
+    pub max_step: i32,
+    /// Reply timeout slack per packet, ms (USB latency; LeRobot uses 50).
+    #[arg(long, default_value_t = 50)]
+    pub latency_ms: u64,
+}
+
+fn default_calibration(kind: &str, id: &str) -> anyhow::Result<PathBuf> {
+    let home = std::env::var_os("HOME").context("HOME is not set: pass the calibration file")?;
+    Ok(Path::new(&home)
+        .join(".cache/huggingface/lerobot/calibration")
+        .join(kind)
+        .join(format!("{id}.json")))
+}
+
+fn open(
+    port: &str,
+    role: ArmRole,
+    calibration: &Path,
+    latency_ms: u64,
+) -> anyhow::Result<So101Arm> {
+    let calibration = Calibration::load(calibration)?;
+    let transport = SerialTransport::open(port, pfp_feetech::registers::DEFAULT_BAUD)?;
+    let config = BusConfig {
+        latency: Duration::from_millis(latency_ms),
+        ..BusConfig::default()
+    };
+    let mut arm = So101Arm::connect(Bus::new(Box::new(transport), config), role)
+        .with_context(|| format!("{} arm on {port}", role.as_str()))?;
+    arm.set_calibration(calibration)
+        .with_context(|| format!("{} arm on {port}", role.as_str()))?;
+    Ok(arm)
+}
+
+pub fn run(args: TeleopArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        args.fps > 0.0 && args.fps <= 1000.0,
+        "--fps must be in (0, 1000]"
+    );
+    let leader_cal = args.leader_calibration.map_or_else(
+        || default_calibration("teleoperators/so101_leader", "leader"),
+        Ok,
+    )?;
+    let follower_cal = args.follower_calibration.map_or_else(
+        || default_calibration("robots/so101_follower", "follower"),
+        Ok,
+    )?;
+    let mut leader = open(&args.leader, ArmRole::Leader, &leader_cal, args.latency_ms)?;
+    let mut follower = open(
+        &args.follower,
+        ArmRole::Follower,
+        &follower_cal,
+        args.latency_ms,
+    )?;
+    follower.set_safety(Safety {
+        max_step_ticks: args.max_step,
+    });
+    let duration = args
+        .seconds
+        .map(Duration::try_from_secs_f64)
+        .transpose()
+        .context("--seconds must be positive")?;
+    let config = TeleopConfig {
+        fps: args.fps,
+        duration,
+        ..TeleopConfig::default()
+    };
+    let report = teleoperate(
+        &mut leader,
+        &mut follower,
+        config,
+        &AtomicBool::new(false),
+        |_| {},
+    );
+    println!(
+        "teleop: {} cycles in {:.2} s = {:.1} Hz (target {}); failed cycles {} (leader reads {}, follower reads {}, follower writes {})",
+        report.cycles,
+        report.elapsed.as_secs_f64(),
+        report.rate_hz(),
+        args.fps,
+        report.failed_cycles,
+        report.leader_read_errors,
+        report.follower_read_errors,
+        report.follower_write_errors
+    );
+    for (name, s) in [
+        ("leader", report.leader_bus),
+        ("follower", report.follower_bus),
+    ] {
+        println!(
+            "{name} bus: {} transactions, {} retries, {} timeouts, {} corrupt, {} wrong id, {} failed",
+            s.transactions, s.retries, s.timeouts, s.corrupt, s.wrong_id, s.failures
+        );
+    }
+    match report.error {
+        Some(e) => Err(anyhow::Error::new(e).context("teleop stopped")),
+        None => Ok(()),
+    }
+}

@@ -1,0 +1,243 @@
+//! The `pfp` binary's servo-bus commands against the emulator on a pseudo-terminal.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use pfp_servo_emulator::{ArmKind, Emulator, EmulatorConfig, Faults};
+
+fn pfp(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pfp"))
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap()
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("pfp-cli-bus-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn emulator(arm: ArmKind, hand: bool) -> Emulator {
+    let mut config = EmulatorConfig::new(arm);
+    config.hand_motion |= hand;
+    Emulator::start(config).unwrap()
+}
+
+fn calibrate(emu: &Emulator, arm: &str, out: &Path) {
+    let o = pfp(&[
+        "calibrate",
+        "--port",
+        &emu.port(),
+        "--arm",
+        arm,
+        "--out",
+        out.to_str().unwrap(),
+        "--seconds",
+        "2.3",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+#[test]
+fn emulate_then_scan_lists_six_motors_as_json() {
+    let dir = scratch("scan");
+    let link = dir.join("follower");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_pfp"))
+        .args([
+            "bus",
+            "emulate",
+            "--link",
+            link.to_str().unwrap(),
+            "--arm",
+            "follower",
+        ])
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while !link.exists() && start.elapsed() < Duration::from_secs(5) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let o = pfp(&["bus", "scan", "--port", link.to_str().unwrap(), "--json"]);
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let found: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let ids: Vec<u64> = found
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["id"].as_u64().unwrap())
+        .collect();
+    assert_eq!(ids, [1, 2, 3, 4, 5, 6]);
+    assert_eq!(found[5]["name"], "gripper");
+    assert_eq!(found[0]["model"], 777);
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn calibrate_then_teleop_prints_rate_and_error_counts() {
+    let dir = scratch("teleop");
+    let (leader, follower) = (
+        emulator(ArmKind::Leader, true),
+        emulator(ArmKind::Follower, true),
+    );
+    let (lcal, fcal) = (dir.join("leader.json"), dir.join("follower.json"));
+    calibrate(&leader, "leader", &lcal);
+    calibrate(&follower, "follower", &fcal);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&fcal).unwrap()).unwrap();
+    assert_eq!(json["gripper"]["id"], 6);
+    assert_eq!(json["wrist_roll"]["range_max"], 4095);
+    leader.set_faults(Faults {
+        drop: 0.05,
+        corrupt: 0.01,
+        ..Faults::default()
+    });
+    let o = pfp(&[
+        "teleop",
+        "--leader",
+        &leader.port(),
+        "--follower",
+        &follower.port(),
+        "--leader-calibration",
+        lcal.to_str().unwrap(),
+        "--follower-calibration",
+        fcal.to_str().unwrap(),
+        "--seconds",
+        "1.5",
+    ]);
+    let out = text(&o);
+    assert!(o.status.success(), "{out}");
+    assert!(
+        out.contains("Hz (target 60)") && out.contains("failed cycles"),
+        "{out}"
+    );
+    assert_eq!(follower.goals().outside_limits, 0);
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn setup_motors_assigns_an_id_and_resumes() {
+    let emu = emulator(ArmKind::FactoryServo, false);
+    let o = pfp(&[
+        "setup-motors",
+        "--port",
+        &emu.port(),
+        "--motor",
+        "wrist_roll",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("id 1 at 1000000 baud -> id 5"),
+        "{}",
+        text(&o)
+    );
+    assert_eq!(emu.bus().servos[0].id(), 5);
+    let again = pfp(&[
+        "setup-motors",
+        "--port",
+        &emu.port(),
+        "--motor",
+        "wrist_roll",
+    ]);
+    assert!(text(&again).contains("already id 5"), "{}", text(&again));
+    let prompted = pfp(&["setup-motors", "--port", &emu.port()]);
+    assert!(!prompted.status.success());
+    assert!(
+        text(&prompted).contains("resume with `--from gripper`"),
+        "{}",
+        text(&prompted)
+    );
+}
+
+fn assert_fails_with(args: &[&str], message: &str) {
+    let o = pfp(args);
+    let out = text(&o);
+    // 1: our error; 2: clap's usage error; never 101 (a panic).
+    assert!(matches!(o.status.code(), Some(1 | 2)), "{out}");
+    assert!(out.contains(message), "expected `{message}` in: {out}");
+    assert!(!out.contains("panicked"), "{out}");
+}
+
+#[test]
+fn bad_input_gives_a_clear_error_and_a_non_zero_exit() {
+    let dir = scratch("bad");
+    let missing = dir.join("no-such-port");
+    assert_fails_with(
+        &["bus", "scan", "--port", missing.to_str().unwrap()],
+        "cannot open serial port",
+    );
+    let not_a_tty = dir.join("plain-file");
+    std::fs::write(&not_a_tty, "").unwrap();
+    assert_fails_with(
+        &["bus", "scan", "--port", not_a_tty.to_str().unwrap()],
+        "cannot open serial port",
+    );
+    let silent = Emulator::start(EmulatorConfig {
+        faults: Faults {
+            drop: 1.0,
+            ..Faults::default()
+        },
+        ..EmulatorConfig::new(ArmKind::Follower)
+    })
+    .unwrap();
+    assert_fails_with(
+        &["bus", "scan", "--port", &silent.port()],
+        "is it a servo bus",
+    );
+
+    let emu = emulator(ArmKind::Follower, false);
+    let good = dir.join("good.json");
+    let malformed = dir.join("malformed.json");
+    std::fs::write(&malformed, "{\"shoulder_pan\": {\"id\": 1,").unwrap();
+    let other = dir.join("other.json");
+    std::fs::write(&other, r#"{"waist": {"id": 1, "drive_mode": 0, "homing_offset": 0, "range_min": 0, "range_max": 4095}}"#).unwrap();
+    let cal = pfp_servo_emulator::hand_script(ArmKind::Follower);
+    let mut motors = serde_json::Map::new();
+    for (i, m) in pfp_feetech::MOTORS.iter().enumerate() {
+        let c = serde_json::json!({"id": m.id, "drive_mode": 0, "homing_offset": cal[i].center as i32 - 2047, "range_min": 1000, "range_max": 3000});
+        motors.insert(m.name.to_owned(), c);
+    }
+    std::fs::write(&good, serde_json::Value::Object(motors).to_string()).unwrap();
+    let port = emu.port();
+    let teleop = |leader_cal: &Path| {
+        vec![
+            "teleop".to_owned(),
+            "--leader".into(),
+            port.clone(),
+            "--follower".into(),
+            port.clone(),
+            "--leader-calibration".into(),
+            leader_cal.display().to_string(),
+            "--follower-calibration".into(),
+            good.display().to_string(),
+            "--seconds".into(),
+            "0.1".into(),
+        ]
+    };
+    let run = |args: Vec<String>, message: &str| {
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        assert_fails_with(&refs, message);
+    };
+    run(teleop(&malformed), "not a LeRobot calibration");
+    run(teleop(&other), "unknown motor `waist`");
+    run(teleop(&dir.join("absent.json")), "calibration file");
+    assert_fails_with(
+        &["bus", "emulate", "--link", "x", "--faults", "drop=7"],
+        "probability",
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
