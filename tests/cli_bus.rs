@@ -130,6 +130,61 @@ fn calibrate_then_teleop_prints_rate_and_error_counts() {
 }
 
 #[test]
+fn ctrl_c_ends_teleop_cleanly_with_the_follower_torque_off() {
+    let dir = scratch("sigint");
+    let (leader, follower) = (
+        emulator(ArmKind::Leader, true),
+        emulator(ArmKind::Follower, true),
+    );
+    let (lcal, fcal) = (dir.join("leader.json"), dir.join("follower.json"));
+    calibrate(&leader, "leader", &lcal);
+    calibrate(&follower, "follower", &fcal);
+    let child = Command::new(env!("CARGO_BIN_EXE_pfp"))
+        .args([
+            "teleop",
+            "--leader",
+            &leader.port(),
+            "--follower",
+            &follower.port(),
+            "--leader-calibration",
+            lcal.to_str().unwrap(),
+            "--follower-calibration",
+            fcal.to_str().unwrap(),
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the loop drives the follower (torque on), then interrupt it.
+    let start = Instant::now();
+    while !follower.bus().servos.iter().all(|s| s.torque_on()) {
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "teleop never enabled torque"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let o = child.wait_with_output().unwrap();
+    let out = text(&o);
+    assert!(o.status.success(), "{out}");
+    assert!(
+        out.contains("failed cycles"),
+        "the report is printed: {out}"
+    );
+    assert!(
+        follower.bus().servos.iter().all(|s| !s.torque_on()),
+        "torque is off after Ctrl-C"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
 fn setup_motors_assigns_an_id_and_resumes() {
     let emu = emulator(ArmKind::FactoryServo, false);
     let o = pfp(&[

@@ -1,7 +1,7 @@
 //! `pfp teleop`: the leader arm drives the follower through both calibrations.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use anyhow::Context as _;
@@ -36,6 +36,9 @@ pub struct TeleopArgs {
     #[arg(long, default_value_t = 50)]
     pub latency_ms: u64,
 }
+
+/// Set by Ctrl-C or SIGTERM: the loop ends and the follower's torque goes off, as on `--seconds`.
+static STOP: AtomicBool = AtomicBool::new(false);
 
 fn default_calibration(kind: &str, id: &str) -> anyhow::Result<PathBuf> {
     let home = std::env::var_os("HOME").context("HOME is not set: pass the calibration file")?;
@@ -92,18 +95,14 @@ pub fn run(args: TeleopArgs) -> anyhow::Result<()> {
         .map(Duration::try_from_secs_f64)
         .transpose()
         .context("--seconds must be positive")?;
+    ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
     let config = TeleopConfig {
         fps: args.fps,
         duration,
         ..TeleopConfig::default()
     };
-    let report = teleoperate(
-        &mut leader,
-        &mut follower,
-        config,
-        &AtomicBool::new(false),
-        |_| {},
-    );
+    let report = teleoperate(&mut leader, &mut follower, config, &STOP, |_| {});
     println!(
         "teleop: {} cycles in {:.2} s = {:.1} Hz (target {}); failed cycles {} (leader reads {}, follower reads {}, follower writes {})",
         report.cycles,
