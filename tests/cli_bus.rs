@@ -50,6 +50,18 @@ fn calibrate(emu: &Emulator, arm: &str, out: &Path) {
     assert!(o.status.success(), "{}", text(&o));
 }
 
+/// A leader and a follower emulator (both with hand motion), each calibrated into `dir`.
+fn calibrated_pair(dir: &Path) -> (Emulator, Emulator, PathBuf, PathBuf) {
+    let (leader, follower) = (
+        emulator(ArmKind::Leader, true),
+        emulator(ArmKind::Follower, true),
+    );
+    let (lcal, fcal) = (dir.join("leader.json"), dir.join("follower.json"));
+    calibrate(&leader, "leader", &lcal);
+    calibrate(&follower, "follower", &fcal);
+    (leader, follower, lcal, fcal)
+}
+
 #[test]
 fn emulate_then_scan_lists_six_motors_as_json() {
     let dir = scratch("scan");
@@ -90,13 +102,7 @@ fn emulate_then_scan_lists_six_motors_as_json() {
 #[test]
 fn calibrate_then_teleop_prints_rate_and_error_counts() {
     let dir = scratch("teleop");
-    let (leader, follower) = (
-        emulator(ArmKind::Leader, true),
-        emulator(ArmKind::Follower, true),
-    );
-    let (lcal, fcal) = (dir.join("leader.json"), dir.join("follower.json"));
-    calibrate(&leader, "leader", &lcal);
-    calibrate(&follower, "follower", &fcal);
+    let (leader, follower, lcal, fcal) = calibrated_pair(&dir);
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&fcal).unwrap()).unwrap();
     assert_eq!(json["gripper"]["id"], 6);
@@ -132,13 +138,7 @@ fn calibrate_then_teleop_prints_rate_and_error_counts() {
 #[test]
 fn ctrl_c_ends_teleop_cleanly_with_the_follower_torque_off() {
     let dir = scratch("sigint");
-    let (leader, follower) = (
-        emulator(ArmKind::Leader, true),
-        emulator(ArmKind::Follower, true),
-    );
-    let (lcal, fcal) = (dir.join("leader.json"), dir.join("follower.json"));
-    calibrate(&leader, "leader", &lcal);
-    calibrate(&follower, "follower", &fcal);
+    let (leader, follower, lcal, fcal) = calibrated_pair(&dir);
     let child = Command::new(env!("CARGO_BIN_EXE_pfp"))
         .args([
             "teleop",
