@@ -62,6 +62,22 @@ fn calibrated_pair(dir: &Path) -> (Emulator, Emulator, PathBuf, PathBuf) {
     (leader, follower, lcal, fcal)
 }
 
+/// `pfp teleop` arguments for an emulated pair and its calibration files.
+fn teleop_args(leader: &Emulator, follower: &Emulator, lcal: &Path, fcal: &Path) -> Vec<String> {
+    let path = |p: &Path| p.to_str().unwrap().to_owned();
+    vec![
+        "teleop".into(),
+        "--leader".into(),
+        leader.port(),
+        "--follower".into(),
+        follower.port(),
+        "--leader-calibration".into(),
+        path(lcal),
+        "--follower-calibration".into(),
+        path(fcal),
+    ]
+}
+
 #[test]
 fn emulate_then_scan_lists_six_motors_as_json() {
     let dir = scratch("scan");
@@ -112,19 +128,10 @@ fn calibrate_then_teleop_prints_rate_and_error_counts() {
         corrupt: 0.01,
         ..Faults::default()
     });
-    let o = pfp(&[
-        "teleop",
-        "--leader",
-        &leader.port(),
-        "--follower",
-        &follower.port(),
-        "--leader-calibration",
-        lcal.to_str().unwrap(),
-        "--follower-calibration",
-        fcal.to_str().unwrap(),
-        "--seconds",
-        "1.5",
-    ]);
+    let mut args = teleop_args(&leader, &follower, &lcal, &fcal);
+    args.extend(["--seconds".into(), "1.5".into()]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = pfp(&args);
     let out = text(&o);
     assert!(o.status.success(), "{out}");
     assert!(
@@ -140,17 +147,7 @@ fn ctrl_c_ends_teleop_cleanly_with_the_follower_torque_off() {
     let dir = scratch("sigint");
     let (leader, follower, lcal, fcal) = calibrated_pair(&dir);
     let child = Command::new(env!("CARGO_BIN_EXE_pfp"))
-        .args([
-            "teleop",
-            "--leader",
-            &leader.port(),
-            "--follower",
-            &follower.port(),
-            "--leader-calibration",
-            lcal.to_str().unwrap(),
-            "--follower-calibration",
-            fcal.to_str().unwrap(),
-        ])
+        .args(teleop_args(&leader, &follower, &lcal, &fcal))
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()

@@ -5,7 +5,7 @@ use mujoco_rs::renderer::MjRenderer;
 
 use pfp_api::{ARM_JOINTS, Action, SceneState};
 
-use crate::knobs::{self, EpisodeSample};
+use crate::knobs;
 use crate::rng::EpisodeRng;
 use crate::{DomainSet, SUBSTEPS, SimError, SimPaths, Task};
 
@@ -48,7 +48,6 @@ pub struct Env {
     pub(crate) task: Task,
     domains: DomainSet,
     renderer: Option<MjRenderer>,
-    pub(crate) sample: Option<EpisodeSample>,
     goal_rad: [f64; ARM_JOINTS],
     pub(crate) home_rad: [f64; ARM_JOINTS],
     status: EpisodeStatus,
@@ -79,7 +78,6 @@ impl Env {
             task: Task::default(),
             domains,
             renderer: None,
-            sample: None,
             goal_rad: [0.0; ARM_JOINTS],
             home_rad: [0.0; ARM_JOINTS],
             status: EpisodeStatus::default(),
@@ -136,7 +134,6 @@ impl Env {
         self.data.eq_active_mut()[ids.grasp_weld] = false;
         self.data.forward();
         self.goal_rad = arm;
-        self.sample = Some(s);
         self.status = EpisodeStatus::default();
         Ok(self.status)
     }
