@@ -2,8 +2,12 @@
 //! It is the only crate that knows about user interaction; the libraries below it never print.
 
 pub mod cli;
+pub mod dagger;
 pub mod image;
+pub mod parallel;
 pub mod paths;
+pub mod progress;
+pub mod record;
 pub mod rollout;
 pub mod stats;
 

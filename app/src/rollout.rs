@@ -1,11 +1,14 @@
-//! Headless rollouts across worker threads. Episode `i` always uses seed `seed + i` and its
-//! result lands in slot `i`, so results do not depend on the number of workers.
+//! Headless evaluation rollouts of the oracle or a learned policy. Episode `i` always uses
+//! seed `seed + i`, so results do not depend on the number of workers.
 
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
+use pfp_api::{Action, Observation, Policy, SceneState};
 use pfp_sim::{Env, Oracle, SimPaths};
+
+use crate::parallel::for_each_episode;
 
 /// Outcome of one episode.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -13,6 +16,13 @@ pub struct EpisodeResult {
     pub seed: u64,
     pub success: bool,
     pub steps: u32,
+    /// Mean distance between the predicted and true cube position over the episode (learned
+    /// policies only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cube_error_mm: Option<f64>,
+    /// The same for the target position.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub target_error_mm: Option<f64>,
 }
 
 /// Which policy drives the rollouts.
@@ -20,6 +30,62 @@ pub struct EpisodeResult {
 pub enum PolicyChoice {
     /// The privileged scripted oracle.
     Oracle,
+    /// An ONNX model run by ONNX Runtime.
+    Onnx(PathBuf),
+    /// A `pfp-net` safetensors model run by the training-time forward pass.
+    Net(PathBuf),
+}
+
+impl PolicyChoice {
+    /// `oracle`, a `.onnx` file or a `.safetensors` file.
+    pub fn parse(text: &str) -> anyhow::Result<Self> {
+        if text == "oracle" {
+            return Ok(Self::Oracle);
+        }
+        let path = PathBuf::from(text);
+        match path.extension().and_then(|e| e.to_str()) {
+            Some("onnx") => Ok(Self::Onnx(path)),
+            Some("safetensors") => Ok(Self::Net(path)),
+            _ => anyhow::bail!(
+                "unknown policy `{text}`: give `oracle`, a model file ending in .onnx, or a \
+                 training checkpoint ending in .safetensors"
+            ),
+        }
+    }
+}
+
+/// A policy with its error type erased, so workers can hold any of them.
+pub trait AnyPolicy {
+    fn act(&mut self, observation: &Observation) -> anyhow::Result<(Action, Option<SceneState>)>;
+    fn reset(&mut self);
+}
+
+impl<P: Policy> AnyPolicy for P {
+    fn act(&mut self, observation: &Observation) -> anyhow::Result<(Action, Option<SceneState>)> {
+        Ok(Policy::act(self, observation)?)
+    }
+    fn reset(&mut self) {
+        Policy::reset(self);
+    }
+}
+
+/// Loads a learned policy (`None` for the oracle).
+pub fn load_policy(choice: &PolicyChoice) -> anyhow::Result<Option<Box<dyn AnyPolicy>>> {
+    Ok(match choice {
+        PolicyChoice::Oracle => None,
+        PolicyChoice::Onnx(path) => {
+            let config = pfp_runtime::RuntimeConfig::under(&crate::paths::repo_root());
+            Some(Box::new(pfp_runtime::OrtPolicy::load(path, &config)?))
+        }
+        PolicyChoice::Net(path) => Some(Box::new(pfp_net::NetPolicy::new(pfp_net::Model::load(
+            path,
+        )?))),
+    })
+}
+
+fn distance_mm(a: [f32; 3], b: [f32; 3]) -> f64 {
+    let d2: f32 = (0..3).map(|i| (a[i] - b[i]).powi(2)).sum();
+    f64::from(d2.sqrt()) * 1000.0
 }
 
 /// Runs `episodes` episodes of `domain` from `seed` on `workers` threads; `progress` is called
@@ -33,41 +99,18 @@ pub fn run_episodes(
     workers: usize,
     progress: &(dyn Fn() + Sync),
 ) -> anyhow::Result<(Vec<EpisodeResult>, f64)> {
-    let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<EpisodeResult>>> = Mutex::new(vec![None; episodes]);
     let start = Instant::now();
-    std::thread::scope(|scope| -> anyhow::Result<()> {
-        let handles: Vec<_> = (0..workers.clamp(1, episodes.max(1)))
-            .map(|w| {
-                let (next, results) = (&next, &results);
-                std::thread::Builder::new()
-                    .name(format!("rollout-{w}"))
-                    .spawn_scoped(scope, move || -> anyhow::Result<()> {
-                        let mut env = Env::new(paths)?;
-                        loop {
-                            let i = next.fetch_add(1, Ordering::Relaxed);
-                            if i >= episodes {
-                                return Ok(());
-                            }
-                            let r = run_one(&mut env, policy, domain, seed.wrapping_add(i as u64))?;
-                            results
-                                .lock()
-                                .map_err(|_| anyhow::anyhow!("a worker panicked"))?[i] = Some(r);
-                            progress();
-                        }
-                    })
-            })
-            .collect::<Result<_, _>>()?;
-        for h in handles {
-            h.join()
-                .map_err(|_| anyhow::anyhow!("a rollout worker panicked"))??;
-        }
-        Ok(())
-    })?;
+    let never = AtomicBool::new(false);
+    let results = for_each_episode(
+        paths,
+        episodes,
+        workers,
+        &never,
+        &|| load_policy(policy),
+        &|p, env, i| run_one(env, p.as_deref_mut(), domain, seed.wrapping_add(i as u64)),
+        &|_| progress(),
+    )?;
     let wall_s = start.elapsed().as_secs_f64();
-    let results = results
-        .into_inner()
-        .map_err(|_| anyhow::anyhow!("a worker panicked"))?;
     let results = results
         .into_iter()
         .collect::<Option<Vec<_>>>()
@@ -75,25 +118,41 @@ pub fn run_episodes(
     Ok((results, wall_s))
 }
 
-fn run_one(
+/// One episode driven by `policy` (the oracle when `None`).
+pub fn run_one(
     env: &mut Env,
-    policy: &PolicyChoice,
+    mut policy: Option<&mut (dyn AnyPolicy + 'static)>,
     domain: &str,
     seed: u64,
 ) -> anyhow::Result<EpisodeResult> {
     let mut status = env.reset(seed, domain)?;
-    match policy {
-        PolicyChoice::Oracle => {
-            let oracle = Oracle;
-            while !status.done {
-                let (action, _, _) = oracle.act(env);
-                status = env.step(action);
-            }
-        }
+    let (mut cube_mm, mut target_mm) = (0.0, 0.0);
+    if let Some(p) = policy.as_deref_mut() {
+        p.reset();
     }
+    while !status.done {
+        let action = match policy.as_deref_mut() {
+            None => Oracle.act(env).0,
+            Some(p) => {
+                let obs = env.observation()?;
+                let (action, predicted) = p.act(&obs)?;
+                if let Some(s) = predicted {
+                    let truth = env.scene_state();
+                    cube_mm += distance_mm(s.cube_pos(), truth.cube_pos());
+                    target_mm += distance_mm(s.target_pos(), truth.target_pos());
+                }
+                action
+            }
+        };
+        status = env.step(action);
+    }
+    let n = f64::from(status.steps.max(1));
+    let learned = policy.is_some();
     Ok(EpisodeResult {
         seed,
         success: status.success,
         steps: status.steps,
+        cube_error_mm: learned.then_some(cube_mm / n),
+        target_error_mm: learned.then_some(target_mm / n),
     })
 }

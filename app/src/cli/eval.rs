@@ -41,16 +41,53 @@ pub struct EvalSummary {
     pub steps_per_s: f64,
     pub episodes_per_min: f64,
     pub workers: usize,
+    /// Mean predicted-position errors (learned policies only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub perception: Option<PerceptionSummary>,
     pub results: Vec<EpisodeResult>,
 }
 
+/// Mean per-episode perception errors, over all, successful and failed episodes (mm).
+#[derive(Debug, serde::Serialize)]
+pub struct PerceptionSummary {
+    pub cube_error_mm: ErrorSplit,
+    pub target_error_mm: ErrorSplit,
+}
+
+#[derive(Debug, serde::Serialize)]
+pub struct ErrorSplit {
+    pub all: Option<f64>,
+    pub successful: Option<f64>,
+    pub failed: Option<f64>,
+}
+
+fn mean(values: impl Iterator<Item = f64>) -> Option<f64> {
+    let (sum, n) = values.fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+    (n > 0).then(|| sum / n as f64)
+}
+
+fn split(results: &[EpisodeResult], get: fn(&EpisodeResult) -> Option<f64>) -> ErrorSplit {
+    ErrorSplit {
+        all: mean(results.iter().filter_map(get)),
+        successful: mean(results.iter().filter(|r| r.success).filter_map(get)),
+        failed: mean(results.iter().filter(|r| !r.success).filter_map(get)),
+    }
+}
+
+fn perception(results: &[EpisodeResult]) -> Option<PerceptionSummary> {
+    results
+        .iter()
+        .any(|r| r.cube_error_mm.is_some())
+        .then(|| PerceptionSummary {
+            cube_error_mm: split(results, |r| r.cube_error_mm),
+            target_error_mm: split(results, |r| r.target_error_mm),
+        })
+}
+
 pub fn run(args: EvalArgs) -> anyhow::Result<()> {
-    let policy = match args.policy.as_str() {
-        "oracle" => PolicyChoice::Oracle,
-        other => anyhow::bail!(
-            "unknown policy `{other}`: this build evaluates `oracle`; learned policy files are not supported yet"
-        ),
-    };
+    let policy = PolicyChoice::parse(&args.policy)?;
+    // Load once here so a missing or broken model fails before any worker starts.
+    crate::rollout::load_policy(&policy)?;
     let paths = pfp_sim::SimPaths::under(&crate::paths::repo_root());
     // Fail fast (before any thread starts) on a missing set-up or an unknown domain.
     paths.check()?;
@@ -60,12 +97,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         .workers
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let n = args.episodes as usize;
-    let bar = indicatif::ProgressBar::new(n as u64).with_style(
-        indicatif::ProgressStyle::with_template(
-            "{prefix} [{bar:30}] {pos}/{len} episodes {elapsed} eta {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
+    let bar = crate::progress::bar(n as u64, "episodes");
     bar.set_prefix(format!("eval {} on {}", args.policy, args.domain));
     let (results, wall_s) = run_episodes(
         &paths,
@@ -92,6 +124,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         steps_per_s: steps as f64 / wall_s,
         episodes_per_min: n as f64 * 60.0 / wall_s,
         workers,
+        perception: perception(&results),
         results,
     };
     println!(
@@ -106,6 +139,18 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         summary.mean_steps,
         summary.steps_per_s
     );
+    if let Some(p) = &summary.perception {
+        let f = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.1}"));
+        println!(
+            "mean predicted cube error {} mm (successful {}, failed {}), target error {} mm (successful {}, failed {})",
+            f(p.cube_error_mm.all),
+            f(p.cube_error_mm.successful),
+            f(p.cube_error_mm.failed),
+            f(p.target_error_mm.all),
+            f(p.target_error_mm.successful),
+            f(p.target_error_mm.failed)
+        );
+    }
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&summary)?;
         std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;

@@ -4,12 +4,17 @@ mod bus;
 mod bus_emulate;
 mod bus_scan;
 mod calibrate;
+mod collect;
+mod dagger;
 mod eval;
+mod export;
 mod find_port;
+mod quantize;
 mod render;
 mod setup_meshes;
 mod setup_motors;
 mod teleop;
+pub(crate) mod train;
 
 use clap::{Parser, Subcommand};
 
@@ -25,6 +30,16 @@ pub struct Cli {
 pub enum Command {
     /// Headless rollouts of a policy in the benchmark; prints and optionally writes a summary.
     Eval(eval::EvalArgs),
+    /// Records oracle demonstrations (image, proprioception, action, privileged state).
+    Collect(collect::CollectArgs),
+    /// Trains the PFP network on recorded episodes (resumes from the output folder).
+    Train(train::TrainArgs),
+    /// Filtered DAgger: student rollouts relabelled by the oracle, filtered, aggregated, retrained.
+    Dagger(dagger::DaggerArgs),
+    /// Exports a trained model to ONNX (fp32, normalisation folded in).
+    Export(export::ExportArgs),
+    /// Weight-only post-training quantization of an ONNX model (8, 6 or 4 bits).
+    Quantize(quantize::QuantizeArgs),
     /// Renders the overview image of an episode's first frame to a PNG file.
     Render(render::RenderArgs),
     /// Decimates the official SO-101 meshes for fast software rendering (run by the set-up).
@@ -45,6 +60,11 @@ impl Cli {
     pub fn run(self) -> anyhow::Result<()> {
         match self.command {
             Command::Eval(args) => eval::run(args),
+            Command::Collect(args) => collect::run(args),
+            Command::Train(args) => train::run(args),
+            Command::Dagger(args) => dagger::run(args),
+            Command::Export(args) => export::run(args),
+            Command::Quantize(args) => quantize::run(args),
             Command::Render(args) => render::run(args),
             Command::SetupMeshes(args) => setup_meshes::run(args),
             Command::Bus(args) => bus::run(args),

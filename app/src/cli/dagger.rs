@@ -1,0 +1,164 @@
+//! `pfp dagger`: filtered DAgger rounds on top of a trained model.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::Context as _;
+use clap::Args;
+use pfp_api::Policy as _;
+use pfp_dataset::file_name;
+use pfp_net::{Model, NetPolicy};
+use pfp_train::TrainConfig;
+
+use crate::cli::train::BarProgress;
+use crate::dagger::{DaggerFilter, FilterCounts};
+use crate::parallel::for_each_episode;
+use crate::record::record_episode;
+
+#[derive(Debug, Args)]
+pub struct DaggerArgs {
+    /// The data the model was trained on (repeatable); DAgger data is added to it.
+    #[arg(long, required = true)]
+    pub data: Vec<PathBuf>,
+    /// The starting model (a `pfp train` model.safetensors).
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Output folder: round_N/data (relabelled episodes), round_N/train (the retrained
+    /// model), dagger.json and model.safetensors (the last round's model). Rerunning resumes.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Number of DAgger rounds.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    pub rounds: u32,
+    /// Student rollouts per round.
+    #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..))]
+    pub episodes: u64,
+    /// Fine-tuning epochs per round over all aggregated data.
+    #[arg(long, default_value_t = 3)]
+    pub epochs: usize,
+    /// Fine-tuning peak learning rate.
+    #[arg(long, default_value_t = 1e-4)]
+    pub lr: f32,
+    /// Domain of the rollouts.
+    #[arg(long, default_value = "train")]
+    pub domain: String,
+    /// Seed; round r's episode i uses seed + 1 000 000·r + i.
+    #[arg(long, default_value_t = 5_000_000)]
+    pub seed: u64,
+    /// Worker threads for the rollouts.
+    #[arg(long)]
+    pub workers: Option<usize>,
+}
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+#[derive(Debug, Clone, serde::Serialize)]
+struct RoundReport {
+    round: u32,
+    rollouts: usize,
+    student_successes: usize,
+    filter: FilterCounts,
+    model: PathBuf,
+}
+
+pub fn run(args: DaggerArgs) -> anyhow::Result<()> {
+    let paths = pfp_sim::SimPaths::under(&crate::paths::repo_root());
+    paths.check()?;
+    pfp_sim::DomainSet::load(&paths.domains)?.get(&args.domain)?;
+    ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
+    let filter = DaggerFilter::default();
+    let workers = args
+        .workers
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let mut model_path = args.model.clone();
+    let mut data = args.data.clone();
+    let mut reports = Vec::new();
+    for round in 1..=args.rounds {
+        let dir = args.out.join(format!("round_{round}"));
+        let (data_dir, train_dir) = (dir.join("data"), dir.join("train"));
+        std::fs::create_dir_all(&data_dir)
+            .with_context(|| format!("creating {}", data_dir.display()))?;
+        let model = Model::load(&model_path)?;
+        let n = args.episodes as usize;
+        let base = args.seed.wrapping_add(1_000_000 * u64::from(round));
+        let bar = crate::progress::bar(n as u64, "rollouts");
+        bar.set_prefix(format!("dagger round {round}"));
+        let results = for_each_episode(
+            &paths,
+            n,
+            workers,
+            &STOP,
+            &|| Ok(NetPolicy::new(model.clone())),
+            &|student, env, i| -> anyhow::Result<(bool, FilterCounts)> {
+                let seed = base.wrapping_add(i as u64);
+                let (mut episode, status) =
+                    record_episode(env, &args.domain, seed, &mut |obs, _label| {
+                        Ok(student.act(obs)?.0)
+                    })?;
+                let counts = filter.apply(env.task(), &mut episode, status.success);
+                if !episode.steps.is_empty() && !data_dir.join(file_name(i)).exists() {
+                    episode.write(&data_dir, i, status.success, true, seed, &args.domain)?;
+                }
+                Ok((status.success, counts))
+            },
+            &|_| bar.inc(1),
+        )?;
+        bar.finish_and_clear();
+        if STOP.load(Ordering::Relaxed) {
+            anyhow::bail!("interrupted; run the same command again to resume");
+        }
+        let done: Vec<_> = results.into_iter().flatten().collect();
+        let mut counts = FilterCounts::default();
+        done.iter().for_each(|(_, c)| counts.add(c));
+        let successes = done.iter().filter(|(s, _)| *s).count();
+        println!(
+            "round {round}: student succeeded in {successes}/{} rollouts; kept {} relabelled steps (cut: {} off-distribution, {} unstable, {} stalled; {} episodes dropped)",
+            done.len(),
+            counts.kept_steps,
+            counts.off_distribution_steps,
+            counts.unstable_steps,
+            counts.stalled_steps,
+            counts.dropped_episodes
+        );
+        data.push(data_dir);
+        let cfg = TrainConfig {
+            epochs: args.epochs,
+            lr: args.lr,
+            warmup_steps: 100,
+            seed: args.seed.wrapping_add(u64::from(round)),
+            ..TrainConfig::default()
+        };
+        let report = pfp_train::train(
+            &data,
+            &train_dir,
+            &cfg,
+            Some(&model),
+            &STOP,
+            &BarProgress::new(),
+        )?;
+        model_path = report
+            .model
+            .ok_or_else(|| anyhow::anyhow!("interrupted; run the same command again to resume"))?;
+        reports.push(RoundReport {
+            round,
+            rollouts: done.len(),
+            student_successes: successes,
+            filter: counts,
+            model: model_path.clone(),
+        });
+    }
+    let final_model = args.out.join("model.safetensors");
+    std::fs::copy(&model_path, &final_model)
+        .with_context(|| format!("writing {}", final_model.display()))?;
+    write_report(&args.out, &filter, &reports)?;
+    println!("DAgger done: {}", final_model.display());
+    Ok(())
+}
+
+fn write_report(out: &Path, filter: &DaggerFilter, rounds: &[RoundReport]) -> anyhow::Result<()> {
+    let json = serde_json::json!({ "filter": filter, "rounds": rounds });
+    let path = out.join("dagger.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&json)?)
+        .with_context(|| format!("writing {}", path.display()))
+}

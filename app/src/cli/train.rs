@@ -1,0 +1,136 @@
+//! `pfp train`: trains the PFP network on recorded episodes, resuming from the last
+//! checkpoint in the output folder.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::Context as _;
+use clap::Args;
+use indicatif::ProgressBar;
+use pfp_train::{EpochReport, Progress, TrainConfig};
+
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// Data set folder(s) written by `pfp collect` or `pfp dagger` (repeatable).
+    #[arg(long, required = true)]
+    pub data: Vec<PathBuf>,
+    /// Output folder: checkpoints, history and the final model.safetensors. Running the same
+    /// command again resumes from its last checkpoint.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// λ_priv, the weight of the privileged-state loss.
+    #[arg(long, default_value_t = TrainConfig::default().lambda_priv)]
+    pub lambda_priv: f32,
+    /// Passes over the training split (may be raised when resuming).
+    #[arg(long, default_value_t = TrainConfig::default().epochs)]
+    pub epochs: usize,
+    /// Seed of initialisation, shuffling, augmentation and the validation split.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Peak learning rate.
+    #[arg(long, default_value_t = TrainConfig::default().lr)]
+    pub lr: f32,
+    /// Samples per optimizer step.
+    #[arg(long, default_value_t = TrainConfig::default().batch)]
+    pub batch: usize,
+    /// Start from this model's weights and normalisation (fine-tuning).
+    #[arg(long)]
+    pub init: Option<PathBuf>,
+}
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+/// A progress bar per epoch and one printed line per finished epoch.
+pub struct BarProgress {
+    bar: std::sync::Mutex<Option<ProgressBar>>,
+}
+
+impl BarProgress {
+    pub fn new() -> Self {
+        Self {
+            bar: std::sync::Mutex::new(None),
+        }
+    }
+}
+
+impl Progress for BarProgress {
+    fn epoch_started(&self, epoch: usize, epochs: usize, steps: usize) {
+        let bar = crate::progress::bar(steps as u64, "steps");
+        bar.set_prefix(format!("epoch {}/{epochs}", epoch + 1));
+        if let Ok(mut b) = self.bar.lock() {
+            *b = Some(bar);
+        }
+    }
+    fn step(&self, done: usize, loss: f64) {
+        if let Ok(b) = self.bar.lock()
+            && let Some(bar) = b.as_ref()
+        {
+            bar.set_position(done as u64);
+            bar.set_message(format!("loss {loss:.4}"));
+        }
+    }
+    fn epoch_finished(&self, r: &EpochReport) {
+        if let Ok(mut b) = self.bar.lock()
+            && let Some(bar) = b.take()
+        {
+            bar.finish_and_clear();
+        }
+        println!(
+            "epoch {:>3}: train loss {:.4} | val loss {:.4} (action {:.4}, gripper {:.4}, state {:.4}, grasp {:.4}) | cube {:.1} mm, target {:.1} mm | {:.0} samples/s, {:.0} s",
+            r.epoch,
+            r.train_loss,
+            r.val_loss,
+            r.val_action_mse,
+            r.val_gripper_bce,
+            r.val_state_mse,
+            r.val_grasp_bce,
+            r.val_cube_error_mm,
+            r.val_target_error_mm,
+            r.samples_per_s,
+            r.seconds
+        );
+    }
+}
+
+pub fn config_from(args: &TrainArgs) -> TrainConfig {
+    TrainConfig {
+        epochs: args.epochs,
+        lambda_priv: args.lambda_priv,
+        seed: args.seed,
+        lr: args.lr,
+        batch: args.batch,
+        ..TrainConfig::default()
+    }
+}
+
+pub fn run(args: TrainArgs) -> anyhow::Result<()> {
+    let cfg = config_from(&args);
+    let init = args.init.as_deref().map(pfp_net::Model::load).transpose()?;
+    ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
+    let report = pfp_train::train(
+        &args.data,
+        &args.out,
+        &cfg,
+        init.as_ref(),
+        &STOP,
+        &BarProgress::new(),
+    )?;
+    let history = serde_json::to_string_pretty(&report.history)?;
+    std::fs::write(args.out.join("history.json"), history)
+        .with_context(|| format!("writing {}", args.out.join("history.json").display()))?;
+    match &report.model {
+        Some(path) => println!(
+            "trained on {} samples from {} episodes ({} held out); model: {}",
+            report.train_samples,
+            report.episodes,
+            report.val_samples,
+            path.display()
+        ),
+        None => anyhow::bail!(
+            "interrupted; checkpoint saved in {}: run the same command again to resume",
+            args.out.display()
+        ),
+    }
+    Ok(())
+}

@@ -1,0 +1,56 @@
+//! Episodes spread over named worker threads. Episode `i`'s result lands in slot `i`, so
+//! results do not depend on the number of workers.
+
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use pfp_sim::{Env, SimPaths};
+
+/// Runs `job(worker_state, env, i)` for `i in 0..n` on `workers` threads, each with its own
+/// simulator and a state made by `init` (a policy session, say). `progress` is called after
+/// each episode. When `stop` becomes true, workers finish their current episode and the
+/// unfinished slots are returned as `None`.
+pub fn for_each_episode<W, T: Send>(
+    paths: &SimPaths,
+    n: usize,
+    workers: usize,
+    stop: &AtomicBool,
+    init: &(dyn Fn() -> anyhow::Result<W> + Sync),
+    job: &(dyn Fn(&mut W, &mut Env, usize) -> anyhow::Result<T> + Sync),
+    progress: &(dyn Fn(&T) + Sync),
+) -> anyhow::Result<Vec<Option<T>>> {
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<T>>> = Mutex::new((0..n).map(|_| None).collect());
+    std::thread::scope(|scope| -> anyhow::Result<()> {
+        let handles: Vec<_> = (0..workers.clamp(1, n.max(1)))
+            .map(|w| {
+                let (next, results) = (&next, &results);
+                std::thread::Builder::new()
+                    .name(format!("episodes-{w}"))
+                    .spawn_scoped(scope, move || -> anyhow::Result<()> {
+                        let mut env = Env::new(paths)?;
+                        let mut state = init()?;
+                        loop {
+                            let i = next.fetch_add(1, Ordering::Relaxed);
+                            if i >= n || stop.load(Ordering::Relaxed) {
+                                return Ok(());
+                            }
+                            let r = job(&mut state, &mut env, i)?;
+                            progress(&r);
+                            results
+                                .lock()
+                                .map_err(|_| anyhow::anyhow!("a worker panicked"))?[i] = Some(r);
+                        }
+                    })
+            })
+            .collect::<Result<_, _>>()?;
+        for h in handles {
+            h.join()
+                .map_err(|_| anyhow::anyhow!("an episode worker panicked"))??;
+        }
+        Ok(())
+    })?;
+    results
+        .into_inner()
+        .map_err(|_| anyhow::anyhow!("a worker panicked"))
+}

@@ -1,0 +1,32 @@
+//! PFP training data on disk.
+//!
+//! A data set is a folder of episode files, `episode_NNNNNN.pfpep`, plus an optional
+//! `dataset.json` describing how it was made. Each episode file is written whole to a
+//! temporary name, synced and renamed into place, so a crash or Ctrl-C loses at most the
+//! episode being recorded and every `.pfpep` file present is complete.
+//!
+//! Episode file, little-endian:
+//!
+//! | bytes | field |
+//! |---|---|
+//! | 8 | magic `PFPEPIS1` |
+//! | 4 | `steps` (u32, T) |
+//! | 4 | flags (u32; bit 0: the episode succeeded, bit 1: DAgger data) |
+//! | 8 | seed (u64) |
+//! | 16 | domain name (UTF-8, zero padded) |
+//! | T × 27 648 | images, `96 × 96 × 3` RGB bytes each, row-major, top row first |
+//! | T × 11 × 4 | proprioception (f32): 5 joint positions, 5 velocities, gripper |
+//! | T × 6 × 4 | oracle action (f32): 5 arm deltas (rad per step), gripper (1 closes) |
+//! | T × 15 × 4 | privileged scene state (f32), see `pfp_api::SceneState` |
+//!
+//! Images are read one sample at a time with positioned reads, so training streams the data
+//! set through the page cache instead of holding it in memory; the small vectors are loaded
+//! at open.
+
+mod dataset;
+mod episode;
+mod error;
+
+pub use dataset::{Dataset, EpisodeInfo, Sample, episode_files, next_episode_index};
+pub use episode::{ACTION_DIM, Episode, EpisodeHeader, HEADER_BYTES, MAGIC, Step, file_name};
+pub use error::DatasetError;

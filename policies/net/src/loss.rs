@@ -1,0 +1,119 @@
+//! The seed's loss: MSE on the continuous action + BCE on the gripper, plus
+//! λ_priv × (MSE on the continuous state + BCE on the grasp flag), on normalised targets.
+
+use crate::forward::{Activations, sigmoid};
+use crate::spec::{ACTION, ACTION_CONT, STATE, STATE_CONT};
+
+/// Normalised targets of one batch.
+#[derive(Debug, Clone, Copy)]
+pub struct Targets<'a> {
+    /// `batch × 14` normalised continuous state.
+    pub state: &'a [f32],
+    /// `batch` grasp flags (0 or 1).
+    pub grasp: &'a [f32],
+    /// `batch × 5` normalised arm deltas.
+    pub action: &'a [f32],
+    /// `batch` gripper commands (1 closes).
+    pub gripper: &'a [f32],
+}
+
+/// Loss terms summed over the samples of a batch (divide by the sample count for means).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct LossSums {
+    pub action_mse: f64,
+    pub gripper_bce: f64,
+    pub state_mse: f64,
+    pub grasp_bce: f64,
+    pub samples: usize,
+}
+
+impl LossSums {
+    pub fn add(&mut self, o: &LossSums) {
+        self.action_mse += o.action_mse;
+        self.gripper_bce += o.gripper_bce;
+        self.state_mse += o.state_mse;
+        self.grasp_bce += o.grasp_bce;
+        self.samples += o.samples;
+    }
+
+    /// The mean total loss with weight `lambda` on the state terms.
+    pub fn total(&self, lambda: f32) -> f64 {
+        let n = self.samples.max(1) as f64;
+        (self.action_mse + self.gripper_bce + f64::from(lambda) * (self.state_mse + self.grasp_bce))
+            / n
+    }
+}
+
+/// Binary cross-entropy of logit `x` against `y`, computed stably.
+pub fn bce_logit(x: f32, y: f32) -> f32 {
+    x.max(0.0) - x * y + (-x.abs()).exp().ln_1p()
+}
+
+/// Loss terms of the batch in `act` and their gradients with respect to the raw outputs
+/// (`d_state`, `d_action`), scaled for a mean over `total_batch` samples (the whole batch
+/// when it is split across workers).
+pub fn loss_and_grads(
+    act: &Activations,
+    t: &Targets<'_>,
+    lambda: f32,
+    total_batch: usize,
+    d_state: &mut [f32],
+    d_action: &mut [f32],
+) -> LossSums {
+    let b = act.batch();
+    let n = total_batch.max(1) as f32;
+    let mut sums = LossSums {
+        samples: b,
+        ..LossSums::default()
+    };
+    let (s, a) = (act.state_raw(), act.action_raw());
+    for i in 0..b {
+        let (ai, ds_i) = (
+            &a[i * ACTION..(i + 1) * ACTION],
+            &mut d_action[i * ACTION..(i + 1) * ACTION],
+        );
+        let mut mse = 0.0;
+        for j in 0..ACTION_CONT {
+            let e = ai[j] - t.action[i * ACTION_CONT + j];
+            mse += e * e;
+            ds_i[j] = 2.0 * e / (ACTION_CONT as f32 * n);
+        }
+        sums.action_mse += f64::from(mse / ACTION_CONT as f32);
+        let (x, y) = (ai[ACTION_CONT], t.gripper[i]);
+        sums.gripper_bce += f64::from(bce_logit(x, y));
+        ds_i[ACTION_CONT] = (sigmoid(x) - y) / n;
+
+        let (si, dsi) = (
+            &s[i * STATE..(i + 1) * STATE],
+            &mut d_state[i * STATE..(i + 1) * STATE],
+        );
+        let mut mse = 0.0;
+        for j in 0..STATE_CONT {
+            let e = si[j] - t.state[i * STATE_CONT + j];
+            mse += e * e;
+            dsi[j] = lambda * 2.0 * e / (STATE_CONT as f32 * n);
+        }
+        sums.state_mse += f64::from(mse / STATE_CONT as f32);
+        let (x, y) = (si[STATE_CONT], t.grasp[i]);
+        sums.grasp_bce += f64::from(bce_logit(x, y));
+        dsi[STATE_CONT] = lambda * (sigmoid(x) - y) / n;
+    }
+    sums
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bce_matches_the_textbook_formula() {
+        for (x, y) in [(0.3f32, 1.0f32), (-2.0, 0.0), (4.0, 0.0), (-30.0, 1.0)] {
+            let p = sigmoid(x) as f64;
+            let want = -(f64::from(y) * p.ln() + f64::from(1.0 - y) * (1.0 - p).ln());
+            assert!(
+                (f64::from(bce_logit(x, y)) - want).abs() < 1e-4 * want.max(1.0),
+                "{x} {y}"
+            );
+        }
+    }
+}

@@ -1,0 +1,121 @@
+//! The analytic gradient of the backward pass agrees with finite differences of the loss,
+//! layer by layer, on a small batch with augmentation.
+#![allow(clippy::unwrap_used)]
+
+use pfp_net::backward::{Scratch, backward};
+use pfp_net::loss::{Targets, loss_and_grads};
+use pfp_net::spec::{LAYERS, layer_offset};
+use pfp_net::{Activations, IMAGE_BYTES, ImageAug, Inputs, Normalizer, Params, forward};
+
+const B: usize = 3;
+
+struct Fixture {
+    images: Vec<u8>,
+    augs: Vec<ImageAug>,
+    proprio: Vec<f32>,
+    state: Vec<f32>,
+    grasp: Vec<f32>,
+    action: Vec<f32>,
+    gripper: Vec<f32>,
+    norm: Normalizer,
+}
+
+fn fixture() -> Fixture {
+    let mut h = 12345u64;
+    let mut rnd = move || {
+        h ^= h << 13;
+        h ^= h >> 7;
+        h ^= h << 17;
+        (h % 10_000) as f32 / 10_000.0
+    };
+    let mut norm = Normalizer::identity();
+    norm.image_mean = [0.4, 0.5, 0.45];
+    norm.image_std = [0.2, 0.25, 0.3];
+    Fixture {
+        images: (0..B * IMAGE_BYTES)
+            .map(|_| (rnd() * 255.0) as u8)
+            .collect(),
+        augs: vec![
+            ImageAug::NONE,
+            ImageAug {
+                dx: 3,
+                dy: -2,
+                gain: [1.1, 0.9, 1.0],
+                offset: [0.02, -0.03, 0.0],
+            },
+            ImageAug {
+                dx: -4,
+                dy: 4,
+                ..ImageAug::NONE
+            },
+        ],
+        proprio: (0..B * 11).map(|_| rnd() * 2.0 - 1.0).collect(),
+        state: (0..B * 14).map(|_| rnd() * 2.0 - 1.0).collect(),
+        grasp: vec![1.0, 0.0, 1.0],
+        action: (0..B * 5).map(|_| rnd() * 2.0 - 1.0).collect(),
+        gripper: vec![0.0, 1.0, 1.0],
+        norm,
+    }
+}
+
+fn loss(
+    p: &Params,
+    f: &Fixture,
+    act: &mut Activations,
+    grads: Option<(&mut Params, &mut Scratch)>,
+) -> f64 {
+    let inputs = Inputs {
+        images: &f.images,
+        augs: Some(&f.augs),
+        proprio: &f.proprio,
+    };
+    forward(p, &f.norm, &inputs, act);
+    let t = Targets {
+        state: &f.state,
+        grasp: &f.grasp,
+        action: &f.action,
+        gripper: &f.gripper,
+    };
+    let (mut ds, mut da) = (vec![0.0; B * 15], vec![0.0; B * 6]);
+    let sums = loss_and_grads(act, &t, 0.7, B, &mut ds, &mut da);
+    if let Some((g, sc)) = grads {
+        backward(p, act, &ds, &da, g, sc);
+    }
+    sums.total(0.7)
+}
+
+#[test]
+fn backward_matches_finite_differences_in_every_layer() {
+    let f = fixture();
+    // Scale up the init so activations are not all tiny.
+    let mut p = Params::init(11);
+    let mut act = Activations::new(B);
+    let mut g = Params::zeros();
+    let mut sc = Scratch::new(B);
+    loss(&p, &f, &mut act, Some((&mut g, &mut sc)));
+    for (l, spec) in LAYERS.iter().enumerate() {
+        let off = layer_offset(l);
+        // The three entries with the largest gradient, weights and biases.
+        let mut idx: Vec<usize> = (off..off + spec.params()).collect();
+        idx.sort_by(|&a, &b| g.data[b].abs().total_cmp(&g.data[a].abs()));
+        for &i in idx.iter().take(3) {
+            // Small enough that few ReLUs flip, large enough for f32 resolution.
+            let eps = 1e-3_f32;
+            let orig = p.data[i];
+            p.data[i] = orig + eps;
+            let up = loss(&p, &f, &mut act, None);
+            p.data[i] = orig - eps;
+            let down = loss(&p, &f, &mut act, None);
+            p.data[i] = orig;
+            let numeric = (up - down) / (2.0 * f64::from(eps));
+            let analytic = f64::from(g.data[i]);
+            let tol = 0.05 * analytic.abs().max(numeric.abs()) + 1e-5;
+            assert!(
+                (numeric - analytic).abs() <= tol,
+                "{}: param {} analytic {analytic:e} numeric {numeric:e}",
+                spec.name,
+                i - off
+            );
+        }
+    }
+}

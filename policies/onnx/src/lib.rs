@@ -1,0 +1,27 @@
+//! ONNX export of the PFP network, post-training weight quantization and graph inspection.
+//!
+//! This crate knows the ONNX file format but not ONNX Runtime: it writes and reads
+//! `ModelProto` bytes through hand-declared protobuf messages ([`pb`]) and never links a
+//! runtime. Running the files is `pfp-runtime`'s job.
+//!
+//! * [`export`] writes the fp32 graph of a [`pfp_net::Model`] (inputs `image`, `proprio`;
+//!   outputs `action`, `state`; the head's raw output is the tensor `state_raw`).
+//! * [`quantize`] turns it into a weight-only int8 model (8, 6 or 4 bits of precision).
+//! * [`graph::Dependencies`] answers which tensors a tensor depends on, which is how the
+//!   tests prove there is no visual bypass around the scene-state bottleneck.
+
+pub mod builder;
+mod error;
+mod export;
+pub mod graph;
+pub mod pb;
+mod quant;
+
+pub use builder::{decode, encode, metadata, tensor_f32_values, tensor_i8_values};
+pub use error::OnnxError;
+pub use export::{ACTION, FEATURE, STATE};
+pub use export::{
+    CONTROLLER_INPUT, IMAGE, INFO_KEY, IR_VERSION, NORMALIZER_KEY, OPSET, PRODUCER, PROPRIO,
+    STATE_RAW, export, export_proto, normalizer,
+};
+pub use quant::{QuantReport, dequantized_weight, quantize};

@@ -1,0 +1,119 @@
+//! Single-thread latency of one policy step: ONNX Runtime on the fp32 and the int8 model, and
+//! pfp-net's Rust forward pass for reference. Calls are interleaved (fp32, int8, Rust, fp32,
+//! …) so that all three see the same machine state; median and p99 over 3000 calls each after
+//! a warm-up.
+//!
+//! Models come from `assets/models/pfp_fp32.onnx` and `pfp_int8.onnx` when they exist, else
+//! from a random-weight model exported (and quantized) on the fly. The Rust reference always
+//! runs random weights of the same architecture (its cost does not depend on the values).
+
+use std::error::Error;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use pfp_api::Observation;
+use pfp_net::{Model, NetPolicy, Normalizer, Params};
+use pfp_runtime::{OrtPolicy, RuntimeConfig};
+use pfp_sim::{Env, Oracle, SimPaths};
+
+const WARMUP: usize = 200;
+const CALLS: usize = 3000;
+
+fn model_file(
+    root: &Path,
+    name: &str,
+    make: impl FnOnce() -> Result<Vec<u8>, Box<dyn Error>>,
+) -> Result<(PathBuf, &'static str), Box<dyn Error>> {
+    let asset = root.join("assets/models").join(name);
+    if asset.is_file() {
+        return Ok((asset, "assets/models"));
+    }
+    let path = std::env::temp_dir().join(format!("pfp-bench-{}-{name}", std::process::id()));
+    std::fs::write(&path, make()?)?;
+    Ok((path, "random weights"))
+}
+
+fn observations(root: &Path) -> Result<Vec<Observation>, Box<dyn Error>> {
+    let mut env = Env::new(&SimPaths::under(root))?;
+    env.reset(7, "train")?;
+    let mut out = Vec::new();
+    for _ in 0..16 {
+        out.push(env.observation()?);
+        for _ in 0..4 {
+            let a = Oracle.act(&env).0;
+            env.step(a);
+        }
+    }
+    Ok(out)
+}
+
+fn stats(mut t: Vec<Duration>) -> (f64, f64, f64) {
+    t.sort_unstable();
+    let ms = |d: Duration| d.as_secs_f64() * 1e3;
+    let mean = t.iter().map(|&d| ms(d)).sum::<f64>() / t.len() as f64;
+    let p99 = t[(t.len() * 99 / 100).min(t.len() - 1)];
+    (ms(t[t.len() / 2]), ms(p99), mean)
+}
+
+fn main() -> Result<(), Box<dyn Error>> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let reference = Model {
+        params: Params::init(1),
+        norm: Normalizer::identity(),
+        info: "{\"note\":\"benchmark\"}".into(),
+    };
+    let fp32_bytes = pfp_onnx::export(&reference);
+    let (fp32_path, fp32_src) = model_file(&root, "pfp_fp32.onnx", || Ok(fp32_bytes.clone()))?;
+    let (int8_path, int8_src) = model_file(&root, "pfp_int8.onnx", || {
+        Ok(pfp_onnx::quantize(&fp32_bytes, 8)?.0)
+    })?;
+    let config = RuntimeConfig::under(&root);
+    let mut fp32 = OrtPolicy::load(&fp32_path, &config)?;
+    let mut int8 = OrtPolicy::load(&int8_path, &config)?;
+    let mut net = NetPolicy::new(reference);
+    let obs = observations(&root)?;
+
+    let mut times = [
+        Vec::with_capacity(CALLS),
+        Vec::with_capacity(CALLS),
+        Vec::with_capacity(CALLS),
+    ];
+    for i in 0..WARMUP + CALLS {
+        let o = &obs[i % obs.len()];
+        let t0 = Instant::now();
+        std::hint::black_box(fp32.infer(o)?);
+        let t1 = Instant::now();
+        std::hint::black_box(int8.infer(o)?);
+        let t2 = Instant::now();
+        std::hint::black_box(net.infer(o)?);
+        let t3 = Instant::now();
+        if i >= WARMUP {
+            times[0].push(t1 - t0);
+            times[1].push(t2 - t1);
+            times[2].push(t3 - t2);
+        }
+    }
+
+    println!(
+        "single-thread latency per step, {CALLS} interleaved calls each after {WARMUP} warm-up"
+    );
+    println!(
+        "{:<22} {:>10} {:>10} {:>10}  model",
+        "policy", "median ms", "p99 ms", "mean ms"
+    );
+    let rows = [
+        ("ort fp32", fp32_src),
+        ("ort int8 (8-bit)", int8_src),
+        ("pfp-net Rust", "random weights"),
+    ];
+    for ((name, src), t) in rows.into_iter().zip(times) {
+        let (median, p99, mean) = stats(t);
+        println!("{name:<22} {median:>10.3} {p99:>10.3} {mean:>10.3}  {src}");
+    }
+    for p in [&fp32_path, &int8_path] {
+        if p.starts_with(std::env::temp_dir()) {
+            std::fs::remove_file(p).ok();
+        }
+    }
+    Ok(())
+}

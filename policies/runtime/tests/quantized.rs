@@ -1,0 +1,47 @@
+//! Weight-only quantized models under ONNX Runtime: they load and stay close to fp32, and
+//! fewer bits cost accuracy.
+
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use pfp_runtime::OrtPolicy;
+
+#[test]
+fn int8_stays_close_to_fp32_and_4_bit_is_worse() {
+    let model = common::model(21);
+    let fp32 = pfp_onnx::export(&model);
+    let obs = common::observations(3, 4);
+    let cfg = common::config();
+    let mut reference = OrtPolicy::load(&common::write("quant_fp32.onnx", &fp32), &cfg).unwrap();
+    let base: Vec<_> = obs.iter().map(|o| reference.infer(o).unwrap()).collect();
+    let mut errors = Vec::new();
+    for bits in [8u8, 4] {
+        let (bytes, report) = pfp_onnx::quantize(&fp32, bits).unwrap();
+        let path = common::write(&format!("quant_int{bits}.onnx"), &bytes);
+        let mut q = OrtPolicy::load(&path, &cfg).expect("quantized model loads");
+        let (mut da, mut total) = (0.0f32, 0.0f64);
+        for (o, (a0, s0)) in obs.iter().zip(&base) {
+            let (a, s) = q.infer(o).unwrap();
+            da = da.max(common::max_diff(&a, a0));
+            let sum = |x: &[f32], y: &[f32]| -> f64 {
+                x.iter().zip(y).map(|(p, r)| f64::from((p - r).abs())).sum()
+            };
+            total += sum(&a, a0) + sum(&s, s0);
+        }
+        eprintln!(
+            "{bits}-bit: {} bytes ({} fp32), max action diff {da:e}, summed output error {total:e}",
+            report.bytes_after, report.bytes_before
+        );
+        if bits == 8 {
+            assert!(da < 0.02, "8-bit action differs by {da}");
+        }
+        errors.push(total);
+    }
+    assert!(
+        errors[1] > errors[0],
+        "4-bit ({}) not worse than 8-bit ({})",
+        errors[1],
+        errors[0]
+    );
+}

@@ -1,0 +1,93 @@
+//! Training hyper-parameters; every field has a documented default.
+
+/// What a training run does. Stored in the output folder; a resumed run must match it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainConfig {
+    /// Passes over the training split (default 20).
+    pub epochs: usize,
+    /// Samples per optimizer step (default 64).
+    pub batch: usize,
+    /// Shards (worker threads) per batch; fixed so results do not depend on the machine
+    /// (default 2).
+    pub shards: usize,
+    /// Peak learning rate after warm-up (default 3e-4), cosine-decayed to 5 % of it.
+    pub lr: f32,
+    /// Linear warm-up steps (default 300).
+    pub warmup_steps: usize,
+    /// AdamW decoupled weight decay on weights (default 1e-4).
+    pub weight_decay: f32,
+    /// λ_priv, the weight of the privileged-state terms (default 1).
+    pub lambda_priv: f32,
+    /// Seed of initialisation, shuffling, augmentation and the validation split (default 0).
+    pub seed: u64,
+    /// Fraction of episodes held out for validation (default 0.05).
+    pub val_fraction: f32,
+    /// Largest random image shift, pixels (default 4).
+    pub shift_px: i32,
+    /// Photometric jitter: per-channel gain in 1 ± this and offset in ± this / 2
+    /// (default 0.15).
+    pub color_jitter: f32,
+    /// Minutes between mid-epoch checkpoints (default 5).
+    pub checkpoint_minutes: f32,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            epochs: 20,
+            batch: 64,
+            shards: 2,
+            lr: 3e-4,
+            warmup_steps: 300,
+            weight_decay: 1e-4,
+            lambda_priv: 1.0,
+            seed: 0,
+            val_fraction: 0.05,
+            shift_px: 4,
+            color_jitter: 0.15,
+            checkpoint_minutes: 5.0,
+        }
+    }
+}
+
+impl TrainConfig {
+    pub fn validate(&self) -> Result<(), String> {
+        if self.epochs == 0 || self.batch == 0 || self.shards == 0 {
+            return Err("epochs, batch and shards must be at least 1".into());
+        }
+        if self.batch < self.shards {
+            return Err(format!(
+                "batch {} is smaller than shards {}",
+                self.batch, self.shards
+            ));
+        }
+        if !(self.lr > 0.0 && self.lr.is_finite()) {
+            return Err(format!("learning rate {} must be positive", self.lr));
+        }
+        if !(self.lambda_priv >= 0.0 && self.lambda_priv.is_finite()) {
+            return Err(format!("lambda_priv {} must be ≥ 0", self.lambda_priv));
+        }
+        if !(0.0..0.9).contains(&self.val_fraction) {
+            return Err(format!(
+                "val_fraction {} must be in [0, 0.9)",
+                self.val_fraction
+            ));
+        }
+        if !(0..=16).contains(&self.shift_px) || !(0.0..=0.5).contains(&self.color_jitter) {
+            return Err("shift_px must be in [0, 16] and color_jitter in [0, 0.5]".into());
+        }
+        Ok(())
+    }
+
+    /// Learning rate at optimizer step `step` of `total`.
+    pub fn lr_at(&self, step: usize, total: usize) -> f32 {
+        if step < self.warmup_steps {
+            return self.lr * (step + 1) as f32 / self.warmup_steps as f32;
+        }
+        let span = total.saturating_sub(self.warmup_steps).max(1) as f32;
+        let t = ((step - self.warmup_steps) as f32 / span).min(1.0);
+        let floor = 0.05 * self.lr;
+        floor + (self.lr - floor) * 0.5 * (1.0 + (std::f32::consts::PI * t).cos())
+    }
+}

@@ -1,0 +1,22 @@
+//! Training the Perception-Factored Policy on recorded episodes, on the CPU.
+//!
+//! The batch is split into fixed shards, one per worker thread, each running the forward and
+//! backward pass of `pfp-net` on its shard; the shard gradients are summed and one fused
+//! AdamW step follows. The shard count is part of the configuration, so a run gives the same
+//! weights on any machine. Validation holds out whole episodes. Checkpoints (weights,
+//! optimizer moments, position in the epoch) are written atomically every few minutes and on
+//! interruption; a run restarted on the same output folder continues from the last one.
+
+mod augment;
+mod batch;
+mod checkpoint;
+mod config;
+mod error;
+mod stats;
+mod trainer;
+mod validate;
+
+pub use config::TrainConfig;
+pub use error::TrainError;
+pub use stats::normalizer_from;
+pub use trainer::{EpochReport, Progress, TrainReport, train};

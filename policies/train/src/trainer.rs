@@ -1,0 +1,361 @@
+//! The training loop.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use pfp_dataset::Dataset;
+use pfp_net::backward::{Scratch, backward};
+use pfp_net::loss::{LossSums, loss_and_grads};
+use pfp_net::spec::{ACTION, STATE};
+use pfp_net::{Activations, AdamW, Model, Normalizer, PARAM_COUNT, Params, forward};
+use rand::SeedableRng as _;
+use rand::seq::SliceRandom as _;
+use rand_chacha::ChaCha8Rng;
+
+use crate::batch::Shard;
+use crate::checkpoint::{self, RunState};
+use crate::config::TrainConfig;
+use crate::error::TrainError;
+use crate::stats::normalizer_from;
+use crate::validate::validate;
+
+/// One line of the training history.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EpochReport {
+    pub epoch: usize,
+    pub train_loss: f64,
+    pub train_action_mse: f64,
+    pub train_state_mse: f64,
+    pub val_loss: f64,
+    pub val_action_mse: f64,
+    pub val_gripper_bce: f64,
+    pub val_state_mse: f64,
+    pub val_grasp_bce: f64,
+    pub val_cube_error_mm: f64,
+    pub val_target_error_mm: f64,
+    pub samples_per_s: f64,
+    pub seconds: f64,
+}
+
+/// What the caller sees while training runs.
+pub trait Progress: Sync {
+    fn epoch_started(&self, _epoch: usize, _epochs: usize, _steps: usize) {}
+    fn step(&self, _done: usize, _loss: f64) {}
+    fn epoch_finished(&self, _report: &EpochReport) {}
+}
+
+/// The result of a finished (or interrupted) run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainReport {
+    pub history: Vec<EpochReport>,
+    pub train_samples: usize,
+    pub val_samples: usize,
+    pub episodes: usize,
+    /// True when `stop` ended the run early (a checkpoint was written).
+    pub interrupted: bool,
+    /// The final model (`model.safetensors` in the output folder) when the run completed.
+    pub model: Option<PathBuf>,
+}
+
+/// Per-thread buffers.
+pub(crate) struct Worker {
+    pub shard: Shard,
+    pub act: Activations,
+    scratch: Scratch,
+    grad: Params,
+    pub d_state: Vec<f32>,
+    pub d_action: Vec<f32>,
+}
+
+impl Worker {
+    fn new(capacity: usize) -> Self {
+        Self {
+            shard: Shard::new(capacity),
+            act: Activations::new(capacity),
+            scratch: Scratch::new(capacity),
+            grad: Params::zeros(),
+            d_state: vec![0.0; capacity * STATE],
+            d_action: vec![0.0; capacity * ACTION],
+        }
+    }
+
+    pub fn capacity(&self) -> usize {
+        self.act.capacity()
+    }
+}
+
+/// Splits episodes into training and validation samples: every episode whose rank in a
+/// seeded shuffle falls in the first `val_fraction` is held out.
+fn split(ds: &Dataset, cfg: &TrainConfig) -> (Vec<usize>, Vec<usize>) {
+    let n = ds.episodes().len();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.shuffle(&mut ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x7661_6c00));
+    let n_val = ((n as f32 * cfg.val_fraction).round() as usize).min(n.saturating_sub(1));
+    let mut is_val = vec![false; n];
+    for &e in &order[..n_val] {
+        is_val[e] = true;
+    }
+    let (mut train, mut val) = (Vec::new(), Vec::new());
+    for i in 0..ds.len() {
+        if is_val[ds.sample(i).episode as usize] {
+            val.push(i);
+        } else {
+            train.push(i);
+        }
+    }
+    (train, val)
+}
+
+fn info_json(cfg: &TrainConfig, state: &RunState, ds: &Dataset, train: usize) -> String {
+    serde_json::json!({
+        "parameters": PARAM_COUNT,
+        "global_step": state.global_step,
+        "epochs_done": state.epoch,
+        "episodes": ds.episodes().len(),
+        "train_samples": train,
+        "config": cfg,
+    })
+    .to_string()
+}
+
+/// Trains on the episodes in `data` into `out`, resuming from a checkpoint there. `init`
+/// starts from an existing model's weights and normalisation instead of a fresh
+/// initialisation (DAgger fine-tuning). `stop` ends the run early with a checkpoint.
+pub fn train(
+    data: &[PathBuf],
+    out: &Path,
+    cfg: &TrainConfig,
+    init: Option<&Model>,
+    stop: &AtomicBool,
+    progress: &dyn Progress,
+) -> Result<TrainReport, TrainError> {
+    cfg.validate().map_err(TrainError::Config)?;
+    std::fs::create_dir_all(out).map_err(TrainError::io(out))?;
+    let ds = Dataset::open(data)?;
+    let (train_idx, val_idx) = split(&ds, cfg);
+    if train_idx.len() < cfg.batch {
+        return Err(TrainError::Config(format!(
+            "{} training samples is fewer than one batch of {}",
+            train_idx.len(),
+            cfg.batch
+        )));
+    }
+
+    let (mut model, mut opt, mut state) = match checkpoint::load(out, cfg.weight_decay)? {
+        Some((model, opt, state)) => {
+            let mut want = state.config.clone();
+            want.epochs = cfg.epochs;
+            want.checkpoint_minutes = cfg.checkpoint_minutes;
+            if want != *cfg || state.data != data {
+                return Err(TrainError::Checkpoint {
+                    path: out.to_path_buf(),
+                    reason: "it was made with other settings or data; use a new --out folder"
+                        .into(),
+                });
+            }
+            tracing::info!(epoch = state.epoch, step = state.step_in_epoch, "resuming");
+            (model, opt, state)
+        }
+        None => {
+            let (params, norm): (Params, Normalizer) = match init {
+                Some(m) => (m.params.clone(), m.norm.clone()),
+                None => (Params::init(cfg.seed), normalizer_from(&ds, &train_idx)?),
+            };
+            let model = Model {
+                params,
+                norm,
+                info: String::new(),
+            };
+            let state = RunState {
+                config: cfg.clone(),
+                data: data.to_vec(),
+                epoch: 0,
+                step_in_epoch: 0,
+                global_step: 0,
+                history: Vec::new(),
+            };
+            (model, AdamW::new(cfg.weight_decay), state)
+        }
+    };
+    state.config.epochs = cfg.epochs;
+
+    let steps_per_epoch = train_idx.len() / cfg.batch;
+    let total_steps = steps_per_epoch * cfg.epochs;
+    let per_shard = cfg.batch.div_ceil(cfg.shards);
+    let mut workers: Vec<Worker> = (0..cfg.shards).map(|_| Worker::new(per_shard)).collect();
+    let mut interrupted = false;
+    let mut last_ckpt = Instant::now();
+
+    while state.epoch < cfg.epochs && !interrupted {
+        let epoch = state.epoch;
+        let mut order = train_idx.clone();
+        order.shuffle(&mut ChaCha8Rng::seed_from_u64(
+            cfg.seed.wrapping_add(1 + epoch as u64),
+        ));
+        progress.epoch_started(epoch, cfg.epochs, steps_per_epoch);
+        let started = Instant::now();
+        let first_step = state.step_in_epoch;
+        let mut sums = LossSums::default();
+        for step in first_step..steps_per_epoch {
+            let batch = &order[step * cfg.batch..(step + 1) * cfg.batch];
+            let s = train_step(
+                &ds,
+                &mut model,
+                &mut opt,
+                cfg,
+                batch,
+                state.global_step,
+                total_steps,
+                &mut workers,
+            )?;
+            // The loss is checked every step; the weights now and then (a full pass over them).
+            let check_weights = state.global_step % 200 == 0;
+            if !s.total(cfg.lambda_priv).is_finite() || (check_weights && !model.params.is_finite())
+            {
+                return Err(TrainError::Diverged { epoch, step });
+            }
+            sums.add(&s);
+            state.step_in_epoch = step + 1;
+            state.global_step += 1;
+            progress.step(step + 1, sums.total(cfg.lambda_priv));
+            let due = last_ckpt.elapsed().as_secs_f32() > cfg.checkpoint_minutes * 60.0;
+            interrupted = stop.load(Ordering::Relaxed);
+            if (due || interrupted) && step + 1 < steps_per_epoch {
+                model.info = info_json(cfg, &state, &ds, train_idx.len());
+                checkpoint::save(out, &model, &opt, &state)?;
+                last_ckpt = Instant::now();
+            }
+            if interrupted {
+                break;
+            }
+        }
+        if interrupted && state.step_in_epoch < steps_per_epoch {
+            break;
+        }
+        let seconds = started.elapsed().as_secs_f64();
+        let v = validate(
+            &ds,
+            &model.params,
+            &model.norm,
+            cfg.lambda_priv,
+            &val_idx,
+            &mut workers,
+        )?;
+        let n = sums.samples.max(1) as f64;
+        let report = EpochReport {
+            epoch: epoch + 1,
+            train_loss: sums.total(cfg.lambda_priv),
+            train_action_mse: sums.action_mse / n,
+            train_state_mse: sums.state_mse / n,
+            val_loss: v.loss.total(cfg.lambda_priv),
+            val_action_mse: v.loss.action_mse / v.loss.samples.max(1) as f64,
+            val_gripper_bce: v.loss.gripper_bce / v.loss.samples.max(1) as f64,
+            val_state_mse: v.loss.state_mse / v.loss.samples.max(1) as f64,
+            val_grasp_bce: v.loss.grasp_bce / v.loss.samples.max(1) as f64,
+            val_cube_error_mm: v.cube_error_mm,
+            val_target_error_mm: v.target_error_mm,
+            samples_per_s: sums.samples as f64 / seconds.max(1e-9),
+            seconds,
+        };
+        progress.epoch_finished(&report);
+        state.history.push(report);
+        state.epoch += 1;
+        state.step_in_epoch = 0;
+        model.info = info_json(cfg, &state, &ds, train_idx.len());
+        checkpoint::save(out, &model, &opt, &state)?;
+        last_ckpt = Instant::now();
+    }
+    let done = state.epoch >= cfg.epochs;
+    let model_path = if done {
+        let p = out.join("model.safetensors");
+        model.save(&p)?;
+        Some(p)
+    } else {
+        None
+    };
+    Ok(TrainReport {
+        history: state.history,
+        train_samples: train_idx.len(),
+        val_samples: val_idx.len(),
+        episodes: ds.episodes().len(),
+        interrupted: !done,
+        model: model_path,
+    })
+}
+
+/// One optimizer step on `batch`, split across the workers.
+#[allow(clippy::too_many_arguments)]
+fn train_step(
+    ds: &Dataset,
+    model: &mut Model,
+    opt: &mut AdamW,
+    cfg: &TrainConfig,
+    batch: &[usize],
+    global_step: usize,
+    total_steps: usize,
+    workers: &mut [Worker],
+) -> Result<LossSums, TrainError> {
+    let per = batch.len().div_ceil(workers.len());
+    let (params, norm) = (&model.params, &model.norm);
+    let results: Vec<Result<LossSums, TrainError>> = std::thread::scope(|s| {
+        let handles: Vec<_> = workers
+            .iter_mut()
+            .zip(batch.chunks(per))
+            .enumerate()
+            .map(|(k, (w, idx))| {
+                let seed = cfg.seed ^ ((global_step as u64) << 8) ^ k as u64;
+                s.spawn(move || -> Result<LossSums, TrainError> {
+                    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                    w.shard.fill(
+                        ds,
+                        norm,
+                        idx,
+                        Some((&mut rng, cfg.shift_px, cfg.color_jitter)),
+                    )?;
+                    forward(params, norm, &w.shard.inputs(), &mut w.act);
+                    let sums = loss_and_grads(
+                        &w.act,
+                        &w.shard.targets(),
+                        cfg.lambda_priv,
+                        batch.len(),
+                        &mut w.d_state,
+                        &mut w.d_action,
+                    );
+                    backward(
+                        params,
+                        &w.act,
+                        &w.d_state,
+                        &w.d_action,
+                        &mut w.grad,
+                        &mut w.scratch,
+                    );
+                    Ok(sums)
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join().unwrap_or_else(|_| {
+                    Err(TrainError::Config("a training worker panicked".into()))
+                })
+            })
+            .collect()
+    });
+    let mut sums = LossSums::default();
+    for r in results {
+        sums.add(&r?);
+    }
+    let used = batch.len().div_ceil(per);
+    let (first, rest) = workers.split_at_mut(1);
+    for w in &rest[..used - 1] {
+        first[0].grad.add_assign(&w.grad);
+    }
+    opt.update(
+        &mut model.params,
+        &first[0].grad,
+        cfg.lr_at(global_step, total_steps),
+    );
+    Ok(sums)
+}

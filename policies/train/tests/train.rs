@@ -1,0 +1,164 @@
+//! Short real training runs on a small synthetic data set whose images encode the state.
+#![allow(clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+use pfp_dataset::{Episode, Step};
+use pfp_net::Model;
+use pfp_train::{Progress, TrainConfig, train};
+
+struct Quiet;
+impl Progress for Quiet {}
+
+/// Episodes where a bright square's position in the image is the cube position and the
+/// action is a fixed function of it, so a network can learn both.
+fn write_data(dir: &Path, episodes: usize, steps: usize) {
+    for e in 0..episodes {
+        let mut ep = Episode::default();
+        for t in 0..steps {
+            let u = ((e * 7 + t * 3) % 20) as f32 / 20.0;
+            let v = ((e * 5 + t * 11) % 20) as f32 / 20.0;
+            let mut image = vec![30u8; 96 * 96 * 3];
+            let (cx, cy) = (10 + (u * 70.0) as usize, 10 + (v * 70.0) as usize);
+            for y in cy..cy + 12 {
+                for x in cx..cx + 12 {
+                    image[(y * 96 + x) * 3] = 230;
+                }
+            }
+            let mut state = [0.0f32; 15];
+            state[0] = 0.1 + 0.2 * u;
+            state[1] = -0.1 + 0.2 * v;
+            state[14] = if u > 0.5 { 1.0 } else { 0.0 };
+            let mut proprio = [0.0f32; 11];
+            proprio[0] = t as f32 * 0.01;
+            let mut action = [0.0f32; 6];
+            action[0] = 0.05 * (u - 0.5);
+            action[1] = 0.05 * (v - 0.5);
+            action[5] = if v > 0.5 { 1.0 } else { 0.0 };
+            ep.push(Step {
+                image,
+                proprio,
+                action,
+                state,
+            })
+            .unwrap();
+        }
+        ep.write(dir, e, true, false, e as u64, "train").unwrap();
+    }
+}
+
+fn config(epochs: usize) -> TrainConfig {
+    TrainConfig {
+        epochs,
+        batch: 16,
+        warmup_steps: 4,
+        lr: 1e-3,
+        val_fraction: 0.2,
+        shift_px: 1,
+        color_jitter: 0.05,
+        ..TrainConfig::default()
+    }
+}
+
+#[test]
+fn a_short_run_lowers_the_loss_and_writes_a_loadable_model() {
+    let data = tempfile::tempdir().unwrap();
+    write_data(data.path(), 10, 16);
+    let out = tempfile::tempdir().unwrap();
+    let dirs = [data.path().to_path_buf()];
+    let report = train(
+        &dirs,
+        out.path(),
+        &config(8),
+        None,
+        &AtomicBool::new(false),
+        &Quiet,
+    )
+    .unwrap();
+    assert_eq!(report.history.len(), 8);
+    let (first, last) = (&report.history[0], &report.history[7]);
+    assert!(
+        last.train_loss < 0.8 * first.train_loss,
+        "train loss {} → {}",
+        first.train_loss,
+        last.train_loss
+    );
+    assert!(
+        last.val_loss < first.val_loss,
+        "val loss {} → {}",
+        first.val_loss,
+        last.val_loss
+    );
+    let model = Model::load(&report.model.unwrap()).unwrap();
+    assert!(model.info.contains("\"epochs_done\":8"), "{}", model.info);
+}
+
+/// Stops after `after` optimizer steps.
+struct StopAfter<'a> {
+    after: usize,
+    steps: std::sync::atomic::AtomicUsize,
+    stop: &'a AtomicBool,
+}
+impl Progress for StopAfter<'_> {
+    fn step(&self, _done: usize, _loss: f64) {
+        use std::sync::atomic::Ordering;
+        if self.steps.fetch_add(1, Ordering::Relaxed) + 1 >= self.after {
+            self.stop.store(true, Ordering::Relaxed);
+        }
+    }
+}
+
+#[test]
+fn an_interrupted_run_resumes_to_the_same_weights() {
+    let data = tempfile::tempdir().unwrap();
+    write_data(data.path(), 8, 12);
+    let dirs: Vec<PathBuf> = vec![data.path().to_path_buf()];
+    let cfg = config(2);
+
+    let whole = tempfile::tempdir().unwrap();
+    let r = train(
+        &dirs,
+        whole.path(),
+        &cfg,
+        None,
+        &AtomicBool::new(false),
+        &Quiet,
+    )
+    .unwrap();
+    let want = Model::load(&r.model.unwrap()).unwrap();
+
+    let parts = tempfile::tempdir().unwrap();
+    let stop = AtomicBool::new(false);
+    let p = StopAfter {
+        after: 3,
+        steps: 0.into(),
+        stop: &stop,
+    };
+    let r = train(&dirs, parts.path(), &cfg, None, &stop, &p).unwrap();
+    assert!(r.interrupted && r.model.is_none());
+    let r = train(
+        &dirs,
+        parts.path(),
+        &cfg,
+        None,
+        &AtomicBool::new(false),
+        &Quiet,
+    )
+    .unwrap();
+    let got = Model::load(&r.model.unwrap()).unwrap();
+    assert_eq!(got.params, want.params, "resumed weights differ");
+
+    // Other settings on the same folder are refused rather than mixed in.
+    let other = TrainConfig { lr: 5e-4, ..cfg };
+    let err = train(
+        &dirs,
+        parts.path(),
+        &other,
+        None,
+        &AtomicBool::new(false),
+        &Quiet,
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("other settings"), "{err}");
+}
