@@ -131,7 +131,7 @@ fn bad_input_gives_a_clear_error_and_a_non_zero_exit() {
         stderr(&unknown)
     );
 
-    let policy = pfp(&["eval", "--policy", "nowhere.onnx", "--episodes", "1"]);
+    let policy = pfp(&["eval", "--policy", "nowhere.bin", "--episodes", "1"]);
     assert!(!policy.status.success());
     assert!(
         stderr(&policy).contains("unknown policy"),

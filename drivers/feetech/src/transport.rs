@@ -68,7 +68,13 @@ impl SerialTransport {
 impl Transport for SerialTransport {
     fn write_all(&mut self, bytes: &[u8]) -> io::Result<()> {
         self.port.write_all(bytes)?;
-        self.port.flush()
+        // write_all already retries on EINTR; the drain after it does not.
+        loop {
+            match self.port.flush() {
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
+                other => return other,
+            }
+        }
     }
 
     fn read(&mut self, buf: &mut [u8], timeout: Duration) -> io::Result<usize> {
@@ -79,6 +85,9 @@ impl Transport for SerialTransport {
         match self.port.read(buf) {
             Ok(n) => Ok(n),
             Err(e) if e.kind() == io::ErrorKind::TimedOut => Ok(0),
+            // A signal (Ctrl-C, SIGTERM) arrived while waiting: nothing was read, and the
+            // caller's deadline logic decides what comes next. It is not a lost port.
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => Ok(0),
             Err(e) => Err(e),
         }
     }

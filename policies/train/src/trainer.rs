@@ -91,7 +91,14 @@ fn split(ds: &Dataset, cfg: &TrainConfig) -> (Vec<usize>, Vec<usize>) {
     let n = ds.episodes().len();
     let mut order: Vec<usize> = (0..n).collect();
     order.shuffle(&mut ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x7661_6c00));
-    let n_val = ((n as f32 * cfg.val_fraction).round() as usize).min(n.saturating_sub(1));
+    // At least one episode whenever validation is asked for and there are two.
+    let wanted = (n as f32 * cfg.val_fraction).round() as usize;
+    let n_val = if cfg.val_fraction > 0.0 {
+        wanted.max(1)
+    } else {
+        0
+    }
+    .min(n.saturating_sub(1));
     let mut is_val = vec![false; n];
     for &e in &order[..n_val] {
         is_val[e] = true;

@@ -12,7 +12,7 @@ struct Quiet;
 impl Progress for Quiet {}
 
 /// Episodes where a bright square's position in the image is the cube position and the
-/// action is a fixed function of it, so a network can learn both.
+/// action is a fixed function of it (both also appear in the proprioception).
 fn write_data(dir: &Path, episodes: usize, steps: usize) {
     for e in 0..episodes {
         let mut ep = Episode::default();
@@ -32,6 +32,9 @@ fn write_data(dir: &Path, episodes: usize, steps: usize) {
             state[14] = if u > 0.5 { 1.0 } else { 0.0 };
             let mut proprio = [0.0f32; 11];
             proprio[0] = t as f32 * 0.01;
+            // Also in the proprioception, so a short run can learn it through the MLP.
+            proprio[1] = u;
+            proprio[2] = v;
             let mut action = [0.0f32; 6];
             action[0] = 0.05 * (u - 0.5);
             action[1] = 0.05 * (v - 0.5);

@@ -1,0 +1,241 @@
+//! The learned-policy pipeline through the `pfp` binary: collect, train, export, quantize,
+//! eval, interruption, the shipped model, and broken model files.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn pfp(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pfp"))
+        .args(args)
+        .output()
+        .expect("run pfp")
+}
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("pfp-policy-{name}-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+fn check(o: &Output) -> String {
+    assert!(
+        o.status.success(),
+        "pfp failed: {}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).expect("read json")).expect("parse json")
+}
+
+#[test]
+fn collect_train_export_quantize_and_eval() {
+    let dir = temp("pipeline");
+    let data = dir.join("data");
+    let out = check(&pfp(&[
+        "collect",
+        "--episodes",
+        "3",
+        "--seed",
+        "77",
+        "--out",
+        s(&data),
+        "--action-noise",
+        "0.3",
+    ]));
+    assert!(out.contains("collected 3 of 3 episodes"), "{out}");
+    let ds = pfp_dataset::Dataset::open(std::slice::from_ref(&data)).expect("open data");
+    assert_eq!(ds.episodes().len(), 3);
+    assert!(ds.len() > 100, "{} steps", ds.len());
+
+    let run = dir.join("run");
+    let out = check(&pfp(&[
+        "train",
+        "--data",
+        s(&data),
+        "--out",
+        s(&run),
+        "--epochs",
+        "1",
+        "--batch",
+        "16",
+    ]));
+    assert!(out.contains("epoch   1:") && out.contains("cube"), "{out}");
+    let history = json(&run.join("history.json"));
+    assert!(
+        history[0]["val_cube_error_mm"]
+            .as_f64()
+            .expect("cube error")
+            > 0.0
+    );
+
+    let (fp32, int8) = (dir.join("m.onnx"), dir.join("m8.onnx"));
+    check(&pfp(&[
+        "export",
+        "--model",
+        s(&run.join("model.safetensors")),
+        "--out",
+        s(&fp32),
+    ]));
+    let out = check(&pfp(&[
+        "quantize",
+        "--model",
+        s(&fp32),
+        "--bits",
+        "8",
+        "--out",
+        s(&int8),
+    ]));
+    assert!(out.contains("8-bit"), "{out}");
+    let (a, b) = (
+        std::fs::metadata(&fp32).expect("fp32").len(),
+        std::fs::metadata(&int8).expect("int8").len(),
+    );
+    assert!(b * 3 < a, "int8 {b} bytes vs fp32 {a}");
+
+    let summary = dir.join("eval.json");
+    check(&pfp(&[
+        "eval",
+        "--policy",
+        s(&int8),
+        "--episodes",
+        "2",
+        "--workers",
+        "1",
+        "--json",
+        s(&summary),
+    ]));
+    let j = json(&summary);
+    assert_eq!(j["episodes"], 2);
+    assert!(
+        j["perception"]["cube_error_mm"]["all"]
+            .as_f64()
+            .expect("cube error")
+            > 0.0
+    );
+    assert!(j["results"][0]["target_error_mm"].as_f64().is_some());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn an_interrupted_collection_keeps_finished_episodes_and_resumes() {
+    let dir = temp("interrupt");
+    let data = dir.join("data");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_pfp"))
+        .args([
+            "collect",
+            "--episodes",
+            "200",
+            "--workers",
+            "1",
+            "--out",
+            s(&data),
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn pfp collect");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while pfp_dataset::episode_files(&data).map_or(0, |f| f.len()) < 2 {
+        assert!(std::time::Instant::now() < deadline, "no episode written");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let pid = child.id().to_string();
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &pid])
+            .status()
+            .expect("kill")
+            .success()
+    );
+    let out = child.wait_with_output().expect("wait");
+    assert!(
+        !out.status.success(),
+        "an interrupted collection must not report success"
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("interrupted"));
+    let ds =
+        pfp_dataset::Dataset::open(std::slice::from_ref(&data)).expect("finished episodes open");
+    let kept = ds.episodes().len();
+    assert!((2..200).contains(&kept), "{kept} episodes");
+
+    // The same command with one more episode records exactly the missing one.
+    let n = (kept + 1).to_string();
+    let again = check(&pfp(&[
+        "collect",
+        "--episodes",
+        &n,
+        "--workers",
+        "1",
+        "--out",
+        s(&data),
+    ]));
+    assert!(again.contains(&format!("collected {n} of {n}")), "{again}");
+    let ds = pfp_dataset::Dataset::open(std::slice::from_ref(&data)).expect("open");
+    assert_eq!(ds.episodes().len(), kept + 1);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn the_shipped_int8_model_runs_in_eval() {
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models/pfp_int8.onnx");
+    let dir = temp("shipped");
+    let summary = dir.join("eval.json");
+    check(&pfp(&[
+        "eval",
+        "--policy",
+        s(&model),
+        "--episodes",
+        "3",
+        "--seed",
+        "0",
+        "--json",
+        s(&summary),
+    ]));
+    let j = json(&summary);
+    assert!(j["successes"].as_u64().expect("successes") >= 1, "{j}");
+    let cube = j["perception"]["cube_error_mm"]["all"]
+        .as_f64()
+        .expect("cube error");
+    assert!(cube < 40.0, "mean predicted cube error {cube} mm");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn broken_model_files_are_clear_errors() {
+    let dir = temp("broken");
+    let corrupt = dir.join("corrupt.onnx");
+    std::fs::write(&corrupt, b"\x08\x01this is not a model").expect("write");
+    let truncated = dir.join("truncated.safetensors");
+    std::fs::write(&truncated, b"\x10\x00\x00\x00\x00\x00\x00\x00{\"a\":").expect("write");
+    for (path, want) in [
+        (dir.join("missing.onnx"), "does not exist"),
+        (corrupt, "corrupt.onnx"),
+        (truncated, "not a PFP model file"),
+    ] {
+        let o = pfp(&["eval", "--policy", s(&path), "--episodes", "1"]);
+        assert!(!o.status.success());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(want), "{err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+    let o = pfp(&[
+        "quantize",
+        "--model",
+        s(&dir.join("m.onnx")),
+        "--bits",
+        "3",
+        "--out",
+        s(&dir.join("q.onnx")),
+    ]);
+    assert!(!o.status.success());
+    std::fs::remove_dir_all(&dir).ok();
+}
