@@ -12,8 +12,14 @@ const HOVER_M: f64 = 0.07;
 /// Transport height of the cube centre above its resting height, metres.
 const CARRY_M: f64 = 0.08;
 /// Horizontal error below which the gripper descends (fully at `ALIGNED_M`), metres.
-const ALIGNED_M: f64 = 0.005;
+const ALIGNED_M: f64 = 0.008;
 const DESCENT_BAND_M: f64 = 0.02;
+/// Grasp-point error (horizontal, and vertical) within which the gripper closes, metres. Well
+/// inside the grasp assist's tolerance, and loose enough that a student seeing the scene
+/// through a 96×96 image (about 5 mm per pixel) can meet it.
+const GRASP_WITHIN_M: f64 = 0.014;
+/// Horizontal cube-to-target error within which a lowered cube is released, metres.
+const RELEASE_WITHIN_M: f64 = 0.018;
 /// IK gain per control step (the joint targets integrate the IK steps).
 const GAIN: f64 = 0.5;
 
@@ -87,7 +93,7 @@ fn plan(env: &Env) -> (OraclePhase, [f64; 3], bool) {
             let want = [c[0], c[1], half + CARRY_M];
             return (OraclePhase::Lift, add(want, off), true);
         }
-        let release = err < 0.012 && c[2] < half + 0.012;
+        let release = err < RELEASE_WITHIN_M && c[2] < half + 0.012;
         if release {
             return (OraclePhase::Release, g, false);
         }
@@ -108,7 +114,7 @@ fn plan(env: &Env) -> (OraclePhase, [f64; 3], bool) {
     if low && err > ALIGNED_M + DESCENT_BAND_M {
         return (OraclePhase::ClearUp, [g[0], g[1], c[2] + HOVER_M], false);
     }
-    if err < 0.008 && (g[2] - c[2]).abs() < 0.008 {
+    if err < GRASP_WITHIN_M && (g[2] - c[2]).abs() < GRASP_WITHIN_M {
         return (OraclePhase::Grasp, [c[0], c[1], c[2]], true);
     }
     (

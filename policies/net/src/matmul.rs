@@ -55,9 +55,34 @@ pub fn matmul(dst: &mut [f32], a: MatRef<'_>, b: MatRef<'_>, accumulate: bool) {
         }
         return;
     }
+    // gemm's f32 kernels work on blocks of 64 rows (AVX-512): a short, wide product (a batch of
+    // a few samples through a big layer) runs about twice as fast as its transpose,
+    // dstᵀ = bᵀ·aᵀ, written straight into `dst` through swapped strides.
+    if m < 64 && n > m {
+        raw(n, m, k, dst, 1, n, accumulate, b.t(), a.t());
+    } else {
+        raw(m, n, k, dst, n, 1, accumulate, a, b);
+    }
+}
+
+/// `dst[i·rs + j·cs] (+)= Σ_p a(i, p)·b(p, j)` for an `m × n` result.
+#[allow(clippy::too_many_arguments)]
+fn raw(
+    m: usize,
+    n: usize,
+    k: usize,
+    dst: &mut [f32],
+    rs: usize,
+    cs: usize,
+    accumulate: bool,
+    a: MatRef<'_>,
+    b: MatRef<'_>,
+) {
+    debug_assert!((m - 1) * rs + (n - 1) * cs < dst.len());
     // SAFETY: every element gemm reads or writes lies inside the borrowed slices: the views'
     // constructors checked `rows·cols <= len` for their row-major layout, transposition only
-    // swaps strides, and `dst` holds at least `m·n` values written with row stride `n`. The
+    // swaps strides, and the callers above pass destination strides (`n, 1` or `1, n` for an
+    // `m × n` or `n × m` result) that stay within the `m·n` values `matmul` checked. The
     // destination does not alias the inputs (it is a distinct `&mut`).
     #[allow(unsafe_code)]
     unsafe {
@@ -66,8 +91,8 @@ pub fn matmul(dst: &mut [f32], a: MatRef<'_>, b: MatRef<'_>, accumulate: bool) {
             n,
             k,
             dst.as_mut_ptr(),
-            1,
-            n as isize,
+            cs as isize,
+            rs as isize,
             accumulate,
             a.data.as_ptr(),
             a.cs as isize,
@@ -99,6 +124,19 @@ mod tests {
             }
         }
         c
+    }
+
+    #[test]
+    fn short_wide_products_match_a_naive_loop() {
+        let (m, k, n) = (3, 9, 70);
+        let a: Vec<f32> = (0..m * k).map(|i| (i as f32 * 0.21).sin()).collect();
+        let b: Vec<f32> = (0..k * n).map(|i| (i as f32 * 0.13).cos()).collect();
+        let want = naive(&a, &b, m, k, n);
+        let mut c = vec![0.5; m * n];
+        matmul(&mut c, MatRef::rows(&a, m, k), MatRef::rows(&b, k, n), true);
+        for (x, y) in c.iter().zip(&want) {
+            assert!((x - 0.5 - y).abs() < 1e-5);
+        }
     }
 
     #[test]

@@ -23,10 +23,12 @@ pub struct TrainConfig {
     pub seed: u64,
     /// Fraction of episodes held out for validation (default 0.05).
     pub val_fraction: f32,
-    /// Largest random image shift, pixels (default 4).
+    /// Largest random image shift, pixels (default 2). Labels are world positions, so a shift
+    /// must be undone from the scene itself (the robot base): small shifts buy robustness to
+    /// camera moves at some cost in precision.
     pub shift_px: i32,
     /// Photometric jitter: per-channel gain in 1 ± this and offset in ± this / 2
-    /// (default 0.15).
+    /// (default 0.2).
     pub color_jitter: f32,
     /// Minutes between mid-epoch checkpoints (default 5).
     pub checkpoint_minutes: f32,
@@ -44,8 +46,8 @@ impl Default for TrainConfig {
             lambda_priv: 1.0,
             seed: 0,
             val_fraction: 0.05,
-            shift_px: 4,
-            color_jitter: 0.15,
+            shift_px: 2,
+            color_jitter: 0.2,
             checkpoint_minutes: 5.0,
         }
     }
