@@ -77,6 +77,35 @@ fn collect_train_export_quantize_and_eval() {
             > 0.0
     );
 
+    // One small filtered-DAgger round on top of it: rollouts, relabelling, retraining.
+    let dagger = dir.join("dagger");
+    let out = check(&pfp(&[
+        "dagger",
+        "--data",
+        s(&data),
+        "--model",
+        s(&run.join("model.safetensors")),
+        "--out",
+        s(&dagger),
+        "--episodes",
+        "2",
+        "--epochs",
+        "1",
+    ]));
+    assert!(
+        out.contains("round 1: student succeeded in") && out.contains("relabelled steps"),
+        "{out}"
+    );
+    let report = json(&dagger.join("dagger.json"));
+    assert_eq!(report["rounds"][0]["rollouts"], 2);
+    let kept = report["rounds"][0]["filter"]["kept_steps"]
+        .as_u64()
+        .expect("kept steps");
+    let episodes =
+        pfp_dataset::Dataset::open(&[dagger.join("round_1/data")]).map_or(0, |d| d.len());
+    assert_eq!(episodes as u64, kept, "relabelled steps on disk");
+    assert!(pfp_net::Model::load(&dagger.join("model.safetensors")).is_ok());
+
     let (fp32, int8) = (dir.join("m.onnx"), dir.join("m8.onnx"));
     check(&pfp(&[
         "export",

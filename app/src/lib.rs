@@ -1,8 +1,11 @@
-//! PFP Studio application crate: the command-line interface (and, later, the desktop GUI).
+//! PFP Studio application crate: the command-line interface, the deployment loop and the
+//! desktop GUI.
 //! It is the only crate that knows about user interaction; the libraries below it never print.
 
 pub mod cli;
 pub mod dagger;
+pub mod deploy;
+pub mod gui;
 pub mod image;
 pub mod parallel;
 pub mod paths;

@@ -48,6 +48,8 @@ pub struct DaggerArgs {
     /// Worker threads for the rollouts.
     #[arg(long)]
     pub workers: Option<usize>,
+    #[command(flatten)]
+    pub aug: crate::cli::train::AugArgs,
 }
 
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -122,13 +124,13 @@ pub fn run(args: DaggerArgs) -> anyhow::Result<()> {
             counts.dropped_episodes
         );
         data.push(data_dir);
-        let cfg = TrainConfig {
+        let cfg = args.aug.apply(TrainConfig {
             epochs: args.epochs,
             lr: args.lr,
             warmup_steps: 100,
             seed: args.seed.wrapping_add(u64::from(round)),
             ..TrainConfig::default()
-        };
+        });
         let report = pfp_train::train(
             &data,
             &train_dir,

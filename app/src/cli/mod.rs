@@ -9,8 +9,10 @@ mod dagger;
 mod eval;
 mod export;
 mod find_port;
+mod gui;
 mod quantize;
 mod render;
+mod run;
 mod setup_meshes;
 mod setup_motors;
 mod teleop;
@@ -36,6 +38,10 @@ pub enum Command {
     Train(train::TrainArgs),
     /// Filtered DAgger: student rollouts relabelled by the oracle, filtered, aggregated, retrained.
     Dagger(dagger::DaggerArgs),
+    /// Runs the deployment loop headless (simulator source); prints rate, inference, episodes.
+    Run(run::RunArgs),
+    /// The desktop app: camera view with the policy's overlay, controls, emergency stop.
+    Gui(gui::GuiArgs),
     /// Exports a trained model to ONNX (fp32, normalisation folded in).
     Export(export::ExportArgs),
     /// Weight-only post-training quantization of an ONNX model (8, 6 or 4 bits).
@@ -63,6 +69,8 @@ impl Cli {
             Command::Collect(args) => collect::run(args),
             Command::Train(args) => train::run(args),
             Command::Dagger(args) => dagger::run(args),
+            Command::Run(args) => run::run(args),
+            Command::Gui(args) => gui::run(args),
             Command::Export(args) => export::run(args),
             Command::Quantize(args) => quantize::run(args),
             Command::Render(args) => render::run(args),

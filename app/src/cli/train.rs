@@ -36,6 +36,42 @@ pub struct TrainArgs {
     /// Start from this model's weights and normalisation (fine-tuning).
     #[arg(long)]
     pub init: Option<PathBuf>,
+    #[command(flatten)]
+    pub aug: AugArgs,
+    /// Checkpoint and stop once the run has taken this many optimizer steps in all (as on
+    /// Ctrl-C; rerun without it to continue).
+    #[arg(long)]
+    pub stop_after_steps: Option<usize>,
+}
+
+/// Training-time image augmentation.
+#[derive(Debug, Clone, Args)]
+pub struct AugArgs {
+    /// Largest random image shift, pixels.
+    #[arg(long, default_value_t = TrainConfig::default().shift_px)]
+    pub shift_px: f32,
+    /// Largest random zoom, as a fraction (0.1 = ±10 %).
+    #[arg(long, default_value_t = TrainConfig::default().zoom)]
+    pub zoom: f32,
+    /// Brightness and per-channel colour jitter strength.
+    #[arg(long, default_value_t = TrainConfig::default().color_jitter)]
+    pub color_jitter: f32,
+    /// Cross-channel colour mixing strength (hue changes).
+    #[arg(long, default_value_t = TrainConfig::default().hue_mix)]
+    pub hue_mix: f32,
+}
+
+impl AugArgs {
+    /// `cfg` with these augmentation settings.
+    pub fn apply(&self, cfg: TrainConfig) -> TrainConfig {
+        TrainConfig {
+            shift_px: self.shift_px,
+            zoom: self.zoom,
+            color_jitter: self.color_jitter,
+            hue_mix: self.hue_mix,
+            ..cfg
+        }
+    }
 }
 
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -43,12 +79,15 @@ static STOP: AtomicBool = AtomicBool::new(false);
 /// A progress bar per epoch and one printed line per finished epoch.
 pub struct BarProgress {
     bar: std::sync::Mutex<Option<ProgressBar>>,
+    /// Raise `stop` once this many steps are done.
+    stop_after: Option<(usize, &'static AtomicBool)>,
 }
 
 impl BarProgress {
     pub fn new() -> Self {
         Self {
             bar: std::sync::Mutex::new(None),
+            stop_after: None,
         }
     }
 }
@@ -61,7 +100,12 @@ impl Progress for BarProgress {
             *b = Some(bar);
         }
     }
-    fn step(&self, done: usize, loss: f64) {
+    fn step(&self, global_step: usize, done: usize, loss: f64) {
+        if let Some((n, stop)) = self.stop_after
+            && global_step >= n
+        {
+            stop.store(true, Ordering::Relaxed);
+        }
         if let Ok(b) = self.bar.lock()
             && let Some(bar) = b.as_ref()
         {
@@ -93,14 +137,14 @@ impl Progress for BarProgress {
 }
 
 pub fn config_from(args: &TrainArgs) -> TrainConfig {
-    TrainConfig {
+    args.aug.apply(TrainConfig {
         epochs: args.epochs,
         lambda_priv: args.lambda_priv,
         seed: args.seed,
         lr: args.lr,
         batch: args.batch,
         ..TrainConfig::default()
-    }
+    })
 }
 
 pub fn run(args: TrainArgs) -> anyhow::Result<()> {

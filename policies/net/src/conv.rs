@@ -6,59 +6,98 @@ use pfp_api::IMAGE_SIDE;
 
 use crate::spec::{CONV1, ConvSpec};
 
-/// Image-space augmentation of one training sample: a shift in pixels (edges replicated) and a
-/// per-channel gain and offset on [0, 1] intensities. [`ImageAug::NONE`] is the identity.
+/// Image-space augmentation of one training sample: a zoom about the image centre and a
+/// shift in pixels (nearest pixel, edges replicated), then a colour transform on [0, 1]
+/// intensities, `out = mix · rgb + offset` (clamped). The zoom and shift stand in for camera
+/// moves, the mixing matrix for light and colour changes. [`ImageAug::NONE`] is the identity.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ImageAug {
-    pub dx: i32,
-    pub dy: i32,
-    pub gain: [f32; 3],
+    pub dx: f32,
+    pub dy: f32,
+    /// Magnification: above 1 the scene looks closer.
+    pub scale: f32,
+    /// Row `c` gives output channel `c` as a combination of the input channels.
+    pub mix: [[f32; 3]; 3],
     pub offset: [f32; 3],
 }
 
 impl ImageAug {
     pub const NONE: Self = Self {
-        dx: 0,
-        dy: 0,
-        gain: [1.0; 3],
+        dx: 0.0,
+        dy: 0.0,
+        scale: 1.0,
+        mix: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
         offset: [0.0; 3],
     };
 }
 
 /// Writes the conv1 patch rows of one `96×96×3` image into `cols`
 /// (`positions × patch`, patch ordered `(ky, kx, c)`), through `lut` (see
-/// [`crate::Normalizer::image_lut`]) after `aug`.
-pub fn image_patches(image: &[u8], aug: &ImageAug, lut: &[[f32; 256]; 3], cols: &mut [f32]) {
+/// [`crate::Normalizer::image_lut`]). With an augmentation, the warped and colour-transformed
+/// normalised image is first built in `warped` (`96·96·3` floats).
+pub fn image_patches(
+    image: &[u8],
+    aug: &ImageAug,
+    lut: &[[f32; 256]; 3],
+    warped: &mut [f32],
+    cols: &mut [f32],
+) {
     let c = CONV1;
-    let lut: [[f32; 256]; 3] = if *aug == ImageAug::NONE {
-        *lut
-    } else {
-        // Fold the photometric jitter into the table: value(v) = lut⁻¹ applied after jitter.
-        std::array::from_fn(|ch| {
-            std::array::from_fn(|v| {
-                let x = (v as f32 / 255.0 * aug.gain[ch] + aug.offset[ch]).clamp(0.0, 1.0);
-                // lut is affine in v/255: lut[v] = (v/255 − mean)/std.
-                let (l0, l1) = (lut[ch][0], lut[ch][255]);
-                l0 + (l1 - l0) * x
-            })
-        })
-    };
-    let max = IMAGE_SIDE as i32 - 1;
     let patch = c.patch();
+    if *aug == ImageAug::NONE {
+        for oy in 0..c.side_out {
+            for ox in 0..c.side_out {
+                let row = &mut cols[(oy * c.side_out + ox) * patch..][..patch];
+                let mut k = 0;
+                for ky in 0..c.kernel {
+                    let y = oy * c.stride + ky;
+                    let px = &image[(y * IMAGE_SIDE + ox * c.stride) * 3..][..c.kernel * 3];
+                    for p in px.chunks_exact(3) {
+                        row[k] = lut[0][p[0] as usize];
+                        row[k + 1] = lut[1][p[1] as usize];
+                        row[k + 2] = lut[2][p[2] as usize];
+                        k += 3;
+                    }
+                }
+            }
+        }
+        return;
+    }
+    warp(image, aug, lut, warped);
+    let run = c.kernel * 3;
     for oy in 0..c.side_out {
         for ox in 0..c.side_out {
             let row = &mut cols[(oy * c.side_out + ox) * patch..][..patch];
-            let mut k = 0;
             for ky in 0..c.kernel {
-                let y = ((oy * c.stride + ky) as i32 + aug.dy).clamp(0, max) as usize;
-                for kx in 0..c.kernel {
-                    let x = ((ox * c.stride + kx) as i32 + aug.dx).clamp(0, max) as usize;
-                    let px = &image[(y * IMAGE_SIDE + x) * 3..][..3];
-                    row[k] = lut[0][px[0] as usize];
-                    row[k + 1] = lut[1][px[1] as usize];
-                    row[k + 2] = lut[2][px[2] as usize];
-                    k += 3;
-                }
+                let src = ((oy * c.stride + ky) * IMAGE_SIDE + ox * c.stride) * 3;
+                row[ky * run..(ky + 1) * run].copy_from_slice(&warped[src..src + run]);
+            }
+        }
+    }
+}
+
+/// The augmented, normalised image (`96·96·3` floats, channels last).
+fn warp(image: &[u8], aug: &ImageAug, lut: &[[f32; 256]; 3], out: &mut [f32]) {
+    // lut is affine in v/255: lut[v] = l0 + (l1 − l0)·v/255, so it also normalises intensities.
+    let l0: [f32; 3] = std::array::from_fn(|ch| lut[ch][0]);
+    let span: [f32; 3] = std::array::from_fn(|ch| lut[ch][255] - lut[ch][0]);
+    let centre = (IMAGE_SIDE as f32 - 1.0) / 2.0;
+    let max = IMAGE_SIDE as f32 - 1.0;
+    let src = |d: usize, shift: f32| {
+        ((centre + (d as f32 - centre) / aug.scale - shift).round()).clamp(0.0, max) as usize
+    };
+    let xs: Vec<usize> = (0..IMAGE_SIDE).map(|x| src(x, aug.dx)).collect();
+    for y in 0..IMAGE_SIDE {
+        let sy = src(y, aug.dy);
+        for (x, &sx) in xs.iter().enumerate() {
+            let p = &image[(sy * IMAGE_SIDE + sx) * 3..][..3];
+            let rgb = [f32::from(p[0]), f32::from(p[1]), f32::from(p[2])].map(|v| v / 255.0);
+            let o = &mut out[(y * IMAGE_SIDE + x) * 3..][..3];
+            for ch in 0..3 {
+                let m = aug.mix[ch];
+                let v = (m[0] * rgb[0] + m[1] * rgb[1] + m[2] * rgb[2] + aug.offset[ch])
+                    .clamp(0.0, 1.0);
+                o[ch] = l0[ch] + span[ch] * v;
             }
         }
     }
@@ -152,7 +191,18 @@ mod tests {
             .collect();
         let lut = crate::Normalizer::identity().image_lut();
         let mut cols = vec![0.0; CONV1.positions() * CONV1.patch()];
-        image_patches(&image, &ImageAug::NONE, &lut, &mut cols);
+        let mut warped = vec![0.0; IMAGE_SIDE * IMAGE_SIDE * 3];
+        image_patches(&image, &ImageAug::NONE, &lut, &mut warped, &mut cols);
+        let plain = cols.clone();
+        // The warp path with an identity-valued (but not NONE) augmentation agrees.
+        let near = ImageAug {
+            offset: [0.0, 0.0, 1e-9],
+            ..ImageAug::NONE
+        };
+        image_patches(&image, &near, &lut, &mut warped, &mut cols);
+        for (a, b) in plain.iter().zip(&cols) {
+            assert!((a - b).abs() < 1e-5);
+        }
         // Position (oy=1, ox=2), ky=3, kx=4, channel 1 → pixel (7, 12).
         let row = (CONV1.side_out + 2) * CONV1.patch();
         let k = (3 * CONV1.kernel + 4) * 3 + 1;

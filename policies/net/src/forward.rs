@@ -25,6 +25,7 @@ pub struct Inputs<'a> {
 pub struct Activations {
     pub(crate) batch: usize,
     capacity: usize,
+    warped: Vec<f32>,
     pub(crate) cols1: Vec<f32>,
     pub(crate) a1: Vec<f32>,
     pub(crate) cols2: Vec<f32>,
@@ -54,6 +55,7 @@ impl Activations {
         Self {
             batch: 0,
             capacity,
+            warped: vec![0.0; IMAGE_BYTES],
             cols1: v(CONV1.positions() * CONV1.patch()),
             a1: v(CONV1.positions() * CONV1.c_out),
             cols2: v(CONV2.positions() * CONV2.patch()),
@@ -146,6 +148,7 @@ pub fn forward(p: &Params, norm: &Normalizer, inputs: &Inputs<'_>, act: &mut Act
             &inputs.images[n * IMAGE_BYTES..(n + 1) * IMAGE_BYTES],
             &aug,
             &lut,
+            &mut act.warped,
             &mut act.cols1[n * rows1..(n + 1) * rows1],
         );
     }

@@ -5,7 +5,7 @@ use pfp_net::loss::Targets;
 use pfp_net::spec::{ACTION_CONT, STATE_CONT};
 use pfp_net::{IMAGE_BYTES, ImageAug, Inputs, Normalizer};
 
-use crate::augment::random_aug;
+use crate::augment::{AugStrength, random_aug};
 use crate::error::TrainError;
 
 /// Inputs and targets of up to `capacity` samples.
@@ -41,7 +41,7 @@ impl Shard {
         ds: &Dataset,
         norm: &Normalizer,
         indices: &[usize],
-        aug: Option<(&mut rand_chacha::ChaCha8Rng, i32, f32)>,
+        aug: Option<(&mut rand_chacha::ChaCha8Rng, &AugStrength)>,
     ) -> Result<(), TrainError> {
         self.len = indices.len();
         for (k, &i) in indices.iter().enumerate() {
@@ -60,9 +60,9 @@ impl Shard {
             self.gripper[k] = a[ACTION_CONT];
         }
         match aug {
-            Some((rng, shift, jitter)) => {
+            Some((rng, strength)) => {
                 for a in &mut self.augs[..self.len] {
-                    *a = random_aug(rng, shift, jitter);
+                    *a = random_aug(rng, strength);
                 }
             }
             None => self.augs[..self.len].fill(ImageAug::NONE),

@@ -26,10 +26,14 @@ pub struct TrainConfig {
     /// Largest random image shift, pixels (default 2). Labels are world positions, so a shift
     /// must be undone from the scene itself (the robot base): small shifts buy robustness to
     /// camera moves at some cost in precision.
-    pub shift_px: i32,
-    /// Photometric jitter: per-channel gain in 1 ± this and offset in ± this / 2
-    /// (default 0.2).
+    pub shift_px: f32,
+    /// Largest random zoom, as a fraction (default 0: off).
+    pub zoom: f32,
+    /// Photometric jitter: brightness in 1 ± this, per-channel gain in 1 ± this / 2 and offset
+    /// in ± this / 2 (default 0.2).
     pub color_jitter: f32,
+    /// Cross-channel colour mixing: each off-diagonal weight in ± this (default 0: off).
+    pub hue_mix: f32,
     /// Minutes between mid-epoch checkpoints (default 5).
     pub checkpoint_minutes: f32,
 }
@@ -46,8 +50,10 @@ impl Default for TrainConfig {
             lambda_priv: 1.0,
             seed: 0,
             val_fraction: 0.05,
-            shift_px: 2,
+            shift_px: 2.0,
+            zoom: 0.0,
             color_jitter: 0.2,
+            hue_mix: 0.0,
             checkpoint_minutes: 5.0,
         }
     }
@@ -76,10 +82,26 @@ impl TrainConfig {
                 self.val_fraction
             ));
         }
-        if !(0..=16).contains(&self.shift_px) || !(0.0..=0.5).contains(&self.color_jitter) {
-            return Err("shift_px must be in [0, 16] and color_jitter in [0, 0.5]".into());
+        if !(0.0..=16.0).contains(&self.shift_px)
+            || !(0.0..=0.3).contains(&self.zoom)
+            || !(0.0..=0.5).contains(&self.color_jitter)
+            || !(0.0..=0.5).contains(&self.hue_mix)
+        {
+            return Err(
+                "shift_px must be in [0, 16], zoom in [0, 0.3], color_jitter and hue_mix in [0, 0.5]"
+                    .into(),
+            );
         }
         Ok(())
+    }
+
+    pub(crate) fn aug_strength(&self) -> crate::augment::AugStrength {
+        crate::augment::AugStrength {
+            shift_px: self.shift_px,
+            zoom: self.zoom,
+            jitter: self.color_jitter,
+            hue_mix: self.hue_mix,
+        }
     }
 
     /// Learning rate at optimizer step `step` of `total`.

@@ -41,7 +41,9 @@ pub struct EpochReport {
 /// What the caller sees while training runs.
 pub trait Progress: Sync {
     fn epoch_started(&self, _epoch: usize, _epochs: usize, _steps: usize) {}
-    fn step(&self, _done: usize, _loss: f64) {}
+    /// After each optimizer step: the run's total step count, the steps done in this epoch
+    /// and the epoch's running mean loss.
+    fn step(&self, _global_step: usize, _done: usize, _loss: f64) {}
     fn epoch_finished(&self, _report: &EpochReport) {}
 }
 
@@ -225,7 +227,7 @@ pub fn train(
             sums.add(&s);
             state.step_in_epoch = step + 1;
             state.global_step += 1;
-            progress.step(step + 1, sums.total(cfg.lambda_priv));
+            progress.step(state.global_step, step + 1, sums.total(cfg.lambda_priv));
             let due = last_ckpt.elapsed().as_secs_f32() > cfg.checkpoint_minutes * 60.0;
             interrupted = stop.load(Ordering::Relaxed);
             if (due || interrupted) && step + 1 < steps_per_epoch {
@@ -314,12 +316,8 @@ fn train_step(
                 let seed = cfg.seed ^ ((global_step as u64) << 8) ^ k as u64;
                 s.spawn(move || -> Result<LossSums, TrainError> {
                     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-                    w.shard.fill(
-                        ds,
-                        norm,
-                        idx,
-                        Some((&mut rng, cfg.shift_px, cfg.color_jitter)),
-                    )?;
+                    w.shard
+                        .fill(ds, norm, idx, Some((&mut rng, &cfg.aug_strength())))?;
                     forward(params, norm, &w.shard.inputs(), &mut w.act);
                     let sums = loss_and_grads(
                         &w.act,

@@ -58,7 +58,7 @@ fn config(epochs: usize) -> TrainConfig {
         warmup_steps: 4,
         lr: 1e-3,
         val_fraction: 0.2,
-        shift_px: 1,
+        shift_px: 1.0,
         color_jitter: 0.05,
         ..TrainConfig::default()
     }
@@ -104,7 +104,7 @@ struct StopAfter<'a> {
     stop: &'a AtomicBool,
 }
 impl Progress for StopAfter<'_> {
-    fn step(&self, _done: usize, _loss: f64) {
+    fn step(&self, _global: usize, _done: usize, _loss: f64) {
         use std::sync::atomic::Ordering;
         if self.steps.fetch_add(1, Ordering::Relaxed) + 1 >= self.after {
             self.stop.store(true, Ordering::Relaxed);

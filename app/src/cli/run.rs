@@ -1,0 +1,113 @@
+//! `pfp run`: the deployment loop, headless. Prints each episode as it ends, then the achieved
+//! rate, the inference time and the missed deadlines.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use anyhow::Context as _;
+
+use crate::deploy::{LoopConfig, LoopHandle, RunReport, RunState, SimConfig, SourceChoice};
+use crate::rollout::PolicyChoice;
+
+static STOP: AtomicBool = AtomicBool::new(false);
+
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// Run on the simulator (the only source in this version; camera and arm come later).
+    #[arg(long)]
+    sim: bool,
+    /// `oracle` (simulator only) or a policy file (.onnx or .safetensors).
+    #[arg(long)]
+    policy: String,
+    /// Domain name from assets/domains.toml (`train` or `target`).
+    #[arg(long, default_value = "train")]
+    domain: String,
+    /// Seed of the first episode; episode i uses seed + i.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Number of episodes.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    episodes: u64,
+    /// Control rate, Hz.
+    #[arg(long, default_value_t = pfp_sim::CONTROL_HZ)]
+    hz: f64,
+    /// Also write the run report as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+pub fn run(args: RunArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        args.sim,
+        "choose a source: --sim (camera and arm sources come in a later version)"
+    );
+    let policy = PolicyChoice::parse(&args.policy)?;
+    let source = SourceChoice::Sim(SimConfig::new(&args.domain, args.seed));
+    let config = LoopConfig {
+        hz: args.hz,
+        episodes: Some(args.episodes),
+        autostart: true,
+        ..LoopConfig::default()
+    };
+    ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
+    let handle = LoopHandle::spawn(source, policy, config)?;
+    let mut printed = 0;
+    loop {
+        std::thread::sleep(Duration::from_millis(20));
+        let snap = handle.snapshot();
+        if let Some(e) = snap.last_episode.as_ref().filter(|e| e.index >= printed) {
+            let outcome = match e.success {
+                Some(true) => "success",
+                Some(false) => "failure",
+                None => "ended",
+            };
+            println!(
+                "episode {}: {outcome} after {} steps ({})",
+                e.index + 1,
+                e.steps,
+                e.source
+            );
+            printed = e.index + 1;
+        }
+        if let Some(error) = &snap.error {
+            anyhow::bail!("the loop stopped: {error}");
+        }
+        if snap.state == RunState::Finished || STOP.load(Ordering::Relaxed) || !handle.is_alive() {
+            break;
+        }
+    }
+    let report = handle.shutdown()?;
+    print_summary(&args.policy, &report);
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&report)?;
+        std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
+}
+
+fn print_summary(policy: &str, r: &RunReport) {
+    let successes = r
+        .episodes
+        .iter()
+        .filter(|e| e.success == Some(true))
+        .count();
+    let ms = |p: Option<crate::deploy::Percentiles>| {
+        p.map_or("-".to_string(), |p| {
+            format!("median {:.2} ms, p99 {:.2} ms", p.median, p.p99)
+        })
+    };
+    println!(
+        "{policy}: {successes}/{} episodes succeeded; {:.1} Hz achieved (nominal {:.1} Hz), \
+         period jitter {}; inference {}; {} missed deadlines, {} stale frames, {} actions",
+        r.episodes.len(),
+        r.achieved_hz,
+        r.nominal_hz,
+        ms(r.jitter_ms),
+        ms(r.inference_ms),
+        r.missed_deadlines,
+        r.stale_frames,
+        r.actions_applied
+    );
+}

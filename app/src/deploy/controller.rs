@@ -1,0 +1,50 @@
+//! What decides the actions: the simulator's privileged oracle or a learned policy.
+
+use anyhow::Context as _;
+use pfp_api::{Action, SceneState};
+
+use super::source::{Sample, Source};
+use crate::rollout::{AnyPolicy, PolicyChoice, load_policy};
+
+/// What decides the actions: the simulator's privileged oracle or a learned policy.
+pub(crate) enum Controller {
+    Oracle,
+    Learned(Box<dyn AnyPolicy>),
+}
+
+impl Controller {
+    pub fn load(choice: &PolicyChoice) -> anyhow::Result<Self> {
+        if let PolicyChoice::Onnx(path) | PolicyChoice::Net(path) = choice {
+            anyhow::ensure!(
+                path.is_file(),
+                "model file {} not found: train and export one (`pfp train`, `pfp export`), \
+                 give another file, or use the oracle (simulator only)",
+                path.display()
+            );
+        }
+        Ok(match load_policy(choice)? {
+            None => Self::Oracle,
+            Some(p) => Self::Learned(p),
+        })
+    }
+
+    pub fn act(
+        &mut self,
+        sample: &Sample,
+        source: &dyn Source,
+    ) -> anyhow::Result<(Action, Option<SceneState>)> {
+        match self {
+            Self::Oracle => source
+                .privileged_action()
+                .map(|(a, s)| (a, Some(s)))
+                .context("the oracle needs the simulator's full state: choose a policy file"),
+            Self::Learned(p) => p.act(&sample.observation),
+        }
+    }
+
+    pub fn reset(&mut self) {
+        if let Self::Learned(p) = self {
+            p.reset();
+        }
+    }
+}

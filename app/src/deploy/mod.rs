@@ -1,0 +1,27 @@
+//! The deployment loop, hardware-agnostic: a [`Source`] (the simulator now; a camera plus the
+//! servo bus later) observed and driven by a policy at a fixed rate on its own thread.
+//!
+//! * [`LoopHandle::spawn`] opens the source and the policy on the `pfp-control` thread; the
+//!   loop then ticks at [`LoopConfig::hz`], sleeping to each deadline, and never waits for a
+//!   reader.
+//! * Each tick publishes a [`Snapshot`] (frame, predicted and true state, action, joints,
+//!   timing, counters); readers take the latest with [`LoopHandle::snapshot`].
+//! * [`Command`]s go in through a bounded queue; the emergency stop also sets a flag that the
+//!   loop checks right before every action, so no action is sent after it is seen.
+//! * Frames older than [`LoopConfig::max_frame_age`] are never fed to the policy.
+
+mod camera;
+mod control;
+mod controller;
+mod handle;
+mod sim_source;
+mod snapshot;
+mod source;
+mod timing;
+
+pub use camera::PinholeCamera;
+pub use handle::{LoopConfig, LoopHandle, SourceChoice};
+pub use sim_source::{OVERVIEW_CAMERA, SimConfig, SimSource, overview_camera};
+pub use snapshot::{Command, EpisodeReport, RunReport, RunState, Snapshot};
+pub use source::{Frame, JointState, Sample, Source, SourceStatus};
+pub use timing::Percentiles;

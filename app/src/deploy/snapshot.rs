@@ -1,0 +1,145 @@
+//! What the control loop publishes (the latest [`Snapshot`], the final [`RunReport`]) and
+//! what it takes ([`Command`]).
+
+use pfp_api::{Action, SceneState};
+
+use super::PinholeCamera;
+use super::source::{Frame, JointState};
+use super::timing::Percentiles;
+
+/// Commands into the loop. The emergency stop also has its own flag (see
+/// [`super::LoopHandle::emergency_stop`]) so that it is never queued behind others.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Command {
+    /// Run the policy (a new episode if the last one was stopped part-way).
+    Start,
+    /// Hold: no actions, the episode is kept.
+    Pause,
+    /// End the episode; the next start begins a new one.
+    Stop,
+    /// New episode, clears an emergency stop, stays stopped.
+    Reset,
+    /// Stop sending actions at once; only a reset clears it.
+    EmergencyStop,
+}
+
+/// Where the loop stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+pub enum RunState {
+    /// Observing, not acting.
+    #[default]
+    Stopped,
+    /// Observing and acting.
+    Running,
+    /// Acting suspended, episode kept.
+    Paused,
+    /// Emergency stop engaged: nothing is sent until a reset.
+    EmergencyStopped,
+    /// The requested number of episodes is done.
+    Finished,
+}
+
+impl RunState {
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Stopped => "stopped",
+            Self::Running => "running",
+            Self::Paused => "paused",
+            Self::EmergencyStopped => "EMERGENCY STOP",
+            Self::Finished => "finished",
+        }
+    }
+}
+
+/// One finished episode.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct EpisodeReport {
+    /// 0-based index of the episode in this run.
+    pub index: u64,
+    /// Source description at the episode's start (in sim: domain and seed).
+    pub source: String,
+    /// `None` where the source cannot tell.
+    pub success: Option<bool>,
+    pub steps: u32,
+    /// Mean predicted-to-true cube distance over the episode (where both are known), mm.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cube_error_mm: Option<f64>,
+}
+
+/// The latest state of the loop, published once per control tick. Cheap to clone: the frame
+/// is shared.
+#[derive(Debug, Clone, Default)]
+pub struct Snapshot {
+    /// Control ticks since the loop started.
+    pub tick: u64,
+    pub state: RunState,
+    pub source: String,
+    pub frame: Option<Frame>,
+    pub camera: Option<PinholeCamera>,
+    /// What the policy believes about the scene (the oracle: its privileged label).
+    pub predicted: Option<SceneState>,
+    /// The true scene state (simulator only).
+    pub truth: Option<SceneState>,
+    /// The last action sent.
+    pub action: Option<Action>,
+    pub joints: JointState,
+    /// Last inference time and its rolling median / 99th percentile, milliseconds.
+    pub inference_ms: Option<f64>,
+    pub inference_window_ms: Option<Percentiles>,
+    /// Achieved tick rate over the last ticks, Hz.
+    pub achieved_hz: Option<f64>,
+    /// Rolling 99th percentile of |tick period − nominal period|, milliseconds.
+    pub jitter_p99_ms: Option<f64>,
+    /// Ticks whose work ran past the next deadline.
+    pub missed_deadlines: u64,
+    /// Frames older than the maximum age, not fed to the policy.
+    pub stale_frames: u64,
+    pub episode_steps: u32,
+    pub episodes_done: u64,
+    pub successes: u64,
+    pub last_episode: Option<EpisodeReport>,
+    /// Actions the source has applied since it was created.
+    pub actions_applied: u64,
+    /// `actions_applied` when the emergency stop took effect.
+    pub estop_actions: Option<u64>,
+    /// The last error, with what to do about it.
+    pub error: Option<String>,
+}
+
+impl Snapshot {
+    /// Predicted-to-true cube and target distances, mm (where both are known).
+    pub fn perception_error_mm(&self) -> Option<(f64, f64)> {
+        let (p, t) = (self.predicted?, self.truth?);
+        Some((
+            distance_mm(p.cube_pos(), t.cube_pos()),
+            distance_mm(p.target_pos(), t.target_pos()),
+        ))
+    }
+}
+
+pub(crate) fn distance_mm(a: [f32; 3], b: [f32; 3]) -> f64 {
+    let d2: f32 = (0..3).map(|i| (a[i] - b[i]).powi(2)).sum();
+    f64::from(d2.sqrt()) * 1000.0
+}
+
+/// Summary of a whole run, returned when the loop is shut down.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct RunReport {
+    pub episodes: Vec<EpisodeReport>,
+    pub ticks: u64,
+    pub actions_applied: u64,
+    pub wall_s: f64,
+    pub nominal_hz: f64,
+    /// Ticks per second over the run.
+    pub achieved_hz: f64,
+    /// Tick period statistics, milliseconds.
+    pub period_ms: Option<Percentiles>,
+    /// |period − nominal| statistics, milliseconds.
+    pub jitter_ms: Option<Percentiles>,
+    /// Inference time statistics over all acting ticks, milliseconds.
+    pub inference_ms: Option<Percentiles>,
+    pub missed_deadlines: u64,
+    pub stale_frames: u64,
+    /// The error that stopped the loop, if any.
+    pub error: Option<String>,
+}

@@ -1,0 +1,77 @@
+//! What the deployment loop talks to: a [`Source`] yields samples (policy observation, a
+//! full-size frame, joint state) and takes actions. The simulator is one; a camera plus a
+//! servo bus is another (a later phase). Real or simulated is chosen at run time.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use pfp_api::{ARM_JOINTS, Action, Observation, SceneState};
+
+use super::PinholeCamera;
+
+/// One full-size RGB8 image (top row first) and when it was captured.
+#[derive(Debug, Clone)]
+pub struct Frame {
+    pub rgb: Arc<Vec<u8>>,
+    pub width: u32,
+    pub height: u32,
+    pub captured_at: Instant,
+}
+
+/// Arm joint positions and the goals last sent, radians.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct JointState {
+    pub position_rad: [f64; ARM_JOINTS],
+    pub goal_rad: [f64; ARM_JOINTS],
+}
+
+/// What one observation of a source gives.
+#[derive(Debug, Clone)]
+pub struct Sample {
+    /// What the policy sees (96×96 image and proprioception).
+    pub observation: Observation,
+    /// The same view at display size, with its capture time (checked against the loop's
+    /// maximum frame age before the observation is used).
+    pub frame: Frame,
+    pub joints: JointState,
+    /// The true scene state, where the source knows it (the simulator).
+    pub truth: Option<SceneState>,
+    /// The camera that took `frame`, where it is calibrated or simulated.
+    pub camera: Option<PinholeCamera>,
+}
+
+/// Episode progress as the source sees it. Sources without success detection (hardware)
+/// report `success: None` and never end an episode by themselves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SourceStatus {
+    /// Control steps taken in the current episode.
+    pub episode_steps: u32,
+    /// The episode is over (success, step limit, failure).
+    pub episode_done: bool,
+    /// Whether the task succeeded, where the source can tell.
+    pub success: Option<bool>,
+    /// Actions applied since the source was created (all episodes).
+    pub actions_applied: u64,
+}
+
+/// A robot and its camera, real or simulated. Synchronous and object-safe; created and used on
+/// the control thread only (so it need not be `Send`).
+pub trait Source {
+    /// A short human-readable description ("simulator, domain train, seed 0").
+    fn describe(&self) -> String;
+    /// Reads the current camera frame and joint state.
+    fn observe(&mut self) -> anyhow::Result<Sample>;
+    /// Sends one action (joint-goal deltas and gripper command).
+    fn apply(&mut self, action: Action) -> anyhow::Result<SourceStatus>;
+    /// The current status without acting.
+    fn status(&self) -> SourceStatus;
+    /// Starts a new episode (the simulator resets; hardware would move home or wait).
+    fn new_episode(&mut self) -> anyhow::Result<()>;
+    /// Emergency stop: stop moving at once (hardware: hold or torque off). The loop sends no
+    /// further action until reset.
+    fn halt(&mut self) -> anyhow::Result<()>;
+    /// The privileged oracle's action and state label, where the source has full state.
+    fn privileged_action(&self) -> Option<(Action, SceneState)> {
+        None
+    }
+}

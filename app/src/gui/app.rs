@@ -1,0 +1,165 @@
+//! The desktop app: source and policy on the left, the camera with its overlay in the middle,
+//! the status line on top, plots at the bottom. The control loop runs on its own thread; the
+//! GUI only reads its latest snapshot and sends commands.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use eframe::egui::{self, Key, Modifiers, Panel};
+
+use super::automation::Automation;
+use super::overlay::{self, Mark, OverlayToggles};
+use super::plots::History;
+use super::{Settings, controls, view};
+use crate::deploy::{Command, LoopConfig, LoopHandle, SimConfig, Snapshot, SourceChoice};
+use crate::rollout::PolicyChoice;
+
+/// PFP Studio's window.
+pub struct PfpApp {
+    /// What the next start uses (edited in the left panel).
+    pub settings: Settings,
+    pub overlay: OverlayToggles,
+    /// The settings of the running loop.
+    running: Option<Settings>,
+    handle: Option<LoopHandle>,
+    snapshot: Arc<Snapshot>,
+    pub(super) texture: Option<(egui::TextureHandle, u64)>,
+    history: History,
+    /// An error of the app itself (the loop could not start), with what to do.
+    error: Option<String>,
+    automation: Option<Automation>,
+}
+
+impl std::fmt::Debug for PfpApp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PfpApp")
+            .field("settings", &self.settings)
+            .finish_non_exhaustive()
+    }
+}
+
+impl PfpApp {
+    pub fn new(settings: Settings) -> Self {
+        Self {
+            settings,
+            overlay: OverlayToggles::default(),
+            running: None,
+            handle: None,
+            snapshot: Arc::new(Snapshot::default()),
+            texture: None,
+            history: History::default(),
+            error: None,
+            automation: None,
+        }
+    }
+
+    /// Starts at once, takes a screenshot after the given number of applied actions, closes.
+    pub fn with_automation(mut self, automation: Automation) -> Self {
+        self.automation = Some(automation);
+        self.start();
+        self
+    }
+
+    /// Starts the policy: (re)opens the loop if the settings changed, then sends Start.
+    pub fn start(&mut self) {
+        if self.handle.is_some() && self.running.as_ref() == Some(&self.settings) {
+            self.send(Command::Start);
+            return;
+        }
+        self.handle = None;
+        self.history.clear();
+        self.error = None;
+        match self.open() {
+            Ok(handle) => {
+                self.snapshot = handle.snapshot();
+                self.handle = Some(handle);
+                self.running = Some(self.settings.clone());
+            }
+            Err(e) => {
+                tracing::error!("{e:#}");
+                self.error = Some(format!("{e:#}"));
+                self.running = None;
+            }
+        }
+    }
+
+    fn open(&self) -> anyhow::Result<LoopHandle> {
+        let s = &self.settings;
+        let policy = PolicyChoice::parse(s.policy.trim())?;
+        let source = SourceChoice::Sim(SimConfig {
+            frame_side: s.frame_side,
+            ..SimConfig::new(&s.domain, s.seed)
+        });
+        let config = LoopConfig {
+            hz: s.hz,
+            autostart: true,
+            ..LoopConfig::default()
+        };
+        LoopHandle::spawn(source, policy, config)
+    }
+
+    /// Sends a command to the loop, if one is open.
+    pub fn send(&self, command: Command) {
+        if let Some(h) = &self.handle {
+            h.send(command);
+        }
+    }
+
+    /// Stops sending actions at once.
+    pub fn emergency_stop(&self) {
+        if let Some(h) = &self.handle {
+            h.emergency_stop();
+        }
+    }
+
+    /// The latest snapshot the GUI has read.
+    pub fn snapshot(&self) -> &Snapshot {
+        &self.snapshot
+    }
+
+    /// Re-reads the loop's latest snapshot (the GUI does this every frame).
+    pub fn refresh(&mut self) {
+        if let Some(h) = &self.handle {
+            self.snapshot = h.snapshot();
+            self.history.push(&self.snapshot);
+        }
+    }
+
+    /// The overlay marks of the latest snapshot, in frame pixels.
+    pub fn marks(&self) -> Vec<Mark> {
+        overlay::marks(&self.snapshot, &self.overlay)
+    }
+
+    /// The error shown in the status line (the app's own, else the loop's).
+    pub fn error(&self) -> Option<&str> {
+        self.error.as_deref().or(self.snapshot.error.as_deref())
+    }
+}
+
+impl eframe::App for PfpApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        // Space is the emergency stop wherever the focus is; taken before any widget sees it.
+        if ui.input_mut(|i| i.consume_key(Modifiers::NONE, Key::Space)) {
+            self.emergency_stop();
+        }
+        self.refresh();
+        if let Some(mut a) = self.automation.take() {
+            a.step(ui.ctx(), self);
+            self.automation = Some(a);
+        }
+        Panel::top("status").show(ui, |ui| view::status_ui(ui, self));
+        Panel::left("controls")
+            .default_size(260.0)
+            .show(ui, |ui| controls::controls_ui(ui, self));
+        Panel::bottom("plots").show(ui, |ui| {
+            ui.columns(2, |cols| {
+                self.history.joints_ui(&mut cols[0]);
+                self.history.error_ui(&mut cols[1]);
+            });
+        });
+        egui::CentralPanel::default_margins().show(ui, |ui| view::camera_ui(ui, self));
+        if self.handle.is_some() {
+            ui.ctx().request_repaint_after(Duration::from_millis(30));
+        }
+    }
+}

@@ -1,0 +1,155 @@
+//! The desktop app driven headless by egui_kittest: simulator source, a policy, the overlay
+//! moving, the emergency stop (button and Space) and that no action follows it.
+#![allow(clippy::unwrap_used)]
+
+use std::time::{Duration, Instant};
+
+use eframe::egui;
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable as _;
+use pfp_app::deploy::RunState;
+use pfp_app::gui::overlay::{Mark, MarkKind};
+use pfp_app::gui::{ESTOP_LABEL, POLICY_LABEL, PfpApp, Settings};
+
+fn harness(policy: &str) -> Harness<'static, PfpApp> {
+    let settings = Settings {
+        policy: policy.to_string(),
+        frame_side: 96,
+        ..Settings::default()
+    };
+    Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .build_eframe(move |_cc| PfpApp::new(settings))
+}
+
+/// Steps the GUI (the loop runs on its own thread in real time) until `done` or a timeout.
+fn step_until(h: &mut Harness<'_, PfpApp>, what: &str, done: impl Fn(&PfpApp) -> bool) {
+    let start = Instant::now();
+    while !done(h.state()) {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "timed out waiting for {what}"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+        h.step();
+    }
+}
+
+fn mark(marks: &[Mark], kind: MarkKind) -> Mark {
+    *marks.iter().find(|m| m.kind == kind).unwrap()
+}
+
+/// After the emergency stop took effect, time passes and no further action is applied.
+fn assert_no_action_after_estop(h: &mut Harness<'_, PfpApp>) {
+    step_until(h, "the emergency stop", |a| {
+        a.snapshot().state == RunState::EmergencyStopped
+    });
+    let at_stop = h.state().snapshot().estop_actions.unwrap();
+    let tick = h.state().snapshot().tick;
+    step_until(h, "ten more control ticks", |a| {
+        a.snapshot().tick >= tick + 10
+    });
+    let s = h.state().snapshot();
+    assert_eq!(s.state, RunState::EmergencyStopped);
+    assert_eq!(
+        s.actions_applied, at_stop,
+        "an action was applied after the e-stop"
+    );
+}
+
+#[test]
+fn oracle_on_the_simulator_moves_the_overlay_and_the_button_stops_it() {
+    let mut h = harness(&Settings::default().policy);
+    h.get_by_label(POLICY_LABEL)
+        .set_text_value_accesskit("oracle");
+    h.run_ok();
+    assert_eq!(h.state().settings.policy, "oracle");
+    h.get_by_label("Start").click();
+    h.run_ok();
+    step_until(&mut h, "a few actions", |a| {
+        a.snapshot().actions_applied >= 3
+    });
+    let first = h.state().marks();
+    for kind in [
+        MarkKind::TrueCube,
+        MarkKind::TrueTarget,
+        MarkKind::PredictedCube,
+    ] {
+        let m = mark(&first, kind);
+        assert!(
+            m.at_px.iter().all(|v| (0.0..96.0).contains(v)),
+            "{m:?} is off the frame"
+        );
+    }
+    let steps = h.state().snapshot().actions_applied;
+    step_until(&mut h, "the arm to move", |a| {
+        a.snapshot().actions_applied >= steps + 20
+    });
+    let later = h.state().marks();
+    let (a, b) = (
+        mark(&first, MarkKind::EeToCube),
+        mark(&later, MarkKind::EeToCube),
+    );
+    let moved = (a.to_px.unwrap()[0] - b.to_px.unwrap()[0])
+        .hypot(a.to_px.unwrap()[1] - b.to_px.unwrap()[1]);
+    assert!(moved > 1.0, "the gripper mark moved only {moved:.2} px");
+
+    h.get_by_label(ESTOP_LABEL).click();
+    h.run_ok();
+    assert_no_action_after_estop(&mut h);
+    // Start does not clear an emergency stop; Reset does.
+    h.get_by_label("Start").click();
+    h.run_ok();
+    step_until(&mut h, "the refusal", |a| a.error().is_some());
+    assert!(h.state().error().unwrap().contains("Reset"));
+    assert_eq!(h.state().snapshot().state, RunState::EmergencyStopped);
+    h.get_by_label("Reset").click();
+    h.run_ok();
+    step_until(&mut h, "the reset", |a| {
+        a.snapshot().state == RunState::Stopped
+    });
+    assert_eq!(h.state().snapshot().estop_actions, None);
+}
+
+#[test]
+fn space_is_an_emergency_stop_for_a_learned_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("random.onnx");
+    let net = pfp_net::Model {
+        params: pfp_net::Params::init(0),
+        norm: pfp_net::Normalizer::identity(),
+        info: String::new(),
+    };
+    std::fs::write(&model, pfp_onnx::export(&net)).unwrap();
+    let mut h = harness(model.to_str().unwrap());
+    h.get_by_label("Start").click();
+    h.run_ok();
+    assert_eq!(h.state().error(), None);
+    step_until(&mut h, "a few actions", |a| {
+        a.snapshot().actions_applied >= 3
+    });
+    let s = h.state().snapshot();
+    assert!(s.predicted.is_some() && s.inference_ms.is_some());
+    assert!(
+        h.state()
+            .marks()
+            .iter()
+            .any(|m| m.kind == MarkKind::PredictedCube)
+    );
+    h.key_press(egui::Key::Space);
+    h.run_ok();
+    assert_no_action_after_estop(&mut h);
+}
+
+#[test]
+fn a_missing_model_is_shown_with_what_to_do() {
+    let mut h = harness("no/such/model.onnx");
+    h.get_by_label("Start").click();
+    h.run_ok();
+    let err = h.state().error().unwrap().to_string();
+    assert!(
+        err.contains("not found") && err.contains("pfp export"),
+        "{err}"
+    );
+    h.get_by_label_contains("Error: model file");
+}
