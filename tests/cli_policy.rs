@@ -158,7 +158,7 @@ fn collect_train_export_quantize_and_eval() {
 fn an_interrupted_collection_keeps_finished_episodes_and_resumes() {
     let dir = temp("interrupt");
     let data = dir.join("data");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_pfp"))
+    let child = Command::new(env!("CARGO_BIN_EXE_pfp"))
         .args([
             "collect",
             "--episodes",

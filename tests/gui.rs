@@ -103,6 +103,11 @@ fn oracle_on_the_simulator_moves_the_overlay_and_the_button_stops_it() {
     step_until(&mut h, "the refusal", |a| a.error().is_some());
     assert!(h.state().error().unwrap().contains("Reset"));
     assert_eq!(h.state().snapshot().state, RunState::EmergencyStopped);
+    // Nor does a Start with changed settings (which would otherwise open a new loop).
+    h.state_mut().settings.seed = 7;
+    h.get_by_label("Start").click();
+    h.run_ok();
+    assert_no_action_after_estop(&mut h);
     h.get_by_label("Reset").click();
     h.run_ok();
     step_until(&mut h, "the reset", |a| {

@@ -19,6 +19,9 @@ mod snapshot;
 mod source;
 mod timing;
 
+#[cfg(test)]
+mod tests;
+
 pub use camera::PinholeCamera;
 pub use handle::{LoopConfig, LoopHandle, SourceChoice};
 pub use sim_source::{OVERVIEW_CAMERA, SimConfig, SimSource, overview_camera};

@@ -11,7 +11,7 @@ use super::automation::Automation;
 use super::overlay::{self, Mark, OverlayToggles};
 use super::plots::History;
 use super::{Settings, controls, view};
-use crate::deploy::{Command, LoopConfig, LoopHandle, SimConfig, Snapshot, SourceChoice};
+use crate::deploy::{Command, LoopConfig, LoopHandle, RunState, SimConfig, Snapshot, SourceChoice};
 use crate::rollout::PolicyChoice;
 
 /// PFP Studio's window.
@@ -61,8 +61,10 @@ impl PfpApp {
     }
 
     /// Starts the policy: (re)opens the loop if the settings changed, then sends Start.
+    /// An engaged emergency stop is only cleared by Reset, even if the settings changed.
     pub fn start(&mut self) {
-        if self.handle.is_some() && self.running.as_ref() == Some(&self.settings) {
+        let estopped = self.snapshot.state == RunState::EmergencyStopped;
+        if self.handle.is_some() && (estopped || self.running.as_ref() == Some(&self.settings)) {
             self.send(Command::Start);
             return;
         }

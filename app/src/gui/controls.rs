@@ -46,7 +46,8 @@ pub fn controls_ui(ui: &mut egui::Ui, app: &mut PfpApp) {
         });
     ui.horizontal(|ui| {
         let label = ui.label("Seed");
-        ui.add(egui::DragValue::new(&mut s.seed)).labelled_by(label.id);
+        ui.add(egui::DragValue::new(&mut s.seed))
+            .labelled_by(label.id);
     });
     ui.horizontal(|ui| {
         let label = ui.label("Rate (Hz)");

@@ -26,19 +26,21 @@ pub struct Settings {
     pub policy: String,
     /// Control rate, Hz.
     pub hz: f64,
-    /// Side of the simulator's display frame, pixels.
+    /// Side of the simulator's display frame, pixels. 96 (the policy's own image) costs no
+    /// extra render; other sizes build a renderer per frame in the simulator (~80 ms at 384
+    /// pixels here), too slow for 30 Hz.
     pub frame_side: u32,
 }
 
 impl Default for Settings {
-    /// Domain `train`, seed 0, the int8 model under `assets/models/`, 30 Hz, 384-pixel frames.
+    /// Domain `train`, seed 0, the int8 model under `assets/models/`, 30 Hz, 96-pixel frames.
     fn default() -> Self {
         Self {
             domain: "train".into(),
             seed: 0,
             policy: default_model().display().to_string(),
             hz: pfp_sim::CONTROL_HZ,
-            frame_side: 384,
+            frame_side: pfp_api::IMAGE_SIDE as u32,
         }
     }
 }

@@ -144,12 +144,13 @@ pub fn paint(painter: &egui::Painter, rect: Rect, frame_px: [u32; 2], marks: &[M
 
 /// The overlay toggles and legend.
 pub fn toggles_ui(ui: &mut egui::Ui, t: &mut OverlayToggles) {
-    ui.horizontal_wrapped(|ui| {
-        ui.label("Overlay:");
-        ui.checkbox(&mut t.predicted_cube, "predicted cube (yellow circle)");
-        ui.checkbox(&mut t.predicted_target, "predicted target (yellow square)");
-        ui.checkbox(&mut t.true_cube, "true cube (small cyan cross)");
-        ui.checkbox(&mut t.true_target, "true target (large cyan cross)");
-        ui.checkbox(&mut t.ee_to_cube, "predicted gripper from cube (magenta arrow)");
-    });
+    ui.heading("Overlay");
+    ui.checkbox(&mut t.predicted_cube, "predicted cube (yellow circle)");
+    ui.checkbox(&mut t.predicted_target, "predicted target (yellow square)");
+    ui.checkbox(&mut t.true_cube, "true cube (small cyan cross)");
+    ui.checkbox(&mut t.true_target, "true target (large cyan cross)");
+    ui.checkbox(
+        &mut t.ee_to_cube,
+        "predicted gripper from cube (magenta arrow)",
+    );
 }
