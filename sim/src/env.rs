@@ -48,6 +48,8 @@ pub struct Env {
     pub(crate) task: Task,
     domains: DomainSet,
     renderer: Option<MjRenderer>,
+    /// The renderer of the last size other than the policy's (a display), with its side.
+    display_renderer: Option<(u32, MjRenderer)>,
     goal_rad: [f64; ARM_JOINTS],
     pub(crate) home_rad: [f64; ARM_JOINTS],
     status: EpisodeStatus,
@@ -78,6 +80,7 @@ impl Env {
             task: Task::default(),
             domains,
             renderer: None,
+            display_renderer: None,
             goal_rad: [0.0; ARM_JOINTS],
             home_rad: [0.0; ARM_JOINTS],
             status: EpisodeStatus::default(),

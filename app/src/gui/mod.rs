@@ -27,20 +27,20 @@ pub struct Settings {
     /// Control rate, Hz.
     pub hz: f64,
     /// Side of the simulator's display frame, pixels. 96 (the policy's own image) costs no
-    /// extra render; other sizes build a renderer per frame in the simulator (~80 ms at 384
-    /// pixels here), too slow for 30 Hz.
+    /// extra render; a larger frame is a second render per step (the simulator keeps its
+    /// renderer), so keep it small enough for the control rate on a software renderer.
     pub frame_side: u32,
 }
 
 impl Default for Settings {
-    /// Domain `train`, seed 0, the int8 model under `assets/models/`, 30 Hz, 96-pixel frames.
+    /// Domain `train`, seed 0, the int8 model under `assets/models/`, 30 Hz, 192-pixel frames.
     fn default() -> Self {
         Self {
             domain: "train".into(),
             seed: 0,
             policy: default_model().display().to_string(),
             hz: pfp_sim::CONTROL_HZ,
-            frame_side: pfp_api::IMAGE_SIDE as u32,
+            frame_side: 2 * pfp_api::IMAGE_SIDE as u32,
         }
     }
 }

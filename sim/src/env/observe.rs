@@ -73,7 +73,8 @@ impl Env {
     }
 
     /// Renders the overview camera at `side × side` pixels (RGB, top row first). The 96-pixel
-    /// renderer is kept between calls; other sizes build a renderer for the call.
+    /// renderer and one renderer of the last other size asked for (a display) are kept
+    /// between calls.
     pub fn render_overview(&mut self, side: u32) -> Result<Vec<u8>, SimError> {
         let max = self
             .data
@@ -104,8 +105,13 @@ impl Env {
                 None => Err(SimError::Render("renderer unavailable".into())),
             }
         } else {
-            let mut r = self.build_renderer(side)?;
-            render(&mut r, &mut self.data)
+            if self.display_renderer.as_ref().map(|(s, _)| *s) != Some(side) {
+                self.display_renderer = Some((side, self.build_renderer(side)?));
+            }
+            match self.display_renderer.as_mut() {
+                Some((_, r)) => render(r, &mut self.data),
+                None => Err(SimError::Render("renderer unavailable".into())),
+            }
         }
     }
 
