@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Reproduces the shipped models in assets/models/ from this repository alone: oracle
-# demonstrations, training, one round of filtered DAgger, export, 8-bit quantization and the
-# 600-episode evaluations quoted in assets/models/model_card.json. About two hours on a
-# 2-core machine; every step resumes if interrupted (rerun the script).
+# demonstrations, three training stages, one round of filtered DAgger (measured), export,
+# 8-bit quantization and the 600-episode evaluations quoted in assets/models/model_card.json.
+# About two and a half hours on a 2-core machine; every step resumes if interrupted (rerun the script).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh
@@ -19,11 +19,14 @@ mkdir -p "$W"
 AUG=(--shift-px 3 --zoom 0.08 --color-jitter 0.25 --hue-mix 0.2)
 "$PFP" train --data "$W/data/demo" --out "$W/pfp" --init "$W/stage1/model.safetensors" \
   --epochs 5 --lr 2e-4 --seed 1 "${AUG[@]}"
-# One round of filtered DAgger on the train domain.
+# One round of filtered DAgger on the train domain (measured, not shipped: see the card).
 "$PFP" dagger --data "$W/data/demo" --model "$W/pfp/model.safetensors" --out "$W/dagger" \
   --rounds 1 --episodes 200 --epochs 2 --seed 5000000 "${AUG[@]}"
+# Stage 3, the shipped model: 2 epochs from stage 2 with strong augmentation.
+"$PFP" train --data "$W/data/demo" --out "$W/strongaug" --init "$W/pfp/model.safetensors" \
+  --epochs 2 --lr 1.5e-4 --seed 2 --shift-px 6 --zoom 0.15 --color-jitter 0.4 --hue-mix 0.4
 
-for m in pfp dagger; do
+for m in pfp dagger strongaug; do
   "$PFP" export --model "$W/$m/model.safetensors" --out "$W/${m}_fp32.onnx"
   "$PFP" quantize --model "$W/${m}_fp32.onnx" --bits 8 --out "$W/${m}_int8.onnx"
   for prec in fp32 int8; do
@@ -33,6 +36,6 @@ for m in pfp dagger; do
     done
   done
 done
-cp "$W/dagger_fp32.onnx" assets/models/pfp_fp32.onnx
-cp "$W/dagger_int8.onnx" assets/models/pfp_int8.onnx
+cp "$W/strongaug_fp32.onnx" assets/models/pfp_fp32.onnx
+cp "$W/strongaug_int8.onnx" assets/models/pfp_int8.onnx
 echo "models in assets/models; evaluation summaries in $W/eval_*.json"
