@@ -2,18 +2,10 @@
 //! with noise injected into the executed actions) and, for DAgger, the student's own
 //! rollouts relabelled by the oracle.
 
-use pfp_api::{ARM_JOINTS, Action, MAX_ARM_DELTA_RAD, Observation};
+use pfp_api::{Action, MAX_ARM_DELTA_RAD, Observation};
 use pfp_dataset::{Episode, Step};
 use pfp_sim::{Env, EpisodeStatus, Oracle};
 use rand::{Rng as _, SeedableRng as _};
-
-/// The label vector of an action: 5 arm deltas, then 1.0 to close the gripper.
-pub fn action_label(a: &Action) -> [f32; 6] {
-    let mut v = [0.0; 6];
-    v[..ARM_JOINTS].copy_from_slice(&a.arm_delta_rad);
-    v[ARM_JOINTS] = if a.close_gripper { 1.0 } else { 0.0 };
-    v
-}
 
 /// Runs one episode from `seed`, recording at every step the observation, the privileged
 /// state and the oracle's action, while `drive(observation, oracle_action)` picks the action
@@ -33,7 +25,7 @@ pub fn record_episode(
         episode.push(Step {
             image: obs.image,
             proprio: obs.proprio,
-            action: action_label(&label),
+            action: label.to_vec6(),
             state: state.0,
         })?;
         status = env.step(action);
