@@ -11,8 +11,8 @@ mkdir -p "$tp/wheels"
 log() { printf '[setup] %s\n' "$*"; }
 
 # 1. Debian packages (software EGL for headless MuJoCo rendering, unzip for wheels,
-#    udev headers for the serial crate).
-apt_pkgs=(libegl1 libegl-mesa0 libgl1-mesa-dri libgles2 unzip pkg-config libudev-dev)
+#    udev headers for the serial crate, Xvfb for `pfp gui --screenshot` without a display).
+apt_pkgs=(libegl1 libegl-mesa0 libgl1-mesa-dri libgles2 unzip pkg-config libudev-dev xvfb xauth)
 missing=()
 for p in "${apt_pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing+=("$p")
