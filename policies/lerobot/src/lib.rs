@@ -1,0 +1,43 @@
+//! LeRobotDataset v3.0 writer, crash-safe episode by episode.
+//!
+//! Layout (what LeRobot's own loader opens):
+//!
+//! ```text
+//! meta/info.json                      format, features, totals (written last: the commit point)
+//! meta/stats.json                     per-feature statistics over all episodes
+//! meta/tasks.parquet                  task text (the pandas index) → task_index
+//! meta/episodes/chunk-000/file-000.parquet   one row per episode: length, files, statistics
+//! data/chunk-CCC/file-FFF.parquet     the frames of one episode (snappy)
+//! videos/<camera key>/chunk-CCC/file-FFF.mp4   one camera's frames of that episode
+//! .recording/                         the episode in progress (the loader ignores it)
+//! ```
+//!
+//! LeRobot packs many episodes into each data and video file; this writer gives each episode
+//! its own files (the format allows it: every episode row names its files), so that a
+//! finished episode is never rewritten and a crash can only lose the episode in progress.
+//!
+//! Per frame: every vector feature (`action`, `observation.state`, extras such as a simulator's
+//! privileged `observation.environment_state`), LeRobot's `timestamp` (nominal,
+//! `frame_index / fps`, the time of the frame in the video), the measured `capture_time_s`, and
+//! the indices. Videos go through the `ffmpeg` command line (H.264 by default, AV1 on request),
+//! `yuv420p`, a key frame every 2 frames, as LeRobot encodes them.
+
+mod episode;
+mod error;
+mod meta;
+mod recorder;
+mod resume;
+mod spec;
+mod stats;
+mod tables;
+mod video;
+
+pub use episode::{EpisodeTiming, EpisodeWriter, FrameData, Pushed};
+pub use error::LeRobotError;
+pub use recorder::{EpisodeSummary, PARTIAL_DIR, Recorder};
+pub use spec::{
+    CAPTURE_TIME, CHUNKS_SIZE, CODEBASE_VERSION, CameraFeature, DatasetSpec, SO101_POSITION_NAMES,
+    VectorFeature, VideoCodec,
+};
+pub use stats::Stats;
+pub use video::count_video_frames;

@@ -1,0 +1,435 @@
+//! The data set on disk and its commit protocol.
+//!
+//! An episode's frames stay in memory and its videos are encoded into `.recording/` while it
+//! runs. [`Recorder::finish_episode`] then, in order: waits for the encoders and checks each
+//! video's frame count against the rows (ffprobe); moves the data file and the videos into
+//! place; rewrites the episodes table, the tasks table, `stats.json` and, last, `info.json`
+//! (each written to a temporary file, synced and renamed). A crash before that leaves the
+//! data set as it was after the previous episode; LeRobot's loader ignores `.recording/`.
+//! Opening the folder again with `resume` removes the leftovers of an interrupted commit.
+
+use std::path::{Path, PathBuf};
+
+use crate::episode::{EpisodeTiming, EpisodeWriter};
+use crate::error::{IoContext as _, LeRobotError, Result};
+use crate::meta::{self, chunk_file};
+use crate::resume::{chunked_files, file_number, read_episode_rows, read_tasks, stats_layout};
+use crate::spec::{CHUNKS_SIZE, DatasetSpec};
+use crate::stats::Stats;
+use crate::tables::{self, EpisodeRow, FeatureStats, FrameColumns, VideoRef};
+use crate::video::{VideoSink, count_video_frames};
+
+/// Where in-progress files live until their episode is committed.
+pub const PARTIAL_DIR: &str = ".recording";
+
+/// What a committed episode left on disk.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct EpisodeSummary {
+    pub index: u64,
+    pub frames: u64,
+    pub timing: EpisodeTiming,
+    pub data_file: PathBuf,
+    pub video_files: Vec<PathBuf>,
+}
+
+/// A LeRobot v3.0 data set being recorded.
+#[derive(Debug)]
+pub struct Recorder {
+    root: PathBuf,
+    spec: DatasetSpec,
+    tasks: Vec<String>,
+    episodes: Vec<EpisodeRow>,
+    next_file: u64,
+    total_frames: u64,
+    open_episode: bool,
+}
+
+impl Recorder {
+    /// Creates a new data set in `root` (which may exist but must not hold one), or, with
+    /// `resume`, appends to the one there (same spec) after removing what an interrupted
+    /// commit left. `resume` on a folder without a data set creates one.
+    pub fn open(root: &Path, spec: DatasetSpec, resume: bool) -> Result<Self> {
+        spec.validate()?;
+        let info_path = root.join("meta/info.json");
+        let mut rec = Self {
+            root: root.to_path_buf(),
+            spec,
+            tasks: Vec::new(),
+            episodes: Vec::new(),
+            next_file: 0,
+            total_frames: 0,
+            open_episode: false,
+        };
+        if info_path.exists() {
+            if !resume {
+                return Err(LeRobotError::Mismatch {
+                    path: root.to_path_buf(),
+                    what: "it already holds a data set; resume to append to it".into(),
+                });
+            }
+            rec.load_existing(&info_path)?;
+        } else if root.join("data").exists() || root.join("meta").exists() {
+            return Err(LeRobotError::NotADataset {
+                path: root.to_path_buf(),
+                why: "it has data/ or meta/ but no meta/info.json".into(),
+            });
+        }
+        let partial = root.join(PARTIAL_DIR);
+        if partial.exists() {
+            std::fs::remove_dir_all(&partial).at(&partial)?;
+        }
+        std::fs::create_dir_all(&partial).at(&partial)?;
+        Ok(rec)
+    }
+
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    pub fn spec(&self) -> &DatasetSpec {
+        &self.spec
+    }
+
+    /// Committed episodes.
+    pub fn episodes(&self) -> u64 {
+        self.episodes.len() as u64
+    }
+
+    /// Committed frames.
+    pub fn frames(&self) -> u64 {
+        self.total_frames
+    }
+
+    /// Starts the next episode (one at a time).
+    pub fn start_episode(&mut self, task: &str) -> Result<EpisodeWriter> {
+        if self.open_episode {
+            return Err(LeRobotError::Spec(
+                "an episode is already being recorded".into(),
+            ));
+        }
+        let task_index = match self.tasks.iter().position(|t| t == task) {
+            Some(i) => i,
+            None => {
+                self.tasks.push(task.to_string());
+                self.tasks.len() - 1
+            }
+        } as u64;
+        let index = self.episodes.len() as u64;
+        let partial = self.root.join(PARTIAL_DIR);
+        let partial_videos: Vec<PathBuf> = (0..self.spec.cameras.len())
+            .map(|c| partial.join(format!("episode_{index:06}_camera{c}.mp4")))
+            .collect();
+        let video = if self.spec.cameras.is_empty() {
+            None
+        } else {
+            let queue = 2 * self.spec.fps as usize;
+            Some(VideoSink::start(
+                &self.spec.cameras,
+                self.spec.fps,
+                self.spec.codec,
+                &partial_videos,
+                queue,
+            )?)
+        };
+        self.open_episode = true;
+        Ok(EpisodeWriter {
+            index,
+            task: task.to_string(),
+            task_index,
+            file_n: self.next_file,
+            first_index: self.total_frames,
+            cols: FrameColumns {
+                vectors: vec![Vec::new(); self.spec.vectors.len()],
+                ..FrameColumns::default()
+            },
+            spec: self.spec.clone(),
+            capture_times: Vec::new(),
+            video,
+            partial_videos,
+            histograms: vec![[[0; 256]; 3]; self.spec.cameras.len()],
+            timing: EpisodeTiming::default(),
+        })
+    }
+
+    /// Throws an episode away (re-record, or an error): nothing of it stays on disk.
+    pub fn discard_episode(&mut self, episode: EpisodeWriter) {
+        self.open_episode = false;
+        let EpisodeWriter {
+            video,
+            partial_videos,
+            task,
+            ..
+        } = episode;
+        drop(video);
+        for p in partial_videos {
+            let _ = std::fs::remove_file(&p);
+            let _ = std::fs::remove_file(p.with_extension("ffmpeg.log"));
+        }
+        self.forget_unused_task(&task);
+    }
+
+    fn forget_unused_task(&mut self, task: &str) {
+        let used = self
+            .episodes
+            .iter()
+            .any(|e| e.tasks.iter().any(|t| t == task));
+        if !used && self.tasks.last().is_some_and(|t| t == task) {
+            self.tasks.pop();
+        }
+    }
+
+    /// Commits an episode: when this returns, its data, videos and metadata are on disk and
+    /// the data set opens with it. An error leaves the data set as before this episode.
+    pub fn finish_episode(&mut self, mut episode: EpisodeWriter) -> Result<EpisodeSummary> {
+        if episode.is_empty() {
+            self.discard_episode(episode);
+            return Err(LeRobotError::EmptyEpisode);
+        }
+        match self.commit(&mut episode) {
+            Ok(summary) => {
+                self.open_episode = false;
+                Ok(summary)
+            }
+            Err(e) => {
+                self.discard_episode(episode);
+                Err(e)
+            }
+        }
+    }
+
+    fn commit(&mut self, ep: &mut EpisodeWriter) -> Result<EpisodeSummary> {
+        let rows = ep.cols.len() as u64;
+        if let Some(video) = ep.video.take() {
+            let written = video.finish()?;
+            if written != rows {
+                return Err(LeRobotError::FrameCount {
+                    path: ep.partial_videos[0].clone(),
+                    video: written,
+                    rows,
+                });
+            }
+            for p in &ep.partial_videos {
+                let video = count_video_frames(p)?;
+                if video != rows {
+                    return Err(LeRobotError::FrameCount {
+                        path: p.clone(),
+                        video,
+                        rows,
+                    });
+                }
+            }
+        }
+        let stats = episode_stats(&self.spec, ep);
+        let batch = tables::frames_batch(&self.spec, &ep.cols)?;
+        let data_file = meta::data_path(&self.root, ep.file_n);
+        self.atomic(&data_file, |tmp| tables::write_parquet(tmp, &batch))?;
+        let mut video_files = Vec::new();
+        for (camera, partial) in self.spec.cameras.iter().zip(&ep.partial_videos) {
+            let dest = meta::video_path(&self.root, &camera.key, ep.file_n);
+            rename_into(partial, &dest)?;
+            video_files.push(dest);
+        }
+        let (data_chunk, data_file_index) = chunk_file(ep.file_n);
+        let (meta_chunk, meta_file) = chunk_file(ep.index / CHUNKS_SIZE);
+        let nominal_s = rows as f64 / f64::from(self.spec.fps);
+        self.episodes.push(EpisodeRow {
+            episode_index: ep.index,
+            tasks: vec![ep.task.clone()],
+            length: rows,
+            data_chunk,
+            data_file: data_file_index,
+            from_index: ep.first_index,
+            to_index: ep.first_index + rows,
+            videos: self
+                .spec
+                .cameras
+                .iter()
+                .map(|_| VideoRef {
+                    chunk: data_chunk,
+                    file: data_file_index,
+                    from_s: 0.0,
+                    to_s: nominal_s,
+                })
+                .collect(),
+            stats,
+            meta_chunk,
+            meta_file,
+        });
+        self.next_file = ep.file_n + 1;
+        self.total_frames += rows;
+        if let Err(e) = self.write_meta(ep.index / CHUNKS_SIZE) {
+            // Keep memory in line with what is committed (info.json was not replaced).
+            self.episodes.pop();
+            self.total_frames -= rows;
+            return Err(e);
+        }
+        tracing::info!(episode = ep.index, frames = rows, "episode committed");
+        Ok(EpisodeSummary {
+            index: ep.index,
+            frames: rows,
+            timing: ep.timing,
+            data_file,
+            video_files,
+        })
+    }
+
+    /// Rewrites the episodes file of group `group`, the tasks, the statistics and, last,
+    /// `info.json`.
+    fn write_meta(&self, group: u64) -> Result<()> {
+        let rows: Vec<EpisodeRow> = self
+            .episodes
+            .iter()
+            .filter(|r| r.episode_index / CHUNKS_SIZE == group)
+            .cloned()
+            .collect();
+        if !rows.is_empty() {
+            let batch = tables::episodes_batch(&self.spec, &rows)?;
+            let path = meta::episodes_path(&self.root, group);
+            self.atomic(&path, |tmp| tables::write_parquet(tmp, &batch))?;
+        }
+        let used: Vec<String> = self.tasks.clone();
+        let tasks = tables::tasks_batch(&used)?;
+        self.atomic(&self.root.join("meta/tasks.parquet"), |tmp| {
+            tables::write_parquet(tmp, &tasks)
+        })?;
+        let per_episode: Vec<&[FeatureStats]> =
+            self.episodes.iter().map(|e| e.stats.as_slice()).collect();
+        let stats = meta::dataset_stats_json(&per_episode);
+        self.atomic_json(&self.root.join("meta/stats.json"), &stats)?;
+        let info = meta::info_json(
+            &self.spec,
+            self.episodes.len() as u64,
+            self.total_frames,
+            self.tasks.len() as u64,
+        );
+        self.atomic_json(&self.root.join("meta/info.json"), &info)
+    }
+
+    fn atomic_json(&self, dest: &Path, value: &serde_json::Value) -> Result<()> {
+        let text = serde_json::to_string_pretty(value).map_err(|e| LeRobotError::Json {
+            path: dest.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        self.atomic(dest, |tmp| {
+            use std::io::Write as _;
+            let mut f = std::fs::File::create(tmp).at(tmp)?;
+            f.write_all(text.as_bytes()).at(tmp)?;
+            f.sync_all().at(tmp)
+        })
+    }
+
+    /// Writes `dest` through a temporary file in the partial folder, then renames it.
+    fn atomic(&self, dest: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+        let name = dest
+            .file_name()
+            .map(|n| n.to_string_lossy().to_string())
+            .unwrap_or_default();
+        let tmp = self.root.join(PARTIAL_DIR).join(format!("{name}.partial"));
+        write(&tmp)?;
+        rename_into(&tmp, dest)
+    }
+
+    fn load_existing(&mut self, info_path: &Path) -> Result<()> {
+        let info = meta::read_json(info_path)?;
+        meta::check_compatible(info_path, &info, &self.spec)?;
+        let committed = info["total_episodes"].as_u64().unwrap_or(0);
+        let mut rows = Vec::new();
+        for file in chunked_files(&self.root.join("meta/episodes"), "parquet") {
+            rows.extend(read_episode_rows(&file, &self.spec)?);
+        }
+        rows.sort_by_key(|r| r.episode_index);
+        let found = rows.len() as u64;
+        rows.retain(|r| r.episode_index < committed);
+        let contiguous = rows
+            .iter()
+            .enumerate()
+            .all(|(i, r)| r.episode_index == i as u64);
+        if rows.len() as u64 != committed || !contiguous {
+            return Err(LeRobotError::NotADataset {
+                path: self.root.clone(),
+                why: format!(
+                    "info.json counts {committed} episodes but the episodes table has \
+                     {} of them",
+                    rows.len()
+                ),
+            });
+        }
+        self.tasks = read_tasks(&self.root.join("meta/tasks.parquet"))?;
+        self.total_frames = rows.iter().map(|r| r.length).sum();
+        let last_file = |r: &EpisodeRow| {
+            let mut n = r.data_chunk * CHUNKS_SIZE + r.data_file;
+            for v in &r.videos {
+                n = n.max(v.chunk * CHUNKS_SIZE + v.file);
+            }
+            n
+        };
+        self.next_file = rows.iter().map(last_file).max().map_or(0, |n| n + 1);
+        self.episodes = rows;
+        let orphans = self.remove_orphans()?;
+        if found > committed || orphans > 0 {
+            tracing::warn!(
+                orphans,
+                rows = found - committed.min(found),
+                "removed what an interrupted commit left"
+            );
+            if let Some(last) = self.episodes.last() {
+                self.write_meta(last.episode_index / CHUNKS_SIZE)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Deletes data and video files numbered at or after the next file (an interrupted
+    /// commit's); returns how many.
+    fn remove_orphans(&self) -> Result<u64> {
+        let mut files = chunked_files(&self.root.join("data"), "parquet");
+        for camera in &self.spec.cameras {
+            files.extend(chunked_files(
+                &self.root.join("videos").join(&camera.key),
+                "mp4",
+            ));
+        }
+        let mut removed = 0;
+        for f in files {
+            if file_number(&f).is_some_and(|n| n >= self.next_file) {
+                std::fs::remove_file(&f).at(&f)?;
+                removed += 1;
+            }
+        }
+        Ok(removed)
+    }
+}
+
+/// Renames `from` to `to` (creating `to`'s folder) and syncs the folder.
+fn rename_into(from: &Path, to: &Path) -> Result<()> {
+    let dir = to.parent().unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).at(dir)?;
+    std::fs::rename(from, to).at(to)?;
+    std::fs::File::open(dir).and_then(|d| d.sync_all()).at(dir)
+}
+
+/// The episode's statistics in [`stats_layout`] order.
+fn episode_stats(spec: &DatasetSpec, ep: &EpisodeWriter) -> Vec<FeatureStats> {
+    let frames = ep.cols.len() as u64;
+    let mut values: Vec<Stats> = Vec::new();
+    for (v, buf) in spec.vectors.iter().zip(&ep.cols.vectors) {
+        let rows: Vec<f64> = buf.iter().map(|&x| f64::from(x)).collect();
+        values.push(Stats::of_rows(&rows, v.dim()));
+    }
+    for h in &ep.histograms {
+        values.push(Stats::of_histograms(h, frames));
+    }
+    let f32s = |v: &[f32]| Stats::of_rows(&v.iter().map(|&x| f64::from(x)).collect::<Vec<_>>(), 1);
+    let i64s = |v: &[i64]| Stats::of_rows(&v.iter().map(|&x| x as f64).collect::<Vec<_>>(), 1);
+    values.push(f32s(&ep.cols.capture_time_s));
+    values.push(f32s(&ep.cols.timestamp));
+    values.push(i64s(&ep.cols.frame_index));
+    values.push(i64s(&ep.cols.episode_index));
+    values.push(i64s(&ep.cols.index));
+    values.push(i64s(&ep.cols.task_index));
+    stats_layout(spec)
+        .into_iter()
+        .zip(values)
+        .map(|((key, image), stats)| FeatureStats { key, image, stats })
+        .collect()
+}
