@@ -7,7 +7,11 @@ use std::time::Duration;
 
 use anyhow::Context as _;
 
-use crate::deploy::{LoopConfig, LoopHandle, RunReport, RunState, SimConfig, SourceChoice};
+use pfp_lerobot::VideoCodec;
+
+use crate::deploy::{
+    LoopConfig, LoopHandle, RecordConfig, RunReport, RunState, SimConfig, SourceChoice,
+};
 use crate::rollout::PolicyChoice;
 
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -35,6 +39,43 @@ pub struct RunArgs {
     /// Also write the run report as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Side of the square simulator frame that is shown and recorded, pixels (96: the
+    /// policy's own image, no extra render).
+    #[arg(long, default_value_t = 96, value_parser = clap::value_parser!(u32).range(16..=1024))]
+    frame_side: u32,
+    #[command(flatten)]
+    record: RecordArgs,
+}
+
+/// Recording a LeRobot v3.0 data set.
+#[derive(Debug, clap::Args)]
+pub struct RecordArgs {
+    /// Record every episode into this LeRobot v3.0 data set folder.
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Task text stored with the recorded episodes.
+    #[arg(long, default_value = "pick the cube and place it on the target", requires = "record")]
+    task: String,
+    /// Append to the data set in the --record folder instead of starting a new one.
+    #[arg(long, requires = "record")]
+    resume: bool,
+    /// Video codec: h264 (cheap to encode live) or av1 (LeRobot's default, smaller files).
+    #[arg(long, default_value = "h264", requires = "record")]
+    vcodec: String,
+}
+
+impl RecordArgs {
+    pub fn config(&self) -> anyhow::Result<Option<RecordConfig>> {
+        let Some(root) = &self.record else {
+            return Ok(None);
+        };
+        Ok(Some(RecordConfig {
+            task: self.task.clone(),
+            resume: self.resume,
+            codec: VideoCodec::parse(&self.vcodec)?,
+            ..RecordConfig::new(root.clone())
+        }))
+    }
 }
 
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
@@ -43,11 +84,18 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         "choose a source: --sim (camera and arm sources come in a later version)"
     );
     let policy = PolicyChoice::parse(&args.policy)?;
-    let source = SourceChoice::Sim(SimConfig::new(&args.domain, args.seed));
+    let mut sim = SimConfig::new(&args.domain, args.seed);
+    sim.frame_side = args.frame_side;
+    let source = SourceChoice::Sim(sim);
+    let mut record = args.record.config()?;
+    if let Some(r) = record.as_mut() {
+        r.camera = crate::deploy::OVERVIEW_CAMERA.into();
+    }
     let config = LoopConfig {
         hz: args.hz,
         episodes: Some(args.episodes),
         autostart: true,
+        record,
         ..LoopConfig::default()
     };
     ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed))
@@ -110,4 +158,33 @@ fn print_summary(policy: &str, r: &RunReport) {
         r.stale_frames,
         r.actions_applied
     );
+    print_recorded(r);
+}
+
+/// One line per recorded episode, and a warning where the loop ran late.
+pub fn print_recorded(r: &RunReport) {
+    for e in &r.recorded {
+        let t = &e.timing;
+        println!(
+            "recorded episode {}: {} frames, {:.2} s nominal, {:.2} s captured, {}",
+            e.index,
+            e.frames,
+            t.nominal_s,
+            t.real_s,
+            e.data_file.display()
+        );
+        if t.off_time_frames > 0 {
+            println!(
+                "  warning: {} frames were captured more than half a period off their \
+                 timestamp (worst {:.1} ms): the loop ran late",
+                t.off_time_frames, t.max_offset_ms
+            );
+        }
+    }
+    if r.dropped_frames > 0 {
+        println!(
+            "warning: {} frames were left out of the recording: the video encoders fell behind",
+            r.dropped_frames
+        );
+    }
 }

@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 
 use super::LoopConfig;
 use super::controller::Controller;
+use super::recording::Recording;
 use super::snapshot::{Command, EpisodeReport, RunReport, RunState, Snapshot, distance_mm};
 use super::source::{Sample, Source, SourceStatus};
 use super::timing::{Percentiles, Window};
@@ -50,6 +51,13 @@ pub(crate) struct ControlLoop {
     period_window: Window,
     jitter_window: Window,
     last_tick: Option<Instant>,
+    recording: Option<Recording>,
+    /// This tick committed an episode to disk: its period is not a control period.
+    skip_timing: bool,
+    /// When the current episode's first action was sent.
+    episode_started: Option<Instant>,
+    /// Until then the scene is being reset: the loop acts but does not record.
+    resetting_until: Option<Instant>,
 }
 
 impl ControlLoop {
@@ -59,6 +67,7 @@ impl ControlLoop {
         config: LoopConfig,
         shared: Arc<Shared>,
         commands: Receiver<Command>,
+        recording: Option<Recording>,
     ) -> Self {
         let snap = Snapshot {
             source: source.describe(),
@@ -86,6 +95,10 @@ impl ControlLoop {
             period_window: Window::new(WINDOW_TICKS),
             jitter_window: Window::new(WINDOW_TICKS),
             last_tick: None,
+            recording,
+            skip_timing: false,
+            episode_started: None,
+            resetting_until: None,
         }
     }
 
@@ -107,7 +120,11 @@ impl ControlLoop {
             self.tick();
             deadline += period;
             let done = Instant::now();
-            if done > deadline {
+            if std::mem::take(&mut self.skip_timing) {
+                // An episode was committed (files synced): restart the clock after it.
+                self.last_tick = None;
+                deadline = done;
+            } else if done > deadline {
                 self.snap.missed_deadlines += 1;
                 tracing::trace!(
                     late_ms = (done - deadline).as_secs_f64() * 1e3,
@@ -118,6 +135,7 @@ impl ControlLoop {
                 std::thread::sleep(deadline - done);
             }
         }
+        self.commit_recording();
         self.report(start.elapsed().as_secs_f64())
     }
 
@@ -170,11 +188,17 @@ impl ControlLoop {
             Ok(status) => {
                 self.snap.action = Some(action);
                 self.episode_dirty = true;
+                let started = *self.episode_started.get_or_insert_with(Instant::now);
                 if let (Some(p), Some(t)) = (predicted, sample.truth) {
                     self.cube_error_sum_mm += distance_mm(p.cube_pos(), t.cube_pos());
                     self.cube_error_n += 1;
                 }
-                if status.episode_done {
+                self.record(sample);
+                let timed_out = self
+                    .config
+                    .episode_time
+                    .is_some_and(|limit| started.elapsed() >= limit);
+                if status.episode_done || timed_out {
                     self.end_episode(status);
                 }
             }
@@ -182,7 +206,40 @@ impl ControlLoop {
         }
     }
 
+    /// Records the tick just acted on (not while the scene is being reset).
+    fn record(&mut self, sample: &Sample) {
+        if self.resetting_until.is_some_and(|t| Instant::now() < t) {
+            return;
+        }
+        self.resetting_until = None;
+        let goals = self.source.joints().goals_deg();
+        if let Some(r) = self.recording.as_mut()
+            && let Err(e) = r.push(sample, goals)
+        {
+            self.fail(e.context("recording the frame failed"));
+        }
+    }
+
+    /// Commits the recorded episode in progress (a no-op without recording or frames).
+    fn commit_recording(&mut self) {
+        let Some(r) = self.recording.as_mut() else {
+            return;
+        };
+        self.skip_timing = true;
+        match r.finish() {
+            Ok(Some(summary)) => {
+                tracing::info!(episode = summary.index, frames = summary.frames, "recorded");
+            }
+            Ok(None) => {}
+            Err(e) => self.fail(e),
+        }
+    }
+
     fn end_episode(&mut self, status: SourceStatus) {
+        self.commit_recording();
+        if !self.config.reset_time.is_zero() {
+            self.resetting_until = Some(Instant::now() + self.config.reset_time);
+        }
         let report = EpisodeReport {
             index: self.snap.episodes_done,
             source: self.snap.source.clone(),
@@ -213,6 +270,7 @@ impl ControlLoop {
         }
         self.controller.reset();
         self.episode_dirty = false;
+        self.episode_started = None;
         self.cube_error_sum_mm = 0.0;
         self.cube_error_n = 0;
         self.snap.predicted = None;
@@ -245,16 +303,35 @@ impl ControlLoop {
                     self.snap.state = RunState::Paused;
                 }
                 Command::Stop if matches!(state, RunState::Running | RunState::Paused) => {
+                    self.commit_recording();
                     self.snap.state = RunState::Stopped;
                 }
+                Command::EndEpisode
+                    if matches!(state, RunState::Running | RunState::Paused)
+                        && self.episode_dirty =>
+                {
+                    let status = SourceStatus {
+                        episode_done: true,
+                        success: None,
+                        ..self.source.status()
+                    };
+                    self.end_episode(status);
+                }
+                Command::Rerecord if state != RunState::Finished => {
+                    if let Some(r) = self.recording.as_mut() {
+                        r.discard();
+                    }
+                    self.new_episode();
+                }
                 Command::Reset => {
+                    self.commit_recording();
                     self.shared.estop.store(false, Ordering::Release);
                     self.new_episode();
                     self.snap.estop_actions = None;
                     self.snap.error = None;
                     self.snap.state = RunState::Stopped;
                 }
-                Command::Pause | Command::Stop => {}
+                Command::Pause | Command::Stop | Command::EndEpisode | Command::Rerecord => {}
             }
         }
     }
@@ -269,6 +346,8 @@ impl ControlLoop {
         self.snap.state = RunState::EmergencyStopped;
         self.snap.estop_actions = Some(self.source.status().actions_applied);
         tracing::warn!(actions = ?self.snap.estop_actions, "emergency stop");
+        // What was recorded up to the stop is kept.
+        self.commit_recording();
     }
 
     fn fail(&mut self, error: anyhow::Error) {
@@ -283,6 +362,8 @@ impl ControlLoop {
         self.snap.inference_window_ms = self.inference_window.percentiles();
         self.snap.achieved_hz = self.period_window.mean().map(|ms| 1e3 / ms);
         self.snap.jitter_p99_ms = self.jitter_window.percentiles().map(|p| p.p99);
+        self.snap.recording = self.recording.as_ref().map(Recording::status);
+        self.snap.resetting = self.resetting_until.is_some_and(|t| Instant::now() < t);
         let snap = Arc::new(self.snap.clone());
         *self
             .shared
@@ -305,6 +386,8 @@ impl ControlLoop {
             inference_ms: Percentiles::of(self.inference_all_ms),
             missed_deadlines: self.snap.missed_deadlines,
             stale_frames: self.snap.stale_frames,
+            dropped_frames: self.recording.as_ref().map_or(0, |r| r.dropped),
+            recorded: self.recording.map(|r| r.summaries).unwrap_or_default(),
             error: self.snap.error,
         }
     }

@@ -10,6 +10,7 @@ use anyhow::Context as _;
 
 use super::control::{ControlLoop, Shared};
 use super::controller::Controller;
+use super::recording::{RecordConfig, Recording};
 use super::sim_source::{SimConfig, SimSource};
 use super::snapshot::{Command, RunReport, Snapshot};
 use super::source::Source;
@@ -26,6 +27,12 @@ pub struct LoopConfig {
     pub episodes: Option<u64>,
     /// Start acting at once instead of waiting for [`Command::Start`].
     pub autostart: bool,
+    /// End an episode after this long (sources that cannot tell when a task is done).
+    pub episode_time: Option<Duration>,
+    /// After each episode, act this long without recording while the scene is reset.
+    pub reset_time: Duration,
+    /// Record the episodes as a LeRobot data set.
+    pub record: Option<RecordConfig>,
 }
 
 impl Default for LoopConfig {
@@ -35,6 +42,9 @@ impl Default for LoopConfig {
             max_frame_age: Duration::from_millis(100),
             episodes: None,
             autostart: false,
+            episode_time: None,
+            reset_time: Duration::ZERO,
+            record: None,
         }
     }
 }
@@ -96,11 +106,27 @@ impl LoopHandle {
         let thread = std::thread::Builder::new()
             .name("pfp-control".into())
             .spawn(move || {
-                let setup = open().and_then(|source| Ok((source, Controller::load(&policy)?)));
+                let setup = open().and_then(|mut source| {
+                    let controller = Controller::load(&policy)?;
+                    let recording = match config.record.clone() {
+                        Some(rc) => {
+                            let first = source.observe().context("observing the source")?;
+                            Some(Recording::open(rc, config.hz, &first)?)
+                        }
+                        None => None,
+                    };
+                    Ok((source, controller, recording))
+                });
                 match setup {
-                    Ok((source, controller)) => {
-                        let control =
-                            ControlLoop::new(source, controller, config, thread_shared, receiver);
+                    Ok((source, controller, recording)) => {
+                        let control = ControlLoop::new(
+                            source,
+                            controller,
+                            config,
+                            thread_shared,
+                            receiver,
+                            recording,
+                        );
                         let _ = ready_tx.send(Ok(()));
                         control.run()
                     }

@@ -14,6 +14,7 @@ mod camera;
 mod control;
 mod controller;
 mod handle;
+mod recording;
 mod sim_source;
 mod snapshot;
 mod source;
@@ -24,6 +25,7 @@ mod tests;
 
 pub use camera::PinholeCamera;
 pub use handle::{LoopConfig, LoopHandle, SourceChoice};
+pub use recording::{RecordConfig, RecordingStatus};
 pub use sim_source::{OVERVIEW_CAMERA, SimConfig, SimSource, overview_camera};
 pub use snapshot::{Command, EpisodeReport, RunReport, RunState, Snapshot};
 pub use source::{Frame, JointState, Sample, Source, SourceStatus};

@@ -122,10 +122,7 @@ impl Source for SimSource {
                 height: side,
                 captured_at,
             },
-            joints: JointState {
-                position_rad: self.env.arm_qpos(),
-                goal_rad: self.env.arm_goal(),
-            },
+            joints: self.joints(),
             truth: Some(self.env.scene_state()),
             camera: Some(self.camera()),
         })
@@ -144,6 +141,15 @@ impl Source for SimSource {
             episode_done: s.done,
             success: Some(s.success),
             actions_applied: self.actions_applied,
+        }
+    }
+
+    fn joints(&self) -> JointState {
+        JointState {
+            position_rad: self.env.arm_qpos(),
+            goal_rad: self.env.arm_goal(),
+            gripper_rad: self.env.gripper_qpos(),
+            gripper_goal_rad: self.env.gripper_goal(),
         }
     }
 

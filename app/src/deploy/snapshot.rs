@@ -3,7 +3,10 @@
 
 use pfp_api::{Action, SceneState};
 
+use pfp_lerobot::EpisodeSummary;
+
 use super::PinholeCamera;
+use super::recording::RecordingStatus;
 use super::source::{Frame, JointState};
 use super::timing::Percentiles;
 
@@ -21,6 +24,10 @@ pub enum Command {
     Reset,
     /// Stop sending actions at once; only a reset clears it.
     EmergencyStop,
+    /// End the episode now (recorded: commit it) and start the next one.
+    EndEpisode,
+    /// Throw the episode in progress away (not recorded) and start it again.
+    Rerecord,
 }
 
 /// Where the loop stands.
@@ -104,6 +111,10 @@ pub struct Snapshot {
     pub estop_actions: Option<u64>,
     /// The last error, with what to do about it.
     pub error: Option<String>,
+    /// The data set being recorded, if any.
+    pub recording: Option<RecordingStatus>,
+    /// Between episodes: the scene is being reset (not recorded).
+    pub resetting: bool,
 }
 
 impl Snapshot {
@@ -140,6 +151,10 @@ pub struct RunReport {
     pub inference_ms: Option<Percentiles>,
     pub missed_deadlines: u64,
     pub stale_frames: u64,
+    /// Recorded frames left out because the video encoders were behind.
+    pub dropped_frames: u64,
+    /// Episodes committed to the data set in this run.
+    pub recorded: Vec<EpisodeSummary>,
     /// The error that stopped the loop, if any.
     pub error: Option<String>,
 }

@@ -18,11 +18,33 @@ pub struct Frame {
     pub captured_at: Instant,
 }
 
-/// Arm joint positions and the goals last sent, radians.
+/// Arm and gripper joint positions and the goals last sent, radians.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct JointState {
     pub position_rad: [f64; ARM_JOINTS],
     pub goal_rad: [f64; ARM_JOINTS],
+    pub gripper_rad: f64,
+    pub gripper_goal_rad: f64,
+}
+
+impl JointState {
+    /// The six positions (arm joints, then the gripper), degrees, as a data set stores them.
+    pub fn positions_deg(&self) -> [f32; 6] {
+        six_deg(self.position_rad, self.gripper_rad)
+    }
+
+    /// The six goals, degrees.
+    pub fn goals_deg(&self) -> [f32; 6] {
+        six_deg(self.goal_rad, self.gripper_goal_rad)
+    }
+}
+
+fn six_deg(arm: [f64; ARM_JOINTS], gripper: f64) -> [f32; 6] {
+    let mut out = [0.0; 6];
+    for (o, r) in out.iter_mut().zip(arm.iter().chain([gripper].iter())) {
+        *o = r.to_degrees() as f32;
+    }
+    out
 }
 
 /// What one observation of a source gives.
@@ -65,6 +87,8 @@ pub trait Source {
     fn apply(&mut self, action: Action) -> anyhow::Result<SourceStatus>;
     /// The current status without acting.
     fn status(&self) -> SourceStatus;
+    /// Joint positions as last read and the goals as last sent (no I/O).
+    fn joints(&self) -> JointState;
     /// Starts a new episode (the simulator resets; hardware would move home or wait).
     fn new_episode(&mut self) -> anyhow::Result<()>;
     /// Emergency stop: stop moving at once (hardware: hold or torque off). The loop sends no

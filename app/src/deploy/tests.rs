@@ -60,6 +60,9 @@ impl Source for Scripted {
             actions_applied: self.applied,
         }
     }
+    fn joints(&self) -> JointState {
+        JointState::default()
+    }
     fn new_episode(&mut self) -> anyhow::Result<()> {
         self.counters.new_episodes.fetch_add(1, Ordering::SeqCst);
         self.steps = 0;

@@ -8,7 +8,7 @@ mod scene_state;
 
 pub use action::{ARM_JOINTS, Action, MAX_ARM_DELTA_RAD};
 pub use observation::{IMAGE_SIDE, Observation, PROPRIO_DIM};
-pub use scene_state::{SCENE_STATE_DIM, SceneState};
+pub use scene_state::{SCENE_STATE_DIM, SCENE_STATE_NAMES, SceneState};
 
 /// Anything that maps an observation to an action plus its predicted scene state.
 ///

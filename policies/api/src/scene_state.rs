@@ -1,6 +1,25 @@
 /// Length of the privileged scene state.
 pub const SCENE_STATE_DIM: usize = 15;
 
+/// A name for each entry of [`SceneState`], in order (for data sets and plots).
+pub const SCENE_STATE_NAMES: [&str; SCENE_STATE_DIM] = [
+    "cube.x",
+    "cube.y",
+    "cube.z",
+    "target.x",
+    "target.y",
+    "target.z",
+    "cube_minus_target.x",
+    "cube_minus_target.y",
+    "cube_minus_target.z",
+    "ee_minus_cube.x",
+    "ee_minus_cube.y",
+    "ee_minus_cube.z",
+    "ee_cube_distance",
+    "cube_target_distance",
+    "grasped",
+];
+
 /// The 15-D privileged scene state of the seed, world frame, metres:
 /// `[p_obj(3), p_tgt(3), p_obj − p_tgt(3), p_ee − p_obj(3), |p_ee − p_obj|, |p_obj − p_tgt|, g]`,
 /// where `g` is the grasp/held flag (1 held, 0 not). A policy's prediction puts its grasp

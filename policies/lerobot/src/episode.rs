@@ -40,7 +40,7 @@ pub struct EpisodeTiming {
     pub frames: u64,
     /// Frames left out because the encoders were behind.
     pub dropped: u64,
-    /// Duration by the nominal timestamps, seconds.
+    /// Nominal timestamp of the last frame (the span from the first), seconds.
     pub nominal_s: f64,
     /// Capture time of the last frame minus that of the first, seconds.
     pub real_s: f64,
@@ -174,7 +174,7 @@ impl EpisodeWriter {
         let offset = (frame.capture_time_s - t0) - nominal;
         let t = &mut self.timing;
         t.frames += 1;
-        t.nominal_s = (n + 1) as f64 / fps;
+        t.nominal_s = nominal;
         t.real_s = frame.capture_time_s - t0;
         t.max_offset_ms = t.max_offset_ms.max(offset.abs() * 1e3);
         if offset.abs() > 0.5 / fps {

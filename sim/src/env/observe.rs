@@ -21,6 +21,16 @@ impl Env {
         self.goal_rad
     }
 
+    /// Gripper joint position, radians.
+    pub fn gripper_qpos(&self) -> f64 {
+        self.data.qpos()[self.ids.gripper_qpos]
+    }
+
+    /// Current gripper target, radians (open or closed).
+    pub fn gripper_goal(&self) -> f64 {
+        self.data.ctrl()[ARM_JOINTS]
+    }
+
     /// Cube centre, world frame.
     pub fn cube_pos(&self) -> [f64; 3] {
         self.data.xpos()[self.ids.cube_body]
