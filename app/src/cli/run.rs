@@ -54,7 +54,11 @@ pub struct RecordArgs {
     #[arg(long)]
     record: Option<PathBuf>,
     /// Task text stored with the recorded episodes.
-    #[arg(long, default_value = "pick the cube and place it on the target", requires = "record")]
+    #[arg(
+        long,
+        default_value = "pick the cube and place it on the target",
+        requires = "record"
+    )]
     task: String,
     /// Append to the data set in the --record folder instead of starting a new one.
     #[arg(long, requires = "record")]
