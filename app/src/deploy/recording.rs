@@ -110,7 +110,7 @@ impl Recording {
     pub fn push(&mut self, sample: &Sample, goals_deg: [f32; 6]) -> anyhow::Result<()> {
         let tick = self.ticks;
         self.ticks += 1;
-        if tick % u64::from(self.config.every) != 0 {
+        if !tick.is_multiple_of(u64::from(self.config.every)) {
             return Ok(());
         }
         if self.current.is_none() {
