@@ -7,6 +7,9 @@ use std::time::{Duration, Instant};
 
 use pfp_servo_emulator::{ArmKind, Emulator, EmulatorConfig, Faults};
 
+#[path = "common/dataset.rs"]
+mod dataset;
+
 fn pfp(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_pfp"))
         .args(args)
@@ -292,4 +295,67 @@ fn bad_input_gives_a_clear_error_and_a_non_zero_exit() {
         "probability",
     );
     std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn teleop_on_the_hardware_path_records_a_lerobot_dataset() {
+    let dir = scratch("teleop-record");
+    let (leader, follower, lcal, fcal) = calibrated_pair(&dir);
+    let ds = dir.join("ds");
+    let path = |p: &Path| p.to_str().unwrap().to_owned();
+    let goals_before = follower.goals().count;
+    let o = pfp(&[
+        "run",
+        "--follower",
+        &follower.port(),
+        "--calibration",
+        &path(&fcal),
+        "--leader",
+        &leader.port(),
+        "--leader-calibration",
+        &path(&lcal),
+        "--policy",
+        "leader",
+        "--camera",
+        "pattern:64x48@60",
+        "--hz",
+        "60",
+        "--record",
+        &path(&ds),
+        "--record-fps",
+        "30",
+        "--episodes",
+        "2",
+        "--episode-time",
+        "1.5",
+        "--reset-time",
+        "0.3",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("recorded episode 1:"), "{}", text(&o));
+    assert!(
+        follower.goals().count > goals_before + 100,
+        "the follower got few goals"
+    );
+    // Files, rows, video frames and metadata agree (pyarrow + ffprobe).
+    assert_eq!(dataset::videos_match_rows(&ds), 2);
+    let info = dataset::json(&ds.join("meta/info.json"));
+    assert_eq!(info["fps"], 30);
+    assert_eq!(info["robot_type"], "so101_follower");
+    let frames = info["total_frames"].as_u64().unwrap();
+    assert!(
+        (80..=92).contains(&frames),
+        "{frames} frames for 2 × 1.5 s at 30 fps"
+    );
+    assert!(
+        info["features"]
+            .get("observation.environment_state")
+            .is_none()
+    );
+    // The leader moved (scripted hand motion), so the recorded goals moved too.
+    let stats = dataset::json(&ds.join("meta/stats.json"));
+    let spread: f64 = (0..6)
+        .map(|j| stats["action"]["std"][j].as_f64().unwrap())
+        .sum();
+    assert!(spread > 0.5, "the recorded goals hardly moved: {spread}");
 }

@@ -2,6 +2,7 @@
 //! desktop GUI.
 //! It is the only crate that knows about user interaction; the libraries below it never print.
 
+pub mod arms;
 pub mod cli;
 pub mod dagger;
 pub mod deploy;

@@ -34,21 +34,25 @@ pub enum PolicyChoice {
     Onnx(PathBuf),
     /// A `pfp-net` safetensors model run by the training-time forward pass.
     Net(PathBuf),
+    /// The leader arm (teleoperation; hardware deployment only).
+    Leader,
 }
 
 impl PolicyChoice {
-    /// `oracle`, a `.onnx` file or a `.safetensors` file.
+    /// `oracle`, `leader`, a `.onnx` file or a `.safetensors` file.
     pub fn parse(text: &str) -> anyhow::Result<Self> {
-        if text == "oracle" {
-            return Ok(Self::Oracle);
+        match text {
+            "oracle" => return Ok(Self::Oracle),
+            "leader" => return Ok(Self::Leader),
+            _ => {}
         }
         let path = PathBuf::from(text);
         match path.extension().and_then(|e| e.to_str()) {
             Some("onnx") => Ok(Self::Onnx(path)),
             Some("safetensors") => Ok(Self::Net(path)),
             _ => anyhow::bail!(
-                "unknown policy `{text}`: give `oracle`, a model file ending in .onnx, or a \
-                 training checkpoint ending in .safetensors"
+                "unknown policy `{text}`: give `oracle`, `leader` (teleoperation), a model file \
+                 ending in .onnx, or a training checkpoint ending in .safetensors"
             ),
         }
     }
@@ -73,6 +77,9 @@ impl<P: Policy> AnyPolicy for P {
 pub fn load_policy(choice: &PolicyChoice) -> anyhow::Result<Option<Box<dyn AnyPolicy>>> {
     Ok(match choice {
         PolicyChoice::Oracle => None,
+        PolicyChoice::Leader => anyhow::bail!(
+            "the leader arm drives only the hardware loop (`pfp run --follower … --leader …`)"
+        ),
         PolicyChoice::Onnx(path) => {
             let config = pfp_runtime::RuntimeConfig::under(&crate::paths::repo_root());
             Some(Box::new(pfp_runtime::OrtPolicy::load(path, &config)?))

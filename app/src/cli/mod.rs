@@ -15,6 +15,7 @@ mod render;
 mod run;
 mod setup_meshes;
 mod setup_motors;
+mod source_args;
 mod teleop;
 pub(crate) mod train;
 

@@ -7,21 +7,19 @@ use std::time::Duration;
 
 use anyhow::Context as _;
 
-use pfp_lerobot::VideoCodec;
-
-use crate::deploy::{
-    LoopConfig, LoopHandle, RecordConfig, RunReport, RunState, SimConfig, SourceChoice,
-};
+use super::source_args::{HardwareArgs, RecordArgs};
+use crate::deploy::{LoopConfig, LoopHandle, RunReport, RunState, SimConfig, SourceChoice};
 use crate::rollout::PolicyChoice;
 
 static STOP: AtomicBool = AtomicBool::new(false);
 
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
-    /// Run on the simulator (the only source in this version; camera and arm come later).
-    #[arg(long)]
+    /// Run on the simulator (or give --follower for the real arm).
+    #[arg(long, conflicts_with = "follower")]
     sim: bool,
-    /// `oracle` (simulator only) or a policy file (.onnx or .safetensors).
+    /// `oracle` (simulator only), `leader` (teleoperation, needs --leader) or a policy file
+    /// (.onnx or .safetensors).
     #[arg(long)]
     policy: String,
     /// Domain name from assets/domains.toml (`train` or `target`).
@@ -30,9 +28,9 @@ pub struct RunArgs {
     /// Seed of the first episode; episode i uses seed + i.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Number of episodes.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
-    episodes: u64,
+    /// Number of episodes (default: 1 in the simulator; on hardware, until Ctrl-C).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    episodes: Option<u64>,
     /// Control rate, Hz.
     #[arg(long, default_value_t = pfp_sim::CONTROL_HZ)]
     hz: f64,
@@ -45,63 +43,50 @@ pub struct RunArgs {
     frame_side: u32,
     #[command(flatten)]
     record: RecordArgs,
-}
-
-/// Recording a LeRobot v3.0 data set.
-#[derive(Debug, clap::Args)]
-pub struct RecordArgs {
-    /// Record every episode into this LeRobot v3.0 data set folder.
-    #[arg(long)]
-    record: Option<PathBuf>,
-    /// Task text stored with the recorded episodes.
-    #[arg(
-        long,
-        default_value = "pick the cube and place it on the target",
-        requires = "record"
-    )]
-    task: String,
-    /// Append to the data set in the --record folder instead of starting a new one.
-    #[arg(long, requires = "record")]
-    resume: bool,
-    /// Video codec: h264 (cheap to encode live) or av1 (LeRobot's default, smaller files).
-    #[arg(long, default_value = "h264", requires = "record")]
-    vcodec: String,
-}
-
-impl RecordArgs {
-    pub fn config(&self) -> anyhow::Result<Option<RecordConfig>> {
-        let Some(root) = &self.record else {
-            return Ok(None);
-        };
-        Ok(Some(RecordConfig {
-            task: self.task.clone(),
-            resume: self.resume,
-            codec: VideoCodec::parse(&self.vcodec)?,
-            ..RecordConfig::new(root.clone())
-        }))
-    }
+    #[command(flatten)]
+    hardware: HardwareArgs,
 }
 
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
-    anyhow::ensure!(
-        args.sim,
-        "choose a source: --sim (camera and arm sources come in a later version)"
-    );
     let policy = PolicyChoice::parse(&args.policy)?;
-    let mut sim = SimConfig::new(&args.domain, args.seed);
-    sim.frame_side = args.frame_side;
-    let source = SourceChoice::Sim(sim);
-    let mut record = args.record.config()?;
-    if let Some(r) = record.as_mut() {
-        r.camera = crate::deploy::OVERVIEW_CAMERA.into();
-    }
-    let config = LoopConfig {
+    let mut record = args.record.config(args.hz)?;
+    let mut config = LoopConfig {
         hz: args.hz,
-        episodes: Some(args.episodes),
         autostart: true,
-        record,
         ..LoopConfig::default()
     };
+    let source = if args.sim {
+        anyhow::ensure!(
+            policy != PolicyChoice::Leader,
+            "--policy leader teleoperates the real arm: give --follower and --leader"
+        );
+        let mut sim = SimConfig::new(&args.domain, args.seed);
+        sim.frame_side = args.frame_side;
+        if let Some(r) = record.as_mut() {
+            r.camera = crate::deploy::OVERVIEW_CAMERA.into();
+        }
+        config.episodes = Some(args.episodes.unwrap_or(1));
+        SourceChoice::Sim(sim)
+    } else {
+        anyhow::ensure!(
+            args.hardware.follower.is_some(),
+            "choose a source: --sim, or --follower PORT (with --camera) for the real arm"
+        );
+        config.episodes = args.episodes;
+        config.episode_time = Some(args.hardware.episode_time()?);
+        config.reset_time = args.hardware.reset_time()?;
+        let hw = args.hardware.config()?;
+        anyhow::ensure!(
+            policy != PolicyChoice::Leader || hw.leader.is_some(),
+            "--policy leader needs --leader PORT (the leader arm's serial port)"
+        );
+        anyhow::ensure!(
+            policy != PolicyChoice::Oracle,
+            "the oracle needs the simulator's full state: give a policy file or `leader`"
+        );
+        SourceChoice::Hardware(hw)
+    };
+    config.record = record;
     ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed))
         .context("installing the Ctrl-C handler")?;
     let handle = LoopHandle::spawn(source, policy, config)?;

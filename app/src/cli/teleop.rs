@@ -1,13 +1,13 @@
 //! `pfp teleop`: the leader arm drives the follower through both calibrations.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use anyhow::Context as _;
 use clap::Args;
 use pfp_feetech::teleop::{TeleopConfig, teleoperate};
-use pfp_feetech::{ArmRole, Bus, BusConfig, Calibration, Safety, SerialTransport, So101Arm};
+use pfp_feetech::{ArmRole, Safety};
 
 #[derive(Debug, Args)]
 pub struct TeleopArgs {
@@ -40,32 +40,7 @@ pub struct TeleopArgs {
 /// Set by Ctrl-C or SIGTERM: the loop ends and the follower's torque goes off, as on `--seconds`.
 static STOP: AtomicBool = AtomicBool::new(false);
 
-fn default_calibration(kind: &str, id: &str) -> anyhow::Result<PathBuf> {
-    let home = std::env::var_os("HOME").context("HOME is not set: pass the calibration file")?;
-    Ok(Path::new(&home)
-        .join(".cache/huggingface/lerobot/calibration")
-        .join(kind)
-        .join(format!("{id}.json")))
-}
-
-fn open(
-    port: &str,
-    role: ArmRole,
-    calibration: &Path,
-    latency_ms: u64,
-) -> anyhow::Result<So101Arm> {
-    let calibration = Calibration::load(calibration)?;
-    let transport = SerialTransport::open(port, pfp_feetech::registers::DEFAULT_BAUD)?;
-    let config = BusConfig {
-        latency: Duration::from_millis(latency_ms),
-        ..BusConfig::default()
-    };
-    let mut arm = So101Arm::connect(Bus::new(Box::new(transport), config), role)
-        .with_context(|| format!("{} arm on {port}", role.as_str()))?;
-    arm.set_calibration(calibration)
-        .with_context(|| format!("{} arm on {port}", role.as_str()))?;
-    Ok(arm)
-}
+use crate::arms::{default_calibration, open_arm as open};
 
 pub fn run(args: TeleopArgs) -> anyhow::Result<()> {
     anyhow::ensure!(

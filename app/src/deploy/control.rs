@@ -169,6 +169,9 @@ impl ControlLoop {
             tracing::trace!("stale frame skipped");
             return;
         }
+        if matches!(self.controller, Controller::Teleop) {
+            return self.teleop(sample);
+        }
         let t0 = Instant::now();
         let result = self.controller.act(sample, &*self.source);
         let ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -187,22 +190,43 @@ impl ControlLoop {
         match self.source.apply(action) {
             Ok(status) => {
                 self.snap.action = Some(action);
-                self.episode_dirty = true;
-                let started = *self.episode_started.get_or_insert_with(Instant::now);
                 if let (Some(p), Some(t)) = (predicted, sample.truth) {
                     self.cube_error_sum_mm += distance_mm(p.cube_pos(), t.cube_pos());
                     self.cube_error_n += 1;
                 }
-                self.record(sample);
-                let timed_out = self
-                    .config
-                    .episode_time
-                    .is_some_and(|limit| started.elapsed() >= limit);
-                if status.episode_done || timed_out {
-                    self.end_episode(status);
-                }
+                self.applied(sample, status);
             }
             Err(e) => self.fail(e.context("sending the action failed")),
+        }
+    }
+
+    /// Teleoperation: the leader's positions become the follower's goals.
+    fn teleop(&mut self, sample: &Sample) {
+        let goals = match self.source.leader_goals() {
+            Some(Ok(g)) => g,
+            Some(Err(e)) => return self.fail(e),
+            None => return self.fail(anyhow::anyhow!("teleoperation needs a leader arm")),
+        };
+        if self.shared.estop.load(Ordering::Acquire) {
+            return self.engage_estop();
+        }
+        match self.source.apply_normalized(goals) {
+            Ok(status) => self.applied(sample, status),
+            Err(e) => self.fail(e.context("sending the goals failed")),
+        }
+    }
+
+    /// After goals went out: record the tick, end the episode when it is done or its time is up.
+    fn applied(&mut self, sample: &Sample, status: SourceStatus) {
+        self.episode_dirty = true;
+        let started = *self.episode_started.get_or_insert_with(Instant::now);
+        self.record(sample);
+        let timed_out = self
+            .config
+            .episode_time
+            .is_some_and(|limit| started.elapsed() >= limit);
+        if status.episode_done || timed_out {
+            self.end_episode(status);
         }
     }
 

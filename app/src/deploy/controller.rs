@@ -1,4 +1,5 @@
-//! What decides the actions: the simulator's privileged oracle or a learned policy.
+//! What decides the actions: the simulator's privileged oracle, a learned policy, or the
+//! operator through the leader arm.
 
 use anyhow::Context as _;
 use pfp_api::{Action, SceneState};
@@ -10,6 +11,8 @@ use crate::rollout::{AnyPolicy, PolicyChoice, load_policy};
 pub(crate) enum Controller {
     Oracle,
     Learned(Box<dyn AnyPolicy>),
+    /// The source's leader arm sets the follower's goals.
+    Teleop,
 }
 
 impl Controller {
@@ -21,6 +24,9 @@ impl Controller {
                  give another file, or use the oracle (simulator only)",
                 path.display()
             );
+        }
+        if *choice == PolicyChoice::Leader {
+            return Ok(Self::Teleop);
         }
         Ok(match load_policy(choice)? {
             None => Self::Oracle,
@@ -39,6 +45,7 @@ impl Controller {
                 .map(|(a, s)| (a, Some(s)))
                 .context("the oracle needs the simulator's full state: choose a policy file"),
             Self::Learned(p) => p.act(&sample.observation),
+            Self::Teleop => anyhow::bail!("teleoperation sends goals, not actions"),
         }
     }
 

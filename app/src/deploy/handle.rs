@@ -10,6 +10,7 @@ use anyhow::Context as _;
 
 use super::control::{ControlLoop, Shared};
 use super::controller::Controller;
+use super::hardware_source::{HardwareConfig, HardwareSource};
 use super::recording::{RecordConfig, Recording};
 use super::sim_source::{SimConfig, SimSource};
 use super::snapshot::{Command, RunReport, Snapshot};
@@ -49,16 +50,18 @@ impl Default for LoopConfig {
     }
 }
 
-/// Which source to open on the control thread. A camera + servo-bus source is a later variant.
+/// Which source to open on the control thread.
 #[derive(Debug, Clone, PartialEq)]
 pub enum SourceChoice {
     Sim(SimConfig),
+    Hardware(HardwareConfig),
 }
 
 impl SourceChoice {
     pub fn open(self) -> anyhow::Result<Box<dyn Source>> {
         Ok(match self {
             Self::Sim(config) => Box::new(SimSource::new(config)?),
+            Self::Hardware(config) => Box::new(HardwareSource::open(config)?),
         })
     }
 }

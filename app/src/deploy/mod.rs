@@ -14,6 +14,7 @@ mod camera;
 mod control;
 mod controller;
 mod handle;
+mod hardware_source;
 mod recording;
 mod sim_source;
 mod snapshot;
@@ -25,6 +26,7 @@ mod tests;
 
 pub use camera::PinholeCamera;
 pub use handle::{LoopConfig, LoopHandle, SourceChoice};
+pub use hardware_source::{ArmConfig, HaltMode, HardwareConfig, HardwareSource};
 pub use recording::{RecordConfig, RecordingStatus};
 pub use sim_source::{OVERVIEW_CAMERA, SimConfig, SimSource, overview_camera};
 pub use snapshot::{Command, EpisodeReport, RunReport, RunState, Snapshot};

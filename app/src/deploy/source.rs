@@ -94,6 +94,15 @@ pub trait Source {
     /// Emergency stop: stop moving at once (hardware: hold or torque off). The loop sends no
     /// further action until reset.
     fn halt(&mut self) -> anyhow::Result<()>;
+    /// The leader arm's positions in LeRobot's normalised units, where the source has a
+    /// leader (teleoperation); `None` otherwise.
+    fn leader_goals(&mut self) -> Option<anyhow::Result<[f64; 6]>> {
+        None
+    }
+    /// Sends absolute follower goals in LeRobot's normalised units (teleoperation).
+    fn apply_normalized(&mut self, _goals: [f64; 6]) -> anyhow::Result<SourceStatus> {
+        anyhow::bail!("this source has no arm to teleoperate")
+    }
     /// The privileged oracle's action and state label, where the source has full state.
     fn privileged_action(&self) -> Option<(Action, SceneState)> {
         None
