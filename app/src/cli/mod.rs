@@ -40,7 +40,7 @@ pub enum Command {
     /// Filtered DAgger: student rollouts relabelled by the oracle, filtered, aggregated, retrained.
     Dagger(dagger::DaggerArgs),
     /// Runs the deployment loop headless (simulator source); prints rate, inference, episodes.
-    Run(run::RunArgs),
+    Run(Box<run::RunArgs>),
     /// The desktop app: camera view with the policy's overlay, controls, emergency stop.
     Gui(gui::GuiArgs),
     /// Exports a trained model to ONNX (fp32, normalisation folded in).
@@ -70,7 +70,7 @@ impl Cli {
             Command::Collect(args) => collect::run(args),
             Command::Train(args) => train::run(args),
             Command::Dagger(args) => dagger::run(args),
-            Command::Run(args) => run::run(args),
+            Command::Run(args) => run::run(*args),
             Command::Gui(args) => gui::run(args),
             Command::Export(args) => export::run(args),
             Command::Quantize(args) => quantize::run(args),

@@ -149,7 +149,7 @@ mod tests {
         let firsts: Vec<u8> = (0..3).map(|_| cam.grab().unwrap().rgb[0]).collect();
         assert_eq!(firsts, [10, 20, 10]);
         write_png(&dir.path().join("a.png"), 2, 2, 10);
-        assert!(matches!(cam.grab(), Ok(_)));
+        assert!(cam.grab().is_ok());
         assert!(matches!(cam.grab(), Err(CameraError::SizeChanged { .. })));
         let empty = tempfile::tempdir().unwrap();
         assert!(matches!(
