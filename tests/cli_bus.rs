@@ -7,8 +7,11 @@ use std::time::{Duration, Instant};
 
 use pfp_servo_emulator::{ArmKind, Emulator, EmulatorConfig, Faults};
 
+#[path = "common/arms.rs"]
+mod arms;
 #[path = "common/dataset.rs"]
 mod dataset;
+use arms::{calibrated_pair, emulator};
 
 fn pfp(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_pfp"))
@@ -30,39 +33,6 @@ fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("pfp-cli-bus-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir
-}
-
-fn emulator(arm: ArmKind, hand: bool) -> Emulator {
-    let mut config = EmulatorConfig::new(arm);
-    config.hand_motion |= hand;
-    Emulator::start(config).unwrap()
-}
-
-fn calibrate(emu: &Emulator, arm: &str, out: &Path) {
-    let o = pfp(&[
-        "calibrate",
-        "--port",
-        &emu.port(),
-        "--arm",
-        arm,
-        "--out",
-        out.to_str().unwrap(),
-        "--seconds",
-        "2.3",
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
-}
-
-/// A leader and a follower emulator (both with hand motion), each calibrated into `dir`.
-fn calibrated_pair(dir: &Path) -> (Emulator, Emulator, PathBuf, PathBuf) {
-    let (leader, follower) = (
-        emulator(ArmKind::Leader, true),
-        emulator(ArmKind::Follower, true),
-    );
-    let (lcal, fcal) = (dir.join("leader.json"), dir.join("follower.json"));
-    calibrate(&leader, "leader", &lcal);
-    calibrate(&follower, "follower", &fcal);
-    (leader, follower, lcal, fcal)
 }
 
 /// `pfp teleop` arguments for an emulated pair and its calibration files.

@@ -2,6 +2,9 @@
 //! `--after-steps` control steps, saves a screenshot of the whole window and exits.
 
 use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::Context as _;
 
 use crate::gui::{Automation, Settings};
 
@@ -28,6 +31,27 @@ pub struct GuiArgs {
     /// Control steps to run before the screenshot.
     #[arg(long, default_value_t = 60, requires = "screenshot")]
     after_steps: u64,
+    /// Start at once, run this many seconds with the window open, write the loop's report to
+    /// --json, then exit (the jitter benchmark).
+    #[arg(
+        long,
+        requires = "sim",
+        requires = "json",
+        conflicts_with = "screenshot"
+    )]
+    seconds: Option<f64>,
+    /// Where --seconds writes the run report.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Side of the simulator frame shown (and recorded), pixels.
+    #[arg(long, default_value_t = 2 * pfp_api::IMAGE_SIDE as u32)]
+    frame_side: u32,
+    /// Record into this LeRobot v3.0 data set folder.
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Append to the data set in --record.
+    #[arg(long, requires = "record")]
+    resume: bool,
 }
 
 pub fn run(args: GuiArgs) -> anyhow::Result<()> {
@@ -35,15 +59,28 @@ pub fn run(args: GuiArgs) -> anyhow::Result<()> {
         domain: args.domain,
         seed: args.seed,
         hz: args.hz,
+        frame_side: args.frame_side,
         ..Settings::default()
     };
     if let Some(p) = args.policy {
         settings.policy = p;
     }
+    if let Some(dir) = &args.record {
+        settings.record.dir = dir.display().to_string();
+        settings.record.resume = args.resume;
+    }
+    let timed = match (args.seconds, &args.json) {
+        (Some(s), Some(json)) => Some(Automation::timed(
+            Duration::try_from_secs_f64(s).context("--seconds must be positive")?,
+            json.clone(),
+        )),
+        _ => None,
+    };
     let automation = args
         .screenshot
-        .map(|path| Automation::new(path, args.after_steps));
-    let shot = automation.as_ref().map(|a| a.screenshot.clone());
+        .map(|path| Automation::new(path, args.after_steps))
+        .or(timed);
+    let shot = automation.as_ref().and_then(|a| a.screenshot.clone());
     crate::gui::run(settings, automation)?;
     if let Some(path) = shot {
         println!("wrote {}", path.display());

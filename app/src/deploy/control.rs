@@ -387,6 +387,7 @@ impl ControlLoop {
         self.snap.achieved_hz = self.period_window.mean().map(|ms| 1e3 / ms);
         self.snap.jitter_p99_ms = self.jitter_window.percentiles().map(|p| p.p99);
         self.snap.recording = self.recording.as_ref().map(Recording::status);
+        self.snap.connection = self.source.connection();
         self.snap.resetting = self.resetting_until.is_some_and(|t| Instant::now() < t);
         let snap = Arc::new(self.snap.clone());
         *self

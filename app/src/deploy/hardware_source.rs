@@ -12,7 +12,7 @@ use pfp_camera::{CameraSpec, CaptureThread, resize_rgb};
 use pfp_feetech::{ArmRole, MOTORS, Safety, So101Arm};
 
 use super::PinholeCamera;
-use super::source::{Frame, JointState, Sample, Source, SourceStatus};
+use super::source::{ConnectionStatus, Frame, JointState, Sample, Source, SourceStatus};
 use crate::arms::open_arm;
 
 /// Gripper goals of the policy's binary command, radians (the simulator's values).
@@ -263,6 +263,20 @@ impl Source for HardwareSource {
             .copy_from_slice(&self.position_rad[..ARM_JOINTS]);
         j.goal_rad.copy_from_slice(&goal[..ARM_JOINTS]);
         j
+    }
+
+    fn connection(&self) -> Option<ConnectionStatus> {
+        let camera = self.camera.stats();
+        let leader_failures = self.leader.as_ref().map_or(0, |l| l.bus().stats().failures);
+        Some(ConnectionStatus {
+            follower_port: self.config.follower.port.clone(),
+            leader_port: self.config.leader.as_ref().map(|l| l.port.clone()),
+            motors: MOTORS.len(),
+            camera: camera.description,
+            camera_fps: camera.achieved_fps,
+            camera_errors: camera.errors,
+            bus_failures: self.follower.bus().stats().failures + leader_failures,
+        })
     }
 
     fn new_episode(&mut self) -> anyhow::Result<()> {

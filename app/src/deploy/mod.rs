@@ -11,6 +11,7 @@
 //! * Frames older than [`LoopConfig::max_frame_age`] are never fed to the policy.
 
 mod camera;
+mod camera_pose;
 mod control;
 mod controller;
 mod handle;
@@ -25,10 +26,11 @@ mod timing;
 mod tests;
 
 pub use camera::PinholeCamera;
+pub use camera_pose::{CameraFit, PointPair, PoseError, reproject, solve_camera};
 pub use handle::{LoopConfig, LoopHandle, SourceChoice};
 pub use hardware_source::{ArmConfig, HaltMode, HardwareConfig, HardwareSource};
 pub use recording::{RecordConfig, RecordingStatus};
 pub use sim_source::{OVERVIEW_CAMERA, SimConfig, SimSource, overview_camera};
 pub use snapshot::{Command, EpisodeReport, RunReport, RunState, Snapshot};
-pub use source::{Frame, JointState, Sample, Source, SourceStatus};
+pub use source::{ConnectionStatus, Frame, JointState, Sample, Source, SourceStatus};
 pub use timing::Percentiles;

@@ -7,7 +7,7 @@ use pfp_lerobot::EpisodeSummary;
 
 use super::PinholeCamera;
 use super::recording::RecordingStatus;
-use super::source::{Frame, JointState};
+use super::source::{ConnectionStatus, Frame, JointState};
 use super::timing::Percentiles;
 
 /// Commands into the loop. The emergency stop also has its own flag (see
@@ -115,6 +115,8 @@ pub struct Snapshot {
     pub recording: Option<RecordingStatus>,
     /// Between episodes: the scene is being reset (not recorded).
     pub resetting: bool,
+    /// Ports, motors and camera of a hardware source.
+    pub connection: Option<ConnectionStatus>,
 }
 
 impl Snapshot {

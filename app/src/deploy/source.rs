@@ -62,6 +62,20 @@ pub struct Sample {
     pub camera: Option<PinholeCamera>,
 }
 
+/// What a hardware source is connected to, for the status line.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ConnectionStatus {
+    pub follower_port: String,
+    pub leader_port: Option<String>,
+    /// Motors found on the follower's bus (all six, or the source would not have opened).
+    pub motors: usize,
+    pub camera: String,
+    pub camera_fps: Option<f64>,
+    pub camera_errors: u64,
+    /// Bus transactions that failed after their retries (follower, leader).
+    pub bus_failures: u64,
+}
+
 /// Episode progress as the source sees it. Sources without success detection (hardware)
 /// report `success: None` and never end an episode by themselves.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -102,6 +116,10 @@ pub trait Source {
     /// Sends absolute follower goals in LeRobot's normalised units (teleoperation).
     fn apply_normalized(&mut self, _goals: [f64; 6]) -> anyhow::Result<SourceStatus> {
         anyhow::bail!("this source has no arm to teleoperate")
+    }
+    /// Ports, motors and camera, for sources with hardware.
+    fn connection(&self) -> Option<ConnectionStatus> {
+        None
     }
     /// The privileged oracle's action and state label, where the source has full state.
     fn privileged_action(&self) -> Option<(Action, SceneState)> {

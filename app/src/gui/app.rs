@@ -11,7 +11,14 @@ use super::automation::Automation;
 use super::overlay::{self, Mark, OverlayToggles};
 use super::plots::History;
 use super::{Settings, controls, view};
-use crate::deploy::{Command, LoopConfig, LoopHandle, RunState, SimConfig, Snapshot, SourceChoice};
+use anyhow::Context as _;
+use pfp_camera::CameraSpec;
+
+use super::{HardwareSettings, SourceKind};
+use crate::deploy::{
+    ArmConfig, Command, HaltMode, HardwareConfig, LoopConfig, LoopHandle, RecordConfig, RunReport,
+    RunState, SimConfig, Snapshot, SourceChoice,
+};
 use crate::rollout::PolicyChoice;
 
 /// PFP Studio's window.
@@ -88,16 +95,47 @@ impl PfpApp {
     fn open(&self) -> anyhow::Result<LoopHandle> {
         let s = &self.settings;
         let policy = PolicyChoice::parse(s.policy.trim())?;
-        let source = SourceChoice::Sim(SimConfig {
-            frame_side: s.frame_side,
-            ..SimConfig::new(&s.domain, s.seed)
-        });
-        let config = LoopConfig {
+        let mut config = LoopConfig {
             hz: s.hz,
             autostart: true,
             ..LoopConfig::default()
         };
+        let mut record = (!s.record.dir.trim().is_empty()).then(|| RecordConfig {
+            task: s.record.task.clone(),
+            resume: s.record.resume,
+            ..RecordConfig::new(s.record.dir.trim().into())
+        });
+        let source = match s.source {
+            SourceKind::Simulator => {
+                if let Some(r) = record.as_mut() {
+                    r.camera = crate::deploy::OVERVIEW_CAMERA.into();
+                }
+                SourceChoice::Sim(SimConfig {
+                    frame_side: s.frame_side,
+                    ..SimConfig::new(&s.domain, s.seed)
+                })
+            }
+            SourceKind::Hardware => {
+                let h = &s.hardware;
+                config.episode_time = Some(
+                    Duration::try_from_secs_f64(h.episode_time_s)
+                        .ok()
+                        .filter(|d| !d.is_zero())
+                        .context("the episode time must be positive")?,
+                );
+                config.reset_time = Duration::try_from_secs_f64(h.reset_time_s)
+                    .context("the reset time must be ≥ 0")?;
+                SourceChoice::Hardware(hardware_config(h)?)
+            }
+        };
+        config.record = record;
         LoopHandle::spawn(source, policy, config)
+    }
+
+    /// Stops the loop and returns its report (used by scripted runs).
+    pub fn shutdown(&mut self) -> Option<anyhow::Result<RunReport>> {
+        self.running = None;
+        self.handle.take().map(LoopHandle::shutdown)
     }
 
     /// Sends a command to the loop, if one is open.
@@ -144,6 +182,22 @@ impl eframe::App for PfpApp {
         if ui.input_mut(|i| i.consume_key(Modifiers::NONE, Key::Space)) {
             self.emergency_stop();
         }
+        // Recording keys as in LeRobot's `record`, when no text field has the focus:
+        // → or N ends the episode, ← or R re-records it, Esc or Q stops.
+        if ui.ctx().memory(|m| m.focused().is_none()) {
+            let pressed = |ui: &egui::Ui, keys: [Key; 2]| {
+                ui.input_mut(|i| keys.iter().any(|k| i.consume_key(Modifiers::NONE, *k)))
+            };
+            if pressed(ui, [Key::ArrowRight, Key::N]) {
+                self.send(Command::EndEpisode);
+            }
+            if pressed(ui, [Key::ArrowLeft, Key::R]) {
+                self.send(Command::Rerecord);
+            }
+            if pressed(ui, [Key::Escape, Key::Q]) {
+                self.send(Command::Stop);
+            }
+        }
         self.refresh();
         if let Some(mut a) = self.automation.take() {
             a.step(ui.ctx(), self);
@@ -164,4 +218,49 @@ impl eframe::App for PfpApp {
             ui.ctx().request_repaint_after(Duration::from_millis(30));
         }
     }
+}
+
+/// The hardware source's configuration from the GUI's fields.
+fn hardware_config(h: &HardwareSettings) -> anyhow::Result<HardwareConfig> {
+    let calibration = |path: &str, kind: &str, id: &str| -> anyhow::Result<std::path::PathBuf> {
+        if path.trim().is_empty() {
+            crate::arms::default_calibration(kind, id)
+        } else {
+            Ok(path.trim().into())
+        }
+    };
+    anyhow::ensure!(
+        !h.follower_port.trim().is_empty(),
+        "give the follower arm's serial port (`pfp find-port` finds it)"
+    );
+    let latency_ms = 50;
+    let leader = if h.leader_port.trim().is_empty() {
+        None
+    } else {
+        Some(ArmConfig {
+            port: h.leader_port.trim().into(),
+            calibration: calibration(
+                &h.leader_calibration,
+                "teleoperators/so101_leader",
+                "leader",
+            )?,
+            latency_ms,
+        })
+    };
+    Ok(HardwareConfig {
+        camera: CameraSpec::parse(h.camera.trim())?,
+        follower: ArmConfig {
+            port: h.follower_port.trim().into(),
+            calibration: calibration(&h.follower_calibration, "robots/so101_follower", "follower")?,
+            latency_ms,
+        },
+        leader,
+        halt: if h.hold_on_estop {
+            HaltMode::Hold
+        } else {
+            HaltMode::TorqueOff
+        },
+        max_step_ticks: pfp_feetech::Safety::default().max_step_ticks,
+        camera_model: None,
+    })
 }

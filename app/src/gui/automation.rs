@@ -1,8 +1,11 @@
 //! Scripted runs of the window: start, wait for a number of applied actions, pause, save a
-//! screenshot of the whole window, close. Used by `pfp gui --screenshot`.
+//! screenshot of the whole window, close (`pfp gui --screenshot`); or start, run for a time
+//! with the window open, stop the loop, write its report as JSON, close (`pfp gui --seconds`,
+//! the jitter benchmark).
 
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, PoisonError};
+use std::time::{Duration, Instant};
 
 use eframe::egui;
 
@@ -14,19 +17,36 @@ pub type Outcome = Arc<Mutex<Option<Result<(), String>>>>;
 
 #[derive(Debug)]
 pub struct Automation {
-    pub screenshot: PathBuf,
+    pub screenshot: Option<PathBuf>,
     pub after_steps: u64,
+    /// Run this long, then write the loop's report to the path.
+    pub timed: Option<(Duration, PathBuf)>,
     pub outcome: Outcome,
     requested: bool,
+    started: Instant,
 }
 
 impl Automation {
     pub fn new(screenshot: PathBuf, after_steps: u64) -> Self {
         Self {
-            screenshot,
+            screenshot: Some(screenshot),
             after_steps,
+            timed: None,
             outcome: Arc::default(),
             requested: false,
+            started: Instant::now(),
+        }
+    }
+
+    /// Runs for `duration`, then writes the run report to `json`.
+    pub fn timed(duration: Duration, json: PathBuf) -> Self {
+        Self {
+            screenshot: None,
+            after_steps: 0,
+            timed: Some((duration, json)),
+            outcome: Arc::default(),
+            requested: false,
+            started: Instant::now(),
         }
     }
 
@@ -36,7 +56,7 @@ impl Automation {
     }
 
     /// One GUI frame of the script.
-    pub(super) fn step(&mut self, ctx: &egui::Context, app: &PfpApp) {
+    pub(super) fn step(&mut self, ctx: &egui::Context, app: &mut PfpApp) {
         let done = self
             .outcome
             .lock()
@@ -51,12 +71,28 @@ impl Automation {
             ctx.request_repaint();
             return;
         }
+        if let Some((duration, json)) = &self.timed {
+            if self.started.elapsed() < *duration {
+                return;
+            }
+            let result = match app.shutdown() {
+                Some(Ok(report)) => write_report(json, &report).map_err(|e| format!("{e:#}")),
+                Some(Err(e)) => Err(format!("{e:#}")),
+                None => Err("the loop was not running".into()),
+            };
+            self.finish(result);
+            ctx.request_repaint();
+            return;
+        }
+        let Some(path) = self.screenshot.clone() else {
+            return;
+        };
         if self.requested || app.snapshot().actions_applied < self.after_steps {
             return;
         }
         self.requested = true;
         app.send(Command::Pause);
-        let (path, outcome, repaint) = (self.screenshot.clone(), self.outcome.clone(), ctx.clone());
+        let (outcome, repaint) = (self.outcome.clone(), ctx.clone());
         ctx.request_screenshot(move |image| {
             let result = save(&path, &image).map_err(|e| format!("{e:#}"));
             outcome
@@ -66,6 +102,11 @@ impl Automation {
             repaint.request_repaint();
         });
     }
+}
+
+fn write_report(path: &std::path::Path, report: &crate::deploy::RunReport) -> anyhow::Result<()> {
+    std::fs::write(path, serde_json::to_string_pretty(report)?)?;
+    Ok(())
 }
 
 fn save(path: &std::path::Path, image: &egui::ColorImage) -> anyhow::Result<()> {

@@ -4,12 +4,17 @@ use eframe::egui::{self, Color32, RichText};
 
 use super::PfpApp;
 use super::overlay;
+use super::{HardwareSettings, SourceKind};
 use crate::deploy::Command;
 
 /// Label of the emergency-stop button (Space does the same).
 pub const ESTOP_LABEL: &str = "EMERGENCY STOP";
 /// Label of the policy field.
-pub const POLICY_LABEL: &str = "Policy file or oracle";
+pub const POLICY_LABEL: &str = "Policy file, oracle or leader";
+/// Label of the button that ends the episode (keys: → or N).
+pub const END_EPISODE_LABEL: &str = "End episode";
+/// Label of the button that throws the episode away and starts it again (keys: ← or R).
+pub const RERECORD_LABEL: &str = "Re-record";
 
 pub fn controls_ui(ui: &mut egui::Ui, app: &mut PfpApp) {
     let estop = egui::Button::new(
@@ -30,13 +35,19 @@ pub fn controls_ui(ui: &mut egui::Ui, app: &mut PfpApp) {
     ui.add_space(8.0);
 
     ui.heading("Source");
-    egui::ComboBox::from_label("Source")
-        .selected_text("Simulator")
-        .show_ui(ui, |ui| {
-            // Camera and arm sources come in a later version.
-            _ = ui.selectable_label(true, "Simulator");
-        });
     let s = &mut app.settings;
+    egui::ComboBox::from_label("Source")
+        .selected_text(match s.source {
+            SourceKind::Simulator => "Simulator",
+            SourceKind::Hardware => "Camera + arm",
+        })
+        .show_ui(ui, |ui| {
+            ui.selectable_value(&mut s.source, SourceKind::Simulator, "Simulator");
+            ui.selectable_value(&mut s.source, SourceKind::Hardware, "Camera + arm");
+        });
+    if s.source == SourceKind::Hardware {
+        hardware_ui(ui, &mut s.hardware);
+    }
     egui::ComboBox::from_label("Domain")
         .selected_text(s.domain.clone())
         .show_ui(ui, |ui| {
@@ -80,6 +91,92 @@ pub fn controls_ui(ui: &mut egui::Ui, app: &mut PfpApp) {
     ui.label("Changed settings take effect at the next Start.");
 
     ui.add_space(8.0);
+    ui.heading("Recording");
+    let r = &mut app.settings.record;
+    text_row(
+        ui,
+        "Data set folder",
+        &mut r.dir,
+        "Empty: no recording. A LeRobot v3.0 data set.",
+    );
+    text_row(
+        ui,
+        "Task",
+        &mut r.task,
+        "Stored with every recorded episode",
+    );
+    ui.checkbox(&mut r.resume, "Append to the data set (resume)");
+    ui.horizontal(|ui| {
+        if ui
+            .button(END_EPISODE_LABEL)
+            .on_hover_text("Keys: → or N. Saves the episode and starts the next.")
+            .clicked()
+        {
+            app.send(Command::EndEpisode);
+        }
+        if ui
+            .button(RERECORD_LABEL)
+            .on_hover_text("Keys: ← or R. Throws the episode away and starts it again.")
+            .clicked()
+        {
+            app.send(Command::Rerecord);
+        }
+    });
+    ui.label("Esc or Q stops (the episode so far is saved).");
+
+    ui.add_space(8.0);
     ui.separator();
     overlay::toggles_ui(ui, &mut app.overlay);
+}
+
+fn text_row(ui: &mut egui::Ui, label: &str, value: &mut String, hint: &str) {
+    let l = ui.label(label);
+    ui.add(egui::TextEdit::singleline(value).desired_width(f32::INFINITY))
+        .labelled_by(l.id)
+        .on_hover_text(hint);
+}
+
+fn hardware_ui(ui: &mut egui::Ui, h: &mut HardwareSettings) {
+    text_row(
+        ui,
+        "Camera",
+        &mut h.camera,
+        "pattern[:WxH][@FPS] or images:DIR[@FPS]",
+    );
+    text_row(
+        ui,
+        "Follower port",
+        &mut h.follower_port,
+        "`pfp find-port` finds it",
+    );
+    text_row(
+        ui,
+        "Follower calibration",
+        &mut h.follower_calibration,
+        "LeRobot JSON; empty: LeRobot's default place",
+    );
+    text_row(
+        ui,
+        "Leader port",
+        &mut h.leader_port,
+        "Empty: no leader (policy only)",
+    );
+    text_row(
+        ui,
+        "Leader calibration",
+        &mut h.leader_calibration,
+        "LeRobot JSON; empty: LeRobot's default place",
+    );
+    ui.checkbox(
+        &mut h.hold_on_estop,
+        "Emergency stop holds position (else torque off)",
+    );
+    ui.horizontal(|ui| {
+        let l = ui.label("Episode (s)");
+        ui.add(egui::DragValue::new(&mut h.episode_time_s).range(1.0..=3600.0))
+            .labelled_by(l.id);
+        let l = ui.label("Reset (s)");
+        ui.add(egui::DragValue::new(&mut h.reset_time_s).range(0.0..=600.0))
+            .labelled_by(l.id);
+    });
 }

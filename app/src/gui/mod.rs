@@ -13,11 +13,75 @@ use std::sync::PoisonError;
 
 pub use app::PfpApp;
 pub use automation::Automation;
-pub use controls::{ESTOP_LABEL, POLICY_LABEL};
+pub use controls::{END_EPISODE_LABEL, ESTOP_LABEL, POLICY_LABEL, RERECORD_LABEL};
+
+/// Where observations come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SourceKind {
+    #[default]
+    Simulator,
+    /// A camera and the follower arm (optionally the leader) on their serial ports.
+    Hardware,
+}
+
+/// The hardware source's settings (used when the source is [`SourceKind::Hardware`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct HardwareSettings {
+    /// Camera spec: `pattern[:WxH][@FPS]` or `images:DIR[@FPS]`.
+    pub camera: String,
+    pub follower_port: String,
+    /// Empty: LeRobot's default place.
+    pub follower_calibration: String,
+    /// Empty: no leader arm.
+    pub leader_port: String,
+    pub leader_calibration: String,
+    /// The emergency stop holds position instead of turning torque off.
+    pub hold_on_estop: bool,
+    /// Seconds per episode.
+    pub episode_time_s: f64,
+    /// Seconds between episodes (not recorded).
+    pub reset_time_s: f64,
+}
+
+impl Default for HardwareSettings {
+    fn default() -> Self {
+        Self {
+            camera: "pattern".into(),
+            follower_port: String::new(),
+            follower_calibration: String::new(),
+            leader_port: String::new(),
+            leader_calibration: String::new(),
+            hold_on_estop: false,
+            episode_time_s: 60.0,
+            reset_time_s: 10.0,
+        }
+    }
+}
+
+/// Recording settings: an empty folder means no recording.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordSettings {
+    pub dir: String,
+    pub task: String,
+    pub resume: bool,
+}
+
+impl Default for RecordSettings {
+    fn default() -> Self {
+        Self {
+            dir: String::new(),
+            task: "pick the cube and place it on the target".into(),
+            resume: false,
+        }
+    }
+}
 
 /// What the next Start uses.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Settings {
+    pub source: SourceKind,
+    pub hardware: HardwareSettings,
+    pub record: RecordSettings,
     /// Simulator domain (`train` or `target`).
     pub domain: String,
     /// Seed of the first episode.
@@ -36,6 +100,9 @@ impl Default for Settings {
     /// Domain `train`, seed 0, the int8 model under `assets/models/`, 30 Hz, 192-pixel frames.
     fn default() -> Self {
         Self {
+            source: SourceKind::Simulator,
+            hardware: HardwareSettings::default(),
+            record: RecordSettings::default(),
             domain: "train".into(),
             seed: 0,
             policy: default_model().display().to_string(),

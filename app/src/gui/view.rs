@@ -33,6 +33,33 @@ pub fn status_ui(ui: &mut egui::Ui, app: &PfpApp) {
             s.episodes_done, s.successes, s.episode_steps
         ));
         ui.label(format!("Actions: {}", s.actions_applied));
+        if let Some(c) = &s.connection {
+            let leader = c
+                .leader_port
+                .as_deref()
+                .map_or(String::new(), |p| format!(", leader {p}"));
+            ui.label(format!(
+                "Arm: follower {} ({} motors){leader}, {} bus failures",
+                c.follower_port, c.motors, c.bus_failures
+            ));
+            ui.label(format!(
+                "Camera: {} at {}, {} errors",
+                c.camera,
+                f(c.camera_fps, "fps"),
+                c.camera_errors
+            ));
+        }
+        if let Some(r) = &s.recording {
+            let phase = if s.resetting {
+                "resetting the scene"
+            } else {
+                "recording"
+            };
+            ui.label(format!(
+                "Recording ({phase}): {} episodes saved in {}, {} frames in this one, {} dropped",
+                r.episodes, r.root, r.frames, r.dropped
+            ));
+        }
     });
     if let Some(e) = app.error() {
         ui.colored_label(Color32::from_rgb(255, 110, 110), format!("Error: {e}"));

@@ -1,0 +1,56 @@
+//! Emulated SO-101 arms on pseudo-terminals, calibrated with the real `pfp calibrate`.
+#![allow(dead_code, clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use pfp_servo_emulator::{ArmKind, Emulator, EmulatorConfig};
+
+fn pfp(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_pfp"))
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap()
+}
+
+fn text(o: &std::process::Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+pub fn emulator(arm: ArmKind, hand: bool) -> Emulator {
+    let mut config = EmulatorConfig::new(arm);
+    config.hand_motion |= hand;
+    Emulator::start(config).unwrap()
+}
+
+pub fn calibrate(emu: &Emulator, arm: &str, out: &Path) {
+    let o = pfp(&[
+        "calibrate",
+        "--port",
+        &emu.port(),
+        "--arm",
+        arm,
+        "--out",
+        out.to_str().unwrap(),
+        "--seconds",
+        "2.3",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+/// A leader and a follower emulator (both with hand motion), each calibrated into `dir`.
+pub fn calibrated_pair(dir: &Path) -> (Emulator, Emulator, PathBuf, PathBuf) {
+    let (leader, follower) = (
+        emulator(ArmKind::Leader, true),
+        emulator(ArmKind::Follower, true),
+    );
+    let (lcal, fcal) = (dir.join("leader.json"), dir.join("follower.json"));
+    calibrate(&leader, "leader", &lcal);
+    calibrate(&follower, "follower", &fcal);
+    (leader, follower, lcal, fcal)
+}
