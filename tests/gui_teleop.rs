@@ -32,6 +32,10 @@ fn step_until(h: &mut Harness<'_, PfpApp>, what: &str, done: impl Fn(&PfpApp) ->
     }
 }
 
+fn discarded(app: &PfpApp) -> u64 {
+    app.snapshot().recording.as_ref().map_or(0, |r| r.discarded)
+}
+
 fn recording(app: &PfpApp) -> (u64, usize) {
     app.snapshot()
         .recording
@@ -83,10 +87,8 @@ fn teleop_and_record_on_emulated_buses_then_the_estop_stops_the_goals() {
     // Re-record throws episode 2 away and starts it again.
     h.get_by_label(RERECORD_LABEL).click();
     h.run_ok();
-    step_until(&mut h, "the re-recorded episode 2", |a| {
-        let (saved, frames) = recording(a);
-        saved == 1 && (1..20).contains(&frames)
-    });
+    step_until(&mut h, "episode 2 thrown away", |a| discarded(a) == 1);
+    assert_eq!(recording(h.state()).0, 1, "a re-recorded episode was saved");
     step_until(&mut h, "frames of episode 2", |a| recording(a).1 >= 25);
     // Stop saves what was recorded.
     h.get_by_label("Stop").click();

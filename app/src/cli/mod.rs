@@ -4,6 +4,7 @@ mod bus;
 mod bus_emulate;
 mod bus_scan;
 mod calibrate;
+mod camera_calibrate;
 mod collect;
 mod dagger;
 mod eval;
@@ -39,7 +40,7 @@ pub enum Command {
     Train(train::TrainArgs),
     /// Filtered DAgger: student rollouts relabelled by the oracle, filtered, aggregated, retrained.
     Dagger(dagger::DaggerArgs),
-    /// Runs the deployment loop headless (simulator source); prints rate, inference, episodes.
+    /// Runs the deployment loop headless (simulator or camera + arm); teleoperates, records.
     Run(Box<run::RunArgs>),
     /// The desktop app: camera view with the policy's overlay, controls, emergency stop.
     Gui(gui::GuiArgs),
@@ -61,6 +62,8 @@ pub enum Command {
     FindPort(find_port::FindPortArgs),
     /// The leader arm drives the follower; prints the loop rate and error counts.
     Teleop(teleop::TeleopArgs),
+    /// Solves the camera's pose from known points and their pixels; writes the camera pose file.
+    CameraCalibrate(camera_calibrate::CameraCalibrateArgs),
 }
 
 impl Cli {
@@ -81,6 +84,7 @@ impl Cli {
             Command::SetupMotors(args) => setup_motors::run(args),
             Command::FindPort(args) => find_port::run(args),
             Command::Teleop(args) => teleop::run(args),
+            Command::CameraCalibrate(args) => camera_calibrate::run(args),
         }
     }
 }

@@ -10,7 +10,7 @@ use pfp_feetech::Safety;
 use pfp_lerobot::VideoCodec;
 
 use crate::arms::default_calibration;
-use crate::deploy::{ArmConfig, HaltMode, HardwareConfig, RecordConfig};
+use crate::deploy::{ArmConfig, CameraPoseFile, HaltMode, HardwareConfig, RecordConfig};
 
 /// Recording a LeRobot v3.0 data set.
 #[derive(Debug, clap::Args)]
@@ -84,6 +84,9 @@ pub struct HardwareArgs {
     /// Reply timeout slack per packet, ms (USB latency).
     #[arg(long, default_value_t = 50)]
     latency_ms: u64,
+    /// The camera pose file of the calibration tool (draws the overlay on the real camera).
+    #[arg(long)]
+    camera_pose: Option<PathBuf>,
     /// Seconds per episode on hardware (it cannot tell when the task is done).
     #[arg(long, default_value_t = 60.0)]
     episode_time: f64,
@@ -143,7 +146,10 @@ impl HardwareArgs {
             leader,
             halt,
             max_step_ticks: self.max_step,
-            camera_model: None,
+            camera_model: match &self.camera_pose {
+                Some(p) => Some(CameraPoseFile::load(p)?.camera()),
+                None => None,
+            },
         })
     }
 }

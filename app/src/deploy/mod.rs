@@ -11,6 +11,7 @@
 //! * Frames older than [`LoopConfig::max_frame_age`] are never fed to the policy.
 
 mod camera;
+mod camera_config;
 mod camera_pose;
 mod control;
 mod controller;
@@ -26,6 +27,7 @@ mod timing;
 mod tests;
 
 pub use camera::PinholeCamera;
+pub use camera_config::{CameraPoseFile, KnownPoint, PairsFile, load_known_points};
 pub use camera_pose::{CameraFit, PointPair, PoseError, reproject, solve_camera};
 pub use handle::{LoopConfig, LoopHandle, SourceChoice};
 pub use hardware_source::{ArmConfig, HaltMode, HardwareConfig, HardwareSource};

@@ -56,6 +56,8 @@ pub struct RecordingStatus {
     pub frames: usize,
     /// Frames left out because the encoders were behind, over the session.
     pub dropped: u64,
+    /// Episodes thrown away to be re-recorded, over the session.
+    pub discarded: u64,
 }
 
 pub(crate) struct Recording {
@@ -67,6 +69,7 @@ pub(crate) struct Recording {
     ticks: u64,
     pub summaries: Vec<EpisodeSummary>,
     pub dropped: u64,
+    discarded: u64,
 }
 
 impl Recording {
@@ -103,6 +106,7 @@ impl Recording {
             ticks: 0,
             summaries: Vec::new(),
             dropped: 0,
+            discarded: 0,
         })
     }
 
@@ -175,6 +179,7 @@ impl Recording {
         self.ticks = 0;
         if let Some(episode) = self.current.take() {
             self.recorder.discard_episode(episode);
+            self.discarded += 1;
         }
     }
 
@@ -184,6 +189,7 @@ impl Recording {
             episodes: self.recorder.episodes(),
             frames: self.current.as_ref().map_or(0, EpisodeWriter::len),
             dropped: self.dropped,
+            discarded: self.discarded,
         }
     }
 }

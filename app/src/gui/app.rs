@@ -2,12 +2,14 @@
 //! the status line on top, plots at the bottom. The control loop runs on its own thread; the
 //! GUI only reads its latest snapshot and sends commands.
 
+use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 
 use eframe::egui::{self, Key, Modifiers, Panel};
 
 use super::automation::Automation;
+use super::calibration::CalibrationTool;
 use super::overlay::{self, Mark, OverlayToggles};
 use super::plots::History;
 use super::{Settings, controls, view};
@@ -16,8 +18,8 @@ use pfp_camera::CameraSpec;
 
 use super::{HardwareSettings, SourceKind};
 use crate::deploy::{
-    ArmConfig, Command, HaltMode, HardwareConfig, LoopConfig, LoopHandle, RecordConfig, RunReport,
-    RunState, SimConfig, Snapshot, SourceChoice,
+    ArmConfig, CameraPoseFile, Command, HaltMode, HardwareConfig, LoopConfig, LoopHandle,
+    RecordConfig, RunReport, RunState, SimConfig, Snapshot, SourceChoice,
 };
 use crate::rollout::PolicyChoice;
 
@@ -35,6 +37,8 @@ pub struct PfpApp {
     /// An error of the app itself (the loop could not start), with what to do.
     error: Option<String>,
     automation: Option<Automation>,
+    /// The camera calibration tool, while open.
+    pub calibration: Option<CalibrationTool>,
 }
 
 impl std::fmt::Debug for PfpApp {
@@ -57,6 +61,7 @@ impl PfpApp {
             history: History::default(),
             error: None,
             automation: None,
+            calibration: None,
         }
     }
 
@@ -261,6 +266,10 @@ fn hardware_config(h: &HardwareSettings) -> anyhow::Result<HardwareConfig> {
             HaltMode::TorqueOff
         },
         max_step_ticks: pfp_feetech::Safety::default().max_step_ticks,
-        camera_model: None,
+        camera_model: if h.camera_pose.trim().is_empty() {
+            None
+        } else {
+            Some(CameraPoseFile::load(Path::new(h.camera_pose.trim()))?.camera())
+        },
     })
 }

@@ -3,6 +3,7 @@
 use eframe::egui::{self, Color32, RichText};
 
 use super::PfpApp;
+use super::calibration::{CALIBRATE_LABEL, CalibrationTool};
 use super::overlay;
 use super::{HardwareSettings, SourceKind};
 use crate::deploy::Command;
@@ -33,7 +34,44 @@ pub fn controls_ui(ui: &mut egui::Ui, app: &mut PfpApp) {
         app.emergency_stop();
     }
     ui.add_space(8.0);
+    ui.horizontal(|ui| {
+        if ui.button("Start").clicked() {
+            app.start();
+        }
+        if ui.button("Pause").clicked() {
+            app.send(Command::Pause);
+        }
+        if ui.button("Stop").clicked() {
+            app.send(Command::Stop);
+        }
+        if ui.button("Reset").clicked() {
+            app.send(Command::Reset);
+        }
+    });
+    ui.label("Changed settings take effect at the next Start.");
+    ui.horizontal(|ui| {
+        if ui
+            .button(END_EPISODE_LABEL)
+            .on_hover_text("Keys: → or N. Saves the episode and starts the next.")
+            .clicked()
+        {
+            app.send(Command::EndEpisode);
+        }
+        if ui
+            .button(RERECORD_LABEL)
+            .on_hover_text("Keys: ← or R. Throws the episode away and starts it again.")
+            .clicked()
+        {
+            app.send(Command::Rerecord);
+        }
+    });
+    ui.label("Esc or Q stops (the episode so far is saved).");
+    ui.add_space(4.0);
+    egui::ScrollArea::vertical().show(ui, |ui| settings_ui(ui, app));
+}
 
+/// Source, policy, recording and calibration settings, and the overlay toggles.
+fn settings_ui(ui: &mut egui::Ui, app: &mut PfpApp) {
     ui.heading("Source");
     let s = &mut app.settings;
     egui::ComboBox::from_label("Source")
@@ -74,23 +112,6 @@ pub fn controls_ui(ui: &mut egui::Ui, app: &mut PfpApp) {
         .on_hover_text("A model file (.onnx, .safetensors) or `oracle` (simulator only)");
 
     ui.add_space(8.0);
-    ui.horizontal(|ui| {
-        if ui.button("Start").clicked() {
-            app.start();
-        }
-        if ui.button("Pause").clicked() {
-            app.send(Command::Pause);
-        }
-        if ui.button("Stop").clicked() {
-            app.send(Command::Stop);
-        }
-        if ui.button("Reset").clicked() {
-            app.send(Command::Reset);
-        }
-    });
-    ui.label("Changed settings take effect at the next Start.");
-
-    ui.add_space(8.0);
     ui.heading("Recording");
     let r = &mut app.settings.record;
     text_row(
@@ -106,23 +127,25 @@ pub fn controls_ui(ui: &mut egui::Ui, app: &mut PfpApp) {
         "Stored with every recorded episode",
     );
     ui.checkbox(&mut r.resume, "Append to the data set (resume)");
-    ui.horizontal(|ui| {
-        if ui
-            .button(END_EPISODE_LABEL)
-            .on_hover_text("Keys: → or N. Saves the episode and starts the next.")
-            .clicked()
-        {
-            app.send(Command::EndEpisode);
-        }
-        if ui
-            .button(RERECORD_LABEL)
-            .on_hover_text("Keys: ← or R. Throws the episode away and starts it again.")
-            .clicked()
-        {
-            app.send(Command::Rerecord);
-        }
-    });
-    ui.label("Esc or Q stops (the episode so far is saved).");
+
+    ui.add_space(8.0);
+    ui.heading("Camera calibration");
+    if ui.button(CALIBRATE_LABEL).clicked() {
+        app.calibration = match app.calibration.take() {
+            Some(_) => None,
+            None => match CalibrationTool::with_shipped_target() {
+                Ok(tool) => Some(tool),
+                Err(e) => {
+                    tracing::error!("{e:#}");
+                    None
+                }
+            },
+        };
+    }
+    let pose = app.settings.hardware.camera_pose.clone();
+    if let Some(tool) = app.calibration.as_mut() {
+        tool.ui(ui, &pose);
+    }
 
     ui.add_space(8.0);
     ui.separator();
@@ -166,6 +189,12 @@ fn hardware_ui(ui: &mut egui::Ui, h: &mut HardwareSettings) {
         "Leader calibration",
         &mut h.leader_calibration,
         "LeRobot JSON; empty: LeRobot's default place",
+    );
+    text_row(
+        ui,
+        "Camera pose file",
+        &mut h.camera_pose,
+        "Written by Calibrate camera; draws the overlay on the real camera",
     );
     ui.checkbox(
         &mut h.hold_on_estop,

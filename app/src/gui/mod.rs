@@ -3,6 +3,7 @@
 
 mod app;
 pub mod automation;
+pub mod calibration;
 mod controls;
 pub mod overlay;
 mod plots;
@@ -35,6 +36,8 @@ pub struct HardwareSettings {
     /// Empty: no leader arm.
     pub leader_port: String,
     pub leader_calibration: String,
+    /// Camera pose file (the calibration tool writes it); empty: no overlay on the camera.
+    pub camera_pose: String,
     /// The emergency stop holds position instead of turning torque off.
     pub hold_on_estop: bool,
     /// Seconds per episode.
@@ -51,6 +54,7 @@ impl Default for HardwareSettings {
             follower_calibration: String::new(),
             leader_port: String::new(),
             leader_calibration: String::new(),
+            camera_pose: String::new(),
             hold_on_estop: false,
             episode_time_s: 60.0,
             reset_time_s: 10.0,

@@ -56,8 +56,9 @@ pub fn status_ui(ui: &mut egui::Ui, app: &PfpApp) {
                 "recording"
             };
             ui.label(format!(
-                "Recording ({phase}): {} episodes saved in {}, {} frames in this one, {} dropped",
-                r.episodes, r.root, r.frames, r.dropped
+                "Recording ({phase}): {} episodes saved in {}, {} frames in this one, {} dropped, \
+                 {} re-recorded",
+                r.episodes, r.root, r.frames, r.dropped, r.discarded
             ));
         }
     });
@@ -103,7 +104,17 @@ pub fn camera_ui(ui: &mut egui::Ui, app: &mut PfpApp) {
         .min(ui.available_height() - 40.0)
         .max(64.0);
     let sized = egui::load::SizedTexture::new(tex.id(), egui::vec2(side, side));
-    let response = ui.add(egui::Image::from_texture(sized));
+    let response = ui.add(egui::Image::from_texture(sized).sense(egui::Sense::click()));
+    if let (Some(tool), Some(pos)) = (app.calibration.as_mut(), response.interact_pointer_pos())
+        && response.clicked()
+    {
+        let r = response.rect;
+        let px = [
+            f64::from((pos.x - r.min.x) / r.width()) * f64::from(frame.width),
+            f64::from((pos.y - r.min.y) / r.height()) * f64::from(frame.height),
+        ];
+        tool.click(px, (frame.width, frame.height));
+    }
     let marks = overlay::marks(&snap, &app.overlay);
     overlay::paint(
         ui.painter(),
@@ -111,6 +122,9 @@ pub fn camera_ui(ui: &mut egui::Ui, app: &mut PfpApp) {
         [frame.width, frame.height],
         &marks,
     );
+    if let Some(tool) = &app.calibration {
+        tool.paint(ui.painter(), response.rect, [frame.width, frame.height]);
+    }
     ui.horizontal(|ui| {
         ui.label("Grasp probability");
         let bar = egui::ProgressBar::new(grasp.unwrap_or(0.0)).desired_width(side * 0.6);
