@@ -60,7 +60,8 @@ impl RecordArgs {
 /// The real arm and camera.
 #[derive(Debug, clap::Args)]
 pub struct HardwareArgs {
-    /// Camera: `pattern[:WxH][@FPS]` (synthetic) or `images:DIR[@FPS]` (a PNG sequence).
+    /// Camera: `usb:N[:WxH][@FPS]` (a USB camera), `pattern[:WxH][@FPS]` (synthetic) or
+    /// `images:DIR[@FPS]` (a PNG sequence).
     #[arg(long, default_value = "pattern")]
     camera: String,
     /// Serial port of the follower arm.

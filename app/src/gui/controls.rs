@@ -164,7 +164,7 @@ fn hardware_ui(ui: &mut egui::Ui, h: &mut HardwareSettings) {
         ui,
         "Camera",
         &mut h.camera,
-        "pattern[:WxH][@FPS] or images:DIR[@FPS]",
+        "usb:N[:WxH][@FPS], pattern[:WxH][@FPS] or images:DIR[@FPS]",
     );
     text_row(
         ui,

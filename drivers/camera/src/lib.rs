@@ -7,13 +7,16 @@
 //! |---|---|
 //! | `pattern[:WxH][@FPS]` | a synthetic moving test pattern (default 640x480 @ 30) |
 //! | `images:DIR[@FPS]` | the PNG files of a folder in name order, looping (default 30 fps) |
+//! | `usb:N[:WxH][@FPS]` | USB camera `N` through `nokhwa` (default 640x480 @ 30, or the closest) |
 //!
-//! Both pace themselves like a real camera: `grab` blocks until the next frame is due.
+//! The synthetic ones pace themselves like a real camera: `grab` blocks until the next frame
+//! is due.
 
 mod capture;
 mod pattern;
 mod resize;
 mod sequence;
+mod usb;
 
 use std::path::PathBuf;
 
@@ -21,6 +24,7 @@ pub use capture::{CameraStats, CaptureThread, CapturedFrame};
 pub use pattern::TestPattern;
 pub use resize::resize_rgb;
 pub use sequence::ImageSequence;
+pub use usb::UsbCamera;
 
 /// One RGB8 image, top row first.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -70,8 +74,21 @@ pub trait Camera {
 /// A camera chosen by a spec string.
 #[derive(Debug, Clone, PartialEq)]
 pub enum CameraSpec {
-    Pattern { width: u32, height: u32, fps: f64 },
-    Images { dir: PathBuf, fps: f64 },
+    Pattern {
+        width: u32,
+        height: u32,
+        fps: f64,
+    },
+    Images {
+        dir: PathBuf,
+        fps: f64,
+    },
+    Usb {
+        index: u32,
+        width: u32,
+        height: u32,
+        fps: f64,
+    },
 }
 
 impl CameraSpec {
@@ -101,8 +118,8 @@ impl CameraSpec {
                 fps,
             });
         }
-        if body == "pattern" || body.starts_with("pattern:") {
-            let (width, height) = match body.strip_prefix("pattern:") {
+        let size = |text: Option<&str>| -> Result<(u32, u32), CameraError> {
+            let (width, height) = match text {
                 None => (640, 480),
                 Some(size) => {
                     let (w, h) = size.split_once('x').ok_or_else(|| bad("size is WxH"))?;
@@ -114,9 +131,31 @@ impl CameraSpec {
             if !(2..=8192).contains(&width) || !(2..=8192).contains(&height) {
                 return Err(bad("width and height must be in 2..=8192"));
             }
+            Ok((width, height))
+        };
+        if body == "pattern" || body.starts_with("pattern:") {
+            let (width, height) = size(body.strip_prefix("pattern:"))?;
             return Ok(Self::Pattern { width, height, fps });
         }
-        Err(bad("use pattern[:WxH][@FPS] or images:DIR[@FPS]"))
+        if let Some(rest) = body.strip_prefix("usb:") {
+            let (index, dims) = match rest.split_once(':') {
+                Some((i, d)) => (i, Some(d)),
+                None => (rest, None),
+            };
+            let index: u32 = index
+                .parse()
+                .map_err(|_| bad("usb:N needs a camera number"))?;
+            let (width, height) = size(dims)?;
+            return Ok(Self::Usb {
+                index,
+                width,
+                height,
+                fps,
+            });
+        }
+        Err(bad(
+            "use pattern[:WxH][@FPS], images:DIR[@FPS] or usb:N[:WxH][@FPS]",
+        ))
     }
 
     /// Opens the camera (call on the thread that will use it).
@@ -126,6 +165,17 @@ impl CameraSpec {
                 Box::new(TestPattern::new(*width, *height, *fps))
             }
             Self::Images { dir, fps } => Box::new(ImageSequence::open(dir, *fps)?),
+            Self::Usb {
+                index,
+                width,
+                height,
+                fps,
+            } => Box::new(UsbCamera::open(
+                *index,
+                *width,
+                *height,
+                fps.round() as u32,
+            )?),
         })
     }
 }
@@ -160,9 +210,19 @@ mod tests {
                 fps: 15.0
             }
         );
+        assert_eq!(
+            CameraSpec::parse("usb:1:1280x720@60").unwrap(),
+            CameraSpec::Usb {
+                index: 1,
+                width: 1280,
+                height: 720,
+                fps: 60.0
+            }
+        );
         for bad in [
             "",
             "usb",
+            "usb:x",
             "pattern:32",
             "pattern@0",
             "pattern:1x1",
