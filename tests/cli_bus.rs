@@ -313,8 +313,9 @@ fn teleop_on_the_hardware_path_records_a_lerobot_dataset() {
     assert_eq!(info["fps"], 30);
     assert_eq!(info["robot_type"], "so101_follower");
     let frames = info["total_frames"].as_u64().unwrap();
+    // The reset time is not part of an episode: each is the full 1.5 s.
     assert!(
-        (80..=92).contains(&frames),
+        (86..=92).contains(&frames),
         "{frames} frames for 2 × 1.5 s at 30 fps"
     );
     assert!(

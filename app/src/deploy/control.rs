@@ -217,8 +217,13 @@ impl ControlLoop {
     }
 
     /// After goals went out: record the tick, end the episode when it is done or its time is up.
+    /// While the scene is being reset the loop acts, but the tick is not part of an episode.
     fn applied(&mut self, sample: &Sample, status: SourceStatus) {
         self.episode_dirty = true;
+        if self.resetting_until.is_some_and(|t| Instant::now() < t) {
+            return;
+        }
+        self.resetting_until = None;
         let started = *self.episode_started.get_or_insert_with(Instant::now);
         self.record(sample);
         let timed_out = self
@@ -230,12 +235,8 @@ impl ControlLoop {
         }
     }
 
-    /// Records the tick just acted on (not while the scene is being reset).
+    /// Records the tick just acted on.
     fn record(&mut self, sample: &Sample) {
-        if self.resetting_until.is_some_and(|t| Instant::now() < t) {
-            return;
-        }
-        self.resetting_until = None;
         let goals = self.source.joints().goals_deg();
         if let Some(r) = self.recording.as_mut()
             && let Err(e) = r.push(sample, goals)
@@ -249,9 +250,9 @@ impl ControlLoop {
         let Some(r) = self.recording.as_mut() else {
             return;
         };
-        self.skip_timing = true;
         match r.finish() {
             Ok(Some(summary)) => {
+                self.skip_timing = true;
                 tracing::info!(episode = summary.index, frames = summary.frames, "recorded");
             }
             Ok(None) => {}

@@ -1,8 +1,9 @@
-//! Small time plots painted directly: joint positions and goals, perception error.
+//! Time plots (egui_plot): joint positions and goals, perception error.
 
 use std::collections::VecDeque;
 
-use eframe::egui::{self, Color32, Pos2, Stroke};
+use eframe::egui::{self, Color32};
+use egui_plot::{Line, Plot, PlotPoints};
 use pfp_api::ARM_JOINTS;
 
 use crate::deploy::Snapshot;
@@ -53,23 +54,26 @@ impl History {
 
     pub fn joints_ui(&self, ui: &mut egui::Ui) {
         ui.label("Joint positions (solid) and goals (thin), rad");
-        let series: Vec<(Vec<f64>, Color32, f32)> = (0..ARM_JOINTS)
+        let names = ["shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll"];
+        let series: Vec<Series> = (0..ARM_JOINTS)
             .flat_map(|j| {
                 [
-                    (
-                        self.position.iter().map(|p| p[j]).collect(),
-                        JOINT_COLOURS[j],
-                        2.0,
-                    ),
-                    (
-                        self.goal.iter().map(|g| g[j]).collect(),
-                        JOINT_COLOURS[j],
-                        1.0,
-                    ),
+                    Series {
+                        name: names[j].to_string(),
+                        values: self.position.iter().map(|p| p[j]).collect(),
+                        colour: JOINT_COLOURS[j],
+                        width: 2.0,
+                    },
+                    Series {
+                        name: format!("{} goal", names[j]),
+                        values: self.goal.iter().map(|g| g[j]).collect(),
+                        colour: JOINT_COLOURS[j],
+                        width: 1.0,
+                    },
                 ]
             })
             .collect();
-        plot_ui(ui, &series);
+        plot_ui(ui, "joints", &series);
     }
 
     pub fn error_ui(&self, ui: &mut egui::Ui) {
@@ -78,49 +82,52 @@ impl History {
             Some(v) => format!("Predicted cube error: {v:.1} mm"),
             None => "Predicted cube error: -".to_string(),
         });
-        let series = [(
-            self.cube_error_mm.iter().copied().collect(),
-            Color32::LIGHT_YELLOW,
-            2.0,
-        )];
-        plot_ui(ui, &series);
+        let series = [Series {
+            name: "cube error, mm".into(),
+            values: self.cube_error_mm.iter().copied().collect(),
+            colour: Color32::LIGHT_YELLOW,
+            width: 2.0,
+        }];
+        plot_ui(ui, "perception error", &series);
     }
 }
 
-/// Lines over a shared, automatically fitted y range; NaN values are gaps.
-fn plot_ui(ui: &mut egui::Ui, series: &[(Vec<f64>, Color32, f32)]) {
-    let size = egui::vec2(ui.available_width(), 90.0);
-    let (rect, _) = ui.allocate_exact_size(size, egui::Sense::hover());
-    let painter = ui.painter_at(rect);
-    painter.rect_filled(rect, 2.0, ui.visuals().extreme_bg_color);
-    let finite = series
-        .iter()
-        .flat_map(|s| s.0.iter())
-        .filter(|v| v.is_finite());
-    let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
-        (lo.min(v), hi.max(v))
-    });
-    if !lo.is_finite() {
-        return;
-    }
-    let span = (hi - lo).max(1e-6);
-    for (values, colour, width) in series {
-        let n = values.len().max(2) - 1;
-        let mut run = Vec::new();
-        for (i, v) in values.iter().enumerate() {
-            if !v.is_finite() {
-                if run.len() > 1 {
-                    painter.line(std::mem::take(&mut run), Stroke::new(*width, *colour));
+/// One line of a plot; NaN values are gaps.
+struct Series {
+    name: String,
+    values: Vec<f64>,
+    colour: Color32,
+    width: f32,
+}
+
+/// An `egui_plot` of the series against control ticks (0 = the latest); fixed in place so the
+/// panel does not pan or zoom by accident.
+fn plot_ui(ui: &mut egui::Ui, id: &str, series: &[Series]) {
+    Plot::new(id)
+        .height(100.0)
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .allow_boxed_zoom(false)
+        .x_axis_label("control ticks")
+        .show(ui, |plot| {
+            for s in series {
+                let n = s.values.len() as f64;
+                let mut run: Vec<[f64; 2]> = Vec::new();
+                let flush = |run: &mut Vec<[f64; 2]>, plot: &mut egui_plot::PlotUi<'_>| {
+                    if !run.is_empty() {
+                        let points = PlotPoints::from(std::mem::take(run));
+                        plot.line(Line::new(s.name.clone(), points).color(s.colour).width(s.width));
+                    }
+                };
+                for (i, v) in s.values.iter().enumerate() {
+                    if v.is_finite() {
+                        run.push([i as f64 + 1.0 - n, *v]);
+                    } else {
+                        flush(&mut run, plot);
+                    }
                 }
-                run.clear();
-                continue;
+                flush(&mut run, plot);
             }
-            let x = rect.left() + rect.width() * (i as f32 / n as f32);
-            let y = rect.bottom() - rect.height() * ((v - lo) / span) as f32;
-            run.push(Pos2::new(x, y));
-        }
-        if run.len() > 1 {
-            painter.line(run, Stroke::new(*width, *colour));
-        }
-    }
+        });
 }
