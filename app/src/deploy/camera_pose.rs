@@ -401,18 +401,20 @@ mod tests {
             .collect()
     }
 
+    /// Position (m) and rotation (rad) differences of two cameras.
+    fn pose_error(a: &PinholeCamera, b: &PinholeCamera) -> (f64, f64) {
+        let (a, b) = (a.world_from_camera, b.world_from_camera);
+        (
+            (a.translation.vector - b.translation.vector).norm(),
+            a.rotation.angle_to(&b.rotation),
+        )
+    }
+
     #[test]
     fn exact_clicks_recover_the_scene_camera() {
         let truth = scene_camera();
         let fit = solve_camera(&pairs(&truth, 0.0), 640, 480, None).unwrap();
-        let dp = (fit.camera.world_from_camera.translation.vector
-            - truth.world_from_camera.translation.vector)
-            .norm();
-        let angle = fit
-            .camera
-            .world_from_camera
-            .rotation
-            .angle_to(&truth.world_from_camera.rotation);
+        let (dp, angle) = pose_error(&fit.camera, &truth);
         assert!(dp < 1e-6, "position off by {dp} m");
         assert!(angle < 1e-6, "rotation off by {angle} rad");
         assert!((fit.camera.fovy_rad - truth.fovy_rad).abs() < 1e-6);
@@ -449,14 +451,7 @@ mod tests {
         // overlay, checked above, stays within pixels).
         let truth = scene_camera();
         let fit = solve_camera(&pairs(&truth, 0.5), 640, 480, Some(truth.fovy_rad)).unwrap();
-        let dp = (fit.camera.world_from_camera.translation.vector
-            - truth.world_from_camera.translation.vector)
-            .norm();
-        let angle = fit
-            .camera
-            .world_from_camera
-            .rotation
-            .angle_to(&truth.world_from_camera.rotation);
+        let (dp, angle) = pose_error(&fit.camera, &truth);
         assert!(dp < 0.04, "position off by {dp} m");
         assert!(angle.to_degrees() < 1.0, "rotation off by {angle} rad");
         assert!(

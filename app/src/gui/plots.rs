@@ -54,7 +54,13 @@ impl History {
 
     pub fn joints_ui(&self, ui: &mut egui::Ui) {
         ui.label("Joint positions (solid) and goals (thin), rad");
-        let names = ["shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll"];
+        let names = [
+            "shoulder_pan",
+            "shoulder_lift",
+            "elbow_flex",
+            "wrist_flex",
+            "wrist_roll",
+        ];
         let series: Vec<Series> = (0..ARM_JOINTS)
             .flat_map(|j| {
                 [
@@ -117,7 +123,11 @@ fn plot_ui(ui: &mut egui::Ui, id: &str, series: &[Series]) {
                 let flush = |run: &mut Vec<[f64; 2]>, plot: &mut egui_plot::PlotUi<'_>| {
                     if !run.is_empty() {
                         let points = PlotPoints::from(std::mem::take(run));
-                        plot.line(Line::new(s.name.clone(), points).color(s.colour).width(s.width));
+                        plot.line(
+                            Line::new(s.name.clone(), points)
+                                .color(s.colour)
+                                .width(s.width),
+                        );
                     }
                 };
                 for (i, v) in s.values.iter().enumerate() {

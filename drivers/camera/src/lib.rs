@@ -13,6 +13,7 @@
 //! is due.
 
 mod capture;
+mod pacer;
 mod pattern;
 mod resize;
 mod sequence;

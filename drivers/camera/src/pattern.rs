@@ -1,14 +1,12 @@
 //! A synthetic camera: a moving colour gradient with a frame counter stripe, paced at its rate.
 
-use std::time::{Duration, Instant};
-
+use crate::pacer::Pacer;
 use crate::{Camera, CameraError, RgbFrame};
 
 pub struct TestPattern {
     width: u32,
     height: u32,
-    period: Duration,
-    next: Option<Instant>,
+    pacer: Pacer,
     frame: u64,
 }
 
@@ -17,8 +15,7 @@ impl TestPattern {
         Self {
             width,
             height,
-            period: Duration::from_secs_f64(1.0 / fps),
-            next: None,
+            pacer: Pacer::new(fps),
             frame: 0,
         }
     }
@@ -52,7 +49,7 @@ impl Camera for TestPattern {
             "test pattern {}x{} @ {:.0} fps",
             self.width,
             self.height,
-            1.0 / self.period.as_secs_f64()
+            self.pacer.fps()
         )
     }
 
@@ -61,13 +58,7 @@ impl Camera for TestPattern {
     }
 
     fn grab(&mut self) -> Result<RgbFrame, CameraError> {
-        let now = Instant::now();
-        let due = *self.next.get_or_insert(now);
-        if due > now {
-            std::thread::sleep(due - now);
-        }
-        // Like a camera: frames come on the camera's clock, late grabs do not pile up.
-        self.next = Some(due.max(now) + self.period);
+        self.pacer.wait();
         self.frame += 1;
         Ok(Self::render(self.width, self.height, self.frame))
     }

@@ -1,17 +1,15 @@
 //! A camera that plays the PNG files of a folder in name order, looping, at a fixed rate.
 
-use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
-
+use crate::pacer::Pacer;
 use crate::{Camera, CameraError, RgbFrame};
+use std::path::{Path, PathBuf};
 
 pub struct ImageSequence {
     dir: PathBuf,
     files: Vec<PathBuf>,
     width: u32,
     height: u32,
-    period: Duration,
-    next: Option<Instant>,
+    pacer: Pacer,
     index: usize,
 }
 
@@ -38,8 +36,7 @@ impl ImageSequence {
             width: image.width,
             height: image.height,
             files,
-            period: Duration::from_secs_f64(1.0 / fps),
-            next: None,
+            pacer: Pacer::new(fps),
             index: 0,
         })
     }
@@ -53,7 +50,7 @@ impl Camera for ImageSequence {
             self.dir.display(),
             self.width,
             self.height,
-            1.0 / self.period.as_secs_f64()
+            self.pacer.fps()
         )
     }
 
@@ -62,12 +59,7 @@ impl Camera for ImageSequence {
     }
 
     fn grab(&mut self) -> Result<RgbFrame, CameraError> {
-        let now = Instant::now();
-        let due = *self.next.get_or_insert(now);
-        if due > now {
-            std::thread::sleep(due - now);
-        }
-        self.next = Some(due.max(now) + self.period);
+        self.pacer.wait();
         let path = &self.files[self.index % self.files.len()];
         self.index += 1;
         let image = read_png(path)?;
