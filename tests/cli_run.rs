@@ -80,3 +80,106 @@ fn run_needs_a_source() {
     assert!(!out.status.success());
     assert!(text(&out.stderr).contains("--sim"), "{}", text(&out.stderr));
 }
+
+#[test]
+fn hardware_flags_are_checked_before_anything_opens() {
+    for (args, want) in [
+        (vec!["run", "--sim", "--policy", "leader"], "--follower"),
+        (
+            vec!["run", "--follower", "no-such-port", "--policy", "leader"],
+            "--leader PORT",
+        ),
+        (
+            vec!["run", "--follower", "no-such-port", "--policy", "oracle"],
+            "simulator",
+        ),
+        (
+            vec![
+                "run",
+                "--follower",
+                "p",
+                "--camera",
+                "webcam",
+                "--policy",
+                "x.onnx",
+            ],
+            "camera spec",
+        ),
+        (
+            vec![
+                "run",
+                "--sim",
+                "--policy",
+                "oracle",
+                "--record",
+                "d",
+                "--record-fps",
+                "7",
+            ],
+            "must divide",
+        ),
+    ] {
+        let out = pfp(&args);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        let err = text(&out.stderr);
+        assert!(err.contains(want), "{args:?}: `{want}` not in: {err}");
+    }
+}
+
+/// Writes a pairs file: the shipped calibration target seen by a camera at the simulator's
+/// overview pose (pixels from the camera model itself).
+fn pairs_file(dir: &std::path::Path, n: usize) -> std::path::PathBuf {
+    let camera = pfp_app::deploy::PinholeCamera::from_mujoco(
+        [0.62, 0.0, 0.55],
+        [0.0, -0.72, 0.69, 1.0, 0.0, 0.0, 0.0, 0.69, 0.72],
+        55.0,
+    );
+    let points = pfp_app::deploy::load_known_points(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/calibration_points.toml"),
+    )
+    .expect("shipped target");
+    let mut text = String::from("width = 640\nheight = 480\n");
+    for p in points.iter().take(n) {
+        let [u, v] = camera.project(p.world, 640, 480).expect("in view");
+        text += &format!(
+            "[[pair]]\nworld = [{}, {}, {}]\npixel = [{u}, {v}]\n",
+            p.world[0], p.world[1], p.world[2]
+        );
+    }
+    let path = dir.join(format!("pairs{n}.toml"));
+    std::fs::write(&path, text).expect("write pairs");
+    path
+}
+
+#[test]
+fn camera_calibrate_writes_a_pose_file_or_says_what_is_missing() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out_path = dir.path().join("camera.toml");
+    let out_arg = out_path.to_str().expect("utf-8");
+    let good = pairs_file(dir.path(), 6);
+    let out = pfp(&[
+        "camera-calibrate",
+        "--pairs",
+        good.to_str().expect("utf-8"),
+        "--out",
+        out_arg,
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let pose = pfp_app::deploy::CameraPoseFile::load(&out_path).expect("a pose file");
+    assert!(pose.rms_px < 0.01, "{}", pose.rms_px);
+    assert!((pose.fovy_deg - 55.0).abs() < 0.01, "{}", pose.fovy_deg);
+    let few = pairs_file(dir.path(), 3);
+    let out = pfp(&[
+        "camera-calibrate",
+        "--pairs",
+        few.to_str().expect("utf-8"),
+        "--out",
+        out_arg,
+    ]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out.stderr).contains("4 points"),
+        "{}",
+        text(&out.stderr)
+    );
+}
