@@ -103,6 +103,7 @@ impl PfpApp {
         let mut config = LoopConfig {
             hz: s.hz,
             autostart: true,
+            episodes: (s.record.episodes > 0).then_some(s.record.episodes),
             ..LoopConfig::default()
         };
         let mut record = (!s.record.dir.trim().is_empty()).then(|| RecordConfig {

@@ -127,6 +127,11 @@ fn settings_ui(ui: &mut egui::Ui, app: &mut PfpApp) {
         "Stored with every recorded episode",
     );
     ui.checkbox(&mut r.resume, "Append to the data set (resume)");
+    ui.horizontal(|ui| {
+        let l = ui.label("Episodes (0: no limit)");
+        ui.add(egui::DragValue::new(&mut r.episodes).range(0..=10_000))
+            .labelled_by(l.id);
+    });
 
     ui.add_space(8.0);
     ui.heading("Camera calibration");

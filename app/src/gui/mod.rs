@@ -68,6 +68,8 @@ pub struct RecordSettings {
     pub dir: String,
     pub task: String,
     pub resume: bool,
+    /// Episodes to run before the loop finishes (0: no limit).
+    pub episodes: u64,
 }
 
 impl Default for RecordSettings {
@@ -76,6 +78,7 @@ impl Default for RecordSettings {
             dir: String::new(),
             task: "pick the cube and place it on the target".into(),
             resume: false,
+            episodes: 0,
         }
     }
 }
