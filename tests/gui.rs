@@ -1,5 +1,6 @@
 //! The desktop app driven headless by egui_kittest: simulator source, a policy, the overlay
-//! moving, the emergency stop (button and Space) and that no action follows it.
+//! moving, the emergency stop (button and Space) and that no action follows it, and the camera
+//! calibration tool driven by clicks on the live image.
 #![allow(clippy::unwrap_used)]
 
 use std::time::{Duration, Instant};
@@ -8,7 +9,9 @@ use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable as _;
 use pfp_app::deploy::RunState;
+use pfp_app::gui::calibration::CALIBRATE_LABEL;
 use pfp_app::gui::overlay::{Mark, MarkKind};
+use pfp_app::gui::view::CAMERA_IMAGE_LABEL;
 use pfp_app::gui::{ESTOP_LABEL, POLICY_LABEL, PfpApp, Settings};
 
 fn harness(policy: &str) -> Harness<'static, PfpApp> {
@@ -157,4 +160,60 @@ fn a_missing_model_is_shown_with_what_to_do() {
         "{err}"
     );
     h.get_by_label_contains("Error: model file");
+}
+
+/// Presses and releases the primary button at a screen position.
+fn click_at(h: &mut Harness<'_, PfpApp>, pos: egui::Pos2) {
+    h.event(egui::Event::PointerMoved(pos));
+    for pressed in [true, false] {
+        h.event(egui::Event::PointerButton {
+            pos,
+            button: egui::PointerButton::Primary,
+            pressed,
+            modifiers: egui::Modifiers::NONE,
+        });
+        h.run_ok();
+    }
+}
+
+#[test]
+fn the_camera_is_calibrated_by_clicking_known_points_on_the_live_image() {
+    let mut h = harness("oracle");
+    h.get_by_label("Start").click();
+    h.run_ok();
+    step_until(&mut h, "a frame", |a| a.snapshot().camera.is_some());
+    h.get_by_label("Pause").click();
+    h.get_by_label(CALIBRATE_LABEL).click();
+    h.run_ok();
+    let snap = h.state().snapshot().clone();
+    let (camera, frame) = (snap.camera.unwrap(), snap.frame.unwrap());
+    let rect = h.get_by_label(CAMERA_IMAGE_LABEL).rect();
+    let points = h.state().calibration.as_ref().unwrap().points.clone();
+    // Click where the simulator's own camera sees each point of the shipped target.
+    for p in &points {
+        let [u, v] = camera.project(p.world, frame.width, frame.height).unwrap();
+        let pos = rect.min
+            + egui::vec2(
+                (u / f64::from(frame.width)) as f32 * rect.width(),
+                (v / f64::from(frame.height)) as f32 * rect.height(),
+            );
+        click_at(&mut h, pos);
+    }
+    let tool = h.state().calibration.clone().unwrap();
+    assert_eq!(tool.pairs().len(), points.len(), "not every click landed");
+    h.get_by_label("Solve").click();
+    h.run_ok();
+    let fit = h.state().calibration.as_ref().unwrap().fit.clone().unwrap();
+    // Clicks are screen points on a magnified 96-pixel frame: well under a frame pixel off.
+    assert!(fit.rms_px < 0.5, "rms {} px", fit.rms_px);
+    let held_out = [0.22, 0.0, 0.02];
+    let [a, b] = [fit.camera, camera].map(|c| c.project(held_out, 96, 96).unwrap());
+    assert!((a[0] - b[0]).hypot(a[1] - b[1]) < 1.0, "{a:?} vs {b:?}");
+    let dir = tempfile::tempdir().unwrap();
+    let pose = dir.path().join("camera.toml");
+    h.state_mut().settings.hardware.camera_pose = pose.display().to_string();
+    h.get_by_label("Save").click();
+    h.run_ok();
+    let saved = pfp_app::deploy::CameraPoseFile::load(&pose).unwrap();
+    assert_eq!(saved.points.len(), points.len());
 }

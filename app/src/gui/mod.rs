@@ -7,7 +7,7 @@ pub mod calibration;
 mod controls;
 pub mod overlay;
 mod plots;
-mod view;
+pub mod view;
 
 use std::path::PathBuf;
 use std::sync::PoisonError;

@@ -67,6 +67,9 @@ pub fn status_ui(ui: &mut egui::Ui, app: &PfpApp) {
     }
 }
 
+/// Accessibility label of the camera image (the calibration tool's click target).
+pub const CAMERA_IMAGE_LABEL: &str = "Camera image";
+
 pub fn camera_ui(ui: &mut egui::Ui, app: &mut PfpApp) {
     let snap = app.snapshot().clone();
     let Some(frame) = &snap.frame else {
@@ -105,6 +108,7 @@ pub fn camera_ui(ui: &mut egui::Ui, app: &mut PfpApp) {
         .max(64.0);
     let sized = egui::load::SizedTexture::new(tex.id(), egui::vec2(side, side));
     let response = ui.add(egui::Image::from_texture(sized).sense(egui::Sense::click()));
+    response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Image, true, CAMERA_IMAGE_LABEL));
     if let (Some(tool), Some(pos)) = (app.calibration.as_mut(), response.interact_pointer_pos())
         && response.clicked()
     {
