@@ -7,13 +7,21 @@ use std::time::Duration;
 use anyhow::Context as _;
 use pfp_feetech::{ArmRole, Bus, BusConfig, Calibration, SerialTransport, So101Arm};
 
-/// LeRobot's place for a calibration file: `kind` is e.g. `robots/so101_follower`.
-pub fn default_calibration(kind: &str, id: &str) -> anyhow::Result<PathBuf> {
+/// The calibration file given, or LeRobot's place for the role's default one
+/// (`robots/so101_follower/follower.json`, `teleoperators/so101_leader/leader.json`).
+pub fn calibration_file(given: Option<&Path>, role: ArmRole) -> anyhow::Result<PathBuf> {
+    if let Some(path) = given {
+        return Ok(path.to_path_buf());
+    }
+    let kind = match role {
+        ArmRole::Follower => "robots/so101_follower",
+        ArmRole::Leader => "teleoperators/so101_leader",
+    };
     let home = std::env::var_os("HOME").context("HOME is not set: pass the calibration file")?;
     Ok(Path::new(&home)
         .join(".cache/huggingface/lerobot/calibration")
         .join(kind)
-        .join(format!("{id}.json")))
+        .join(format!("{}.json", role.as_str())))
 }
 
 /// Opens the port, checks the six motors and applies the calibration.

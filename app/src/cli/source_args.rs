@@ -6,10 +6,10 @@ use std::time::Duration;
 
 use anyhow::Context as _;
 use pfp_camera::CameraSpec;
-use pfp_feetech::Safety;
+use pfp_feetech::{ArmRole, Safety};
 use pfp_lerobot::VideoCodec;
 
-use crate::arms::default_calibration;
+use crate::arms::calibration_file;
 use crate::deploy::{ArmConfig, CameraPoseFile, HaltMode, HardwareConfig, RecordConfig};
 
 /// Recording a LeRobot v3.0 data set.
@@ -116,17 +116,11 @@ impl HardwareArgs {
             .follower
             .clone()
             .context("--follower PORT is required")?;
-        let calibration = match &self.calibration {
-            Some(p) => p.clone(),
-            None => default_calibration("robots/so101_follower", "follower")?,
-        };
+        let calibration = calibration_file(self.calibration.as_deref(), ArmRole::Follower)?;
         let leader = match &self.leader {
             Some(port) => Some(ArmConfig {
                 port: port.clone(),
-                calibration: match &self.leader_calibration {
-                    Some(p) => p.clone(),
-                    None => default_calibration("teleoperators/so101_leader", "leader")?,
-                },
+                calibration: calibration_file(self.leader_calibration.as_deref(), ArmRole::Leader)?,
                 latency_ms: self.latency_ms,
             }),
             None => None,

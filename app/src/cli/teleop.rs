@@ -40,21 +40,15 @@ pub struct TeleopArgs {
 /// Set by Ctrl-C or SIGTERM: the loop ends and the follower's torque goes off, as on `--seconds`.
 static STOP: AtomicBool = AtomicBool::new(false);
 
-use crate::arms::{default_calibration, open_arm as open};
+use crate::arms::{calibration_file, open_arm as open};
 
 pub fn run(args: TeleopArgs) -> anyhow::Result<()> {
     anyhow::ensure!(
         args.fps > 0.0 && args.fps <= 1000.0,
         "--fps must be in (0, 1000]"
     );
-    let leader_cal = args.leader_calibration.map_or_else(
-        || default_calibration("teleoperators/so101_leader", "leader"),
-        Ok,
-    )?;
-    let follower_cal = args.follower_calibration.map_or_else(
-        || default_calibration("robots/so101_follower", "follower"),
-        Ok,
-    )?;
+    let leader_cal = calibration_file(args.leader_calibration.as_deref(), ArmRole::Leader)?;
+    let follower_cal = calibration_file(args.follower_calibration.as_deref(), ArmRole::Follower)?;
     let mut leader = open(&args.leader, ArmRole::Leader, &leader_cal, args.latency_ms)?;
     let mut follower = open(
         &args.follower,

@@ -15,6 +15,7 @@ use super::plots::History;
 use super::{Settings, controls, view};
 use anyhow::Context as _;
 use pfp_camera::CameraSpec;
+use pfp_feetech::ArmRole;
 
 use super::{HardwareSettings, SourceKind};
 use crate::deploy::{
@@ -228,12 +229,9 @@ impl eframe::App for PfpApp {
 
 /// The hardware source's configuration from the GUI's fields.
 fn hardware_config(h: &HardwareSettings) -> anyhow::Result<HardwareConfig> {
-    let calibration = |path: &str, kind: &str, id: &str| -> anyhow::Result<std::path::PathBuf> {
-        if path.trim().is_empty() {
-            crate::arms::default_calibration(kind, id)
-        } else {
-            Ok(path.trim().into())
-        }
+    let calibration = |path: &str, role| {
+        let given = Some(Path::new(path.trim())).filter(|p| !p.as_os_str().is_empty());
+        crate::arms::calibration_file(given, role)
     };
     anyhow::ensure!(
         !h.follower_port.trim().is_empty(),
@@ -245,11 +243,7 @@ fn hardware_config(h: &HardwareSettings) -> anyhow::Result<HardwareConfig> {
     } else {
         Some(ArmConfig {
             port: h.leader_port.trim().into(),
-            calibration: calibration(
-                &h.leader_calibration,
-                "teleoperators/so101_leader",
-                "leader",
-            )?,
+            calibration: calibration(&h.leader_calibration, ArmRole::Leader)?,
             latency_ms,
         })
     };
@@ -257,7 +251,7 @@ fn hardware_config(h: &HardwareSettings) -> anyhow::Result<HardwareConfig> {
         camera: CameraSpec::parse(h.camera.trim())?,
         follower: ArmConfig {
             port: h.follower_port.trim().into(),
-            calibration: calibration(&h.follower_calibration, "robots/so101_follower", "follower")?,
+            calibration: calibration(&h.follower_calibration, ArmRole::Follower)?,
             latency_ms,
         },
         leader,

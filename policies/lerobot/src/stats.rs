@@ -119,6 +119,18 @@ impl Stats {
         Some(s)
     }
 
+    /// The values of statistic `k` of [`Self::named`]'s order (`count`, index 4, has none here).
+    pub fn values(&self, k: usize) -> &[f64] {
+        match k {
+            0 => &self.min,
+            1 => &self.max,
+            2 => &self.mean,
+            3 => &self.std,
+            4 => &[],
+            _ => &self.quantiles[k - 5],
+        }
+    }
+
     /// `(name, values)` for every statistic, `count` included, in LeRobot's key order.
     pub fn named(&self) -> Vec<(&'static str, Vec<f64>)> {
         let mut out = vec![

@@ -141,7 +141,6 @@ fn int_column(rows: &[EpisodeRow], f: impl Fn(&EpisodeRow) -> u64) -> ArrayRef {
 fn stat_column(rows: &[EpisodeRow], feature: usize, stat: usize) -> ArrayRef {
     let image = rows[0].stats[feature].image;
     let is_count = stat == 4;
-    let values = |r: &EpisodeRow| r.stats[feature].stats.named()[stat].1.clone();
     if is_count {
         let mut b = ListBuilder::new(Int64Builder::new()).with_field(element(DataType::Int64));
         for r in rows {
@@ -153,7 +152,7 @@ fn stat_column(rows: &[EpisodeRow], feature: usize, stat: usize) -> ArrayRef {
     if !image {
         let mut b = ListBuilder::new(Float64Builder::new()).with_field(element(DataType::Float64));
         for r in rows {
-            b.values().append_slice(&values(r));
+            b.values().append_slice(r.stats[feature].stats.values(stat));
             b.append(true);
         }
         return Arc::new(b.finish());
@@ -163,7 +162,7 @@ fn stat_column(rows: &[EpisodeRow], feature: usize, stat: usize) -> ArrayRef {
     let middle = ListBuilder::new(inner).with_field(element(inner_type.clone()));
     let mut b = ListBuilder::new(middle).with_field(element(DataType::List(element(inner_type))));
     for r in rows {
-        for v in values(r) {
+        for &v in r.stats[feature].stats.values(stat) {
             b.values().values().values().append_value(v);
             b.values().values().append(true);
             b.values().append(true);
