@@ -6,7 +6,7 @@ use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use pfp_api::{Action, Observation, Policy, SceneState};
-use pfp_sim::{Env, Oracle, SimPaths};
+use pfp_sim::{Env, NominalProbe, Oracle, SimPaths};
 
 use crate::parallel::for_each_episode;
 
@@ -30,6 +30,9 @@ pub struct EpisodeResult {
 pub enum PolicyChoice {
     /// The privileged scripted oracle.
     Oracle,
+    /// The blind probe: the oracle's script on the nominal cube and target positions
+    /// (simulator evaluation only).
+    Nominal,
     /// An ONNX model run by ONNX Runtime.
     Onnx(PathBuf),
     /// A `pfp-net` safetensors model run by the training-time forward pass.
@@ -43,6 +46,7 @@ impl PolicyChoice {
     pub fn parse(text: &str) -> anyhow::Result<Self> {
         match text {
             "oracle" => return Ok(Self::Oracle),
+            "nominal" => return Ok(Self::Nominal),
             "leader" => return Ok(Self::Leader),
             _ => {}
         }
@@ -51,8 +55,9 @@ impl PolicyChoice {
             Some("onnx") => Ok(Self::Onnx(path)),
             Some("safetensors") => Ok(Self::Net(path)),
             _ => anyhow::bail!(
-                "unknown policy `{text}`: give `oracle`, `leader` (teleoperation), a model file \
-                 ending in .onnx, or a training checkpoint ending in .safetensors"
+                "unknown policy `{text}`: give `oracle`, `nominal` (the blind probe), `leader` \
+                 (teleoperation), a model file ending in .onnx, or a training checkpoint ending \
+                 in .safetensors"
             ),
         }
     }
@@ -73,10 +78,10 @@ impl<P: Policy> AnyPolicy for P {
     }
 }
 
-/// Loads a learned policy (`None` for the oracle).
+/// Loads a learned policy (`None` for the scripted oracle and probe).
 pub fn load_policy(choice: &PolicyChoice) -> anyhow::Result<Option<Box<dyn AnyPolicy>>> {
     Ok(match choice {
-        PolicyChoice::Oracle => None,
+        PolicyChoice::Oracle | PolicyChoice::Nominal => None,
         PolicyChoice::Leader => anyhow::bail!(
             "the leader arm drives only the hardware loop (`pfp run --follower … --leader …`)"
         ),
@@ -114,7 +119,14 @@ pub fn run_episodes(
         workers,
         &never,
         &|| load_policy(policy),
-        &|p, env, i| run_one(env, p.as_deref_mut(), domain, seed.wrapping_add(i as u64)),
+        &|p, env, i| {
+            let driver = match (policy, p.as_deref_mut()) {
+                (_, Some(learned)) => Driver::Learned(learned),
+                (PolicyChoice::Nominal, None) => Driver::Nominal,
+                (_, None) => Driver::Oracle,
+            };
+            run_one(env, driver, domain, seed.wrapping_add(i as u64))
+        },
         &|_| progress(),
     )?;
     let wall_s = start.elapsed().as_secs_f64();
@@ -125,22 +137,33 @@ pub fn run_episodes(
     Ok((results, wall_s))
 }
 
-/// One episode driven by `policy` (the oracle when `None`).
+/// What drives an evaluation episode.
+pub enum Driver<'a> {
+    /// The privileged oracle.
+    Oracle,
+    /// The blind probe on the nominal scene.
+    Nominal,
+    /// A learned policy.
+    Learned(&'a mut (dyn AnyPolicy + 'static)),
+}
+
+/// One episode driven by `driver`.
 pub fn run_one(
     env: &mut Env,
-    mut policy: Option<&mut (dyn AnyPolicy + 'static)>,
+    mut driver: Driver<'_>,
     domain: &str,
     seed: u64,
 ) -> anyhow::Result<EpisodeResult> {
     let mut status = env.reset(seed, domain)?;
     let (mut cube_mm, mut target_mm) = (0.0, 0.0);
-    if let Some(p) = policy.as_deref_mut() {
+    if let Driver::Learned(p) = &mut driver {
         p.reset();
     }
     while !status.done {
-        let action = match policy.as_deref_mut() {
-            None => Oracle.act(env).0,
-            Some(p) => {
+        let action = match &mut driver {
+            Driver::Oracle => Oracle.act(env).0,
+            Driver::Nominal => NominalProbe.act(env).0,
+            Driver::Learned(p) => {
                 let obs = env.observation()?;
                 let (action, predicted) = p.act(&obs)?;
                 if let Some(s) = predicted {
@@ -154,7 +177,7 @@ pub fn run_one(
         status = env.step(action);
     }
     let n = f64::from(status.steps.max(1));
-    let learned = policy.is_some();
+    let learned = matches!(driver, Driver::Learned(_));
     Ok(EpisodeResult {
         seed,
         success: status.success,

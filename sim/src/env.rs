@@ -5,17 +5,17 @@ use mujoco_rs::renderer::MjRenderer;
 
 use pfp_api::{ARM_JOINTS, Action, SceneState};
 
+use crate::jaws::Jaws;
 use crate::knobs;
 use crate::rng::EpisodeRng;
 use crate::{DomainSet, SUBSTEPS, SimError, SimPaths, Task};
 
-mod ids;
 mod observe;
 
-pub(crate) use ids::Ids;
+use crate::ids::Ids;
 
 /// Gripper joint target when the gripper command is "open", radians.
-pub(crate) const GRIPPER_OPEN_RAD: f64 = 1.0;
+pub(crate) const GRIPPER_OPEN_RAD: f64 = 0.7;
 /// Gripper joint target when the command is "close" (its lower limit), radians.
 pub(crate) const GRIPPER_CLOSED_RAD: f64 = -0.17;
 /// A joint target may lead the measured joint by at most this much (anti-windup), radians.
@@ -24,6 +24,8 @@ const MAX_GOAL_LEAD_RAD: f64 = 0.35;
 /// table (the grasp assist holds it, so jaw penetration must not fight the weld).
 const CUBE_FREE_CONTACT: i32 = 1;
 const CUBE_HELD_CONTACT: i32 = 4;
+/// The jaws count as closed on the cube once the pads' gap is within this of the cube's width.
+const CLOSED_ON_MARGIN_M: f64 = 0.003;
 
 /// Where an episode stands after a step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -51,6 +53,8 @@ pub struct Env {
     /// The renderer of the last size other than the policy's (a display), with its side.
     display_renderer: Option<(u32, MjRenderer)>,
     goal_rad: [f64; ARM_JOINTS],
+    /// While the cube is held: the jaw angle at which the gripper closed on it, radians.
+    held_jaw_rad: Option<f64>,
     pub(crate) home_rad: [f64; ARM_JOINTS],
     status: EpisodeStatus,
 }
@@ -82,10 +86,11 @@ impl Env {
             renderer: None,
             display_renderer: None,
             goal_rad: [0.0; ARM_JOINTS],
+            held_jaw_rad: None,
             home_rad: [0.0; ARM_JOINTS],
             status: EpisodeStatus::default(),
         };
-        env.home_rad = crate::ik::home_pose(&mut env);
+        env.home_rad = crate::ik::home_pose(&mut env.data, &env.ids);
         Ok(env)
     }
 
@@ -137,6 +142,7 @@ impl Env {
         self.data.eq_active_mut()[ids.grasp_weld] = false;
         self.data.forward();
         self.goal_rad = arm;
+        self.held_jaw_rad = None;
         self.status = EpisodeStatus::default();
         Ok(self.status)
     }
@@ -152,17 +158,18 @@ impl Env {
             let goal = goal.clamp(q[i] - MAX_GOAL_LEAD_RAD, q[i] + MAX_GOAL_LEAD_RAD);
             self.goal_rad[i] = goal.clamp(lo, hi);
         }
-        let gripper = if a.close_gripper {
-            GRIPPER_CLOSED_RAD
-        } else {
-            GRIPPER_OPEN_RAD
+        self.update_grasp(a.close_gripper);
+        // A held cube keeps the jaw at the angle it closed to on the cube.
+        let gripper = match (a.close_gripper, self.held_jaw_rad) {
+            (true, Some(on_cube)) => on_cube,
+            (true, None) => GRIPPER_CLOSED_RAD,
+            (false, _) => GRIPPER_OPEN_RAD,
         };
         {
             let ctrl = self.data.ctrl_mut();
             ctrl[..ARM_JOINTS].copy_from_slice(&self.goal_rad);
             ctrl[ARM_JOINTS] = gripper;
         }
-        self.update_grasp(a.close_gripper);
         for _ in 0..SUBSTEPS {
             self.data.step();
         }
@@ -190,22 +197,36 @@ impl Env {
         )
     }
 
-    /// Grasp assist: closing the gripper with the cube centre within the grasp tolerance of the
-    /// grasp point welds the cube to the gripper with the cube centred between the jaws (its
-    /// orientation kept); opening releases it. A badly placed grasp simply does not activate.
+    /// Grasp assist, a physical grasp: while the gripper is commanded closed, once the jaws
+    /// have closed onto the cube (the pads' gap no wider than the cube across them plus
+    /// `CLOSED_ON_MARGIN_M`) with the cube's centre inside the closing volume (between the
+    /// pads, within the pad face laterally and along the fingers), a weld holds the cube in
+    /// the pose it has relative to the gripper at that moment: never moved or re-centred. The
+    /// jaw then holds its angle on the cube. Opening releases it. Closing beside the cube, or on
+    /// its edge, picks nothing up.
     fn update_grasp(&mut self, close: bool) {
         let held = self.status.held;
-        if close
-            && !held
-            && dist(self.grasp_point(), self.cube_pos()) <= self.task.grasp_tolerance_m
-        {
+        if !close {
+            if held {
+                self.data.eq_active_mut()[self.ids.grasp_weld] = false;
+                self.set_cube_contact(CUBE_FREE_CONTACT);
+                self.status.held = false;
+                self.held_jaw_rad = None;
+            }
+            return;
+        }
+        if held {
+            return;
+        }
+        let jaws = Jaws::of(&self.data, &self.ids);
+        let cube = self.cube_pos();
+        let width = jaws.width_across(self.cube_half(), self.data.xmat()[self.ids.cube_body]);
+        let closed_on = jaws.opening_m() <= width + CLOSED_ON_MARGIN_M;
+        if closed_on && jaws.contains(cube) {
             self.activate_weld();
             self.set_cube_contact(CUBE_HELD_CONTACT);
             self.status.held = true;
-        } else if !close && held {
-            self.data.eq_active_mut()[self.ids.grasp_weld] = false;
-            self.set_cube_contact(CUBE_FREE_CONTACT);
-            self.status.held = false;
+            self.held_jaw_rad = Some(self.gripper_qpos());
         }
     }
 
@@ -231,7 +252,8 @@ impl Env {
         model.geom_conaffinity_mut()[self.ids.cube_geom] = bits;
     }
 
-    /// Sets the weld's relative pose so the cube centre sits at the grasp point, then enables it.
+    /// Sets the weld's relative pose to the cube's current pose in the gripper frame, then
+    /// enables it.
     fn activate_weld(&mut self) {
         let rel = observe::weld_relpose(self);
         let eq = self.ids.grasp_weld;
@@ -246,8 +268,4 @@ impl Env {
         }
         self.data.eq_active_mut()[eq] = true;
     }
-}
-
-pub(crate) fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }

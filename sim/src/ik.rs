@@ -1,11 +1,15 @@
 //! Differential inverse kinematics from MuJoCo's Jacobian: move the grasp point to a position
 //! with the gripper pointing straight down, wrist roll held near a reference.
 
+use mujoco_rs::prelude::*;
 use nalgebra::{SMatrix, SVector, Vector3};
 
 use pfp_api::ARM_JOINTS;
 
-use crate::Env;
+use crate::ids::Ids;
+
+/// The simulator data the solver reads.
+type Data = MjData<Box<MjModel>>;
 
 /// Largest grasp-point displacement asked of one IK step, metres.
 const MAX_STEP_M: f64 = 0.02;
@@ -17,19 +21,24 @@ const ROLL_WEIGHT: f64 = 0.02;
 const DAMPING: f64 = 0.01;
 
 /// Joint-space step (radians) that moves the grasp point toward `desired` and the approach
-/// axis toward world −z, from the current simulator state.
-pub(crate) fn ik_delta(env: &Env, desired: [f64; 3], roll_ref_rad: f64) -> [f64; ARM_JOINTS] {
-    let (jm, e) = task_rows(env, desired, roll_ref_rad);
+/// axis toward world −z, from the current simulator state; `goal` are the current joint targets.
+pub(crate) fn ik_delta(
+    data: &Data,
+    ids: &Ids,
+    goal: [f64; ARM_JOINTS],
+    desired: [f64; 3],
+    roll_ref_rad: f64,
+) -> [f64; ARM_JOINTS] {
+    let (jm, e) = task_rows(data, ids, desired, roll_ref_rad);
     // Joints at a limit that the solution would push further are locked and the solve repeated,
     // so the other joints do the work (the joint targets are clamped to the ranges anyway).
-    let q = env.arm_qpos();
-    let goal = env.arm_goal();
+    let q = ids.arm_qpos.map(|i| data.qpos()[i]);
     let mut locked = [false; ARM_JOINTS];
     let mut dq = solve(&jm, &e, &locked);
     for _ in 0..2 {
         let mut changed = false;
         for j in 0..ARM_JOINTS {
-            let [lo, hi] = env.ids.arm_ctrl_range[j];
+            let [lo, hi] = ids.arm_ctrl_range[j];
             let at_hi = q[j].max(goal[j]) >= hi - LIMIT_MARGIN_RAD && dq[j] > 0.0;
             let at_lo = q[j].min(goal[j]) <= lo + LIMIT_MARGIN_RAD && dq[j] < 0.0;
             if !locked[j] && (at_hi || at_lo) {
@@ -74,18 +83,17 @@ fn solve(
 }
 
 /// Position, pointing-down and wrist-roll rows with their errors, for the current state.
-fn task_rows(env: &Env, desired: [f64; 3], roll_ref_rad: f64) -> Rows {
-    let d = &env.data;
-    let g = env.grasp_point();
-    let (jacp, jacr) = d.jac(true, true, &g, env.ids.gripper_body);
+fn task_rows(d: &Data, ids: &Ids, desired: [f64; 3], roll_ref_rad: f64) -> Rows {
+    let g = ids.grasp_point(d);
+    let (jacp, jacr) = d.jac(true, true, &g, ids.gripper_body);
     let nv = d.model().ffi().nv as usize;
-    let col = |jac: &[f64], row: usize, j: usize| jac[row * nv + env.ids.arm_dof[j]];
+    let col = |jac: &[f64], row: usize, j: usize| jac[row * nv + ids.arm_dof[j]];
 
     let mut e_pos = Vector3::from(desired) - Vector3::from(g);
     if e_pos.norm() > MAX_STEP_M {
         e_pos *= MAX_STEP_M / e_pos.norm();
     }
-    let a = Vector3::from(env.approach_axis());
+    let a = Vector3::from(ids.approach_axis(d));
     let down = -Vector3::z();
     let e_rot = a.cross(&down);
     // Two directions perpendicular to the approach axis: rotation about the axis is the roll.
@@ -111,7 +119,7 @@ fn task_rows(env: &Env, desired: [f64; 3], roll_ref_rad: f64) -> Rows {
     e.fixed_rows_mut::<3>(0).copy_from(&e_pos);
     e[3] = ORIENT_WEIGHT * u1.dot(&e_rot);
     e[4] = ORIENT_WEIGHT * u2.dot(&e_rot);
-    let roll = d.qpos()[env.ids.arm_qpos[4]];
+    let roll = d.qpos()[ids.arm_qpos[4]];
     e[5] = ROLL_WEIGHT * (roll_ref_rad - roll);
     (jm, e)
 }
@@ -121,18 +129,18 @@ const HOME_M: [f64; 3] = [0.22, 0.0, 0.11];
 
 /// Home pose: the gripper pointing down above the middle of the workspace, found by
 /// iterating the IK kinematically from the model's zero pose (deterministic).
-pub(crate) fn home_pose(env: &mut Env) -> [f64; ARM_JOINTS] {
-    let ids = env.ids.clone();
+pub(crate) fn home_pose(data: &mut Data, ids: &Ids) -> [f64; ARM_JOINTS] {
     let mut q = [0.0; ARM_JOINTS];
     for _ in 0..300 {
         {
-            let qpos = env.data.qpos_mut();
+            let qpos = data.qpos_mut();
             for i in 0..ARM_JOINTS {
                 qpos[ids.arm_qpos[i]] = q[i];
             }
         }
-        env.data.forward();
-        let dq = ik_delta(env, HOME_M, 0.0);
+        data.forward();
+        // The joint targets are all zero while the home pose is searched.
+        let dq = ik_delta(data, ids, [0.0; ARM_JOINTS], HOME_M, 0.0);
         for i in 0..ARM_JOINTS {
             let [lo, hi] = ids.arm_ctrl_range[i];
             q[i] = (q[i] + dq[i]).clamp(lo, hi);

@@ -4,7 +4,7 @@ use mujoco_rs::prelude::*;
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 
 use crate::domain::Domain;
-use crate::env::Ids;
+use crate::ids::Ids;
 use crate::rng::EpisodeRng;
 use crate::task::Task;
 

@@ -13,7 +13,9 @@
 mod domain;
 mod env;
 mod error;
+mod ids;
 mod ik;
+mod jaws;
 mod knobs;
 pub mod meshes;
 mod oracle;
@@ -24,6 +26,6 @@ mod task;
 pub use domain::{Domain, DomainSet};
 pub use env::{Env, EpisodeStatus};
 pub use error::SimError;
-pub use oracle::{Oracle, OraclePhase};
+pub use oracle::{NominalProbe, Oracle, OraclePhase, reach};
 pub use paths::SimPaths;
 pub use task::{CONTROL_HZ, SUBSTEPS, Task};

@@ -13,8 +13,6 @@ pub struct Task {
     pub target_nominal_xy_m: [f64; 2],
     /// Cube and target are each drawn uniformly within ± this of nominal, per axis.
     pub position_range_m: f64,
-    /// The grasp activates only if the cube centre is this close to the grasp point.
-    pub grasp_tolerance_m: f64,
     /// The cube counts as placed when its centre is this close (in the table plane) to the target.
     pub place_tolerance_m: f64,
     /// Consecutive placed control steps needed for success.
@@ -29,7 +27,6 @@ impl Default for Task {
             cube_nominal_xy_m: [0.22, 0.09],
             target_nominal_xy_m: [0.22, -0.09],
             position_range_m: 0.05,
-            grasp_tolerance_m: 0.045,
             place_tolerance_m: 0.045,
             success_hold_steps: 5,
             max_steps: 300,

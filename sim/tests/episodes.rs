@@ -95,16 +95,11 @@ fn dropping_the_cube_off_target_fails() {
 fn closing_away_from_the_cube_does_not_grasp() {
     let mut env = common::env();
     env.reset(8, "train").expect("reset");
-    // At the home pose the cube is far beyond the grasp tolerance.
+    // At the home pose the cube is far from the jaws.
     let status = env.step(Action {
         close_gripper: true,
         ..Action::default()
     });
     assert!(!status.held);
-    let far = pfp_sim_dist(env.grasp_point(), env.cube_pos());
-    assert!(far > env.task().grasp_tolerance_m, "{far}");
-}
-
-fn pfp_sim_dist(a: [f64; 3], b: [f64; 3]) -> f64 {
-    (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()
+    assert!(!env.cube_between_jaws());
 }

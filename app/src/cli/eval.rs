@@ -7,7 +7,8 @@ use crate::stats::wilson95;
 
 #[derive(Debug, clap::Args)]
 pub struct EvalArgs {
-    /// `oracle` (the privileged scripted teacher) or a policy file.
+    /// `oracle` (the privileged scripted teacher), `nominal` (the blind probe: the oracle's
+    /// script on the nominal cube and target positions) or a policy file.
     #[arg(long)]
     policy: String,
     /// Domain name from assets/domains.toml (`train` or `target`).

@@ -42,6 +42,10 @@ pub struct TrainArgs {
     /// Ctrl-C; rerun without it to continue).
     #[arg(long)]
     pub stop_after_steps: Option<usize>,
+    /// The learned-blind control: zero the RGB input in training and at inference (recorded
+    /// in the model file and its ONNX export).
+    #[arg(long)]
+    pub blind: bool,
 }
 
 /// Training-time image augmentation.
@@ -143,6 +147,7 @@ pub fn config_from(args: &TrainArgs) -> TrainConfig {
         seed: args.seed,
         lr: args.lr,
         batch: args.batch,
+        blind: args.blind,
         ..TrainConfig::default()
     })
 }

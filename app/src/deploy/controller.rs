@@ -25,8 +25,13 @@ impl Controller {
                 path.display()
             );
         }
-        if *choice == PolicyChoice::Leader {
-            return Ok(Self::Teleop);
+        match choice {
+            PolicyChoice::Leader => return Ok(Self::Teleop),
+            PolicyChoice::Nominal => anyhow::bail!(
+                "`nominal` is the blind probe of `pfp eval`; the deployment loop runs the \
+                 oracle, a policy file or the leader arm"
+            ),
+            _ => {}
         }
         Ok(match load_policy(choice)? {
             None => Self::Oracle,

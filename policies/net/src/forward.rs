@@ -142,10 +142,18 @@ pub fn forward(p: &Params, norm: &Normalizer, inputs: &Inputs<'_>, act: &mut Act
     // Image encoder.
     let lut = norm.image_lut();
     let rows1 = CONV1.positions() * CONV1.patch();
+    let black = norm.blind.then(|| vec![0u8; IMAGE_BYTES]);
     for n in 0..b {
-        let aug = inputs.augs.map_or(ImageAug::NONE, |a| a[n]);
+        let (image, aug) = match &black {
+            // The learned-blind control sees a black image, never augmented.
+            Some(black) => (black.as_slice(), ImageAug::NONE),
+            None => (
+                &inputs.images[n * IMAGE_BYTES..(n + 1) * IMAGE_BYTES],
+                inputs.augs.map_or(ImageAug::NONE, |a| a[n]),
+            ),
+        };
         image_patches(
-            &inputs.images[n * IMAGE_BYTES..(n + 1) * IMAGE_BYTES],
+            image,
             &aug,
             &lut,
             &mut act.warped,

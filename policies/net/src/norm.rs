@@ -23,6 +23,10 @@ pub struct Normalizer {
     /// The 5 arm deltas (the gripper is a logit, not normalised).
     pub action_mean: [f32; ACTION_CONT],
     pub action_std: [f32; ACTION_CONT],
+    /// The learned-blind control: every image is replaced by an all-zero (black) image before
+    /// the encoder, in training and at inference (absent in older files: false).
+    #[serde(default)]
+    pub blind: bool,
 }
 
 impl Normalizer {
@@ -37,6 +41,7 @@ impl Normalizer {
             state_std: [1.0; STATE_CONT],
             action_mean: [0.0; ACTION_CONT],
             action_std: [1.0; ACTION_CONT],
+            blind: false,
         }
     }
 

@@ -172,6 +172,13 @@ pub fn export_proto(model: &Model) -> ModelProto {
         "image_float",
         vec![attr_int("to", i64::from(data_type::FLOAT))],
     );
+    // The learned-blind control: the image is zeroed inside the graph, as in training.
+    let x = if n.blind {
+        let zero = g.f32("const_blind_zero", &[], &[0.0]);
+        g.op("Mul", &[&x, &zero], "image_zeroed", vec![])
+    } else {
+        x
+    };
     let c255 = g.f32("const_255", &[], &[255.0]);
     let x = g.op("Div", &[&x, &c255], "image_unit", vec![]);
     let im = g.f32("image_mean", &[3], &n.image_mean);

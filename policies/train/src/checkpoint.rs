@@ -14,7 +14,7 @@ use safetensors::{Dtype, SafeTensors, tensor::TensorView};
 
 use crate::config::TrainConfig;
 use crate::error::TrainError;
-use crate::trainer::EpochReport;
+use crate::report::EpochReport;
 
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RunState {

@@ -36,6 +36,9 @@ pub struct TrainConfig {
     pub hue_mix: f32,
     /// Minutes between mid-epoch checkpoints (default 5).
     pub checkpoint_minutes: f32,
+    /// The learned-blind control: the RGB input is zeroed in training and at inference, and
+    /// the flag is stored in the model (default false).
+    pub blind: bool,
 }
 
 impl Default for TrainConfig {
@@ -55,6 +58,7 @@ impl Default for TrainConfig {
             color_jitter: 0.2,
             hue_mix: 0.0,
             checkpoint_minutes: 5.0,
+            blind: false,
         }
     }
 }

@@ -12,11 +12,14 @@ mod batch;
 mod checkpoint;
 mod config;
 mod error;
+mod report;
 mod stats;
 mod trainer;
 mod validate;
+mod worker;
 
 pub use config::TrainConfig;
 pub use error::TrainError;
+pub use report::{EpochReport, Progress, TrainReport};
 pub use stats::normalizer_from;
-pub use trainer::{EpochReport, Progress, TrainReport, train};
+pub use trainer::train;

@@ -47,5 +47,6 @@ pub fn normalizer_from(ds: &Dataset, indices: &[usize]) -> Result<Normalizer, Tr
         state_std: arr(state.std())?,
         action_mean: arr(action.mean())?,
         action_std: arr(action.std())?,
+        blind: false,
     })
 }

@@ -5,87 +5,20 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use pfp_dataset::Dataset;
-use pfp_net::backward::{Scratch, backward};
+use pfp_net::backward::backward;
 use pfp_net::loss::{LossSums, loss_and_grads};
-use pfp_net::spec::{ACTION, STATE};
-use pfp_net::{Activations, AdamW, Model, Normalizer, PARAM_COUNT, Params, forward};
+use pfp_net::{AdamW, Model, Normalizer, PARAM_COUNT, Params, forward};
 use rand::SeedableRng as _;
 use rand::seq::SliceRandom as _;
 use rand_chacha::ChaCha8Rng;
 
-use crate::batch::Shard;
 use crate::checkpoint::{self, RunState};
 use crate::config::TrainConfig;
 use crate::error::TrainError;
+use crate::report::{EpochReport, Progress, TrainReport};
 use crate::stats::normalizer_from;
 use crate::validate::validate;
-
-/// One line of the training history.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct EpochReport {
-    pub epoch: usize,
-    pub train_loss: f64,
-    pub train_action_mse: f64,
-    pub train_state_mse: f64,
-    pub val_loss: f64,
-    pub val_action_mse: f64,
-    pub val_gripper_bce: f64,
-    pub val_state_mse: f64,
-    pub val_grasp_bce: f64,
-    pub val_cube_error_mm: f64,
-    pub val_target_error_mm: f64,
-    pub samples_per_s: f64,
-    pub seconds: f64,
-}
-
-/// What the caller sees while training runs.
-pub trait Progress: Sync {
-    fn epoch_started(&self, _epoch: usize, _epochs: usize, _steps: usize) {}
-    /// After each optimizer step: the run's total step count, the steps done in this epoch
-    /// and the epoch's running mean loss.
-    fn step(&self, _global_step: usize, _done: usize, _loss: f64) {}
-    fn epoch_finished(&self, _report: &EpochReport) {}
-}
-
-/// The result of a finished (or interrupted) run.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TrainReport {
-    pub history: Vec<EpochReport>,
-    pub train_samples: usize,
-    pub val_samples: usize,
-    pub episodes: usize,
-    /// True when `stop` ended the run early (a checkpoint was written).
-    pub interrupted: bool,
-    /// The final model (`model.safetensors` in the output folder) when the run completed.
-    pub model: Option<PathBuf>,
-}
-
-/// Per-thread buffers.
-pub(crate) struct Worker {
-    pub shard: Shard,
-    pub act: Activations,
-    scratch: Scratch,
-    grad: Params,
-    pub d_state: Vec<f32>,
-    pub d_action: Vec<f32>,
-}
-
-impl Worker {
-    fn new(capacity: usize) -> Self {
-        Self {
-            shard: Shard::new(capacity),
-            act: Activations::new(capacity),
-            scratch: Scratch::new(capacity),
-            grad: Params::zeros(),
-            d_state: vec![0.0; capacity * STATE],
-            d_action: vec![0.0; capacity * ACTION],
-        }
-    }
-
-    pub fn capacity(&self) -> usize {
-        self.act.capacity()
-    }
-}
+use crate::worker::Worker;
 
 /// Splits episodes into training and validation samples: every episode whose rank in a
 /// seeded shuffle falls in the first `val_fraction` is held out.
@@ -167,10 +100,11 @@ pub fn train(
             (model, opt, state)
         }
         None => {
-            let (params, norm): (Params, Normalizer) = match init {
+            let (params, mut norm): (Params, Normalizer) = match init {
                 Some(m) => (m.params.clone(), m.norm.clone()),
                 None => (Params::init(cfg.seed), normalizer_from(&ds, &train_idx)?),
             };
+            norm.blind = cfg.blind;
             let model = Model {
                 params,
                 norm,

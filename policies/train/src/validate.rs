@@ -6,7 +6,7 @@ use pfp_net::spec::STATE;
 use pfp_net::{Normalizer, Params, forward};
 
 use crate::error::TrainError;
-use crate::trainer::Worker;
+use crate::worker::Worker;
 
 /// Validation results.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]

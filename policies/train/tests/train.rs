@@ -165,3 +165,28 @@ fn an_interrupted_run_resumes_to_the_same_weights() {
     .unwrap_err();
     assert!(err.to_string().contains("other settings"), "{err}");
 }
+
+/// The model a run of `cfg` on `dirs` writes, in a fresh output folder.
+fn trained_model(dirs: &[std::path::PathBuf], cfg: &TrainConfig) -> Model {
+    let out = tempfile::tempdir().unwrap();
+    let stop = AtomicBool::new(false);
+    let report = train(dirs, out.path(), cfg, None, &stop, &Quiet).unwrap();
+    Model::load(&report.model.unwrap()).unwrap()
+}
+
+#[test]
+fn a_blind_run_stores_the_flag_in_its_model() {
+    let data = tempfile::tempdir().unwrap();
+    write_data(data.path(), 4, 16);
+    let dirs = [data.path().to_path_buf()];
+    let blind = TrainConfig {
+        blind: true,
+        ..config(1)
+    };
+    assert!(
+        trained_model(&dirs, &blind).norm.blind,
+        "the model zeroes its image"
+    );
+    // A seeing run on the same data does not.
+    assert!(!trained_model(&dirs, &config(1)).norm.blind);
+}

@@ -8,6 +8,7 @@ use pfp_api::{ARM_JOINTS, IMAGE_SIDE, Observation, PROPRIO_DIM};
 
 use super::Env;
 use crate::SimError;
+use crate::jaws::Jaws;
 
 impl Env {
     /// Arm joint positions, radians.
@@ -49,16 +50,29 @@ impl Env {
 
     /// The grasp point between the fingertips, world frame (the benchmark's `p_ee`).
     pub fn grasp_point(&self) -> [f64; 3] {
-        let p = self.data.site_xpos()[self.ids.site];
-        let r = self.data.site_xmat()[self.ids.site];
-        let o = self.ids.grasp_offset;
-        std::array::from_fn(|i| p[i] + r[3 * i] * o[0] + r[3 * i + 1] * o[1] + r[3 * i + 2] * o[2])
+        self.ids.grasp_point(&self.data)
     }
 
-    /// The gripper's approach axis (the site's x axis), world frame.
-    pub(crate) fn approach_axis(&self) -> [f64; 3] {
-        let r = self.data.site_xmat()[self.ids.site];
-        [r[0], r[3], r[6]]
+    /// The gap between the fingertip pads' inner faces, metres.
+    pub fn jaw_opening_m(&self) -> f64 {
+        Jaws::of(&self.data, &self.ids).opening_m()
+    }
+
+    /// The cube centre in the jaws' frame, metres: across (from the fixed pad's inner face
+    /// toward the moving pad), lateral and along the fingers (both from the fixed pad's centre).
+    pub fn cube_in_jaws(&self) -> [f64; 3] {
+        Jaws::of(&self.data, &self.ids).local(self.cube_pos())
+    }
+
+    /// Where both pads' faces overlap: `[lo, hi]` lateral then along the fingers, metres from
+    /// the fixed pad's centre (the closing volume's cross-section).
+    pub fn jaw_overlap_m(&self) -> [[f64; 2]; 2] {
+        Jaws::of(&self.data, &self.ids).overlap()
+    }
+
+    /// Whether the cube centre lies in the closing volume (see the grasp rule in `sim/README.md`).
+    pub fn cube_between_jaws(&self) -> bool {
+        Jaws::of(&self.data, &self.ids).contains(self.cube_pos())
     }
 
     /// The 11-D proprioception: arm joint positions, arm joint velocities, gripper opening.
@@ -136,15 +150,15 @@ impl Env {
     }
 }
 
-/// The weld's relative pose (position, quaternion) of the cube in the gripper body frame that
-/// puts the cube centre at the grasp point and keeps the cube's current orientation.
+/// The weld's relative pose (position, quaternion): the cube's current pose in the gripper body
+/// frame, so that the weld holds it where it is.
 pub(super) fn weld_relpose(env: &Env) -> [f64; 7] {
     let d = &env.data;
     let b = env.ids.gripper_body;
     let x1 = Vector3::from(d.xpos()[b]);
     let m = d.xmat()[b];
     let r1 = Matrix3::new(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8]);
-    let rel_pos = r1.transpose() * (Vector3::from(env.grasp_point()) - x1);
+    let rel_pos = r1.transpose() * (Vector3::from(env.cube_pos()) - x1);
     let q = |v: [f64; 4]| UnitQuaternion::from_quaternion(Quaternion::new(v[0], v[1], v[2], v[3]));
     let rel_q = q(d.xquat()[b]).inverse() * q(d.xquat()[env.ids.cube_body]);
     [

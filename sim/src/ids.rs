@@ -32,6 +32,8 @@ pub(crate) struct Ids {
     pub target_mat: usize,
     pub target_mocap: usize,
     pub grasp_weld: usize,
+    /// The fingertip contact pads: the fixed jaw's, then the moving jaw's (box geoms).
+    pub pads: [usize; 2],
     /// The grasp point (between the fingertip pads at a 40 mm opening) in the site frame.
     pub grasp_offset: [f64; 3],
 }
@@ -45,12 +47,26 @@ fn missing(kind: &'static str, name: &str) -> SimError {
 
 impl Ids {
     pub(crate) fn find(data: &mut MjData<Box<MjModel>>) -> Result<Self, SimError> {
-        let (mut ids, pads) = Self::by_name(data.model())?;
-        ids.grasp_offset = grasp_offset(&ids, pads, data);
+        let mut ids = Self::by_name(data.model())?;
+        ids.grasp_offset = grasp_offset(&ids, data);
         Ok(ids)
     }
 
-    fn by_name(m: &MjModel) -> Result<(Self, [usize; 2]), SimError> {
+    /// The grasp point between the fingertips, world frame (the benchmark's `p_ee`).
+    pub(crate) fn grasp_point(&self, data: &MjData<Box<MjModel>>) -> [f64; 3] {
+        let p = data.site_xpos()[self.site];
+        let r = data.site_xmat()[self.site];
+        let o = self.grasp_offset;
+        std::array::from_fn(|i| p[i] + r[3 * i] * o[0] + r[3 * i + 1] * o[1] + r[3 * i + 2] * o[2])
+    }
+
+    /// The gripper's approach axis (the site's x axis), world frame.
+    pub(crate) fn approach_axis(&self, data: &MjData<Box<MjModel>>) -> [f64; 3] {
+        let r = data.site_xmat()[self.site];
+        [r[0], r[3], r[6]]
+    }
+
+    fn by_name(m: &MjModel) -> Result<Self, SimError> {
         let joint = |n: &str| m.joint(n).map(|j| j.id).ok_or_else(|| missing("joint", n));
         let qposadr = |n: &str| joint(n).map(|id| m.jnt_qposadr()[id] as usize);
         let dofadr = |n: &str| joint(n).map(|id| m.jnt_dofadr()[id] as usize);
@@ -105,18 +121,16 @@ impl Ids {
                 .equality("grasp")
                 .map(|e| e.id)
                 .ok_or_else(|| missing("equality", "grasp"))?,
+            pads: [geom("fixed_jaw_pad")?, geom("moving_jaw_pad")?],
             grasp_offset: [0.0; 3],
         };
-        Ok((ids, [geom("fixed_jaw_pad")?, geom("moving_jaw_pad")?]))
+        Ok(ids)
     }
 }
 
 /// Midpoint of the two fingertip pads with the jaws 40 mm apart, in the gripperframe site frame.
-fn grasp_offset(
-    ids: &Ids,
-    [pad_a, pad_b]: [usize; 2],
-    data: &mut MjData<Box<MjModel>>,
-) -> [f64; 3] {
+fn grasp_offset(ids: &Ids, data: &mut MjData<Box<MjModel>>) -> [f64; 3] {
+    let [pad_a, pad_b] = ids.pads;
     data.qpos_mut()[ids.gripper_qpos] = 0.46;
     data.forward();
     let (a, b) = (data.geom_xpos()[pad_a], data.geom_xpos()[pad_b]);

@@ -1,0 +1,34 @@
+//! Per-thread buffers of the trainer and the validation pass.
+
+use pfp_net::backward::Scratch;
+use pfp_net::spec::{ACTION, STATE};
+use pfp_net::{Activations, Params};
+
+use crate::batch::Shard;
+
+/// Per-thread buffers.
+pub(crate) struct Worker {
+    pub shard: Shard,
+    pub act: Activations,
+    pub scratch: Scratch,
+    pub grad: Params,
+    pub d_state: Vec<f32>,
+    pub d_action: Vec<f32>,
+}
+
+impl Worker {
+    pub fn new(capacity: usize) -> Self {
+        Self {
+            shard: Shard::new(capacity),
+            act: Activations::new(capacity),
+            scratch: Scratch::new(capacity),
+            grad: Params::zeros(),
+            d_state: vec![0.0; capacity * STATE],
+            d_action: vec![0.0; capacity * ACTION],
+        }
+    }
+
+    pub fn capacity(&self) -> usize {
+        self.act.capacity()
+    }
+}
