@@ -48,7 +48,7 @@ for domain in train target; do
 done
 
 step "learned blind control: RGB zeroed in training and at inference"
-"$PFP" train --data "$W/data/demo" --out "$W/blind" --epochs 2 --seed 3 --blind
+"$PFP" train --data "$W/data/demo" --out "$W/blind" --epochs 1 --seed 3 --blind
 ship blind
 for domain in train target; do
   evaluate "$W/blind_int8.onnx" blind_int8 "$domain" 100
@@ -60,7 +60,7 @@ done
 
 step "filtered DAgger, 2 rounds, on stage 3"
 "$PFP" dagger --data "$W/data/demo" --model "$W/stage3/model.safetensors" --out "$W/dagger" \
-  --rounds 2 --episodes 200 --epochs 2 --seed 5000000 "${STRONG[@]}"
+  --rounds 2 --episodes 200 --epochs 1 --seed 5000000 "${STRONG[@]}"
 ship dagger
 for prec in int8 fp32; do
   for domain in train target; do
