@@ -200,10 +200,10 @@ impl Env {
     /// Grasp assist, a physical grasp: while the gripper is commanded closed, once the jaws
     /// have closed onto the cube (the pads' gap no wider than the cube across them plus
     /// `CLOSED_ON_MARGIN_M`) with the cube's centre inside the closing volume (between the
-    /// pads, within the pad face laterally and along the fingers), a weld holds the cube in
-    /// the pose it has relative to the gripper at that moment: never moved or re-centred. The
-    /// jaw then holds its angle on the cube. Opening releases it. Closing beside the cube, or on
-    /// its edge, picks nothing up.
+    /// pads, where both pads' faces overlap laterally and along the fingers), a weld holds the
+    /// cube in the pose it has relative to the gripper at that moment: never moved or
+    /// re-centred. The jaw then holds its angle on the cube. Opening releases it. Closing beside
+    /// the cube, or on its edge, picks nothing up.
     fn update_grasp(&mut self, close: bool) {
         let held = self.status.held;
         if !close {

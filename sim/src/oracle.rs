@@ -21,7 +21,7 @@ const DESCENT_BAND_M: f64 = 0.02;
 /// jaw), metres.
 const AIM_CLEARANCE_M: f64 = 0.006;
 /// The jaws close once the cube centre is within this of the pad centre, laterally and along
-/// the fingers, metres (the grasp holds within 8.0 mm and 7.2 mm).
+/// the fingers, metres (the grasp holds within the pads' overlap, about ±6 mm).
 const CLOSE_WITHIN_M: f64 = 0.003;
 /// While closing, the jaws keep closing as long as the cube centre stays this close to the pad
 /// centre (laterally and along the fingers), metres.
