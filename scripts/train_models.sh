@@ -2,10 +2,10 @@
 # Reproduces the shipped models in assets/models/ on the hardened benchmark from this
 # repository alone: oracle demonstrations, three training stages, export, 8-bit quantization,
 # the 600-episode evaluations quoted in assets/models/model_card.json, the learned-blind
-# control, and two rounds of filtered DAgger measured on the shipped stage.
+# control, and two rounds of filtered DAgger on stage 3, which give the shipped pair.
 # Every step resumes or is skipped when its output exists: rerun the script after an
 # interruption. Evaluation seeds (0-599) are disjoint from collection (1 000 000+) and DAgger
-# (5 000 000+) seeds.
+# (5 000 000+) seeds. About 1 h 40 min on a 2-core machine.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 [ "${SKIP_SETUP:-0}" = 1 ] || ./scripts/setup.sh
@@ -67,4 +67,6 @@ for prec in int8 fp32; do
     evaluate "$W/dagger_${prec}.onnx" "dagger_${prec}" "$domain" 600
   done
 done
-step "done: models and evaluation summaries in $W (copy the chosen pair to assets/models)"
+cp "$W/dagger_fp32.onnx" assets/models/pfp_fp32.onnx
+cp "$W/dagger_int8.onnx" assets/models/pfp_int8.onnx
+step "done: models in assets/models; evaluation summaries in $W"
