@@ -18,6 +18,8 @@ use pfp_sim::{Env, Oracle, SimPaths};
 
 const WARMUP: usize = 200;
 const CALLS: usize = 3000;
+/// The source of a model file the bench wrote to the temp directory itself.
+const RANDOM_WEIGHTS: &str = "random weights";
 
 fn model_file(
     root: &Path,
@@ -30,7 +32,7 @@ fn model_file(
     }
     let path = std::env::temp_dir().join(format!("pfp-bench-{}-{name}", std::process::id()));
     std::fs::write(&path, make()?)?;
-    Ok((path, "random weights"))
+    Ok((path, RANDOM_WEIGHTS))
 }
 
 fn observations(root: &Path) -> Result<Vec<Observation>, Box<dyn Error>> {
@@ -104,14 +106,16 @@ fn main() -> Result<(), Box<dyn Error>> {
     let rows = [
         ("ort fp32", fp32_src),
         ("ort int8 (8-bit)", int8_src),
-        ("pfp-net Rust", "random weights"),
+        ("pfp-net Rust", RANDOM_WEIGHTS),
     ];
     for ((name, src), t) in rows.into_iter().zip(times) {
         let (median, p99, mean) = stats(t);
         println!("{name:<22} {median:>10.3} {p99:>10.3} {mean:>10.3}  {src}");
     }
-    for p in [&fp32_path, &int8_path] {
-        if p.starts_with(std::env::temp_dir()) {
+    // Remove only the files this bench wrote itself, never a shipped model (a checkout may
+    // itself lie under the temp directory).
+    for (p, src) in [(&fp32_path, fp32_src), (&int8_path, int8_src)] {
+        if src == RANDOM_WEIGHTS {
             std::fs::remove_file(p).ok();
         }
     }
