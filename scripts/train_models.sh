@@ -2,10 +2,10 @@
 # Reproduces the shipped models in assets/models/ on the hardened benchmark from this
 # repository alone: oracle demonstrations, three training stages, export, 8-bit quantization,
 # the 600-episode evaluations quoted in assets/models/model_card.json, the learned-blind
-# control, and two rounds of filtered DAgger on stage 3, which give the shipped pair.
+# control, two rounds of filtered DAgger on stage 3 and a third round on top (the shipped pair).
 # Every step resumes or is skipped when its output exists: rerun the script after an
 # interruption. Evaluation seeds (0-599) are disjoint from collection (1 000 000+) and DAgger
-# (5 000 000+) seeds. About 1 h 40 min on a 2-core machine.
+# (5 000 000+, 7 000 000+) seeds. About 2 h on a 2-core machine.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 [ "${SKIP_SETUP:-0}" = 1 ] || ./scripts/setup.sh
@@ -67,6 +67,17 @@ for prec in int8 fp32; do
     evaluate "$W/dagger_${prec}.onnx" "dagger_${prec}" "$domain" 600
   done
 done
-cp "$W/dagger_fp32.onnx" assets/models/pfp_fp32.onnx
-cp "$W/dagger_int8.onnx" assets/models/pfp_int8.onnx
+step "a third filtered DAgger round on the 2-round model (the shipped pair)"
+"$PFP" dagger --data "$W/data/demo" --data "$W/dagger/round_1/data" --data "$W/dagger/round_2/data" \
+  --model "$W/dagger/round_2/train/model.safetensors" --out "$W/dagger_r3" \
+  --rounds 1 --episodes 200 --epochs 1 --seed 7000000 "${STRONG[@]}"
+[ -f "$W/r3_fp32.onnx" ] || "$PFP" export --model "$W/dagger_r3/model.safetensors" --out "$W/r3_fp32.onnx"
+[ -f "$W/r3_int8.onnx" ] || "$PFP" quantize --model "$W/r3_fp32.onnx" --bits 8 --out "$W/r3_int8.onnx"
+for prec in int8 fp32; do
+  for domain in train target; do
+    evaluate "$W/r3_${prec}.onnx" "r3_${prec}" "$domain" 600
+  done
+done
+cp "$W/r3_fp32.onnx" assets/models/pfp_fp32.onnx
+cp "$W/r3_int8.onnx" assets/models/pfp_int8.onnx
 step "done: models in assets/models; evaluation summaries in $W"
