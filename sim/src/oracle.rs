@@ -172,14 +172,14 @@ fn plan(env: &Env, belief: &Belief) -> (OraclePhase, [f64; 3], bool) {
     }
     // Steer the point between the jaws where the cube centre should be, not the grasp point.
     let jaws = Jaws::of(&env.data, &env.ids);
-    let aim = jaws.point_across(0.5 * jaws.width_across(half, belief.xmat) + AIM_CLEARANCE_M);
+    let width = jaws.width_across(half, belief.xmat);
+    let aim = jaws.point_across(0.5 * width + AIM_CLEARANCE_M);
     let off = sub(g, aim);
     let [across, lateral, along] = jaws.local(c);
     let between = (0.0..=jaws.opening_m()).contains(&across);
     let centred = lateral.abs() <= CLOSE_WITHIN_M && along.abs() <= CLOSE_WITHIN_M;
     // Once closing, keep closing (and steering) while the cube stays near the pads and the jaws
     // have not closed past it (closed past it: the grasp missed; open and try again).
-    let width = jaws.width_across(half, belief.xmat);
     let closing = env.gripper_goal() < crate::env::GRIPPER_OPEN_RAD
         && between
         && jaws.opening_m() >= width - MISSED_BY_M
