@@ -14,12 +14,7 @@ mod observe;
 
 use crate::ids::Ids;
 
-/// Gripper joint target when the gripper command is "open", radians.
-pub(crate) const GRIPPER_OPEN_RAD: f64 = 0.7;
-/// Gripper joint target when the command is "close" (its lower limit), radians.
-pub(crate) const GRIPPER_CLOSED_RAD: f64 = -0.17;
-/// A joint target may lead the measured joint by at most this much (anti-windup), radians.
-const MAX_GOAL_LEAD_RAD: f64 = 0.35;
+pub(crate) use pfp_api::{GRIPPER_CLOSED_RAD, GRIPPER_OPEN_RAD, MAX_GOAL_LEAD_RAD};
 /// Contact bits: a free cube collides with the arm and the table; a held cube only with the
 /// table (the grasp assist holds it, so jaw penetration must not fight the weld).
 const CUBE_FREE_CONTACT: i32 = 1;

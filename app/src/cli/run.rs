@@ -73,6 +73,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             "choose a source: --sim, or --follower PORT (with --camera) for the real arm"
         );
         config.episodes = args.episodes;
+        config.watchdog = Duration::from_millis(args.hardware.watchdog_ms);
         config.episode_time = Some(args.hardware.episode_time()?);
         config.reset_time = args.hardware.reset_time()?;
         let hw = args.hardware.config()?;
@@ -84,24 +85,37 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             policy != PolicyChoice::Oracle,
             "the oracle needs the simulator's full state: give a policy file or `leader`"
         );
-        SourceChoice::Hardware(hw)
+        SourceChoice::Hardware(Box::new(hw))
     };
     config.record = record;
     ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed))
         .context("installing the Ctrl-C handler")?;
     let handle = LoopHandle::spawn(source, policy, config)?;
     let mut printed = 0;
+    let mut warned: Option<String> = None;
     loop {
         std::thread::sleep(Duration::from_millis(20));
         let snap = handle.snapshot();
+        if let Some(w) = snap.telemetry.as_ref().and_then(|t| t.warning.clone())
+            && warned.as_ref() != Some(&w)
+        {
+            println!("motor warning: {w}");
+            warned = Some(w);
+        }
         if let Some(e) = snap.last_episode.as_ref().filter(|e| e.index >= printed) {
             let outcome = match e.success {
                 Some(true) => "success",
                 Some(false) => "failure",
                 None => "ended",
             };
+            let skew = match (e.skew_mean_ms, e.skew_max_ms) {
+                (Some(mean), Some(max)) => {
+                    format!("; frame/joint skew mean {mean:.1} ms, max {max:.1} ms")
+                }
+                _ => String::new(),
+            };
             println!(
-                "episode {}: {outcome} after {} steps ({})",
+                "episode {}: {outcome} after {} steps ({}{skew})",
                 e.index + 1,
                 e.steps,
                 e.source
@@ -115,8 +129,12 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             break;
         }
     }
+    let telemetry = handle.snapshot().telemetry.clone();
     let report = handle.shutdown()?;
     print_summary(&args.policy, &report);
+    if let Some(t) = telemetry {
+        print_telemetry(&t);
+    }
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&report)?;
         std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
@@ -137,7 +155,8 @@ fn print_summary(policy: &str, r: &RunReport) {
     };
     println!(
         "{policy}: {successes}/{} episodes succeeded; {:.1} Hz achieved (nominal {:.1} Hz), \
-         period jitter {}; inference {}; {} missed deadlines, {} stale frames, {} actions",
+         period jitter {}; inference {}; {} missed deadlines, {} stale frames, {} actions, \
+         {} watchdog halts, {} ticks held for commits",
         r.episodes.len(),
         r.achieved_hz,
         r.nominal_hz,
@@ -145,9 +164,31 @@ fn print_summary(policy: &str, r: &RunReport) {
         ms(r.inference_ms),
         r.missed_deadlines,
         r.stale_frames,
-        r.actions_applied
+        r.actions_applied,
+        r.watchdog_trips,
+        r.held_ticks
     );
     print_recorded(r);
+}
+
+/// The follower's motors as last read.
+pub fn print_telemetry(t: &crate::deploy::TelemetryStatus) {
+    let motors: Vec<String> = pfp_feetech::MOTORS
+        .iter()
+        .zip(&t.motors)
+        .filter_map(|(m, s)| {
+            s.map(|s| {
+                format!(
+                    "{} {:.0} °C {:.0} % load {:.1} V",
+                    m.name, s.temperature_c, s.load_pct, s.voltage_v
+                )
+            })
+        })
+        .collect();
+    println!("follower motors: {}", motors.join("; "));
+    if let Some(p) = &t.protection {
+        println!("motor protection halted the arm: {p}");
+    }
 }
 
 /// One line per recorded episode, and a warning where the loop ran late.

@@ -6,7 +6,8 @@ use std::time::Duration;
 
 use anyhow::Context as _;
 use pfp_camera::CameraSpec;
-use pfp_feetech::{ArmRole, Safety};
+use pfp_feetech::teleop::LeaderCheck;
+use pfp_feetech::{ArmRole, Safety, Thresholds};
 use pfp_lerobot::VideoCodec;
 
 use crate::arms::calibration_file;
@@ -34,6 +35,10 @@ pub struct RecordArgs {
     /// Recorded frames per second (default: the control rate; it must divide it).
     #[arg(long, requires = "record")]
     record_fps: Option<f64>,
+    /// Also record the motors' telemetry (`observation.temperature`, `.effort`, `.current`,
+    /// `.voltage`; the real arm only).
+    #[arg(long, requires = "record")]
+    record_telemetry: bool,
 }
 
 impl RecordArgs {
@@ -52,6 +57,7 @@ impl RecordArgs {
             resume: self.resume,
             codec: VideoCodec::parse(&self.vcodec)?,
             every: every.round() as u32,
+            telemetry: self.record_telemetry,
             ..RecordConfig::new(root.clone())
         }))
     }
@@ -76,9 +82,32 @@ pub struct HardwareArgs {
     /// Leader calibration (LeRobot JSON). Default: LeRobot's place for `so101_leader/leader`.
     #[arg(long)]
     leader_calibration: Option<PathBuf>,
-    /// What the emergency stop does: `torque-off` (limp) or `hold` (stop where it is).
+    /// What every halt does (emergency stop, Stop, errors, the watchdog, the end):
+    /// `torque-off` (limp) or `hold` (stop where it is).
     #[arg(long, default_value = "torque-off")]
     halt: String,
+    /// The watchdog halts the arm when a control tick is this late, ms.
+    #[arg(long, default_value_t = 150)]
+    pub watchdog_ms: u64,
+    /// Do not read motor telemetry (no overheat/overload protection).
+    #[arg(long)]
+    no_telemetry: bool,
+    /// Motor temperature that warns, °C.
+    #[arg(long, default_value_t = Thresholds::default().warn_temperature_c)]
+    warn_temp_c: f64,
+    /// Motor temperature that halts the arm, °C.
+    #[arg(long, default_value_t = Thresholds::default().halt_temperature_c)]
+    halt_temp_c: f64,
+    /// Gripper load (percent of full torque) that, sustained, limits the grip.
+    #[arg(long, default_value_t = Thresholds::default().grip_load_pct)]
+    grip_load_pct: f64,
+    /// Teleoperation: refuse to start when leader and follower disagree by more than
+    /// --max-mismatch-deg (instead of moving the follower there slowly).
+    #[arg(long)]
+    strict: bool,
+    /// Teleoperation: the largest leader/follower difference at the start, degrees.
+    #[arg(long, default_value_t = LeaderCheck::default().max_mismatch_deg)]
+    max_mismatch_deg: f64,
     /// Largest goal change per cycle, ticks (4096 per turn).
     #[arg(long, default_value_t = Safety::default().max_step_ticks)]
     max_step: i32,
@@ -131,6 +160,20 @@ impl HardwareArgs {
             other => anyhow::bail!("--halt {other}: use torque-off or hold"),
         };
         anyhow::ensure!(self.max_step > 0, "--max-step must be positive");
+        anyhow::ensure!(
+            self.warn_temp_c < self.halt_temp_c,
+            "--warn-temp-c must be below --halt-temp-c"
+        );
+        anyhow::ensure!(
+            self.max_mismatch_deg > 0.0,
+            "--max-mismatch-deg must be positive"
+        );
+        let thresholds = Thresholds {
+            warn_temperature_c: self.warn_temp_c,
+            halt_temperature_c: self.halt_temp_c,
+            grip_load_pct: self.grip_load_pct,
+            ..Thresholds::default()
+        };
         Ok(HardwareConfig {
             camera: CameraSpec::parse(&self.camera)?,
             follower: ArmConfig {
@@ -141,6 +184,13 @@ impl HardwareArgs {
             leader,
             halt,
             max_step_ticks: self.max_step,
+            thresholds,
+            telemetry: !self.no_telemetry,
+            leader_check: LeaderCheck {
+                max_mismatch_deg: self.max_mismatch_deg,
+                strict: self.strict,
+                ..LeaderCheck::default()
+            },
             camera_model: match &self.camera_pose {
                 Some(p) => Some(CameraPoseFile::load(p)?.camera()),
                 None => None,

@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use anyhow::Context as _;
 use clap::Args;
-use pfp_feetech::teleop::{TeleopConfig, teleoperate};
+use pfp_feetech::teleop::{LeaderCheck, TeleopConfig, teleoperate};
 use pfp_feetech::{ArmRole, Safety};
 
 #[derive(Debug, Args)]
@@ -35,6 +35,13 @@ pub struct TeleopArgs {
     /// Reply timeout slack per packet, ms (USB latency; LeRobot uses 50).
     #[arg(long, default_value_t = 50)]
     pub latency_ms: u64,
+    /// Refuse to start when leader and follower disagree by more than --max-mismatch-deg
+    /// (instead of moving the follower there slowly).
+    #[arg(long)]
+    pub strict: bool,
+    /// The largest leader/follower difference at the start, degrees.
+    #[arg(long, default_value_t = LeaderCheck::default().max_mismatch_deg)]
+    pub max_mismatch_deg: f64,
 }
 
 /// Set by Ctrl-C or SIGTERM: the loop ends and the follower's torque goes off, as on `--seconds`.
@@ -58,6 +65,7 @@ pub fn run(args: TeleopArgs) -> anyhow::Result<()> {
     )?;
     follower.set_safety(Safety {
         max_step_ticks: args.max_step,
+        ..Safety::default()
     });
     let duration = args
         .seconds
@@ -69,6 +77,11 @@ pub fn run(args: TeleopArgs) -> anyhow::Result<()> {
     let config = TeleopConfig {
         fps: args.fps,
         duration,
+        check: LeaderCheck {
+            max_mismatch_deg: args.max_mismatch_deg,
+            strict: args.strict,
+            ..LeaderCheck::default()
+        },
         ..TeleopConfig::default()
     };
     let report = teleoperate(&mut leader, &mut follower, config, &STOP, |_| {});
@@ -91,6 +104,19 @@ pub fn run(args: TeleopArgs) -> anyhow::Result<()> {
             "{name} bus: {} transactions, {} retries, {} timeouts, {} corrupt, {} wrong id, {} failed",
             s.transactions, s.retries, s.timeouts, s.corrupt, s.wrong_id, s.failures
         );
+    }
+    print!("follower motors:");
+    for (motor, t) in pfp_feetech::MOTORS.iter().zip(&report.telemetry) {
+        if let Some(t) = t {
+            print!(
+                " {} {:.0} °C {:.0} % {:.1} V;",
+                motor.name, t.temperature_c, t.load_pct, t.voltage_v
+            );
+        }
+    }
+    println!(" {} telemetry warnings", report.warnings);
+    if report.approached {
+        println!("the follower started away from the leader and approached it slowly");
     }
     match report.error {
         Some(e) => Err(anyhow::Error::new(e).context("teleop stopped")),

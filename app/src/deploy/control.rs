@@ -1,37 +1,25 @@
 //! The control loop itself, run on its own thread by [`super::LoopHandle`]: observe, check the
-//! frame's age, infer, apply, publish, sleep to the next deadline. It never waits for a reader.
+//! frame's age, infer, apply, publish, sleep to the next deadline. It never waits for a reader
+//! or for the disk (episodes are committed on the writer thread; the loop holds meanwhile).
+//!
+//! Every way out of running ends in the source's configured halt (torque off or hold): Stop, a
+//! failure (source, policy, bus, recording), a stale camera, the emergency stop, the watchdog
+//! and shutdown.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::sync::mpsc::Receiver;
-use std::sync::{Arc, Mutex, PoisonError};
-use std::time::{Duration, Instant};
+use std::sync::{Arc, PoisonError};
+use std::time::Instant;
 
-use super::LoopConfig;
+use super::commands::{Effect, transition};
+use super::config::LoopConfig;
 use super::controller::Controller;
+use super::episodes::EpisodeBook;
 use super::recording::Recording;
-use super::snapshot::{Command, EpisodeReport, RunReport, RunState, Snapshot, distance_mm};
+use super::shared::Shared;
+use super::snapshot::{Command, RunReport, RunState, Snapshot};
 use super::source::{Sample, Source, SourceStatus};
-use super::timing::{Percentiles, Window};
-
-/// Ticks in the rolling windows of the live statistics (about 4 s at 30 Hz).
-const WINDOW_TICKS: usize = 120;
-
-/// State shared between the loop and its handle.
-#[derive(Default)]
-pub(crate) struct Shared {
-    pub latest: Mutex<Arc<Snapshot>>,
-    pub estop: AtomicBool,
-    pub quit: AtomicBool,
-}
-
-impl Shared {
-    pub fn latest(&self) -> Arc<Snapshot> {
-        self.latest
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .clone()
-    }
-}
+use super::stats::LoopStats;
 
 pub(crate) struct ControlLoop {
     source: Box<dyn Source>,
@@ -40,24 +28,11 @@ pub(crate) struct ControlLoop {
     shared: Arc<Shared>,
     commands: Receiver<Command>,
     snap: Snapshot,
-    /// Steps were taken in the current episode (a start after a stop begins a new one).
-    episode_dirty: bool,
-    cube_error_sum_mm: f64,
-    cube_error_n: u32,
-    episodes: Vec<EpisodeReport>,
-    inference_all_ms: Vec<f64>,
-    periods_all_ms: Vec<f64>,
-    inference_window: Window,
-    period_window: Window,
-    jitter_window: Window,
-    last_tick: Option<Instant>,
+    book: EpisodeBook,
+    stats: LoopStats,
     recording: Option<Recording>,
-    /// This tick committed an episode to disk: its period is not a control period.
-    skip_timing: bool,
-    /// When the current episode's first action was sent.
-    episode_started: Option<Instant>,
-    /// Until then the scene is being reset: the loop acts but does not record.
-    resetting_until: Option<Instant>,
+    /// Since when every frame has been too old (a stale camera halts after a while).
+    stale_since: Option<Instant>,
 }
 
 impl ControlLoop {
@@ -81,51 +56,35 @@ impl ControlLoop {
         Self {
             source,
             controller,
+            stats: LoopStats::new(config.hz),
             config,
             shared,
             commands,
             snap,
-            episode_dirty: false,
-            cube_error_sum_mm: 0.0,
-            cube_error_n: 0,
-            episodes: Vec::new(),
-            inference_all_ms: Vec::new(),
-            periods_all_ms: Vec::new(),
-            inference_window: Window::new(WINDOW_TICKS),
-            period_window: Window::new(WINDOW_TICKS),
-            jitter_window: Window::new(WINDOW_TICKS),
-            last_tick: None,
+            book: EpisodeBook::default(),
             recording,
-            skip_timing: false,
-            episode_started: None,
-            resetting_until: None,
+            stale_since: None,
         }
     }
 
-    /// Ticks at the configured rate until the handle asks to quit.
+    /// Ticks at the configured rate until the handle asks to quit, then halts the arm and
+    /// waits for the last commit.
     pub fn run(mut self) -> RunReport {
-        let period = Duration::from_secs_f64(1.0 / self.config.hz);
-        let nominal_ms = period.as_secs_f64() * 1e3;
+        let period = self.config.period();
         let start = Instant::now();
         let mut deadline = start;
         while !self.shared.quit.load(Ordering::Acquire) {
             let now = Instant::now();
-            if let Some(last) = self.last_tick {
-                let ms = (now - last).as_secs_f64() * 1e3;
-                self.periods_all_ms.push(ms);
-                self.period_window.push(ms);
-                self.jitter_window.push((ms - nominal_ms).abs());
-            }
-            self.last_tick = Some(now);
+            self.shared.beat();
+            self.stats.tick(now);
             self.tick();
+            self.shared
+                .armed
+                .store(self.snap.state == RunState::Running, Ordering::Release);
             deadline += period;
             let done = Instant::now();
-            if std::mem::take(&mut self.skip_timing) {
-                // An episode was committed (files synced): restart the clock after it.
-                self.last_tick = None;
-                deadline = done;
-            } else if done > deadline {
-                self.snap.missed_deadlines += 1;
+            if done > deadline {
+                self.stats.missed_deadlines += 1;
                 tracing::trace!(
                     late_ms = (done - deadline).as_secs_f64() * 1e3,
                     "missed deadline"
@@ -135,20 +94,39 @@ impl ControlLoop {
                 std::thread::sleep(deadline - done);
             }
         }
+        self.shared.armed.store(false, Ordering::Release);
+        self.halt_source("shutting down");
         self.commit_recording();
+        if let Some(r) = self.recording.as_mut()
+            && let Err(e) = r.wait()
+        {
+            tracing::error!("{e:#}");
+            self.snap.error = Some(format!("{e:#}"));
+        }
         self.report(start.elapsed().as_secs_f64())
+    }
+
+    fn stop_requested(&self) -> bool {
+        self.shared.estop.load(Ordering::Acquire)
+            || self.shared.watchdog_tripped.load(Ordering::Acquire)
     }
 
     fn tick(&mut self) {
         self.handle_commands();
-        if self.shared.estop.load(Ordering::Acquire) {
+        self.poll_recording();
+        if self.stop_requested() {
             self.engage_estop();
         }
         match self.source.observe() {
             Ok(sample) => {
                 if self.snap.state == RunState::Running {
-                    self.act(&sample);
+                    if self.recording.as_ref().is_some_and(Recording::committing) {
+                        self.snap.held_ticks += 1;
+                    } else {
+                        self.act(&sample);
+                    }
                 }
+                self.snap.skew_ms = Some(sample.skew_ms());
                 self.snap.frame = Some(sample.frame);
                 self.snap.camera = sample.camera;
                 self.snap.truth = sample.truth;
@@ -163,10 +141,29 @@ impl ControlLoop {
         self.publish();
     }
 
+    /// Whether the frame is fresh enough to act on; a camera stale for too long halts.
+    fn fresh(&mut self, sample: &Sample) -> bool {
+        let age = sample.frame.captured_at.elapsed();
+        if age <= self.config.max_frame_age {
+            self.stale_since = None;
+            return true;
+        }
+        self.snap.stale_frames += 1;
+        tracing::trace!("stale frame skipped");
+        let since = *self.stale_since.get_or_insert_with(Instant::now);
+        if since.elapsed() >= self.config.stale_halt {
+            self.stale_since = None;
+            self.fail(anyhow::anyhow!(
+                "the camera gave no fresh frame for {} ms (frames {} ms old): halted",
+                self.config.stale_halt.as_millis(),
+                age.as_millis()
+            ));
+        }
+        false
+    }
+
     fn act(&mut self, sample: &Sample) {
-        if sample.frame.captured_at.elapsed() > self.config.max_frame_age {
-            self.snap.stale_frames += 1;
-            tracing::trace!("stale frame skipped");
+        if !self.fresh(sample) {
             return;
         }
         if matches!(self.controller, Controller::Teleop) {
@@ -176,24 +173,20 @@ impl ControlLoop {
         let result = self.controller.act(sample, &*self.source);
         let ms = t0.elapsed().as_secs_f64() * 1e3;
         self.snap.inference_ms = Some(ms);
-        self.inference_all_ms.push(ms);
-        self.inference_window.push(ms);
+        self.stats.inference(ms);
         let (action, predicted) = match result {
             Ok(r) => r,
             Err(e) => return self.fail(e.context("the policy failed")),
         };
         self.snap.predicted = predicted;
-        // The e-stop may have been pressed during inference: send nothing then.
-        if self.shared.estop.load(Ordering::Acquire) {
+        // The e-stop may have been pressed (or the watchdog tripped) during inference.
+        if self.stop_requested() {
             return self.engage_estop();
         }
         match self.source.apply(action) {
             Ok(status) => {
                 self.snap.action = Some(action);
-                if let (Some(p), Some(t)) = (predicted, sample.truth) {
-                    self.cube_error_sum_mm += distance_mm(p.cube_pos(), t.cube_pos());
-                    self.cube_error_n += 1;
-                }
+                self.book.acted(sample, predicted);
                 self.applied(sample, status);
             }
             Err(e) => self.fail(e.context("sending the action failed")),
@@ -207,11 +200,14 @@ impl ControlLoop {
             Some(Err(e)) => return self.fail(e),
             None => return self.fail(anyhow::anyhow!("teleoperation needs a leader arm")),
         };
-        if self.shared.estop.load(Ordering::Acquire) {
+        if self.stop_requested() {
             return self.engage_estop();
         }
         match self.source.apply_normalized(goals) {
-            Ok(status) => self.applied(sample, status),
+            Ok(status) => {
+                self.book.acted(sample, None);
+                self.applied(sample, status);
+            }
             Err(e) => self.fail(e.context("sending the goals failed")),
         }
     }
@@ -219,12 +215,10 @@ impl ControlLoop {
     /// After goals went out: record the tick, end the episode when it is done or its time is up.
     /// While the scene is being reset the loop acts, but the tick is not part of an episode.
     fn applied(&mut self, sample: &Sample, status: SourceStatus) {
-        self.episode_dirty = true;
-        if self.resetting_until.is_some_and(|t| Instant::now() < t) {
+        if self.book.resetting() {
             return;
         }
-        self.resetting_until = None;
-        let started = *self.episode_started.get_or_insert_with(Instant::now);
+        let started = *self.book.started.get_or_insert_with(Instant::now);
         self.record(sample);
         let timed_out = self
             .config
@@ -237,6 +231,7 @@ impl ControlLoop {
 
     /// Records the tick just acted on.
     fn record(&mut self, sample: &Sample) {
+        self.book.recorded(sample);
         let goals = self.source.joints().goals_deg();
         if let Some(r) = self.recording.as_mut()
             && let Err(e) = r.push(sample, goals)
@@ -245,45 +240,44 @@ impl ControlLoop {
         }
     }
 
-    /// Commits the recorded episode in progress (a no-op without recording or frames).
+    /// Hands the recorded episode in progress to the writer thread (a no-op without
+    /// recording or frames).
     fn commit_recording(&mut self) {
-        let Some(r) = self.recording.as_mut() else {
-            return;
-        };
-        match r.finish() {
-            Ok(Some(summary)) => {
-                self.skip_timing = true;
-                tracing::info!(episode = summary.index, frames = summary.frames, "recorded");
-            }
-            Ok(None) => {}
-            Err(e) => self.fail(e),
+        if let Some(r) = self.recording.as_mut()
+            && let Err(e) = r.finish()
+        {
+            self.fail(e);
+        }
+    }
+
+    /// Takes the result of a finished commit.
+    fn poll_recording(&mut self) {
+        if let Some(r) = self.recording.as_mut()
+            && let Err(e) = r.poll()
+        {
+            self.fail(e);
         }
     }
 
     fn end_episode(&mut self, status: SourceStatus) {
         self.commit_recording();
         if !self.config.reset_time.is_zero() {
-            self.resetting_until = Some(Instant::now() + self.config.reset_time);
+            self.book.resetting_until = Some(Instant::now() + self.config.reset_time);
         }
-        let report = EpisodeReport {
-            index: self.snap.episodes_done,
-            source: self.snap.source.clone(),
-            success: status.success,
-            steps: status.episode_steps,
-            cube_error_mm: (self.cube_error_n > 0)
-                .then(|| self.cube_error_sum_mm / f64::from(self.cube_error_n)),
-        };
+        let report = self
+            .book
+            .finish(self.snap.episodes_done, self.snap.source.clone(), status);
         tracing::info!(?report, "episode finished");
         self.snap.episodes_done += 1;
         self.snap.successes += u64::from(status.success == Some(true));
-        self.snap.last_episode = Some(report.clone());
-        self.episodes.push(report);
+        self.snap.last_episode = Some(report);
         if self
             .config
             .episodes
             .is_some_and(|n| self.snap.episodes_done >= n)
         {
             self.snap.state = RunState::Finished;
+            self.halt_source("the requested episodes are done");
         } else {
             self.new_episode();
         }
@@ -294,10 +288,7 @@ impl ControlLoop {
             return self.fail(e.context("starting a new episode failed"));
         }
         self.controller.reset();
-        self.episode_dirty = false;
-        self.episode_started = None;
-        self.cube_error_sum_mm = 0.0;
-        self.cube_error_n = 0;
+        self.book.restart();
         self.snap.predicted = None;
         self.snap.action = None;
         self.snap.source = self.source.describe();
@@ -306,58 +297,49 @@ impl ControlLoop {
     fn handle_commands(&mut self) {
         while let Ok(command) = self.commands.try_recv() {
             tracing::debug!(?command, "command");
-            let state = self.snap.state;
-            match command {
-                Command::EmergencyStop => self.shared.estop.store(true, Ordering::Release),
-                Command::Start => match state {
-                    RunState::Stopped => {
-                        if self.episode_dirty {
-                            self.new_episode();
-                        }
-                        self.snap.error = None;
-                        self.snap.state = RunState::Running;
-                    }
-                    RunState::Paused => self.snap.state = RunState::Running,
-                    RunState::EmergencyStopped => {
-                        self.snap.error =
-                            Some("emergency stop engaged: press Reset to clear it".into());
-                    }
-                    RunState::Running | RunState::Finished => {}
-                },
-                Command::Pause if state == RunState::Running => {
-                    self.snap.state = RunState::Paused;
-                }
-                Command::Stop if matches!(state, RunState::Running | RunState::Paused) => {
-                    self.commit_recording();
-                    self.snap.state = RunState::Stopped;
-                }
-                Command::EndEpisode
-                    if matches!(state, RunState::Running | RunState::Paused)
-                        && self.episode_dirty =>
-                {
-                    let status = SourceStatus {
-                        episode_done: true,
-                        success: None,
-                        ..self.source.status()
-                    };
-                    self.end_episode(status);
-                }
-                Command::Rerecord if state != RunState::Finished => {
-                    if let Some(r) = self.recording.as_mut() {
-                        r.discard();
-                    }
-                    self.new_episode();
-                }
-                Command::Reset => {
-                    self.commit_recording();
-                    self.shared.estop.store(false, Ordering::Release);
-                    self.new_episode();
-                    self.snap.estop_actions = None;
-                    self.snap.error = None;
-                    self.snap.state = RunState::Stopped;
-                }
-                Command::Pause | Command::Stop | Command::EndEpisode | Command::Rerecord => {}
+            let t = transition(self.snap.state, command, self.book.dirty);
+            self.snap.state = t.state;
+            for effect in t.effects {
+                self.carry_out(effect);
             }
+        }
+    }
+
+    fn carry_out(&mut self, effect: Effect) {
+        match effect {
+            Effect::SetEstop => self.shared.estop.store(true, Ordering::Release),
+            Effect::ClearEstop => {
+                self.shared.estop.store(false, Ordering::Release);
+                self.shared.watchdog_tripped.store(false, Ordering::Release);
+                self.snap.estop_actions = None;
+            }
+            Effect::CommitRecording => self.commit_recording(),
+            Effect::DiscardRecording => {
+                if let Some(r) = self.recording.as_mut() {
+                    r.discard();
+                }
+            }
+            Effect::EndEpisode => {
+                let status = SourceStatus {
+                    episode_done: true,
+                    success: None,
+                    ..self.source.status()
+                };
+                self.end_episode(status);
+            }
+            Effect::NewEpisode => self.new_episode(),
+            Effect::Halt => self.halt_source("stopped"),
+            Effect::ClearProtection => self.source.clear_protection(),
+            Effect::ClearError => self.snap.error = None,
+            Effect::Error(message) => self.snap.error = Some(message),
+        }
+    }
+
+    /// The configured halt (torque off or hold); a failure to halt is logged.
+    fn halt_source(&mut self, why: &str) {
+        tracing::info!("halting the arm: {why}");
+        if let Err(e) = self.source.halt() {
+            tracing::error!("halting the source failed: {e:#}");
         }
     }
 
@@ -365,31 +347,49 @@ impl ControlLoop {
         if self.snap.state == RunState::EmergencyStopped {
             return;
         }
-        if let Err(e) = self.source.halt() {
-            tracing::error!("halting the source failed: {e:#}");
-        }
+        self.halt_source("emergency stop");
         self.snap.state = RunState::EmergencyStopped;
         self.snap.estop_actions = Some(self.source.status().actions_applied);
+        if self.shared.watchdog_tripped.load(Ordering::Acquire) {
+            self.snap.error = Some(format!(
+                "watchdog: the control loop missed its deadline by more than {} ms and the arm \
+                 was halted; press Reset to clear it",
+                self.config.watchdog.as_millis()
+            ));
+        }
         tracing::warn!(actions = ?self.snap.estop_actions, "emergency stop");
         // What was recorded up to the stop is kept.
         self.commit_recording();
     }
 
+    /// An error: halt the arm, keep what was recorded, and stop (an emergency stop stays).
     fn fail(&mut self, error: anyhow::Error) {
         tracing::error!("{error:#}");
         self.snap.error = Some(format!("{error:#}"));
         if self.snap.state != RunState::EmergencyStopped {
+            self.halt_source("an error");
             self.snap.state = RunState::Stopped;
+        }
+        if let Some(r) = self.recording.as_mut()
+            && let Err(e) = r.finish()
+        {
+            tracing::error!("committing after the error failed: {e:#}");
         }
     }
 
     fn publish(&mut self) {
-        self.snap.inference_window_ms = self.inference_window.percentiles();
-        self.snap.achieved_hz = self.period_window.mean().map(|ms| 1e3 / ms);
-        self.snap.jitter_p99_ms = self.jitter_window.percentiles().map(|p| p.p99);
+        self.snap.inference_window_ms = self.stats.inference_window();
+        self.snap.achieved_hz = self.stats.achieved_hz_window();
+        self.snap.jitter_p99_ms = self.stats.jitter_p99_window();
+        self.snap.missed_deadlines = self.stats.missed_deadlines;
         self.snap.recording = self.recording.as_ref().map(Recording::status);
         self.snap.connection = self.source.connection();
-        self.snap.resetting = self.resetting_until.is_some_and(|t| Instant::now() < t);
+        self.snap.telemetry = self.source.telemetry();
+        self.snap.watchdog_trips = self.shared.watchdog_trips.load(Ordering::Acquire);
+        self.snap.resetting = self
+            .book
+            .resetting_until
+            .is_some_and(|t| Instant::now() < t);
         let snap = Arc::new(self.snap.clone());
         *self
             .shared
@@ -399,26 +399,24 @@ impl ControlLoop {
     }
 
     fn report(self, wall_s: f64) -> RunReport {
-        let nominal_ms = 1e3 / self.config.hz;
+        let (achieved_hz, period_ms, jitter_ms, inference_ms) = self.stats.summary();
         RunReport {
-            episodes: self.episodes,
+            episodes: self.book.reports,
             ticks: self.snap.tick,
             actions_applied: self.source.status().actions_applied,
             wall_s,
             nominal_hz: self.config.hz,
-            achieved_hz: mean(&self.periods_all_ms).map_or(0.0, |ms| 1e3 / ms),
-            period_ms: Percentiles::of(self.periods_all_ms.iter().copied()),
-            jitter_ms: Percentiles::of(self.periods_all_ms.iter().map(|p| (p - nominal_ms).abs())),
-            inference_ms: Percentiles::of(self.inference_all_ms),
-            missed_deadlines: self.snap.missed_deadlines,
+            achieved_hz,
+            period_ms,
+            jitter_ms,
+            inference_ms,
+            missed_deadlines: self.stats.missed_deadlines,
             stale_frames: self.snap.stale_frames,
+            watchdog_trips: self.shared.watchdog_trips.load(Ordering::Acquire),
+            held_ticks: self.snap.held_ticks,
             dropped_frames: self.recording.as_ref().map_or(0, |r| r.dropped),
             recorded: self.recording.map(|r| r.summaries).unwrap_or_default(),
             error: self.snap.error,
         }
     }
-}
-
-fn mean(values: &[f64]) -> Option<f64> {
-    (!values.is_empty()).then(|| values.iter().sum::<f64>() / values.len() as f64)
 }

@@ -1,77 +1,48 @@
-//! Starting, commanding, watching and stopping the control loop.
+//! Starting, commanding, watching and stopping the control loop and its safety thread.
 
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use std::sync::mpsc::{SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
-use std::time::Duration;
 
 use anyhow::Context as _;
 
-use super::control::{ControlLoop, Shared};
+use super::config::LoopConfig;
+use super::control::ControlLoop;
 use super::controller::Controller;
 use super::hardware_source::{HardwareConfig, HardwareSource};
-use super::recording::{RecordConfig, Recording};
+use super::recording::Recording;
+use super::shared::{Halter, Shared, safety_thread};
 use super::sim_source::{SimConfig, SimSource};
 use super::snapshot::{Command, RunReport, Snapshot};
 use super::source::Source;
 use crate::rollout::PolicyChoice;
 
-/// How the loop runs. Defaults: 30 Hz, frames up to 100 ms old, no episode limit, stopped.
-#[derive(Debug, Clone, PartialEq)]
-pub struct LoopConfig {
-    /// Control rate, Hz.
-    pub hz: f64,
-    /// A frame older than this (from its capture time) is never fed to the policy.
-    pub max_frame_age: Duration,
-    /// Finish after this many episodes (`None`: run until shut down).
-    pub episodes: Option<u64>,
-    /// Start acting at once instead of waiting for [`Command::Start`].
-    pub autostart: bool,
-    /// End an episode after this long (sources that cannot tell when a task is done).
-    pub episode_time: Option<Duration>,
-    /// After each episode, act this long without recording while the scene is reset.
-    pub reset_time: Duration,
-    /// Record the episodes as a LeRobot data set.
-    pub record: Option<RecordConfig>,
-}
-
-impl Default for LoopConfig {
-    fn default() -> Self {
-        Self {
-            hz: pfp_sim::CONTROL_HZ,
-            max_frame_age: Duration::from_millis(100),
-            episodes: None,
-            autostart: false,
-            episode_time: None,
-            reset_time: Duration::ZERO,
-            record: None,
-        }
-    }
-}
-
 /// Which source to open on the control thread.
 #[derive(Debug, Clone, PartialEq)]
 pub enum SourceChoice {
     Sim(SimConfig),
-    Hardware(HardwareConfig),
+    Hardware(Box<HardwareConfig>),
 }
 
 impl SourceChoice {
     pub fn open(self) -> anyhow::Result<Box<dyn Source>> {
         Ok(match self {
             Self::Sim(config) => Box::new(SimSource::new(config)?),
-            Self::Hardware(config) => Box::new(HardwareSource::open(config)?),
+            Self::Hardware(config) => Box::new(HardwareSource::open(*config)?),
         })
     }
 }
 
 /// The running loop. Commands never block; the snapshot is the latest one published. Dropping
-/// the handle stops the loop and waits for its thread.
+/// the handle stops the loop (which halts the arm) and waits for its threads.
 pub struct LoopHandle {
     shared: Arc<Shared>,
     commands: SyncSender<Command>,
+    /// Wakes the safety thread at once on an emergency stop.
+    wake: SyncSender<()>,
     thread: Option<JoinHandle<RunReport>>,
+    safety: Option<JoinHandle<()>>,
 }
 
 impl std::fmt::Debug for LoopHandle {
@@ -97,6 +68,15 @@ impl LoopHandle {
         policy: PolicyChoice,
         config: LoopConfig,
     ) -> anyhow::Result<Self> {
+        Self::spawn_controlled(open, move || Controller::load(&policy), config)
+    }
+
+    /// [`Self::spawn_with`] with any controller, built on the control thread.
+    pub(crate) fn spawn_controlled(
+        open: impl FnOnce() -> anyhow::Result<Box<dyn Source>> + Send + 'static,
+        controller: impl FnOnce() -> anyhow::Result<Controller> + Send + 'static,
+        config: LoopConfig,
+    ) -> anyhow::Result<Self> {
         anyhow::ensure!(
             config.hz.is_finite() && config.hz > 0.0 && config.hz <= 1000.0,
             "the control rate must be in (0, 1000] Hz, not {}",
@@ -104,13 +84,14 @@ impl LoopHandle {
         );
         let shared = Arc::new(Shared::default());
         let (commands, receiver) = sync_channel(32);
-        let (ready_tx, ready_rx) = sync_channel::<anyhow::Result<()>>(1);
+        let (ready_tx, ready_rx) = sync_channel::<anyhow::Result<Option<Arc<dyn Halter>>>>(1);
         let thread_shared = Arc::clone(&shared);
+        let (period, limit) = (config.period(), config.watchdog);
         let thread = std::thread::Builder::new()
             .name("pfp-control".into())
             .spawn(move || {
                 let setup = open().and_then(|mut source| {
-                    let controller = Controller::load(&policy)?;
+                    let controller = controller()?;
                     let recording = match config.record.clone() {
                         Some(rc) => {
                             let first = source.observe().context("observing the source")?;
@@ -122,6 +103,7 @@ impl LoopHandle {
                 });
                 match setup {
                     Ok((source, controller, recording)) => {
+                        let halter = source.halter();
                         let control = ControlLoop::new(
                             source,
                             controller,
@@ -130,7 +112,7 @@ impl LoopHandle {
                             receiver,
                             recording,
                         );
-                        let _ = ready_tx.send(Ok(()));
+                        let _ = ready_tx.send(Ok(halter));
                         control.run()
                     }
                     Err(e) => {
@@ -143,15 +125,27 @@ impl LoopHandle {
         let ready = ready_rx
             .recv()
             .unwrap_or_else(|_| Err(anyhow::anyhow!("the control thread ended during set-up")));
+        let (wake, wake_rx) = sync_channel::<()>(1);
         let mut handle = Self {
             shared,
             commands,
+            wake,
             thread: Some(thread),
+            safety: None,
         };
-        if let Err(e) = ready {
-            handle.join();
-            return Err(e);
-        }
+        let halter = match ready {
+            Ok(h) => h,
+            Err(e) => {
+                handle.join();
+                return Err(e);
+            }
+        };
+        let safety_shared = Arc::clone(&handle.shared);
+        let safety = std::thread::Builder::new()
+            .name("pfp-safety".into())
+            .spawn(move || safety_thread(&safety_shared, halter, &wake_rx, period, limit))
+            .context("starting the safety thread")?;
+        handle.safety = Some(safety);
         Ok(handle)
     }
 
@@ -160,6 +154,7 @@ impl LoopHandle {
     pub fn send(&self, command: Command) {
         if command == Command::EmergencyStop {
             self.shared.estop.store(true, Ordering::Release);
+            let _ = self.wake.try_send(());
         }
         match self.commands.try_send(command) {
             Ok(()) | Err(TrySendError::Disconnected(_)) => {}
@@ -187,9 +182,18 @@ impl LoopHandle {
         self.join().context("the control thread panicked")
     }
 
+    /// When the safety thread's emergency-stop halt was sent (hardware sources).
+    pub fn estop_halted_at(&self) -> Option<std::time::Instant> {
+        self.shared.estop_halted_at()
+    }
+
     fn join(&mut self) -> Option<RunReport> {
         self.shared.quit.store(true, Ordering::Release);
-        self.thread.take().and_then(|t| t.join().ok())
+        let report = self.thread.take().and_then(|t| t.join().ok());
+        if let Some(s) = self.safety.take() {
+            let _ = s.join();
+        }
+        report
     }
 }
 

@@ -1,27 +1,39 @@
 //! A camera plus the SO-101 follower on its servo bus (and optionally the leader arm on a
 //! second bus) as a deployment [`Source`]. The camera captures on its own thread; the bus is
 //! read and written from the control thread, with the driver's safety (calibrated range,
-//! per-cycle step limit, torque off on drop) on every goal.
+//! per-cycle step limit, goal = present before torque on, motor protection, torque off on
+//! drop) on every goal. The follower sits behind a mutex so that the safety thread can halt
+//! it while the control thread is busy elsewhere.
+//!
+//! Joint angles go through the driver's [`pfp_feetech::JointMap`], the one convention shared
+//! with the simulator; the gripper's open/closed targets and the goal lead are `pfp-api`'s.
+//!
+//! The policy image is the frame's centre square shrunk to 96 × 96 (the simulator renders a
+//! square view): its field of view is the camera's vertical one, which should match the
+//! training domain's camera (`pfp camera-calibrate` writes the real one into the pose file,
+//! and the overlay projects through it).
 
 use std::path::PathBuf;
-use std::time::Duration;
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
+use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
-use pfp_api::{ARM_JOINTS, Action, IMAGE_SIDE, Observation, PROPRIO_DIM};
+use pfp_api::{
+    ARM_JOINTS, Action, GRIPPER_CLOSED_RAD, GRIPPER_OPEN_RAD, IMAGE_SIDE, MAX_GOAL_LEAD_RAD,
+    Observation,
+};
 use pfp_camera::{CameraSpec, CaptureThread, resize_rgb};
-use pfp_feetech::{ArmRole, MOTORS, Safety, So101Arm};
+use pfp_feetech::teleop::{Approach, LeaderCheck, check_leader};
+use pfp_feetech::{
+    ArmRole, HaltMode, MOTORS, Safety, So101Arm, TelemetryPoll, Thresholds, Verdict,
+};
 
 use super::PinholeCamera;
-use super::source::{ConnectionStatus, Frame, JointState, Sample, Source, SourceStatus};
+use super::shared::Halter;
+use super::source::{
+    ConnectionStatus, Frame, JointState, Sample, Source, SourceStatus, TelemetryStatus,
+};
 use crate::arms::open_arm;
-
-/// Gripper goals of the policy's binary command, radians (the simulator's values).
-const GRIPPER_OPEN_RAD: f64 = 1.0;
-const GRIPPER_CLOSED_RAD: f64 = -0.17;
-/// How far an arm goal may lead the present position, radians (as in the simulator).
-const MAX_GOAL_LEAD_RAD: f64 = 0.35;
-/// Radians per encoder tick (4096 per turn).
-const RAD_PER_TICK: f64 = std::f64::consts::TAU / 4096.0;
 
 /// One arm: its port and calibration file.
 #[derive(Debug, Clone, PartialEq)]
@@ -32,45 +44,79 @@ pub struct ArmConfig {
     pub latency_ms: u64,
 }
 
-/// What the emergency stop does to the follower.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum HaltMode {
-    /// Torque off on every motor: the arm goes limp (it may sag).
-    #[default]
-    TorqueOff,
-    /// Keep torque and make the present position the goal: the arm stops where it is.
-    Hold,
-}
-
 #[derive(Debug, Clone, PartialEq)]
 pub struct HardwareConfig {
     pub camera: CameraSpec,
     pub follower: ArmConfig,
     /// Leader arm for teleoperation.
     pub leader: Option<ArmConfig>,
+    /// What every halt does (e-stop, Stop, failures, watchdog, shutdown).
     pub halt: HaltMode,
     /// Largest goal change per cycle, ticks.
     pub max_step_ticks: i32,
+    /// Motor protection thresholds.
+    pub thresholds: Thresholds,
+    /// Read telemetry (one motor per tick, round-robin).
+    pub telemetry: bool,
+    /// The leader/follower check at the start of teleoperation.
+    pub leader_check: LeaderCheck,
     /// The calibrated camera, for the overlay.
     pub camera_model: Option<PinholeCamera>,
+}
+
+impl HardwareConfig {
+    /// Defaults for everything but the camera and the follower.
+    pub fn new(camera: CameraSpec, follower: ArmConfig) -> Self {
+        Self {
+            camera,
+            follower,
+            leader: None,
+            halt: HaltMode::default(),
+            max_step_ticks: Safety::default().max_step_ticks,
+            thresholds: Thresholds::default(),
+            telemetry: true,
+            leader_check: LeaderCheck::default(),
+            camera_model: None,
+        }
+    }
+}
+
+/// The follower, shared with the safety thread.
+type SharedArm = Arc<Mutex<So101Arm>>;
+
+fn lock(arm: &SharedArm) -> MutexGuard<'_, So101Arm> {
+    arm.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+struct ArmHalter(SharedArm);
+
+impl Halter for ArmHalter {
+    fn halt(&self) -> anyhow::Result<()> {
+        lock(&self.0).halt().context("halting the follower")
+    }
 }
 
 pub struct HardwareSource {
     config: HardwareConfig,
     camera: CaptureThread,
-    follower: So101Arm,
+    follower: SharedArm,
     leader: Option<So101Arm>,
-    /// Last present positions and velocities, radians and rad/s, motor order.
+    /// Last present positions and velocities, model radians and rad/s, motor order.
     position_rad: [f64; 6],
     velocity_rad_s: [f64; 6],
-    /// Last goals written, radians.
+    /// Last goals written, model radians.
     goal_rad: Option<[f64; 6]>,
+    /// Teleoperation: whether the leader check ran, and the slow approach after a mismatch.
+    leader_checked: bool,
+    approach: Option<Approach>,
+    telemetry: TelemetryStatus,
     steps: u32,
     applied: u64,
 }
 
 impl HardwareSource {
-    /// Opens the camera (first frame within 5 s) and the arms.
+    /// Opens the camera (first frame within 5 s) and the arms, and reads every motor's
+    /// telemetry once.
     pub fn open(config: HardwareConfig) -> anyhow::Result<Self> {
         let spec = config.camera.clone();
         let camera = CaptureThread::spawn(move || spec.open(), Duration::from_secs(5))
@@ -79,6 +125,8 @@ impl HardwareSource {
         let mut follower = open_arm(&f.port, ArmRole::Follower, &f.calibration, f.latency_ms)?;
         follower.set_safety(Safety {
             max_step_ticks: config.max_step_ticks,
+            halt: config.halt,
+            thresholds: config.thresholds,
         });
         let leader = match &config.leader {
             Some(l) => Some(open_arm(
@@ -92,51 +140,78 @@ impl HardwareSource {
         let mut me = Self {
             config,
             camera,
-            follower,
+            follower: Arc::new(Mutex::new(follower)),
             leader,
             position_rad: [0.0; 6],
             velocity_rad_s: [0.0; 6],
             goal_rad: None,
+            leader_checked: false,
+            approach: None,
+            telemetry: TelemetryStatus::default(),
             steps: 0,
             applied: 0,
         };
         me.read_follower()?;
+        if me.config.telemetry {
+            for _ in 0..MOTORS.len() {
+                me.poll_telemetry()?;
+            }
+        }
         Ok(me)
     }
 
+    fn arm(&self) -> MutexGuard<'_, So101Arm> {
+        lock(&self.follower)
+    }
+
     fn read_follower(&mut self) -> anyhow::Result<()> {
-        let state = self
-            .follower
-            .read_state()
-            .context("reading the follower arm")?;
-        let cal = self
-            .follower
-            .calibration()
-            .context("the follower has no calibration")?;
-        for (i, motor) in MOTORS.iter().enumerate() {
-            self.position_rad[i] = cal.motor(motor)?.to_radians(state.position[i]);
-            self.velocity_rad_s[i] = f64::from(state.velocity[i]) * RAD_PER_TICK;
+        let mut arm = self.arm();
+        let state = arm.read_state().context("reading the follower arm")?;
+        let map = *arm.joint_map()?;
+        drop(arm);
+        self.position_rad = map.positions_rad(state.position);
+        self.velocity_rad_s = map.velocities_rad_s(state.velocity);
+        Ok(())
+    }
+
+    /// One telemetry read (the next motor); a halt verdict becomes an error.
+    fn poll_telemetry(&mut self) -> anyhow::Result<()> {
+        let mut arm = lock(&self.follower);
+        let poll = arm
+            .poll_telemetry()
+            .context("reading the motors' telemetry");
+        self.telemetry.grip_limited = arm.is_grip_limited();
+        self.telemetry.protection = arm.protection().map(str::to_owned);
+        drop(arm);
+        let TelemetryPoll {
+            motor,
+            sample,
+            verdict,
+        } = poll?;
+        if sample.is_some() {
+            self.telemetry.motors[motor] = sample;
+        }
+        match verdict {
+            Verdict::Ok => {}
+            Verdict::Warn(w) | Verdict::LimitGrip(w) => self.telemetry.warning = Some(w),
+            Verdict::Halt(reason) => {
+                anyhow::bail!("motor protection halted the arm: {reason}")
+            }
         }
         Ok(())
     }
 
     fn ensure_torque(&mut self) -> anyhow::Result<()> {
-        if !self.follower.is_torque_on() {
-            self.follower.torque_on().context("torque on")?;
+        let mut arm = self.arm();
+        if !arm.is_torque_on() {
+            arm.torque_on().context("torque on")?;
         }
         Ok(())
     }
 
     fn remember_goals(&mut self, ticks: [i32; 6]) -> anyhow::Result<()> {
-        let cal = self
-            .follower
-            .calibration()
-            .context("the follower has no calibration")?;
-        let mut rad = [0.0; 6];
-        for (i, motor) in MOTORS.iter().enumerate() {
-            rad[i] = cal.motor(motor)?.to_radians(ticks[i]);
-        }
-        self.goal_rad = Some(rad);
+        let map = *self.arm().joint_map()?;
+        self.goal_rad = Some(map.positions_rad(ticks));
         self.steps += 1;
         self.applied += 1;
         Ok(())
@@ -182,12 +257,16 @@ impl Source for HardwareSource {
             self.camera.stats().last_error.unwrap_or_default()
         );
         self.read_follower()?;
-        let mut proprio = [0.0f32; PROPRIO_DIM];
-        for i in 0..ARM_JOINTS {
-            proprio[i] = self.position_rad[i] as f32;
-            proprio[ARM_JOINTS + i] = self.velocity_rad_s[i] as f32;
+        let joints_read_at = Instant::now();
+        if self.config.telemetry {
+            self.poll_telemetry()?;
         }
-        proprio[10] = self.position_rad[5] as f32;
+        let (p, v) = (self.position_rad, self.velocity_rad_s);
+        let proprio = pfp_api::proprio(
+            std::array::from_fn(|i| p[i]),
+            std::array::from_fn(|i| v[i]),
+            p[5],
+        );
         Ok(Sample {
             observation: Observation {
                 image: policy_image(&frame.rgb, frame.width, frame.height),
@@ -202,6 +281,8 @@ impl Source for HardwareSource {
             joints: self.joints(),
             truth: None,
             camera: self.config.camera_model,
+            joints_read_at,
+            telemetry: self.config.telemetry.then_some(self.telemetry.motors),
         })
     }
 
@@ -221,24 +302,45 @@ impl Source for HardwareSource {
             GRIPPER_OPEN_RAD
         };
         let ticks = self
-            .follower
-            .write_radians(goal)
+            .arm()
+            .write_model_rad(goal)
             .context("writing the follower's goals")?;
         self.remember_goals(ticks)?;
         Ok(self.status())
     }
 
     fn leader_goals(&mut self) -> Option<anyhow::Result<[f64; 6]>> {
+        if !self.leader_checked {
+            self.leader_checked = true;
+            let check = self.config.leader_check;
+            let follower = Arc::clone(&self.follower);
+            let leader = self.leader.as_mut()?;
+            let mut arm = lock(&follower);
+            match check_leader(leader, &mut arm, check) {
+                Ok(true) => self.approach = Some(Approach::start(check)),
+                Ok(false) => {}
+                Err(e) => return Some(Err(anyhow::Error::new(e))),
+            }
+        }
         let leader = self.leader.as_mut()?;
         Some(leader.read_normalized().context("reading the leader arm"))
     }
 
     fn apply_normalized(&mut self, goals: [f64; 6]) -> anyhow::Result<SourceStatus> {
         self.ensure_torque()?;
-        let ticks = self
-            .follower
-            .write_normalized(goals)
+        let mut arm = lock(&self.follower);
+        let mut requested = arm.normalized_to_ticks(goals)?;
+        if let Some(a) = self.approach.as_mut() {
+            requested = a.limit(arm.last_goal(), requested);
+        }
+        let ticks = arm
+            .write_goals(requested)
             .context("writing the follower's goals")?;
+        drop(arm);
+        if self.approach.as_ref().is_some_and(Approach::done) {
+            tracing::info!("the follower has caught up with the leader");
+            self.approach = None;
+        }
         self.remember_goals(ticks)?;
         Ok(self.status())
     }
@@ -275,7 +377,7 @@ impl Source for HardwareSource {
             camera: camera.description,
             camera_fps: camera.achieved_fps,
             camera_errors: camera.errors,
-            bus_failures: self.follower.bus().stats().failures + leader_failures,
+            bus_failures: self.arm().bus().stats().failures + leader_failures,
         })
     }
 
@@ -285,17 +387,21 @@ impl Source for HardwareSource {
     }
 
     fn halt(&mut self) -> anyhow::Result<()> {
-        match self.config.halt {
-            HaltMode::TorqueOff => self.follower.torque_off().context("torque off")?,
-            HaltMode::Hold => {
-                self.read_follower()?;
-                let here = self.position_rad;
-                self.follower
-                    .write_radians(here)
-                    .context("holding the follower")?;
-            }
-        }
         self.goal_rad = None;
-        Ok(())
+        self.arm().halt().context("halting the follower")
+    }
+
+    fn halter(&self) -> Option<Arc<dyn Halter>> {
+        Some(Arc::new(ArmHalter(Arc::clone(&self.follower))))
+    }
+
+    fn telemetry(&self) -> Option<TelemetryStatus> {
+        self.config.telemetry.then(|| self.telemetry.clone())
+    }
+
+    fn clear_protection(&mut self) {
+        self.arm().clear_protection();
+        self.telemetry.protection = None;
+        self.telemetry.warning = None;
     }
 }

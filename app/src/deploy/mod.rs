@@ -10,29 +10,42 @@
 //!   loop checks right before every action, so no action is sent after it is seen.
 //! * Frames older than [`LoopConfig::max_frame_age`] are never fed to the policy.
 
-mod camera;
 mod camera_config;
 mod camera_pose;
+mod commands;
+mod config;
 mod control;
 mod controller;
+mod episodes;
 mod handle;
 mod hardware_source;
+mod pinhole;
 mod recording;
+mod shared;
 mod sim_source;
 mod snapshot;
 mod source;
+mod stats;
 mod timing;
+mod writer;
 
+#[cfg(test)]
+mod hardware_tests;
 #[cfg(test)]
 mod tests;
 
-pub use camera::PinholeCamera;
 pub use camera_config::{CameraPoseFile, KnownPoint, PairsFile, load_known_points};
 pub use camera_pose::{CameraFit, PointPair, PoseError, reproject, solve_camera};
-pub use handle::{LoopConfig, LoopHandle, SourceChoice};
-pub use hardware_source::{ArmConfig, HaltMode, HardwareConfig, HardwareSource};
+pub use config::LoopConfig;
+pub use handle::{LoopHandle, SourceChoice};
+pub use hardware_source::{ArmConfig, HardwareConfig, HardwareSource};
+pub use pfp_feetech::HaltMode;
+pub use pinhole::PinholeCamera;
 pub use recording::{RecordConfig, RecordingStatus};
+pub use shared::Halter;
 pub use sim_source::{OVERVIEW_CAMERA, SimConfig, SimSource, overview_camera};
 pub use snapshot::{Command, EpisodeReport, RunReport, RunState, Snapshot};
-pub use source::{ConnectionStatus, Frame, JointState, Sample, Source, SourceStatus};
+pub use source::{
+    ConnectionStatus, Frame, JointState, Sample, Source, SourceStatus, TelemetryStatus,
+};
 pub use timing::Percentiles;

@@ -1,19 +1,35 @@
 //! Recording the loop's episodes as a LeRobot v3.0 data set (`pfp-lerobot`): per recorded
 //! tick the joint positions as `observation.state`, the goals just sent as `action` (both in
 //! degrees, arm joints then gripper), the frame as video and, where the source knows it, the
-//! true scene state as `observation.environment_state`.
+//! true scene state as `observation.environment_state`, and optionally the motors' telemetry
+//! (`observation.temperature`, `observation.effort`, `observation.current`,
+//! `observation.voltage`, one entry per motor named `<motor>.<quantity>`).
+//!
+//! Episodes are committed on the writer thread ([`super::writer`]); while one is being
+//! committed the loop holds (acts on nothing) and the next episode starts after it.
 
 use std::path::PathBuf;
-use std::time::Instant;
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use pfp_api::SCENE_STATE_NAMES;
+use pfp_feetech::MOTORS;
 use pfp_lerobot::{
     CameraFeature, DatasetSpec, EpisodeSummary, EpisodeWriter, FrameData, Pushed, Recorder,
     VectorFeature, VideoCodec,
 };
 
 use super::source::Sample;
+use super::writer::Committer;
+
+/// The telemetry features: key and the quantity in each entry's name.
+const TELEMETRY_FEATURES: [(&str, &str); 4] = [
+    ("observation.temperature", "temperature"),
+    ("observation.effort", "load"),
+    ("observation.current", "current"),
+    ("observation.voltage", "voltage"),
+];
 
 /// Where and what to record.
 #[derive(Debug, Clone, PartialEq)]
@@ -29,6 +45,10 @@ pub struct RecordConfig {
     pub camera: String,
     /// Record every n-th control tick (1: every tick; 2: a 60 Hz loop records at 30 fps).
     pub every: u32,
+    /// Record the motors' telemetry too (sources that have it: the real arm).
+    pub telemetry: bool,
+    /// Test and benchmark hook: the writer thread waits this long before each commit.
+    pub commit_delay: Duration,
 }
 
 impl RecordConfig {
@@ -42,6 +62,8 @@ impl RecordConfig {
             codec: VideoCodec::H264,
             camera: "front".into(),
             every: 1,
+            telemetry: false,
+            commit_delay: Duration::ZERO,
         }
     }
 }
@@ -58,13 +80,20 @@ pub struct RecordingStatus {
     pub dropped: u64,
     /// Episodes thrown away to be re-recorded, over the session.
     pub discarded: u64,
+    /// An episode is being committed on the writer thread.
+    pub committing: bool,
 }
 
 pub(crate) struct Recording {
-    recorder: Recorder,
+    recorder: Arc<Mutex<Recorder>>,
+    committer: Committer,
+    /// Committed episodes (resumed ones included), kept here so that the status never waits
+    /// for the writer thread.
+    committed: u64,
     config: RecordConfig,
     current: Option<EpisodeWriter>,
     with_truth: bool,
+    with_telemetry: bool,
     clock: Instant,
     ticks: u64,
     pub summaries: Vec<EpisodeSummary>,
@@ -92,16 +121,36 @@ impl Recording {
                 &SCENE_STATE_NAMES,
             ));
         }
+        let with_telemetry = config.telemetry && first.telemetry.is_some();
+        if config.telemetry && !with_telemetry {
+            tracing::warn!("this source has no motor telemetry: it is not recorded");
+        }
+        if with_telemetry {
+            for (key, quantity) in TELEMETRY_FEATURES {
+                let names: Vec<String> = MOTORS
+                    .iter()
+                    .map(|m| format!("{}.{quantity}", m.name))
+                    .collect();
+                let names: Vec<&str> = names.iter().map(String::as_str).collect();
+                spec.vectors.push(VectorFeature::new(key, &names));
+            }
+        }
         let recorder = Recorder::open(&config.root, spec, config.resume)
             .with_context(|| format!("opening the data set {}", config.root.display()))?;
         if config.resume {
             tracing::info!(episodes = recorder.episodes(), "resuming the data set");
         }
+        let committed = recorder.episodes();
+        let recorder = Arc::new(Mutex::new(recorder));
+        let committer = Committer::spawn(Arc::clone(&recorder), config.commit_delay)?;
         Ok(Self {
             recorder,
+            committer,
+            committed,
             config,
             current: None,
             with_truth,
+            with_telemetry,
             clock: Instant::now(),
             ticks: 0,
             summaries: Vec::new(),
@@ -117,8 +166,12 @@ impl Recording {
         if !tick.is_multiple_of(u64::from(self.config.every)) {
             return Ok(());
         }
+        if self.committer.in_flight() {
+            anyhow::bail!("an episode is still being committed (the loop holds meanwhile)");
+        }
         if self.current.is_none() {
-            self.current = Some(self.recorder.start_episode(&self.config.task)?);
+            let started = self.lock().start_episode(&self.config.task)?;
+            self.current = Some(started);
         }
         let Some(episode) = self.current.as_mut() else {
             return Ok(());
@@ -128,6 +181,10 @@ impl Recording {
         let mut vectors: Vec<&[f32]> = vec![&goals_deg, &state];
         if self.with_truth {
             vectors.push(&truth);
+        }
+        let telemetry = telemetry_columns(sample);
+        if self.with_telemetry {
+            vectors.extend(telemetry.iter().map(|c| &c[..]));
         }
         let capture_time_s = sample
             .frame
@@ -146,20 +203,53 @@ impl Recording {
         Ok(())
     }
 
-    /// Commits the episode in progress, if it has frames.
-    pub fn finish(&mut self) -> anyhow::Result<Option<EpisodeSummary>> {
+    fn lock(&self) -> std::sync::MutexGuard<'_, Recorder> {
+        self.recorder.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// Hands the episode in progress, if it has frames, to the writer thread.
+    pub fn finish(&mut self) -> anyhow::Result<()> {
         self.ticks = 0;
         let Some(episode) = self.current.take() else {
-            return Ok(None);
+            return Ok(());
         };
         if episode.is_empty() {
-            self.recorder.discard_episode(episode);
-            return Ok(None);
+            self.lock().discard_episode(episode);
+            return Ok(());
         }
-        let summary = self
-            .recorder
-            .finish_episode(episode)
-            .context("committing the episode")?;
+        if let Some(earlier) = self.committer.submit(episode)? {
+            self.committed_one(earlier)?;
+        }
+        Ok(())
+    }
+
+    /// Whether an episode is being committed.
+    pub fn committing(&self) -> bool {
+        self.committer.in_flight()
+    }
+
+    /// The commit that finished since the last call, if one did.
+    pub fn poll(&mut self) -> anyhow::Result<Option<EpisodeSummary>> {
+        match self.committer.poll() {
+            Some(outcome) => self.committed_one(outcome).map(Some),
+            None => Ok(None),
+        }
+    }
+
+    /// Waits for the commit in flight (at the end of a run).
+    pub fn wait(&mut self) -> anyhow::Result<Option<EpisodeSummary>> {
+        match self.committer.wait() {
+            Some(outcome) => self.committed_one(outcome).map(Some),
+            None => Ok(None),
+        }
+    }
+
+    fn committed_one(
+        &mut self,
+        outcome: anyhow::Result<EpisodeSummary>,
+    ) -> anyhow::Result<EpisodeSummary> {
+        let summary = outcome?;
+        self.committed += 1;
         let t = &summary.timing;
         if t.off_time_frames > 0 || t.dropped > 0 {
             tracing::warn!(
@@ -170,15 +260,16 @@ impl Recording {
                 "the recording loop ran late"
             );
         }
+        tracing::info!(episode = summary.index, frames = summary.frames, "recorded");
         self.summaries.push(summary.clone());
-        Ok(Some(summary))
+        Ok(summary)
     }
 
     /// Throws the episode in progress away (re-record).
     pub fn discard(&mut self) {
         self.ticks = 0;
         if let Some(episode) = self.current.take() {
-            self.recorder.discard_episode(episode);
+            self.lock().discard_episode(episode);
             self.discarded += 1;
         }
     }
@@ -186,10 +277,28 @@ impl Recording {
     pub fn status(&self) -> RecordingStatus {
         RecordingStatus {
             root: self.config.root.display().to_string(),
-            episodes: self.recorder.episodes(),
+            episodes: self.committed,
             frames: self.current.as_ref().map_or(0, EpisodeWriter::len),
             dropped: self.dropped,
             discarded: self.discarded,
+            committing: self.committer.in_flight(),
         }
     }
+}
+
+/// Temperature (°C), load (%), current (mA) and voltage (V) per motor, from the latest
+/// telemetry samples (the hardware source reads every motor once when it opens).
+fn telemetry_columns(sample: &Sample) -> [[f32; 6]; 4] {
+    let mut out = [[0.0f32; 6]; 4];
+    if let Some(motors) = &sample.telemetry {
+        for (i, t) in motors.iter().enumerate() {
+            if let Some(t) = t {
+                out[0][i] = t.temperature_c as f32;
+                out[1][i] = t.load_pct as f32;
+                out[2][i] = t.current_ma as f32;
+                out[3][i] = t.voltage_v as f32;
+            }
+        }
+    }
+    out
 }

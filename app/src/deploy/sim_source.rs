@@ -5,15 +5,13 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
-use anyhow::Context as _;
-use mujoco_rs::prelude::*;
 use pfp_api::{Action, IMAGE_SIDE, SceneState};
 use pfp_sim::{Env, Oracle, SimPaths};
 
 use super::PinholeCamera;
 use super::source::{Frame, JointState, Sample, Source, SourceStatus};
 
-/// The MuJoCo camera the observations come from.
+/// The simulator camera the observations come from.
 pub const OVERVIEW_CAMERA: &str = "overview";
 
 /// Which simulator episodes to run.
@@ -46,7 +44,6 @@ impl SimConfig {
 pub struct SimSource {
     env: Env,
     config: SimConfig,
-    camera_id: usize,
     episode: u64,
     actions_applied: u64,
 }
@@ -55,18 +52,12 @@ impl SimSource {
     /// Loads the scene and starts the first episode.
     pub fn new(config: SimConfig) -> anyhow::Result<Self> {
         let mut env = Env::new(&SimPaths::under(&config.root))?;
-        let camera_id = env
-            .data()
-            .model()
-            .name_to_id(MjtObjBase::mjOBJ_CAMERA, OVERVIEW_CAMERA)
-            .context("the scene has no `overview` camera")?;
         env.reset(config.seed, &config.domain)?;
         // Build the renderers now, so that the first control tick is not slowed by it.
         env.observation()?;
         Ok(Self {
             env,
             config,
-            camera_id,
             episode: 0,
             actions_applied: 0,
         })
@@ -85,14 +76,14 @@ impl SimSource {
     /// The overview camera of the current episode (its pose and field of view are sampled per
     /// episode by the domain).
     pub fn camera(&self) -> PinholeCamera {
-        overview_camera(&self.env, self.camera_id)
+        overview_camera(&self.env)
     }
 }
 
-/// The pinhole model of camera `id`, read from the model and the data's camera poses.
-pub fn overview_camera(env: &Env, id: usize) -> PinholeCamera {
-    let d = env.data();
-    PinholeCamera::from_mujoco(d.cam_xpos()[id], d.cam_xmat()[id], d.model().cam_fovy()[id])
+/// The pinhole model of the overview camera in the current episode.
+pub fn overview_camera(env: &Env) -> PinholeCamera {
+    let (pos, xmat, fovy_deg) = env.overview_camera_pose();
+    PinholeCamera::from_mujoco(pos, xmat, fovy_deg)
 }
 
 impl Source for SimSource {
@@ -125,6 +116,8 @@ impl Source for SimSource {
             joints: self.joints(),
             truth: Some(self.env.scene_state()),
             camera: Some(self.camera()),
+            joints_read_at: captured_at,
+            telemetry: None,
         })
     }
 

@@ -7,7 +7,7 @@ use pfp_lerobot::EpisodeSummary;
 
 use super::PinholeCamera;
 use super::recording::RecordingStatus;
-use super::source::{ConnectionStatus, Frame, JointState};
+use super::source::{ConnectionStatus, Frame, JointState, TelemetryStatus};
 use super::timing::Percentiles;
 
 /// Commands into the loop. The emergency stop also has its own flag (see
@@ -71,6 +71,12 @@ pub struct EpisodeReport {
     /// Mean predicted-to-true cube distance over the episode (where both are known), mm.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cube_error_mm: Option<f64>,
+    /// Joint read time minus frame capture time over the recorded ticks, mean and largest
+    /// magnitude, ms.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub skew_mean_ms: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub skew_max_ms: Option<f64>,
 }
 
 /// The latest state of the loop, published once per control tick. Cheap to clone: the frame
@@ -117,6 +123,14 @@ pub struct Snapshot {
     pub resetting: bool,
     /// Ports, motors and camera of a hardware source.
     pub connection: Option<ConnectionStatus>,
+    /// Motor telemetry and protection of a hardware source.
+    pub telemetry: Option<TelemetryStatus>,
+    /// Times the watchdog halted the arm because the loop stalled.
+    pub watchdog_trips: u64,
+    /// Ticks the loop held (acted on nothing) while an episode was committed.
+    pub held_ticks: u64,
+    /// Joint read time minus frame capture time of the last sample, ms.
+    pub skew_ms: Option<f64>,
 }
 
 impl Snapshot {
@@ -153,6 +167,9 @@ pub struct RunReport {
     pub inference_ms: Option<Percentiles>,
     pub missed_deadlines: u64,
     pub stale_frames: u64,
+    pub watchdog_trips: u64,
+    /// Ticks held while an episode was committed on the writer thread.
+    pub held_ticks: u64,
     /// Recorded frames left out because the video encoders were behind.
     pub dropped_frames: u64,
     /// Episodes committed to the data set in this run.

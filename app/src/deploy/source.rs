@@ -1,13 +1,15 @@
 //! What the deployment loop talks to: a [`Source`] yields samples (policy observation, a
 //! full-size frame, joint state) and takes actions. The simulator is one; a camera plus a
-//! servo bus is another (a later phase). Real or simulated is chosen at run time.
+//! servo bus is another. Real or simulated is chosen at run time.
 
 use std::sync::Arc;
 use std::time::Instant;
 
 use pfp_api::{ARM_JOINTS, Action, Observation, SceneState};
+use pfp_feetech::MotorTelemetry;
 
 use super::PinholeCamera;
+use super::shared::Halter;
 
 /// One full-size RGB8 image (top row first) and when it was captured.
 #[derive(Debug, Clone)]
@@ -60,6 +62,35 @@ pub struct Sample {
     pub truth: Option<SceneState>,
     /// The camera that took `frame`, where it is calibrated or simulated.
     pub camera: Option<PinholeCamera>,
+    /// When the joints were read (the frame has its own capture time; the difference is the
+    /// frame/joint skew).
+    pub joints_read_at: Instant,
+    /// The latest telemetry sample of each motor, where the source has motors.
+    pub telemetry: Option<[Option<MotorTelemetry>; 6]>,
+}
+
+impl Sample {
+    /// Joint read time minus frame capture time, milliseconds (positive: joints read later).
+    pub fn skew_ms(&self) -> f64 {
+        let (j, f) = (self.joints_read_at, self.frame.captured_at);
+        if j >= f {
+            (j - f).as_secs_f64() * 1e3
+        } else {
+            -(f - j).as_secs_f64() * 1e3
+        }
+    }
+}
+
+/// The motors' telemetry and what their protection did, for the GUI and the status lines.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TelemetryStatus {
+    pub motors: [Option<MotorTelemetry>; 6],
+    /// The latest warning, if any since the last reset.
+    pub warning: Option<String>,
+    /// Why motor protection halted the arm, while it holds.
+    pub protection: Option<String>,
+    /// The gripper's torque is limited after a sustained grip.
+    pub grip_limited: bool,
 }
 
 /// What a hardware source is connected to, for the status line.
@@ -92,6 +123,11 @@ pub struct SourceStatus {
 
 /// A robot and its camera, real or simulated. Synchronous and object-safe; created and used on
 /// the control thread only (so it need not be `Send`).
+///
+/// Units: radians and rad/s inside, in the simulator model's joint convention (on hardware the
+/// driver's `JointMap` maps each joint, the gripper range end to range end); degrees only at
+/// the LeRobot boundary ([`JointState::positions_deg`], the recorded data set) and LeRobot's
+/// normalised units only for teleoperation goals ([`Source::apply_normalized`]).
 pub trait Source {
     /// A short human-readable description ("simulator, domain train, seed 0").
     fn describe(&self) -> String;
@@ -105,9 +141,21 @@ pub trait Source {
     fn joints(&self) -> JointState;
     /// Starts a new episode (the simulator resets; hardware would move home or wait).
     fn new_episode(&mut self) -> anyhow::Result<()>;
-    /// Emergency stop: stop moving at once (hardware: hold or torque off). The loop sends no
-    /// further action until reset.
+    /// Halt: stop moving at once (hardware: hold or torque off, as configured). Used for the
+    /// emergency stop, Stop, failures and shutdown; the next action resumes (torque on with
+    /// goal = present first).
     fn halt(&mut self) -> anyhow::Result<()>;
+    /// A handle that halts the arm from another thread (the safety thread: e-stop, watchdog);
+    /// `None` for sources without hardware.
+    fn halter(&self) -> Option<Arc<dyn Halter>> {
+        None
+    }
+    /// Motor telemetry and protection, where the source has motors.
+    fn telemetry(&self) -> Option<TelemetryStatus> {
+        None
+    }
+    /// Clears a motor-protection halt (Reset, after the operator checked the arm).
+    fn clear_protection(&mut self) {}
     /// The leader arm's positions in LeRobot's normalised units, where the source has a
     /// leader (teleoperation); `None` otherwise.
     fn leader_goals(&mut self) -> Option<anyhow::Result<[f64; 6]>> {

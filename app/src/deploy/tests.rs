@@ -45,6 +45,8 @@ impl Source for Scripted {
             joints: JointState::default(),
             truth: None,
             camera: None,
+            joints_read_at: captured_at,
+            telemetry: None,
         })
     }
     fn apply(&mut self, _action: Action) -> anyhow::Result<SourceStatus> {
@@ -99,7 +101,12 @@ fn spawn(age: Duration, episode_len: u32, episodes: Option<u64>) -> (LoopHandle,
     (handle, counters)
 }
 
-fn wait_for(handle: &LoopHandle, done: impl Fn(&Snapshot) -> bool) -> Arc<Snapshot> {
+/// Waits (up to 20 s) for a snapshot that `done` accepts; `what` names it in the failure.
+pub(super) fn wait_for(
+    handle: &LoopHandle,
+    what: &str,
+    done: impl Fn(&Snapshot) -> bool,
+) -> Arc<Snapshot> {
     let start = Instant::now();
     loop {
         let s = handle.snapshot();
@@ -107,8 +114,8 @@ fn wait_for(handle: &LoopHandle, done: impl Fn(&Snapshot) -> bool) -> Arc<Snapsh
             return s;
         }
         assert!(
-            start.elapsed() < Duration::from_secs(10),
-            "timed out: {s:?}"
+            start.elapsed() < Duration::from_secs(20),
+            "timed out waiting for {what}: {s:?}"
         );
         std::thread::sleep(Duration::from_millis(2));
     }
@@ -117,7 +124,7 @@ fn wait_for(handle: &LoopHandle, done: impl Fn(&Snapshot) -> bool) -> Arc<Snapsh
 #[test]
 fn stale_frames_are_never_fed_to_the_policy() {
     let (handle, counters) = spawn(Duration::from_secs(1), 1000, None);
-    let s = wait_for(&handle, |s| s.tick >= 10);
+    let s = wait_for(&handle, "the condition", |s| s.tick >= 10);
     assert!(s.stale_frames >= 9, "{s:?}");
     assert_eq!(s.actions_applied, 0);
     assert_eq!(counters.oracle_calls.load(Ordering::SeqCst), 0);
@@ -126,27 +133,29 @@ fn stale_frames_are_never_fed_to_the_policy() {
 #[test]
 fn no_action_follows_the_emergency_stop_until_a_reset() {
     let (handle, _) = spawn(Duration::ZERO, 1_000_000, None);
-    wait_for(&handle, |s| s.actions_applied >= 5);
+    wait_for(&handle, "the condition", |s| s.actions_applied >= 5);
     handle.emergency_stop();
-    let s = wait_for(&handle, |s| s.state == RunState::EmergencyStopped);
+    let s = wait_for(&handle, "the condition", |s| {
+        s.state == RunState::EmergencyStopped
+    });
     let at_stop = s.estop_actions.unwrap();
     handle.send(Command::Start);
-    let refused = wait_for(&handle, |s| s.error.is_some());
-    let later = wait_for(&handle, |s| s.tick >= refused.tick + 10);
+    let refused = wait_for(&handle, "the condition", |s| s.error.is_some());
+    let later = wait_for(&handle, "the condition", |s| s.tick >= refused.tick + 10);
     assert_eq!(later.actions_applied, at_stop);
     assert_eq!(later.state, RunState::EmergencyStopped);
     handle.send(Command::Reset);
-    wait_for(&handle, |s| {
+    wait_for(&handle, "the condition", |s| {
         s.state == RunState::Stopped && s.estop_actions.is_none()
     });
     handle.send(Command::Start);
-    wait_for(&handle, |s| s.actions_applied > at_stop);
+    wait_for(&handle, "the condition", |s| s.actions_applied > at_stop);
 }
 
 #[test]
 fn episodes_reset_automatically_until_the_requested_number() {
     let (handle, counters) = spawn(Duration::ZERO, 3, Some(2));
-    let s = wait_for(&handle, |s| s.state == RunState::Finished);
+    let s = wait_for(&handle, "the condition", |s| s.state == RunState::Finished);
     assert_eq!((s.episodes_done, s.successes, s.actions_applied), (2, 2, 6));
     let report = handle.shutdown().unwrap();
     assert_eq!(report.episodes.len(), 2);

@@ -12,7 +12,7 @@ use super::automation::Automation;
 use super::calibration::CalibrationTool;
 use super::overlay::{self, Mark, OverlayToggles};
 use super::plots::History;
-use super::{Settings, controls, view};
+use super::{Settings, controls, telemetry, view};
 use anyhow::Context as _;
 use pfp_camera::CameraSpec;
 use pfp_feetech::ArmRole;
@@ -132,7 +132,7 @@ impl PfpApp {
                 );
                 config.reset_time = Duration::try_from_secs_f64(h.reset_time_s)
                     .context("the reset time must be ≥ 0")?;
-                SourceChoice::Hardware(hardware_config(h)?)
+                SourceChoice::Hardware(Box::new(hardware_config(h)?))
             }
         };
         config.record = record;
@@ -214,6 +214,11 @@ impl eframe::App for PfpApp {
         Panel::left("controls")
             .default_size(260.0)
             .show(ui, |ui| controls::controls_ui(ui, self));
+        if let Some(t) = self.snapshot().telemetry.clone() {
+            Panel::right("telemetry")
+                .default_size(300.0)
+                .show(ui, |ui| telemetry::telemetry_ui(ui, &t));
+        }
         Panel::bottom("plots").show(ui, |ui| {
             ui.columns(2, |cols| {
                 self.history.joints_ui(&mut cols[0]);
@@ -261,6 +266,9 @@ fn hardware_config(h: &HardwareSettings) -> anyhow::Result<HardwareConfig> {
             HaltMode::TorqueOff
         },
         max_step_ticks: pfp_feetech::Safety::default().max_step_ticks,
+        thresholds: pfp_feetech::Thresholds::default(),
+        telemetry: true,
+        leader_check: pfp_feetech::teleop::LeaderCheck::default(),
         camera_model: if h.camera_pose.trim().is_empty() {
             None
         } else {

@@ -1,5 +1,6 @@
 //! The virtual bus: which servos answer an instruction, with what, and the faults on top.
 
+use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use pfp_feetech::protocol::{self, BROADCAST_ID, Frame, StatusErrors};
@@ -30,7 +31,25 @@ pub struct EmulatorStats {
     pub silent_dead: u64,
 }
 
-/// Every Goal_Position the servos received, summarized (bounded memory for long runs).
+/// How many recent goals and torque changes the log keeps.
+pub const LOG_RECENT: usize = 20_000;
+
+/// A goal or torque change as it arrived, with its arrival time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timed<T> {
+    pub at: Instant,
+    pub what: T,
+}
+
+/// A servo's torque went on or off (by a write, or by its own protection).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TorqueChange {
+    pub id: u8,
+    pub on: bool,
+}
+
+/// Every Goal_Position the servos received, summarized (bounded memory for long runs), with
+/// the most recent goals and torque changes in arrival order.
 #[derive(Debug, Clone, Default)]
 pub struct GoalLog {
     pub count: u64,
@@ -39,10 +58,41 @@ pub struct GoalLog {
     /// Smallest and largest goal per id (index id − 1, ids 1..=6).
     pub min: [Option<i32>; 6],
     pub max: [Option<i32>; 6],
+    pub recent: VecDeque<Timed<ReceivedGoal>>,
+    pub torque: VecDeque<Timed<TorqueChange>>,
 }
 
 impl GoalLog {
+    /// The recent goals of servo `id`, in order.
+    pub fn goals_of(&self, id: u8) -> Vec<Timed<i32>> {
+        self.recent
+            .iter()
+            .filter(|g| g.what.id == id)
+            .map(|g| Timed {
+                at: g.at,
+                what: g.what.goal,
+            })
+            .collect()
+    }
+
+    fn torque_change(&mut self, at: Instant, id: u8, on: bool) {
+        if self.torque.len() >= LOG_RECENT {
+            self.torque.pop_front();
+        }
+        self.torque.push_back(Timed {
+            at,
+            what: TorqueChange { id, on },
+        });
+    }
+
     fn record(&mut self, g: ReceivedGoal) {
+        if self.recent.len() >= LOG_RECENT {
+            self.recent.pop_front();
+        }
+        self.recent.push_back(Timed {
+            at: Instant::now(),
+            what: g,
+        });
         self.count += 1;
         if g.min < g.max && !(g.min..=g.max).contains(&g.goal) {
             self.outside_limits += 1;
@@ -92,14 +142,44 @@ impl VirtualBus {
             .map_or(pfp_feetech::registers::DEFAULT_BAUD, Servo::baud)
     }
 
-    /// Moves every shaft up to `now`.
+    /// Moves every shaft up to `now` (with the stall and heat faults), then sets the supply
+    /// voltage from the total load.
     pub fn advance(&mut self, now: Instant) {
         let dt = now.saturating_duration_since(self.last).as_secs_f64();
         let t = now.saturating_duration_since(self.start).as_secs_f64();
+        let mut total_load = 0.0;
         for s in &mut self.servos {
+            let on = s.torque_on();
+            s.stalled = self.faults.stall == Some(s.id());
+            s.extra_heat_c_s = if self.faults.hot == Some(s.id()) {
+                self.faults.hot_rate
+            } else {
+                0.0
+            };
             s.advance(dt, t);
+            total_load += s.load().abs();
+            if on && !s.torque_on() {
+                self.goals.torque_change(now, s.id(), false);
+            }
+        }
+        let volts = self.faults.supply_v - 0.6 * total_load;
+        for s in &mut self.servos {
+            s.set_voltage(volts);
         }
         self.last = now;
+    }
+
+    /// Writes `data` at `addr` of servo `i`, logging a goal and a torque change.
+    fn write(&mut self, i: usize, addr: u8, data: &[u8], now: Instant) {
+        let on = self.servos[i].torque_on();
+        if let Some(g) = self.servos[i].write(addr, data) {
+            self.goals.record(g);
+        }
+        let after = self.servos[i].torque_on();
+        if on != after {
+            let id = self.servos[i].id();
+            self.goals.torque_change(now, id, after);
+        }
     }
 
     /// Handles one instruction; returns the status packets, faults applied.
@@ -121,9 +201,7 @@ impl VirtualBus {
             protocol::WRITE | protocol::REG_WRITE if !p.is_empty() => {
                 for i in &targets {
                     if frame.code == protocol::WRITE {
-                        if let Some(g) = self.servos[*i].write(p[0], &p[1..]) {
-                            self.goals.record(g);
-                        }
+                        self.write(*i, p[0], &p[1..], now);
                     } else {
                         self.servos[*i].reg_write(p[0], &p[1..]);
                     }
@@ -153,10 +231,8 @@ impl VirtualBus {
             protocol::SYNC_WRITE if p.len() >= 2 && frame.id == BROADCAST_ID => {
                 let len = usize::from(p[1]);
                 for item in p[2..].chunks_exact(len + 1) {
-                    if let Some(i) = self.servos.iter().position(|s| s.id() == item[0])
-                        && let Some(g) = self.servos[i].write(p[0], &item[1..])
-                    {
-                        self.goals.record(g);
+                    if let Some(i) = self.servos.iter().position(|s| s.id() == item[0]) {
+                        self.write(i, p[0], &item[1..], now);
                     }
                 }
             }
@@ -186,7 +262,7 @@ impl VirtualBus {
         } else {
             request_id
         };
-        let (baud, return_delay) = (servo.baud(), servo.return_delay());
+        let (baud, return_delay, status) = (servo.baud(), servo.return_delay(), servo.status());
         if self.faults.dead == Some(servo.id()) && self.elapsed() >= self.faults.dead_after {
             self.stats.silent_dead += 1;
             return None;
@@ -195,7 +271,7 @@ impl VirtualBus {
             self.stats.dropped += 1;
             return None;
         }
-        let mut bytes = protocol::encode_status(id, StatusErrors(0), &data);
+        let mut bytes = protocol::encode_status(id, StatusErrors(status), &data);
         if self.dice.roll(self.faults.corrupt) {
             let at = self.dice.below(bytes.len());
             bytes[at] ^= 1 << self.dice.below(8);

@@ -19,6 +19,14 @@ pub struct Faults {
     pub unplug_after: Option<Duration>,
     /// Seed of the fault dice (runs are reproducible).
     pub seed: u64,
+    /// This servo's shaft is blocked (a jam, or a gripper closed on an object): it pushes
+    /// against it and loads up.
+    pub stall: Option<u8>,
+    /// This servo heats by `hot_rate` °C/s on top of its load (a failing motor).
+    pub hot: Option<u8>,
+    pub hot_rate: f64,
+    /// Supply voltage with no load, volts; it sags 0.6 V per full-torque servo.
+    pub supply_v: f64,
 }
 
 impl Default for Faults {
@@ -32,6 +40,10 @@ impl Default for Faults {
             dead_after: Duration::ZERO,
             unplug_after: None,
             seed: 1,
+            stall: None,
+            hot: None,
+            hot_rate: 5.0,
+            supply_v: 12.0,
         }
     }
 }
@@ -39,7 +51,7 @@ impl Default for Faults {
 /// A fault list that does not parse.
 #[derive(Debug, thiserror::Error)]
 #[error(
-    "bad fault `{item}`: {reason} (known: drop, corrupt, late, late_ms, dead, dead_after, unplug_after, seed)"
+    "bad fault `{item}`: {reason} (known: drop, corrupt, late, late_ms, dead, dead_after, unplug_after, seed, stall, hot, hot_rate, supply)"
 )]
 pub struct FaultsError {
     pub item: String,
@@ -85,6 +97,10 @@ impl std::str::FromStr for Faults {
                 "dead_after" => faults.dead_after = seconds()?,
                 "unplug_after" => faults.unplug_after = Some(seconds()?),
                 "seed" => faults.seed = value.parse().map_err(|_| bad("not a whole number"))?,
+                "stall" => faults.stall = Some(value.parse().map_err(|_| bad("not a servo id"))?),
+                "hot" => faults.hot = Some(value.parse().map_err(|_| bad("not a servo id"))?),
+                "hot_rate" => faults.hot_rate = number()?,
+                "supply" => faults.supply_v = number()?,
                 _ => return Err(bad("unknown fault")),
             }
         }
@@ -127,9 +143,10 @@ mod tests {
 
     #[test]
     fn a_fault_list_parses() {
-        let f: Faults = "drop=0.05, corrupt=0.01,dead=3,unplug_after=2.5,seed=9"
+        let f: Faults = "drop=0.05, corrupt=0.01,dead=3,unplug_after=2.5,seed=9,hot=6,hot_rate=20"
             .parse()
             .unwrap();
+        assert_eq!((f.hot, f.hot_rate, f.stall), (Some(6), 20.0, None));
         assert_eq!(f.drop, 0.05);
         assert_eq!(f.corrupt, 0.01);
         assert_eq!(f.dead, Some(3));

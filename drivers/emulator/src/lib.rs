@@ -8,8 +8,13 @@
 //!   put, or follows a scripted hand motion (a leader arm being moved).
 //! - The wire is modelled: a reply is sent when its last byte would have arrived, counting the
 //!   request's bytes, each reply's bytes at the servo's baud rate and its return delay.
+//! - Telemetry: load from the position error, temperature rising with load and falling at
+//!   rest, the servo's own overheat and overload cut-outs (status bits, torque off), current,
+//!   and the supply voltage sagging with the total load (see `servo.rs`).
+//! - Torque on keeps the goal a servo last held, as real servos do.
 //! - Faults ([`Faults`]): dropped, corrupted and late replies, a servo that stops answering,
-//!   the whole bus unplugged.
+//!   the whole bus unplugged, a stalled shaft, a motor running hot.
+//! - [`GoalLog`] keeps every goal and torque change with its arrival time, for tests.
 //!
 //! The line speed the client opens the port with is not checked: the servos answer at any.
 
@@ -19,7 +24,9 @@ mod pty;
 mod server;
 mod servo;
 
-pub use bus::{EmulatorStats, GoalLog, Reply, VirtualBus};
+pub use bus::{EmulatorStats, GoalLog, LOG_RECENT, Reply, Timed, TorqueChange, VirtualBus};
 pub use faults::{Dice, Faults, FaultsError};
-pub use server::{ArmKind, Emulator, EmulatorConfig, EmulatorError, arm_servos, hand_script};
+pub use server::{
+    ArmKind, Emulator, EmulatorConfig, EmulatorError, arm_servos, hand_script, matching_calibration,
+};
 pub use servo::{HandMotion, MAX_SPEED_TICKS_PER_S, ReceivedGoal, Servo};

@@ -84,6 +84,32 @@ pub fn hand_script(arm: ArmKind) -> [HandMotion; 6] {
     })
 }
 
+/// The calibration a user would record on this emulated arm: mid-range reads 2047 (the
+/// homing offset moves the script's centre there) and the range is the hand script's swing
+/// (the whole turn for the wrist roll).
+pub fn matching_calibration(arm: ArmKind) -> pfp_feetech::Calibration {
+    let mut motors = std::collections::BTreeMap::new();
+    for (i, (m, hand)) in pfp_feetech::MOTORS.iter().zip(hand_script(arm)).enumerate() {
+        let swing = hand.amplitude as i32;
+        let (range_min, range_max) = if m.name == pfp_feetech::so101::FULL_TURN_MOTOR {
+            (0, 4095)
+        } else {
+            (2047 - swing, 2047 + swing)
+        };
+        motors.insert(
+            m.name.to_owned(),
+            pfp_feetech::MotorCalibration {
+                id: i as u8 + 1,
+                drive_mode: 0,
+                homing_offset: hand.center as i32 - 2047,
+                range_min,
+                range_max,
+            },
+        );
+    }
+    pfp_feetech::Calibration { motors }
+}
+
 /// The six servos of an SO-101 (or one factory servo), shafts at the script's centres.
 pub fn arm_servos(arm: ArmKind, hand_motion: bool) -> Vec<Servo> {
     if arm == ArmKind::FactoryServo {

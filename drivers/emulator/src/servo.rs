@@ -1,13 +1,37 @@
 //! One virtual STS3215: its control table (EEPROM guarded by Lock), the homing offset applied
-//! to Present_Position, limits on goals, and motion toward the goal at a plausible speed.
+//! to Present_Position, limits on goals, motion toward the goal at a plausible speed, and a
+//! thermal and electrical model for telemetry:
+//!
+//! * Load: the position error through the P gain (full torque at 200 ticks with P = 32),
+//!   capped by `Torque_Limit` and `Max_Torque_Limit`; a little while moving.
+//! * Temperature rises with load squared (3 °C/s at full load) plus any `hot` fault, and
+//!   relaxes toward 30 °C with a 120 s time constant.
+//! * The servo's own protection: at 70 °C the overheat bit, and a load at or above
+//!   `Overload_Torque` for 2 s the overload bit; either turns torque off (the lock-out SO-101
+//!   owners meet) until a RESET. Status packets carry the bits.
+//! * Current follows the load (2 A at full torque); the bus sets the voltage (sag with load).
+//! * Torque on keeps the goal the servo last held, as a real one does: a driver that does not
+//!   set goal = present first sees the arm jump.
 
 use std::time::Duration;
 
 use pfp_feetech::protocol::{decode_sign_magnitude, encode_sign_magnitude};
 use pfp_feetech::registers::{self as reg, EEPROM_END, Register, STS3215_MODEL, TABLE_SIZE};
+use pfp_feetech::telemetry::{STATUS_OVERHEAT, STATUS_OVERLOAD};
 
 /// Top speed of an STS3215 at 12 V, ticks per second (about 0.22 s per 60°).
 pub const MAX_SPEED_TICKS_PER_S: f64 = 3400.0;
+/// Ambient temperature, °C.
+pub const AMBIENT_C: f64 = 30.0;
+/// Heating at full load, °C/s, and the cooling time constant, s.
+const HEAT_FULL_LOAD_C_S: f64 = 3.0;
+const COOLING_TAU_S: f64 = 120.0;
+/// The servo's own overheat cut-out, °C, and how long an overload lasts before it trips, s.
+pub const OVERHEAT_C: f64 = 70.0;
+const OVERLOAD_AFTER_S: f64 = 2.0;
+/// Current at full torque, mA; mA per `Present_Current` unit.
+const FULL_LOAD_MA: f64 = 2000.0;
+const MA_PER_UNIT: f64 = 6.5;
 
 /// How the servo moves while torque is off: left alone, or moved by a hand (scripted).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -28,6 +52,17 @@ pub struct Servo {
     velocity: f64,
     hand: Option<HandMotion>,
     pending: Option<(u8, Vec<u8>)>,
+    /// Signed load, fraction of full torque.
+    load: f64,
+    temperature_c: f64,
+    /// When the load reached the overload threshold (time since power-on, s).
+    overload_since: Option<f64>,
+    /// Error bits (`Status` and every status packet).
+    status: u8,
+    /// Fault: the shaft is blocked (a jam, or a gripper closed on an object).
+    pub stalled: bool,
+    /// Fault: extra heating, °C/s.
+    pub extra_heat_c_s: f64,
 }
 
 /// Goals a servo received, for checks that no unsafe goal ever reached the bus.
@@ -50,6 +85,12 @@ impl Servo {
             velocity: 0.0,
             hand: None,
             pending: None,
+            load: 0.0,
+            temperature_c: AMBIENT_C,
+            overload_since: None,
+            status: 0,
+            stalled: false,
+            extra_heat_c_s: 0.0,
         };
         let defaults: [(Register, i32); 18] = [
             (reg::FIRMWARE_MAJOR, 3),
@@ -130,20 +171,76 @@ impl Servo {
         }
     }
 
-    /// Moves the shaft for `dt` (`t` is the time since power-on, for the hand script).
+    /// Moves the shaft for `dt` (`t` is the time since power-on, for the hand script), and
+    /// updates load, temperature and the protection bits.
     pub fn advance(&mut self, dt: f64, t: f64) {
         let before = self.actual;
+        let mut load = 0.0;
         if self.torque_on() {
             let target = f64::from(self.clamped_goal() + self.get(reg::HOMING_OFFSET));
             let step = MAX_SPEED_TICKS_PER_S * dt;
-            self.actual += (target - self.actual).clamp(-step, step);
+            if !self.stalled {
+                self.actual += (target - self.actual).clamp(-step, step);
+            }
+            let gain = f64::from(self.get(reg::P_COEFFICIENT)) / 32.0 / 200.0;
+            let limit = f64::from(
+                self.get(reg::TORQUE_LIMIT)
+                    .min(self.get(reg::MAX_TORQUE_LIMIT)),
+            ) / 1000.0;
+            load = ((target - self.actual) * gain).clamp(-limit, limit);
         } else if let Some(h) = self.hand {
             self.actual = h.center + h.amplitude * (std::f64::consts::TAU * t / h.period_s).sin();
         }
         if dt > 0.0 {
             self.velocity = (self.actual - before) / dt;
+            if self.velocity.abs() > 1.0 && load.abs() < 0.1 {
+                load = 0.1 * self.velocity.signum();
+            }
         }
+        self.load = load;
+        self.heat(dt, t);
         self.refresh();
+    }
+
+    fn heat(&mut self, dt: f64, t: f64) {
+        let heating = HEAT_FULL_LOAD_C_S * self.load * self.load + self.extra_heat_c_s;
+        self.temperature_c += dt * (heating - (self.temperature_c - AMBIENT_C) / COOLING_TAU_S);
+        let overload = f64::from(self.get(reg::OVERLOAD_TORQUE)) / 100.0;
+        if self.torque_on() && self.load.abs() >= overload.max(0.01) {
+            let since = *self.overload_since.get_or_insert(t);
+            if t - since >= OVERLOAD_AFTER_S {
+                self.status |= STATUS_OVERLOAD;
+            }
+        } else {
+            self.overload_since = None;
+        }
+        if self.temperature_c >= OVERHEAT_C {
+            self.status |= STATUS_OVERHEAT;
+        }
+        if self.status & (STATUS_OVERLOAD | STATUS_OVERHEAT) != 0 {
+            // The servo's own protection: torque off until a RESET.
+            self.table[usize::from(reg::TORQUE_ENABLE.addr)] = 0;
+            self.load = 0.0;
+        }
+    }
+
+    /// Error bits the servo reports in its status packets.
+    pub fn status(&self) -> u8 {
+        self.status
+    }
+
+    /// Load, fraction of full torque (signed).
+    pub fn load(&self) -> f64 {
+        self.load
+    }
+
+    pub fn temperature_c(&self) -> f64 {
+        self.temperature_c
+    }
+
+    /// Sets the supply voltage the servo reads, volts.
+    pub fn set_voltage(&mut self, volts: f64) {
+        self.set(reg::PRESENT_VOLTAGE, (volts * 10.0).round() as i32);
     }
 
     fn clamped_goal(&self) -> i32 {
@@ -168,6 +265,17 @@ impl Servo {
             (self.velocity.round() as i32).clamp(-32767, 32767),
         );
         self.table[usize::from(reg::MOVING.addr)] = u8::from(self.velocity.abs() > 1.0);
+        let load = (self.load * 1000.0).round() as i32;
+        self.set(reg::PRESENT_LOAD, load.clamp(-1023, 1023));
+        self.set(
+            reg::PRESENT_TEMPERATURE,
+            self.temperature_c.round().clamp(0.0, 255.0) as i32,
+        );
+        self.set(
+            reg::PRESENT_CURRENT,
+            (self.load.abs() * FULL_LOAD_MA / MA_PER_UNIT).round() as i32,
+        );
+        self.table[usize::from(reg::STATUS.addr)] = self.status;
     }
 
     /// READ: `len` bytes from `addr` (zeros past the table).
@@ -181,7 +289,6 @@ impl Servo {
     /// received if the write set Goal_Position.
     pub fn write(&mut self, addr: u8, data: &[u8]) -> Option<ReceivedGoal> {
         let locked = self.table[usize::from(reg::LOCK.addr)] != 0;
-        let was_on = self.torque_on();
         for (i, byte) in data.iter().enumerate() {
             let a = usize::from(addr) + i;
             let read_only = a < usize::from(reg::ID.addr)
@@ -191,10 +298,8 @@ impl Servo {
                 self.table[a] = *byte;
             }
         }
-        if !was_on && self.torque_on() {
-            // On torque-on the servo holds where it is.
-            let present = self.get(reg::PRESENT_POSITION);
-            self.set(reg::GOAL_POSITION, present);
+        if self.torque_on() && self.status & (STATUS_OVERLOAD | STATUS_OVERHEAT) != 0 {
+            self.table[usize::from(reg::TORQUE_ENABLE.addr)] = 0;
         }
         let goal_addr = usize::from(reg::GOAL_POSITION.addr);
         let touched = usize::from(addr) <= goal_addr && goal_addr < usize::from(addr) + data.len();
@@ -215,9 +320,12 @@ impl Servo {
         self.write(addr, &data)
     }
 
-    /// RESET: factory table, keeping the id and the shaft.
+    /// RESET: factory table, keeping the id, the shaft, its heat and the faults.
     pub fn reset(&mut self) {
-        let fresh = Servo::factory(self.id(), self.actual).with_hand(self.hand);
+        let mut fresh = Servo::factory(self.id(), self.actual).with_hand(self.hand);
+        fresh.temperature_c = self.temperature_c;
+        fresh.stalled = self.stalled;
+        fresh.extra_heat_c_s = self.extra_heat_c_s;
         *self = fresh;
     }
 }

@@ -1,6 +1,7 @@
 #![allow(clippy::unwrap_used)]
 
 use super::*;
+use pfp_feetech::telemetry::{STATUS_OVERHEAT, STATUS_OVERLOAD};
 
 fn unlocked(id: u8) -> Servo {
     let mut s = Servo::factory(id, 2500.0);
@@ -78,4 +79,71 @@ fn reg_write_waits_for_action() {
     assert_eq!(s.get(reg::P_COEFFICIENT), 32);
     s.action();
     assert_eq!(s.get(reg::P_COEFFICIENT), 16);
+}
+
+#[test]
+fn torque_on_keeps_the_goal_the_servo_last_held() {
+    let mut s = unlocked(1);
+    s.write(reg::GOAL_POSITION.addr, &3000u16.to_le_bytes());
+    s.write(reg::TORQUE_ENABLE.addr, &[1]);
+    s.advance(1.0, 1.0);
+    assert_eq!(
+        s.get(reg::PRESENT_POSITION),
+        3000,
+        "a real servo jumps to a stale goal"
+    );
+}
+
+#[test]
+fn a_stalled_shaft_loads_up_heats_and_trips_the_overload_cut_out() {
+    let mut s = unlocked(6);
+    s.stalled = true;
+    s.write(reg::OVERLOAD_TORQUE.addr, &[25]);
+    s.write(reg::TORQUE_ENABLE.addr, &[1]);
+    s.write(reg::GOAL_POSITION.addr, &1500u16.to_le_bytes());
+    s.advance(0.1, 0.1);
+    assert_eq!(s.get(reg::PRESENT_POSITION), 2500);
+    assert_eq!(
+        s.get(reg::PRESENT_LOAD),
+        -1000,
+        "full torque against the block"
+    );
+    assert!(s.get(reg::PRESENT_CURRENT) > 250);
+    for i in 2..=15 {
+        s.advance(0.1, 0.1 * f64::from(i));
+    }
+    assert!(s.temperature_c() > AMBIENT_C + 3.0, "{}", s.temperature_c());
+    assert!(s.torque_on(), "not yet 2 s");
+    for i in 16..=25 {
+        s.advance(0.1, 0.1 * f64::from(i));
+    }
+    assert_eq!(s.status() & STATUS_OVERLOAD, STATUS_OVERLOAD);
+    assert!(!s.torque_on(), "the cut-out turns torque off");
+    s.write(reg::TORQUE_ENABLE.addr, &[1]);
+    assert!(!s.torque_on(), "and keeps it off until a reset");
+}
+
+#[test]
+fn a_lower_torque_limit_lowers_the_load_and_a_hot_motor_overheats() {
+    let mut s = unlocked(6);
+    s.stalled = true;
+    s.write(reg::TORQUE_ENABLE.addr, &[1]);
+    s.write(reg::TORQUE_LIMIT.addr, &150u16.to_le_bytes());
+    s.write(reg::GOAL_POSITION.addr, &1500u16.to_le_bytes());
+    s.advance(0.1, 0.1);
+    assert_eq!(s.get(reg::PRESENT_LOAD), -150);
+    let mut hot = unlocked(3);
+    hot.extra_heat_c_s = 20.0;
+    for i in 1..=20 {
+        hot.advance(0.1, 0.1 * f64::from(i));
+    }
+    assert!(
+        (hot.temperature_c() - 70.0).abs() < 2.0,
+        "{}",
+        hot.temperature_c()
+    );
+    for i in 21..=25 {
+        hot.advance(0.1, 0.1 * f64::from(i));
+    }
+    assert_eq!(hot.status() & STATUS_OVERHEAT, STATUS_OVERHEAT);
 }

@@ -137,9 +137,14 @@ fn sync_write_moves_the_arm_within_range_and_step() {
     assert_eq!(state.position, written);
     let goals = emu.goals();
     assert_eq!(goals.outside_limits, 0);
+    let pan = goals.goals_of(1);
     assert_eq!(
-        goals.min[0],
-        Some(2047 + 150),
+        pan[0].what, 2047,
+        "torque on first makes the goal the present position"
+    );
+    assert_eq!(
+        pan[1].what,
+        2047 + 150,
         "the first goal is one step from the present position"
     );
 }

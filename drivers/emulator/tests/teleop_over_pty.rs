@@ -137,8 +137,11 @@ fn a_servo_that_stops_answering_stops_the_loop() {
     let (leader_emu, follower_emu) = (emulator(ArmKind::Leader), emulator(ArmKind::Follower));
     let mut leader = calibrated(&leader_emu, ArmRole::Leader, ArmKind::Leader);
     let mut follower = calibrated(&follower_emu, ArmRole::Follower, ArmKind::Follower);
+    // It dies once teleoperation runs (the start-of-teleop check reads it first).
+    let dead_after = leader_emu.bus().elapsed() + Duration::from_millis(300);
     leader_emu.set_faults(Faults {
         dead: Some(3),
+        dead_after,
         ..Faults::default()
     });
     let report = teleoperate(

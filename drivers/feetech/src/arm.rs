@@ -1,11 +1,26 @@
 //! The SO-101 arm on one bus: connect, torque, one sync read and one sync write per cycle,
-//! and the safety that lives in the driver (range clamp, step limit, torque off on drop).
+//! and the safety that lives in the driver (range clamp, step limit, goal = present before
+//! torque on, halts, motor protection from telemetry, torque off on drop).
+
+use std::time::Instant;
 
 use crate::bus::{Bus, decode_value};
 use crate::calibration::Calibration;
 use crate::error::{Error, Result};
+use crate::joints::{GRIPPER, JointMap};
 use crate::registers::{self as reg, STS3215_MODEL};
-use crate::so101::{self, ArmRole, IDS, MOTORS};
+use crate::so101::{self, ArmRole, IDS, MOTORS, NormMode};
+use crate::telemetry::{self, Monitor, MotorTelemetry, Thresholds, Verdict};
+
+/// What a halt does to the arm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum HaltMode {
+    /// Torque off on every motor: the arm goes limp (it may sag).
+    #[default]
+    TorqueOff,
+    /// Keep torque and make the present position the goal: the arm stops where it is.
+    Hold,
+}
 
 /// Goal safety of a follower.
 #[derive(Debug, Clone, Copy)]
@@ -14,14 +29,28 @@ pub struct Safety {
     /// The first goal after torque-on is limited relative to the present position, so an arm
     /// never jumps (the gripper does not snap open at start).
     pub max_step_ticks: i32,
+    /// What a halt (stop, failure, protection) does.
+    pub halt: HaltMode,
+    /// When telemetry warns, limits the grip and halts.
+    pub thresholds: Thresholds,
 }
 
 impl Default for Safety {
     fn default() -> Self {
         Self {
             max_step_ticks: 150,
+            halt: HaltMode::default(),
+            thresholds: Thresholds::default(),
         }
     }
+}
+
+/// One telemetry poll: which motor was read, what it said and what the protection did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TelemetryPoll {
+    pub motor: usize,
+    pub sample: Option<MotorTelemetry>,
+    pub verdict: Verdict,
 }
 
 /// Positions and velocities of the six motors, raw ticks and ticks/s, in id order.
@@ -39,6 +68,13 @@ pub struct So101Arm {
     safety: Safety,
     last_goal: Option<[i32; 6]>,
     torque_on: bool,
+    joints: Option<JointMap>,
+    monitor: Monitor,
+    telemetry: [Option<MotorTelemetry>; 6],
+    next_telemetry: usize,
+    /// Why motor protection halted the arm; goals are refused until it is cleared.
+    protection: Option<String>,
+    grip_limited: bool,
 }
 
 impl std::fmt::Debug for So101Arm {
@@ -100,6 +136,12 @@ impl So101Arm {
             safety: Safety::default(),
             last_goal: None,
             torque_on: false,
+            joints: None,
+            monitor: Monitor::default(),
+            telemetry: [None; 6],
+            next_telemetry: 0,
+            protection: None,
+            grip_limited: false,
         })
     }
 
@@ -121,6 +163,16 @@ impl So101Arm {
 
     pub fn set_safety(&mut self, safety: Safety) {
         self.safety = safety;
+        self.monitor = Monitor::new(safety.thresholds);
+    }
+
+    pub fn safety(&self) -> Safety {
+        self.safety
+    }
+
+    /// The joint convention of this arm's calibration.
+    pub fn joint_map(&self) -> Result<&JointMap> {
+        self.joints.as_ref().ok_or(Error::NotCalibrated)
     }
 
     /// Uses `calibration`; where the motors hold other offsets or limits, writes the file's
@@ -155,14 +207,22 @@ impl So101Arm {
                 self.bus.write_register(motor.id, reg::LOCK, 1)?;
             }
         }
+        self.joints = Some(JointMap::new(&calibration)?);
         self.calibration = Some(calibration);
         Ok(())
     }
 
-    /// Torque on (Torque_Enable = 1, then Lock = 1). The step limit starts from the present
-    /// position.
+    /// Torque on: first every goal is set to the present position (a servo keeps whatever goal
+    /// it last held, and would jump there), then Torque_Enable = 1 and Lock = 1. The step
+    /// limit starts from the present position. Refused while motor protection holds a halt.
     pub fn torque_on(&mut self) -> Result<()> {
+        if let Some(reason) = &self.protection {
+            return Err(Error::Protection {
+                reason: reason.clone(),
+            });
+        }
         let state = self.read_state()?;
+        self.sync_write_goals(&state.position)?;
         for id in IDS {
             self.bus.write_register(id, reg::TORQUE_ENABLE, 1)?;
             self.bus.write_register(id, reg::LOCK, 1)?;
@@ -203,8 +263,115 @@ impl So101Arm {
         self.torque_off()
     }
 
+    /// The configured halt: torque off, or hold (goal = present position, torque kept on).
+    /// A hold that cannot read the arm falls back to torque off.
+    pub fn halt(&mut self) -> Result<()> {
+        match self.safety.halt {
+            HaltMode::TorqueOff => self.torque_off(),
+            HaltMode::Hold if !self.torque_on => Ok(()),
+            HaltMode::Hold => {
+                let held = self
+                    .read_state()
+                    .and_then(|state| self.sync_write_goals(&state.position).map(|()| state));
+                match held {
+                    Ok(state) => {
+                        self.last_goal = Some(state.position);
+                        Ok(())
+                    }
+                    Err(e) => {
+                        tracing::warn!(port = self.bus.port(), "hold failed ({e}): torque off");
+                        self.torque_off()
+                    }
+                }
+            }
+        }
+    }
+
+    /// Why motor protection halted the arm, while it holds.
+    pub fn protection(&self) -> Option<&str> {
+        self.protection.as_deref()
+    }
+
+    /// Clears a protection halt (the operator has checked the arm).
+    pub fn clear_protection(&mut self) {
+        self.protection = None;
+        self.monitor = Monitor::new(self.safety.thresholds);
+    }
+
+    /// The latest telemetry sample of each motor.
+    pub fn telemetry(&self) -> [Option<MotorTelemetry>; 6] {
+        self.telemetry
+    }
+
+    /// Reads the next motor's telemetry (round-robin, one block read) and applies the
+    /// protection: a sustained grip limits the gripper's torque, a halt verdict halts the arm
+    /// and latches until [`So101Arm::clear_protection`]. Error bits in the reply count as a
+    /// halt verdict; other bus errors are returned.
+    pub fn poll_telemetry(&mut self) -> Result<TelemetryPoll> {
+        let index = self.next_telemetry;
+        self.next_telemetry = (index + 1) % MOTORS.len();
+        let motor = MOTORS[index];
+        let read = self
+            .bus
+            .read_bytes(motor.id, telemetry::BLOCK_ADDR, telemetry::BLOCK_LEN);
+        let (sample, verdict) = match read {
+            Ok(block) => {
+                let sample = MotorTelemetry::decode(&block, Instant::now());
+                let verdict = match &sample {
+                    Some(t) => self.monitor.check(index, motor.name, t, index == GRIPPER),
+                    None => Verdict::Ok,
+                };
+                (sample, verdict)
+            }
+            Err(Error::Servo { errors, .. }) => (
+                None,
+                Verdict::Halt(format!(
+                    "{} reports {}",
+                    motor.name,
+                    telemetry::status_text(errors.0)
+                )),
+            ),
+            Err(e) => return Err(e),
+        };
+        if let Some(t) = sample {
+            self.telemetry[index] = Some(t);
+        }
+        match &verdict {
+            Verdict::LimitGrip(reason) if !self.grip_limited => {
+                tracing::warn!(port = self.bus.port(), "{reason}");
+                let limit = (self.safety.thresholds.grip_torque_pct * 10.0).round() as i32;
+                self.bus
+                    .write_register(motor.id, reg::TORQUE_LIMIT, limit.clamp(0, 1000))?;
+                self.grip_limited = true;
+            }
+            Verdict::Halt(reason) if self.protection.is_none() => {
+                tracing::error!(port = self.bus.port(), "motor protection: {reason}");
+                self.protection = Some(reason.clone());
+                if let Err(e) = self.halt() {
+                    tracing::error!(port = self.bus.port(), "halting failed: {e}");
+                }
+            }
+            Verdict::Warn(reason) => tracing::warn!(port = self.bus.port(), "{reason}"),
+            _ => {}
+        }
+        Ok(TelemetryPoll {
+            motor: index,
+            sample,
+            verdict,
+        })
+    }
+
+    /// Whether the gripper's torque is limited after a sustained grip (until it opens).
+    pub fn is_grip_limited(&self) -> bool {
+        self.grip_limited
+    }
     pub fn is_torque_on(&self) -> bool {
         self.torque_on
+    }
+
+    /// The goals last written (the present position right after torque on).
+    pub fn last_goal(&self) -> Option<[i32; 6]> {
+        self.last_goal
     }
 
     /// One SYNC_READ of Present_Position and Present_Velocity for all six motors.
@@ -232,15 +399,10 @@ impl So101Arm {
         Ok(out)
     }
 
-    /// Present positions in radians, zero at the middle of each calibrated range.
-    pub fn read_radians(&mut self) -> Result<[f64; 6]> {
+    /// Present positions as the simulator model's joint angles, radians ([`crate::joints`]).
+    pub fn read_model_rad(&mut self) -> Result<[f64; 6]> {
         let state = self.read_state()?;
-        let calibration = self.calibration.as_ref().ok_or(Error::NotCalibrated)?;
-        let mut out = [0.0; 6];
-        for (i, motor) in MOTORS.iter().enumerate() {
-            out[i] = calibration.motor(motor)?.to_radians(state.position[i]);
-        }
-        Ok(out)
+        Ok(self.joint_map()?.positions_rad(state.position))
     }
 
     /// The goals that would be written for `goal_ticks`: clamped to the calibrated range, then
@@ -264,37 +426,63 @@ impl So101Arm {
 
     /// One SYNC_WRITE of Goal_Position to all six motors, through [`So101Arm::safe_goals`].
     /// Returns what was written.
+    /// Refused while motor protection holds a halt. A limited grip is released (full torque
+    /// again) once the gripper is commanded past half open.
     pub fn write_goals(&mut self, goal_ticks: [i32; 6]) -> Result<[i32; 6]> {
+        if let Some(reason) = &self.protection {
+            return Err(Error::Protection {
+                reason: reason.clone(),
+            });
+        }
         let goals = self.safe_goals(goal_ticks)?;
+        if self.grip_limited && self.opening(goals[GRIPPER]) {
+            self.bus
+                .write_register(MOTORS[GRIPPER].id, reg::TORQUE_LIMIT, 1000)?;
+            self.grip_limited = false;
+        }
+        self.sync_write_goals(&goals)?;
+        self.last_goal = Some(goals);
+        tracing::trace!(port = self.bus.port(), ?goals, "goals");
+        Ok(goals)
+    }
+
+    fn opening(&self, gripper_goal: i32) -> bool {
+        self.calibration
+            .as_ref()
+            .and_then(|c| c.motor(&MOTORS[GRIPPER]).ok())
+            .is_some_and(|c| c.normalize(gripper_goal, NormMode::Range0To100) > 50.0)
+    }
+
+    /// One SYNC_WRITE of Goal_Position, no safety applied (callers apply it).
+    fn sync_write_goals(&mut self, goals: &[i32; 6]) -> Result<()> {
         let bytes: Vec<[u8; 2]> = goals.iter().map(|g| (*g as u16).to_le_bytes()).collect();
         let items: Vec<(u8, &[u8])> = IDS
             .iter()
             .zip(&bytes)
             .map(|(id, b)| (*id, &b[..]))
             .collect();
-        self.bus.sync_write(reg::GOAL_POSITION.addr, 2, &items)?;
-        self.last_goal = Some(goals);
-        tracing::trace!(port = self.bus.port(), ?goals, "goals");
-        Ok(goals)
+        self.bus.sync_write(reg::GOAL_POSITION.addr, 2, &items)
     }
 
-    /// Goals in each joint's normalized mode.
-    pub fn write_normalized(&mut self, values: [f64; 6]) -> Result<[i32; 6]> {
+    /// Normalized values to this arm's ticks (inside its calibrated range).
+    pub fn normalized_to_ticks(&self, values: [f64; 6]) -> Result<[i32; 6]> {
         let calibration = self.calibration.as_ref().ok_or(Error::NotCalibrated)?;
         let mut ticks = [0; 6];
         for (i, motor) in MOTORS.iter().enumerate() {
             ticks[i] = calibration.motor(motor)?.unnormalize(values[i], motor.mode);
         }
+        Ok(ticks)
+    }
+
+    /// Goals in each joint's normalized mode.
+    pub fn write_normalized(&mut self, values: [f64; 6]) -> Result<[i32; 6]> {
+        let ticks = self.normalized_to_ticks(values)?;
         self.write_goals(ticks)
     }
 
-    /// Goals in radians (simulator convention).
-    pub fn write_radians(&mut self, rad: [f64; 6]) -> Result<[i32; 6]> {
-        let calibration = self.calibration.as_ref().ok_or(Error::NotCalibrated)?;
-        let mut ticks = [0; 6];
-        for (i, motor) in MOTORS.iter().enumerate() {
-            ticks[i] = calibration.motor(motor)?.from_radians(rad[i]);
-        }
+    /// Goals as the simulator model's joint angles, radians ([`crate::joints`]).
+    pub fn write_model_rad(&mut self, rad: [f64; 6]) -> Result<[i32; 6]> {
+        let ticks = self.joint_map()?.goal_ticks(rad);
         self.write_goals(ticks)
     }
 }

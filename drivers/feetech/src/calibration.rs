@@ -182,16 +182,6 @@ impl MotorCalibration {
         }
         (raw.round() as i32).clamp(self.range_min, self.range_max)
     }
-
-    /// Raw ticks to radians in the simulator's convention: zero at the middle of the range.
-    pub fn to_radians(&self, raw: i32) -> f64 {
-        self.normalize(raw, NormMode::Degrees).to_radians()
-    }
-
-    /// Radians (simulator convention) to raw ticks inside the calibrated range.
-    pub fn from_radians(&self, rad: f64) -> i32 {
-        self.unnormalize(rad.to_degrees(), NormMode::Degrees)
-    }
 }
 
 #[cfg(test)]

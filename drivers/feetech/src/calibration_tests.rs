@@ -84,7 +84,6 @@ fn normalization_matches_lerobot_formulas() {
     assert_eq!(m.normalize(5000, NormMode::RangeM100To100), 100.0);
     assert_eq!(m.normalize(1500, NormMode::Range0To100), 25.0);
     assert!((m.normalize(3000, NormMode::Degrees) - 1000.0 * 360.0 / 4095.0).abs() < 1e-9);
-    assert!((m.to_radians(2000)).abs() < 1e-12);
     let inverted = MotorCalibration { drive_mode: 1, ..m };
     assert_eq!(inverted.normalize(1000, NormMode::RangeM100To100), 100.0);
 }
@@ -103,5 +102,5 @@ fn unnormalize_inverts_and_stays_in_range() {
     }
     assert_eq!(m.unnormalize(500.0, NormMode::RangeM100To100), 3000);
     assert_eq!(m.unnormalize(f64::NAN, NormMode::Degrees), 2000);
-    assert_eq!(m.from_radians(10.0), 3000);
+    assert_eq!(m.unnormalize(1e6, NormMode::Degrees), 3000);
 }

@@ -59,6 +59,17 @@ pub enum Error {
     NotCalibrated,
     #[error("{0}")]
     Setup(String),
+    #[error("motor protection halted the arm: {reason} (check the arm, then reset)")]
+    Protection { reason: String },
+    #[error(
+        "the leader and the follower disagree by {degrees:.1}° at {joint} (more than {limit:.1}°): \
+         check both calibrations, or start without --strict to move the follower there slowly"
+    )]
+    LeaderMismatch {
+        joint: &'static str,
+        degrees: f64,
+        limit: f64,
+    },
 }
 
 impl Error {

@@ -25,32 +25,41 @@
 //! # Units
 //! Positions in ticks, 4096 per turn (0..4095), `Present_Position = actual − Homing_Offset`;
 //! velocities in ticks/s. Normalized values follow LeRobot: −100..100 over the calibrated
-//! range, 0..100 for the gripper, degrees from the middle of the range; radians
-//! ([`So101Arm::read_radians`]) are degrees converted, zero at mid-range as in the simulator.
+//! range, 0..100 for the gripper, degrees from the middle of the range. The simulator model's
+//! joint angles ([`So101Arm::read_model_rad`], [`joints::JointMap`]) are the one convention
+//! between the real arm and the simulator: arm joints zero at mid-range, the gripper mapped
+//! range end to range end.
 //! Timeouts: `byte_time × (reply bytes + 3) + latency`, byte_time = 10 bits / baud.
 //!
 //! # Torque safety
 //! The driver, not the caller, enforces it: goals are clamped to the calibrated range and
 //! to [`Safety::max_step_ticks`] from the previous goal (the first goal from the present
-//! position); no goal is written without a calibration; torque goes off on
-//! [`So101Arm::stop`] and when the arm is dropped; a read that still fails after its retries
-//! is returned as an error and counted in [`BusStats`], never ignored.
+//! position); every goal is set to the present position before torque goes on; no goal is
+//! written without a calibration; [`So101Arm::halt`] turns torque off or holds, as
+//! configured; torque goes off on [`So101Arm::stop`] and when the arm is dropped; telemetry
+//! ([`So101Arm::poll_telemetry`]) warns, limits a sustained grip and halts on heat, load,
+//! supply sag or the servo's own error bits; a read that still fails after its retries is
+//! returned as an error and counted in [`BusStats`], never ignored.
 
 pub mod arm;
 pub mod bus;
 pub mod calibrate;
 pub mod calibration;
 pub mod error;
+pub mod joints;
 pub mod protocol;
 pub mod registers;
 pub mod setup;
 pub mod so101;
+pub mod telemetry;
 pub mod teleop;
 pub mod transport;
 
-pub use arm::{JointState, Safety, So101Arm};
+pub use arm::{HaltMode, JointState, Safety, So101Arm, TelemetryPoll};
 pub use bus::{Bus, BusConfig, BusStats};
 pub use calibration::{Calibration, MotorCalibration};
 pub use error::{Error, Result};
+pub use joints::{JointMap, MODEL_RANGES_RAD};
 pub use so101::{ArmRole, MOTORS, Motor, NormMode};
+pub use telemetry::{MotorTelemetry, Thresholds, Verdict};
 pub use transport::{SerialTransport, Transport};

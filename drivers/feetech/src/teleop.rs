@@ -5,7 +5,9 @@ use std::time::{Duration, Instant};
 
 use crate::arm::So101Arm;
 use crate::bus::BusStats;
-use crate::error::Error;
+use crate::error::{Error, Result};
+use crate::so101::MOTORS;
+use crate::telemetry::{MotorTelemetry, Verdict};
 
 /// Loop settings.
 #[derive(Debug, Clone, Copy)]
@@ -16,6 +18,10 @@ pub struct TeleopConfig {
     pub duration: Option<Duration>,
     /// Stop with an error after this many failed cycles in a row (default 10).
     pub max_consecutive_failures: u32,
+    /// The leader/follower check at the start.
+    pub check: LeaderCheck,
+    /// Read the follower's telemetry, one motor per cycle, with its protection.
+    pub telemetry: bool,
 }
 
 impl Default for TeleopConfig {
@@ -24,7 +30,111 @@ impl Default for TeleopConfig {
             fps: 60.0,
             duration: None,
             max_consecutive_failures: 10,
+            check: LeaderCheck::default(),
+            telemetry: true,
         }
+    }
+}
+
+/// At the start of teleoperation the leader's and the follower's joint angles (the model
+/// convention, through each arm's calibration) are compared. Where they differ by more than
+/// `max_mismatch_deg` the follower approaches slowly (`approach_step_ticks` per cycle) until it
+/// has caught up, or, with `strict`, teleoperation is refused. A large difference with both
+/// arms in the same pose means their calibrations disagree, which would bake an offset into
+/// every recorded episode.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LeaderCheck {
+    pub max_mismatch_deg: f64,
+    pub strict: bool,
+    pub approach_step_ticks: i32,
+}
+
+impl Default for LeaderCheck {
+    fn default() -> Self {
+        Self {
+            max_mismatch_deg: 10.0,
+            strict: false,
+            approach_step_ticks: 10,
+        }
+    }
+}
+
+/// The joint where the leader and the follower differ most, and by how many degrees.
+pub fn worst_mismatch(leader: &mut So101Arm, follower: &mut So101Arm) -> Result<(usize, f64)> {
+    let l = leader.read_model_rad()?;
+    let f = follower.read_model_rad()?;
+    Ok((0..6)
+        .map(|j| (j, (l[j] - f[j]).abs().to_degrees()))
+        .fold((0, 0.0), |best, x| if x.1 > best.1 { x } else { best }))
+}
+
+/// Runs the start-of-teleop check: `Ok(true)` when the follower must approach slowly, an
+/// error when `strict` refuses.
+pub fn check_leader(
+    leader: &mut So101Arm,
+    follower: &mut So101Arm,
+    check: LeaderCheck,
+) -> Result<bool> {
+    let (joint, degrees) = worst_mismatch(leader, follower)?;
+    if degrees <= check.max_mismatch_deg {
+        return Ok(false);
+    }
+    let name = MOTORS[joint].name;
+    if check.strict {
+        return Err(Error::LeaderMismatch {
+            joint: name,
+            degrees,
+            limit: check.max_mismatch_deg,
+        });
+    }
+    tracing::warn!(
+        "the leader and the follower differ by {degrees:.1}° at {name}: the follower moves \
+         there slowly ({} ticks per cycle); if both arms are in the same pose, their \
+         calibrations disagree",
+        check.approach_step_ticks
+    );
+    Ok(true)
+}
+
+/// While the follower catches up with the leader after a mismatch: each joint that is still
+/// farther than the mismatch limit from the leader moves at most `approach_step_ticks` per
+/// cycle; once within the limit it follows at the normal step limit.
+#[derive(Debug)]
+pub struct Approach {
+    step_ticks: i32,
+    limit_ticks: i32,
+    caught: [bool; 6],
+}
+
+impl Approach {
+    pub fn start(check: LeaderCheck) -> Self {
+        Self {
+            step_ticks: check.approach_step_ticks.max(1),
+            limit_ticks: (check.max_mismatch_deg * 4095.0 / 360.0).round().max(1.0) as i32,
+            caught: [false; 6],
+        }
+    }
+
+    /// The goals to request this cycle on the way to `target` from the follower's last goals.
+    pub fn limit(&mut self, last: Option<[i32; 6]>, target: [i32; 6]) -> [i32; 6] {
+        let Some(last) = last else {
+            return target;
+        };
+        std::array::from_fn(|j| {
+            if !self.caught[j] && (target[j] - last[j]).abs() <= self.limit_ticks {
+                self.caught[j] = true;
+            }
+            if self.caught[j] {
+                target[j]
+            } else {
+                target[j].clamp(last[j] - self.step_ticks, last[j] + self.step_ticks)
+            }
+        })
+    }
+
+    /// Every joint has caught up.
+    pub fn done(&self) -> bool {
+        self.caught.iter().all(|c| *c)
     }
 }
 
@@ -38,6 +148,9 @@ pub struct CycleSample {
     pub follower: Option<[f64; 6]>,
     /// Goals written, raw ticks.
     pub goals: [i32; 6],
+    /// The goals asked of the follower (the leader's positions in its ticks, slowed while it
+    /// approaches), before the driver's safety limits.
+    pub requested: [i32; 6],
 }
 
 /// What a run did. `error` is why it stopped early, if it did.
@@ -51,6 +164,13 @@ pub struct TeleopReport {
     pub follower_write_errors: u64,
     pub leader_bus: BusStats,
     pub follower_bus: BusStats,
+    /// The follower started away from the leader and approached slowly.
+    pub approached: bool,
+    /// The follower's latest telemetry per motor, and the hottest each motor got.
+    pub telemetry: [Option<MotorTelemetry>; 6],
+    pub max_temperature_c: [Option<f64>; 6],
+    /// Telemetry warnings (and grip limits) seen.
+    pub warnings: u64,
     pub error: Option<Error>,
 }
 
@@ -72,6 +192,14 @@ pub fn teleoperate(
     mut on_cycle: impl FnMut(&CycleSample),
 ) -> TeleopReport {
     let mut report = TeleopReport::default();
+    let mut approach = match check_leader(leader, follower, config.check) {
+        Ok(slow) => slow.then(|| Approach::start(config.check)),
+        Err(e) => {
+            report.error = Some(e);
+            return report;
+        }
+    };
+    report.approached = approach.is_some();
     if let Err(e) = follower.torque_on() {
         report.error = Some(e);
         return report;
@@ -81,10 +209,20 @@ pub fn teleoperate(
     let mut next = start;
     let mut in_a_row = 0u32;
     while !stop.load(Ordering::Relaxed) && config.duration.is_none_or(|d| start.elapsed() < d) {
-        match cycle(leader, follower, &mut report, start) {
+        match cycle(leader, follower, &mut report, start, approach.as_mut()) {
             Ok(sample) => {
                 in_a_row = 0;
+                if approach.as_ref().is_some_and(Approach::done) {
+                    tracing::info!("the follower has caught up with the leader");
+                    approach = None;
+                }
                 on_cycle(&sample);
+                if config.telemetry
+                    && let Err(e) = poll_telemetry(follower, &mut report)
+                {
+                    report.error = Some(e);
+                    break;
+                }
             }
             Err(e) => {
                 report.failed_cycles += 1;
@@ -114,12 +252,39 @@ pub fn teleoperate(
     report
 }
 
+/// One telemetry read of the follower; a protection halt (the driver has halted the arm)
+/// ends teleoperation with its reason.
+fn poll_telemetry(follower: &mut So101Arm, report: &mut TeleopReport) -> Result<()> {
+    let poll = match follower.poll_telemetry() {
+        Ok(p) => p,
+        Err(e) if e.is_fatal() => return Err(e),
+        Err(e) => {
+            tracing::debug!("telemetry read failed: {e}");
+            return Ok(());
+        }
+    };
+    if let Some(t) = poll.sample {
+        report.telemetry[poll.motor] = Some(t);
+        let max = report.max_temperature_c[poll.motor].get_or_insert(t.temperature_c);
+        *max = max.max(t.temperature_c);
+    }
+    match poll.verdict {
+        Verdict::Ok => Ok(()),
+        Verdict::Warn(_) | Verdict::LimitGrip(_) => {
+            report.warnings += 1;
+            Ok(())
+        }
+        Verdict::Halt(reason) => Err(Error::Protection { reason }),
+    }
+}
+
 fn cycle(
     leader: &mut So101Arm,
     follower: &mut So101Arm,
     report: &mut TeleopReport,
     start: Instant,
-) -> Result<CycleSample, Error> {
+    approach: Option<&mut Approach>,
+) -> Result<CycleSample> {
     let leader_pos = leader
         .read_normalized()
         .inspect_err(|_| report.leader_read_errors += 1)?;
@@ -135,14 +300,19 @@ fn cycle(
             None
         }
     };
+    let mut requested = follower.normalized_to_ticks(leader_pos)?;
+    if let Some(a) = approach {
+        requested = a.limit(follower.last_goal(), requested);
+    }
     let goals = follower
-        .write_normalized(leader_pos)
+        .write_goals(requested)
         .inspect_err(|_| report.follower_write_errors += 1)?;
     let sample = CycleSample {
         t: start.elapsed(),
         leader: leader_pos,
         follower: follower_pos,
         goals,
+        requested,
     };
     tracing::trace!(?sample.goals, "teleop cycle");
     Ok(sample)

@@ -4,6 +4,17 @@ pub const ARM_JOINTS: usize = 5;
 /// Largest joint-target change per control step, in radians; larger deltas are clipped.
 pub const MAX_ARM_DELTA_RAD: f32 = 0.05;
 
+/// Gripper joint target of the "open" command, radians (model convention): a 56.9 mm pad gap
+/// in the simulator, wider than the widest cube turned 45°.
+pub const GRIPPER_OPEN_RAD: f64 = 0.7;
+/// Gripper joint target of the "close" command: just above the joint's lower limit, so a
+/// gripper closes fully unless something is between its jaws.
+pub const GRIPPER_CLOSED_RAD: f64 = -0.17;
+
+/// An arm joint's target may lead its measured position by at most this much (anti-windup),
+/// radians: the simulator and the real arm both apply it.
+pub const MAX_GOAL_LEAD_RAD: f64 = 0.35;
+
 /// One control step's command, shared by the oracle, the student and the real arm:
 /// joint-position target deltas for the five arm joints and a binary gripper command.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

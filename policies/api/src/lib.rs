@@ -6,8 +6,10 @@ mod action;
 mod observation;
 mod scene_state;
 
-pub use action::{ARM_JOINTS, Action, MAX_ARM_DELTA_RAD};
-pub use observation::{IMAGE_SIDE, Observation, PROPRIO_DIM};
+pub use action::{
+    ARM_JOINTS, Action, GRIPPER_CLOSED_RAD, GRIPPER_OPEN_RAD, MAX_ARM_DELTA_RAD, MAX_GOAL_LEAD_RAD,
+};
+pub use observation::{IMAGE_SIDE, Observation, PROPRIO_DIM, proprio};
 pub use scene_state::{SCENE_STATE_DIM, SCENE_STATE_NAMES, SceneState};
 
 /// Anything that maps an observation to an action plus its predicted scene state.

@@ -14,6 +14,23 @@ pub struct Observation {
     pub proprio: [f32; PROPRIO_DIM],
 }
 
+/// The one proprioception constructor (the simulator and the hardware source both use it):
+/// arm joint angles, arm joint velocities and the gripper angle, all in the simulator model's
+/// convention (radians, rad/s; on hardware through the driver's joint map).
+pub fn proprio(
+    arm_pos_rad: [f64; 5],
+    arm_vel_rad_s: [f64; 5],
+    gripper_rad: f64,
+) -> [f32; PROPRIO_DIM] {
+    let mut p = [0.0f32; PROPRIO_DIM];
+    for i in 0..5 {
+        p[i] = arm_pos_rad[i] as f32;
+        p[5 + i] = arm_vel_rad_s[i] as f32;
+    }
+    p[10] = gripper_rad as f32;
+    p
+}
+
 impl Observation {
     /// Arm joint positions, radians.
     pub fn joint_pos_rad(&self) -> &[f32] {

@@ -78,13 +78,35 @@ impl Env {
     /// The 11-D proprioception: arm joint positions, arm joint velocities, gripper opening.
     pub fn proprio(&self) -> [f32; PROPRIO_DIM] {
         let (q, v) = (self.data.qpos(), self.data.qvel());
-        let mut p = [0.0; PROPRIO_DIM];
-        for i in 0..ARM_JOINTS {
-            p[i] = q[self.ids.arm_qpos[i]] as f32;
-            p[ARM_JOINTS + i] = v[self.ids.arm_dof[i]] as f32;
+        pfp_api::proprio(
+            self.ids.arm_qpos.map(|i| q[i]),
+            self.ids.arm_dof.map(|i| v[i]),
+            q[self.ids.gripper_qpos],
+        )
+    }
+
+    /// Each joint's range in the model (arm joints, then the gripper), radians.
+    pub fn joint_ranges_rad(&self) -> [[f64; 2]; ARM_JOINTS + 1] {
+        let m = self.data.model();
+        let mut out = [[0.0; 2]; ARM_JOINTS + 1];
+        for (i, name) in crate::ids::ARM_JOINT_NAMES
+            .iter()
+            .chain(["gripper"].iter())
+            .enumerate()
+        {
+            if let Some(j) = m.joint(name) {
+                out[i] = m.jnt_range()[j.id];
+            }
         }
-        p[10] = q[self.ids.gripper_qpos] as f32;
-        p
+        out
+    }
+
+    /// The overview camera now: position, rotation matrix (row-major, camera to world) and
+    /// vertical field of view, degrees.
+    pub fn overview_camera_pose(&self) -> ([f64; 3], [f64; 9], f64) {
+        let d = &self.data;
+        let id = self.ids.camera;
+        (d.cam_xpos()[id], d.cam_xmat()[id], d.model().cam_fovy()[id])
     }
 
     /// The policy's observation: the 96×96 overview image and the proprioception.

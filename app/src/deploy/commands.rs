@@ -1,0 +1,99 @@
+//! The command state machine of the loop, as a pure function: which state a command leads
+//! to and what the loop must do for it, in order. The loop carries the effects out.
+
+use super::snapshot::{Command, RunState};
+
+/// Something the loop does for a command.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) enum Effect {
+    /// Set the emergency-stop flag (the loop and the safety thread act on it).
+    SetEstop,
+    ClearEstop,
+    /// Commit the recorded episode in progress.
+    CommitRecording,
+    /// Throw the recorded episode in progress away.
+    DiscardRecording,
+    /// End the episode now (not a success) and go on to the next.
+    EndEpisode,
+    /// Start a new episode.
+    NewEpisode,
+    /// Halt the arm (torque off or hold, as configured).
+    Halt,
+    /// Clear a motor-protection halt (the operator has checked the arm).
+    ClearProtection,
+    ClearError,
+    Error(String),
+}
+
+/// A command's outcome.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) struct Transition {
+    pub state: RunState,
+    pub effects: Vec<Effect>,
+}
+
+/// What `command` does in `state`; `dirty` says whether the current episode has taken steps.
+pub(crate) fn transition(state: RunState, command: Command, dirty: bool) -> Transition {
+    use Effect as E;
+    use RunState as S;
+    let stay = |effects: Vec<Effect>| Transition { state, effects };
+    let to = |state: RunState, effects: Vec<Effect>| Transition { state, effects };
+    match command {
+        Command::EmergencyStop => stay(vec![E::SetEstop]),
+        Command::Start => match state {
+            S::Stopped if dirty => to(S::Running, vec![E::NewEpisode, E::ClearError]),
+            S::Stopped => to(S::Running, vec![E::ClearError]),
+            S::Paused => to(S::Running, vec![]),
+            S::EmergencyStopped => stay(vec![E::Error(
+                "emergency stop engaged: press Reset to clear it".into(),
+            )]),
+            S::Running | S::Finished => stay(vec![]),
+        },
+        Command::Pause if state == S::Running => to(S::Paused, vec![]),
+        Command::Stop if matches!(state, S::Running | S::Paused) => {
+            to(S::Stopped, vec![E::Halt, E::CommitRecording])
+        }
+        Command::EndEpisode if matches!(state, S::Running | S::Paused) && dirty => {
+            stay(vec![E::EndEpisode])
+        }
+        Command::Rerecord if state != S::Finished => stay(vec![E::DiscardRecording, E::NewEpisode]),
+        Command::Reset => to(
+            S::Stopped,
+            vec![
+                E::CommitRecording,
+                E::ClearEstop,
+                E::ClearProtection,
+                E::NewEpisode,
+                E::ClearError,
+            ],
+        ),
+        Command::Pause | Command::Stop | Command::EndEpisode | Command::Rerecord => stay(vec![]),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stop_halts_and_commits_and_start_needs_a_reset_after_an_estop() {
+        let t = transition(RunState::Running, Command::Stop, true);
+        assert_eq!(t.state, RunState::Stopped);
+        assert_eq!(t.effects, vec![Effect::Halt, Effect::CommitRecording]);
+        let t = transition(RunState::EmergencyStopped, Command::Start, true);
+        assert_eq!(t.state, RunState::EmergencyStopped);
+        assert!(matches!(t.effects[..], [Effect::Error(_)]));
+        let t = transition(RunState::EmergencyStopped, Command::Reset, true);
+        assert_eq!(t.state, RunState::Stopped);
+        assert!(t.effects.contains(&Effect::ClearEstop));
+        assert_eq!(
+            transition(RunState::Stopped, Command::Start, true).effects[0],
+            Effect::NewEpisode
+        );
+        assert!(
+            transition(RunState::Stopped, Command::EndEpisode, true)
+                .effects
+                .is_empty()
+        );
+    }
+}

@@ -1,0 +1,136 @@
+//! What the control thread shares with its handle and with the safety thread: the latest
+//! snapshot, the emergency-stop and quit flags, the loop's heartbeat, and the [`Halter`] that
+//! the safety thread uses to halt the arm without the control thread.
+//!
+//! The safety thread (`pfp-safety`) wakes every 5 ms and at once on an emergency stop. It
+//! halts the arm itself when the e-stop is pressed (whatever the control thread is doing)
+//! and, as the watchdog, when an armed loop's tick is later than its deadline by more than
+//! the configured limit.
+
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::{Duration, Instant};
+
+use super::snapshot::Snapshot;
+
+/// Halts the arm from any thread (torque off or hold, as configured).
+pub trait Halter: Send + Sync {
+    fn halt(&self) -> anyhow::Result<()>;
+}
+
+/// State shared between the loop, its handle and the safety thread.
+pub(crate) struct Shared {
+    pub latest: Mutex<Arc<Snapshot>>,
+    pub estop: AtomicBool,
+    pub quit: AtomicBool,
+    /// The loop may move the arm (running): the watchdog watches only then.
+    pub armed: AtomicBool,
+    /// Microseconds from `epoch` to the start of the loop's latest tick.
+    heartbeat_us: AtomicU64,
+    epoch: Instant,
+    /// The watchdog halted the arm (the loop turns it into an emergency stop).
+    pub watchdog_tripped: AtomicBool,
+    pub watchdog_trips: AtomicU64,
+    /// When the safety thread's last e-stop halt reached the bus, µs from `epoch` (0: none).
+    pub estop_halted_us: AtomicU64,
+}
+
+impl Default for Shared {
+    fn default() -> Self {
+        Self {
+            latest: Mutex::default(),
+            estop: AtomicBool::new(false),
+            quit: AtomicBool::new(false),
+            armed: AtomicBool::new(false),
+            heartbeat_us: AtomicU64::new(0),
+            epoch: Instant::now(),
+            watchdog_tripped: AtomicBool::new(false),
+            watchdog_trips: AtomicU64::new(0),
+            estop_halted_us: AtomicU64::new(0),
+        }
+    }
+}
+
+impl Shared {
+    pub fn latest(&self) -> Arc<Snapshot> {
+        self.latest
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
+    }
+
+    fn us_since_epoch(&self, t: Instant) -> u64 {
+        t.saturating_duration_since(self.epoch).as_micros() as u64
+    }
+
+    /// The loop started a tick now.
+    pub fn beat(&self) {
+        self.heartbeat_us
+            .store(self.us_since_epoch(Instant::now()), Ordering::Release);
+    }
+
+    fn since_beat(&self, now: Instant) -> Duration {
+        let beat = self.heartbeat_us.load(Ordering::Acquire);
+        Duration::from_micros(self.us_since_epoch(now).saturating_sub(beat))
+    }
+
+    /// When the safety thread's e-stop halt was sent, if it was.
+    pub fn estop_halted_at(&self) -> Option<Instant> {
+        let us = self.estop_halted_us.load(Ordering::Acquire);
+        (us > 0).then(|| self.epoch + Duration::from_micros(us))
+    }
+}
+
+/// The safety thread's loop: returns when `quit` is set.
+pub(crate) fn safety_thread(
+    shared: &Shared,
+    halter: Option<Arc<dyn Halter>>,
+    wake: &Receiver<()>,
+    period: Duration,
+    limit: Duration,
+) {
+    let mut estop_served = false;
+    let mut tripped = false;
+    while !shared.quit.load(Ordering::Acquire) {
+        match wake.recv_timeout(Duration::from_millis(5)) {
+            Ok(()) | Err(RecvTimeoutError::Timeout) => {}
+            Err(RecvTimeoutError::Disconnected) => std::thread::sleep(Duration::from_millis(5)),
+        }
+        let estop = shared.estop.load(Ordering::Acquire);
+        if estop && !estop_served {
+            estop_served = true;
+            if let Some(h) = &halter {
+                match h.halt() {
+                    Ok(()) => shared.estop_halted_us.store(
+                        shared.us_since_epoch(Instant::now()).max(1),
+                        Ordering::Release,
+                    ),
+                    Err(e) => tracing::error!("e-stop halt from the safety thread failed: {e:#}"),
+                }
+            }
+        } else if !estop {
+            estop_served = false;
+        }
+        // Without a halter (the simulator) nothing moves unless the loop steps it.
+        let late = shared.since_beat(Instant::now());
+        let stalled =
+            halter.is_some() && shared.armed.load(Ordering::Acquire) && late > period + limit;
+        if stalled && !tripped {
+            tripped = true;
+            shared.watchdog_trips.fetch_add(1, Ordering::AcqRel);
+            tracing::error!(
+                late_ms = late.as_secs_f64() * 1e3,
+                "watchdog: the control loop stalled; halting the arm"
+            );
+            if let Some(h) = &halter
+                && let Err(e) = h.halt()
+            {
+                tracing::error!("watchdog halt failed: {e:#}");
+            }
+            shared.watchdog_tripped.store(true, Ordering::Release);
+        } else if !stalled {
+            tripped = false;
+        }
+    }
+}
