@@ -10,9 +10,11 @@ use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable as _;
 use pfp_app::deploy::RunState;
+use pfp_app::gui::telemetry::TELEMETRY_LABEL;
 use pfp_app::gui::{
     ESTOP_LABEL, HardwareSettings, PfpApp, RERECORD_LABEL, RecordSettings, Settings, SourceKind,
 };
+use pfp_servo_emulator::{ArmKind, Emulator, EmulatorConfig, Faults, matching_calibration};
 
 #[path = "common/arms.rs"]
 mod arms;
@@ -75,9 +77,11 @@ fn teleop_and_record_on_emulated_buses_then_the_estop_stops_the_goals() {
     h.run_ok();
     assert_eq!(h.state().error(), None);
     step_until(&mut h, "frames of episode 1", |a| recording(a).1 >= 30);
-    // The status line shows the connection.
+    // The status line shows the connection, the telemetry panel every motor.
     h.get_by_label_contains("Arm: follower");
     h.get_by_label_contains("Camera: test pattern");
+    h.get_by_label(TELEMETRY_LABEL);
+    assert_eq!(h.get_all_by_label_contains(" °C").count(), 6);
 
     // → ends (and saves) episode 1.
     h.key_press(egui::Key::ArrowRight);
@@ -119,4 +123,61 @@ fn teleop_and_record_on_emulated_buses_then_the_estop_stops_the_goals() {
     step_until(&mut h, "episode 3 saved", |a| recording(a).0 == 3);
     assert_eq!(dataset::videos_match_rows(&ds), 3);
     assert_eq!(follower.goals().outside_limits, 0);
+}
+
+/// The shipped PFP drives the emulated follower from the app; one motor runs hot: the
+/// telemetry panel shows the warning, then the protection's halt, and the servos' torque is off.
+#[test]
+fn a_hot_motor_is_shown_warned_about_and_halts_the_arm() {
+    let dir = tempfile::tempdir().unwrap();
+    let follower = Emulator::start(EmulatorConfig {
+        faults: Faults {
+            hot: Some(3),
+            hot_rate: 8.0,
+            ..Faults::default()
+        },
+        ..EmulatorConfig::new(ArmKind::Follower)
+    })
+    .unwrap();
+    let fcal = dir.path().join("follower.json");
+    matching_calibration(ArmKind::Follower).save(&fcal).unwrap();
+    let model =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models/pfp_int8.onnx");
+    let settings = Settings {
+        source: SourceKind::Hardware,
+        hardware: HardwareSettings {
+            camera: "pattern:64x48@30".into(),
+            follower_port: follower.port(),
+            follower_calibration: fcal.display().to_string(),
+            episode_time_s: 60.0,
+            reset_time_s: 0.0,
+            ..HardwareSettings::default()
+        },
+        policy: model.display().to_string(),
+        ..Settings::default()
+    };
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .build_eframe(move |_cc| PfpApp::new(settings));
+    h.get_by_label("Start").click();
+    h.run_ok();
+    step_until(&mut h, "the warning", |a| {
+        a.snapshot()
+            .telemetry
+            .as_ref()
+            .is_some_and(|t| t.warning.is_some())
+    });
+    h.run_ok();
+    h.get_by_label_contains("Motor warning: elbow_flex");
+    step_until(&mut h, "the halt", |a| a.error().is_some());
+    h.run_ok();
+    h.get_by_label_contains("Motor protection halted the arm");
+    assert!(h.state().error().unwrap().contains("elbow_flex"));
+    assert!(
+        h.state().snapshot().actions_applied > 0,
+        "the policy drove the arm first"
+    );
+    let mut bus = follower.bus();
+    bus.advance(Instant::now());
+    assert!(bus.servos.iter().all(|s| !s.torque_on()));
 }
