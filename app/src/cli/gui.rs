@@ -1,18 +1,34 @@
-//! `pfp gui`: the desktop app. With `--screenshot` it runs the simulator with the policy for
-//! `--after-steps` control steps, saves a screenshot of the whole window and exits.
+//! `pfp gui`: the desktop app. With `--screenshot` it runs the simulator (or the real arm,
+//! with `--follower`) with the policy for `--after-steps` control steps, saves a screenshot of
+//! the whole window and exits.
 
 use std::path::PathBuf;
 use std::time::Duration;
 
 use anyhow::Context as _;
 
-use crate::gui::{Automation, Settings};
+use crate::gui::{Automation, Settings, SourceKind};
 
 #[derive(Debug, clap::Args)]
 pub struct GuiArgs {
-    /// Start on the simulator (the only source in this version).
-    #[arg(long)]
+    /// Start on the simulator.
+    #[arg(long, conflicts_with = "follower")]
     sim: bool,
+    /// Start on the real arm: the follower's serial port (fills in the hardware settings).
+    #[arg(long)]
+    follower: Option<String>,
+    /// Follower calibration (LeRobot JSON).
+    #[arg(long, requires = "follower")]
+    calibration: Option<PathBuf>,
+    /// Leader arm's serial port (teleoperation with `--policy leader`).
+    #[arg(long, requires = "follower")]
+    leader: Option<String>,
+    /// Leader calibration (LeRobot JSON).
+    #[arg(long, requires = "leader")]
+    leader_calibration: Option<PathBuf>,
+    /// Camera of the real arm: `usb:N[:WxH][@FPS]`, `pattern[:WxH][@FPS]` or `images:DIR[@FPS]`.
+    #[arg(long, requires = "follower")]
+    camera: Option<String>,
     /// `oracle` or a policy file (default: assets/models/pfp_int8.onnx).
     #[arg(long)]
     policy: Option<String>,
@@ -26,7 +42,7 @@ pub struct GuiArgs {
     #[arg(long, default_value_t = pfp_sim::CONTROL_HZ)]
     hz: f64,
     /// Start at once, save a PNG screenshot of the window after `--after-steps`, then exit.
-    #[arg(long, requires = "sim")]
+    #[arg(long)]
     screenshot: Option<PathBuf>,
     /// Control steps to run before the screenshot.
     #[arg(long, default_value_t = 60, requires = "screenshot")]
@@ -64,6 +80,23 @@ pub fn run(args: GuiArgs) -> anyhow::Result<()> {
     };
     if let Some(p) = args.policy {
         settings.policy = p;
+    }
+    if let Some(port) = &args.follower {
+        let path = |p: &Option<PathBuf>| p.as_ref().map(|p| p.display().to_string());
+        settings.source = SourceKind::Hardware;
+        let h = &mut settings.hardware;
+        h.follower_port = port.clone();
+        h.follower_calibration = path(&args.calibration).unwrap_or_default();
+        h.leader_port = args.leader.clone().unwrap_or_default();
+        h.leader_calibration = path(&args.leader_calibration).unwrap_or_default();
+        if let Some(c) = &args.camera {
+            h.camera = c.clone();
+        }
+    } else {
+        anyhow::ensure!(
+            args.screenshot.is_none() || args.sim,
+            "--screenshot needs a source to start: --sim or --follower PORT"
+        );
     }
     if let Some(dir) = &args.record {
         settings.record.dir = dir.display().to_string();

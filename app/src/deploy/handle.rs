@@ -12,9 +12,10 @@ use super::control::ControlLoop;
 use super::controller::Controller;
 use super::hardware_source::{HardwareConfig, HardwareSource};
 use super::recording::Recording;
-use super::shared::{Halter, Shared, safety_thread};
+use super::shared::{Shared, safety_thread};
 use super::sim_source::{SimConfig, SimSource};
 use super::snapshot::{Command, RunReport, Snapshot};
+use super::source::Halter;
 use super::source::Source;
 use crate::rollout::PolicyChoice;
 

@@ -29,9 +29,8 @@ use pfp_feetech::{
 };
 
 use super::PinholeCamera;
-use super::shared::Halter;
 use super::source::{
-    ConnectionStatus, Frame, JointState, Sample, Source, SourceStatus, TelemetryStatus,
+    ConnectionStatus, Frame, Halter, JointState, Sample, Source, SourceStatus, TelemetryStatus,
 };
 use crate::arms::open_arm;
 

@@ -42,10 +42,9 @@ pub use hardware_source::{ArmConfig, HardwareConfig, HardwareSource};
 pub use pfp_feetech::HaltMode;
 pub use pinhole::PinholeCamera;
 pub use recording::{RecordConfig, RecordingStatus};
-pub use shared::Halter;
 pub use sim_source::{OVERVIEW_CAMERA, SimConfig, SimSource, overview_camera};
 pub use snapshot::{Command, EpisodeReport, RunReport, RunState, Snapshot};
 pub use source::{
-    ConnectionStatus, Frame, JointState, Sample, Source, SourceStatus, TelemetryStatus,
+    ConnectionStatus, Frame, Halter, JointState, Sample, Source, SourceStatus, TelemetryStatus,
 };
 pub use timing::Percentiles;

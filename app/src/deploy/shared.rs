@@ -1,6 +1,6 @@
 //! What the control thread shares with its handle and with the safety thread: the latest
-//! snapshot, the emergency-stop and quit flags, the loop's heartbeat, and the [`Halter`] that
-//! the safety thread uses to halt the arm without the control thread.
+//! snapshot, the emergency-stop and quit flags and the loop's heartbeat; and the safety
+//! thread, which halts the arm through the source's [`Halter`] without the control thread.
 //!
 //! The safety thread (`pfp-safety`) wakes every 5 ms and at once on an emergency stop. It
 //! halts the arm itself when the e-stop is pressed (whatever the control thread is doing)
@@ -13,11 +13,7 @@ use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
 use super::snapshot::Snapshot;
-
-/// Halts the arm from any thread (torque off or hold, as configured).
-pub trait Halter: Send + Sync {
-    fn halt(&self) -> anyhow::Result<()>;
-}
+use super::source::Halter;
 
 /// State shared between the loop, its handle and the safety thread.
 pub(crate) struct Shared {

@@ -9,7 +9,12 @@ use pfp_api::{ARM_JOINTS, Action, Observation, SceneState};
 use pfp_feetech::MotorTelemetry;
 
 use super::PinholeCamera;
-use super::shared::Halter;
+
+/// Halts the arm from any thread (torque off or hold, as configured): the safety thread's
+/// handle on a hardware source.
+pub trait Halter: Send + Sync {
+    fn halt(&self) -> anyhow::Result<()>;
+}
 
 /// One full-size RGB8 image (top row first) and when it was captured.
 #[derive(Debug, Clone)]
