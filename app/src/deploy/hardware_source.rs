@@ -80,6 +80,9 @@ impl HardwareConfig {
     }
 }
 
+/// Failed telemetry reads in a row that stop the loop (no protection without telemetry).
+const MAX_TELEMETRY_FAILURES: u32 = 10;
+
 /// The follower, shared with the safety thread.
 type SharedArm = Arc<Mutex<So101Arm>>;
 
@@ -109,6 +112,7 @@ pub struct HardwareSource {
     leader_checked: bool,
     approach: Option<Approach>,
     telemetry: TelemetryStatus,
+    telemetry_failures: u32,
     steps: u32,
     applied: u64,
 }
@@ -147,6 +151,7 @@ impl HardwareSource {
             leader_checked: false,
             approach: None,
             telemetry: TelemetryStatus::default(),
+            telemetry_failures: 0,
             steps: 0,
             applied: 0,
         };
@@ -173,12 +178,11 @@ impl HardwareSource {
         Ok(())
     }
 
-    /// One telemetry read (the next motor); a halt verdict becomes an error.
+    /// One telemetry read (the next motor); a halt verdict becomes an error, and so do
+    /// [`MAX_TELEMETRY_FAILURES`] failed reads in a row (a single lost reply is only counted).
     fn poll_telemetry(&mut self) -> anyhow::Result<()> {
         let mut arm = lock(&self.follower);
-        let poll = arm
-            .poll_telemetry()
-            .context("reading the motors' telemetry");
+        let poll = arm.poll_telemetry();
         self.telemetry.grip_limited = arm.is_grip_limited();
         self.telemetry.protection = arm.protection().map(str::to_owned);
         drop(arm);
@@ -186,7 +190,18 @@ impl HardwareSource {
             motor,
             sample,
             verdict,
-        } = poll?;
+        } = match poll {
+            Ok(p) => {
+                self.telemetry_failures = 0;
+                p
+            }
+            Err(e) if !e.is_fatal() && self.telemetry_failures + 1 < MAX_TELEMETRY_FAILURES => {
+                self.telemetry_failures += 1;
+                tracing::debug!("telemetry read failed: {e}");
+                return Ok(());
+            }
+            Err(e) => return Err(anyhow::Error::new(e).context("reading the motors' telemetry")),
+        };
         if sample.is_some() {
             self.telemetry.motors[motor] = sample;
         }

@@ -203,7 +203,7 @@ fn hardware_ui(ui: &mut egui::Ui, h: &mut HardwareSettings) {
     );
     ui.checkbox(
         &mut h.hold_on_estop,
-        "Emergency stop holds position (else torque off)",
+        "Halts (e-stop, Stop, errors) hold position (else torque off)",
     );
     ui.horizontal(|ui| {
         let l = ui.label("Episode (s)");

@@ -39,7 +39,8 @@ pub struct HardwareSettings {
     pub leader_calibration: String,
     /// Camera pose file (the calibration tool writes it); empty: no overlay on the camera.
     pub camera_pose: String,
-    /// The emergency stop holds position instead of turning torque off.
+    /// Every halt (emergency stop, Stop, errors, the watchdog) holds position instead of
+    /// turning torque off.
     pub hold_on_estop: bool,
     /// Seconds per episode.
     pub episode_time_s: f64,
