@@ -111,6 +111,12 @@ fn calibrate_then_teleop_prints_rate_and_error_counts() {
         out.contains("Hz (target 60)") && out.contains("failed cycles"),
         "{out}"
     );
+    // The follower's telemetry, every motor.
+    let motors = out
+        .lines()
+        .find(|l| l.starts_with("follower motors:"))
+        .unwrap_or("");
+    assert_eq!(motors.matches(" °C ").count(), 6, "{out}");
     assert_eq!(follower.goals().outside_limits, 0);
     std::fs::remove_dir_all(dir).unwrap();
 }

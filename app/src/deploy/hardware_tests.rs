@@ -394,6 +394,13 @@ fn the_estop_during_a_slow_commit_reaches_the_bus_within_one_period() {
     );
     let report = handle.shutdown().unwrap();
     assert_eq!(report.recorded.len(), 1, "the committed episode is kept");
+    // The episode's frame/joint skew: the joints are read after the frame was captured.
+    let e = &report.episodes[0];
+    let (mean, max) = (e.skew_mean_ms.unwrap(), e.skew_max_ms.unwrap());
+    assert!(
+        mean > 0.0 && max < 100.0,
+        "skew mean {mean} ms, max {max} ms"
+    );
     assert!(report.held_ticks > 0);
     let info = std::fs::read_to_string(dir.path().join("ds/meta/info.json")).unwrap();
     assert!(info.contains("observation.temperature") && info.contains("gripper.load"));
