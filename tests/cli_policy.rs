@@ -151,6 +151,63 @@ fn collect_train_export_quantize_and_eval() {
             > 0.0
     );
     assert!(j["results"][0]["target_error_mm"].as_f64().is_some());
+
+    // The direct image-to-action baseline through the same commands: no state head, so the
+    // export has no `state` output and the evaluation no perception error.
+    let concat = dir.join("concat");
+    check(&pfp(&[
+        "train",
+        "--data",
+        s(&data),
+        "--out",
+        s(&concat),
+        "--epochs",
+        "1",
+        "--batch",
+        "16",
+        "--arch",
+        "concat",
+    ]));
+    let model = pfp_net::Model::load(&concat.join("model.safetensors")).expect("concat model");
+    assert_eq!(model.arch(), pfp_net::Arch::Concat);
+    let (c32, c8) = (dir.join("c.onnx"), dir.join("c8.onnx"));
+    let out = check(&pfp(&[
+        "export",
+        "--model",
+        s(&concat.join("model.safetensors")),
+        "--out",
+        s(&c32),
+    ]));
+    assert!(out.contains("concat network, 5770022 parameters"), "{out}");
+    check(&pfp(&[
+        "quantize",
+        "--model",
+        s(&c32),
+        "--bits",
+        "8",
+        "--out",
+        s(&c8),
+    ]));
+    let proto = pfp_onnx::decode(&std::fs::read(&c8).expect("int8 file")).expect("decodes");
+    assert_eq!(pfp_onnx::arch(&proto).expect("arch"), pfp_net::Arch::Concat);
+    let summary = dir.join("eval_concat.json");
+    check(&pfp(&[
+        "eval",
+        "--policy",
+        s(&c8),
+        "--episodes",
+        "1",
+        "--workers",
+        "1",
+        "--json",
+        s(&summary),
+    ]));
+    let j = json(&summary);
+    assert_eq!(j["episodes"], 1);
+    assert!(
+        j["perception"].is_null(),
+        "no state head, no perception error: {j}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -266,5 +323,45 @@ fn broken_model_files_are_clear_errors() {
         s(&dir.join("q.onnx")),
     ]);
     assert!(!o.status.success());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn the_study_records_a_row_once_and_a_second_run_reruns_nothing() {
+    let dir = temp("study");
+    let (work, results) = (dir.join("work"), dir.join("results"));
+    let args = [
+        "study",
+        "--only",
+        "quant_32",
+        "--episodes",
+        "2",
+        "--out",
+        s(&work),
+        "--results",
+        s(&results),
+    ];
+    let first = check(&pfp(&args));
+    assert!(first.contains("[study] pfp eval"), "{first}");
+    let row = json(&results.join("runs/quant_32.json"));
+    assert_eq!(row["evals"]["train"]["episodes"], 2);
+    assert_eq!(row["evals"]["target"]["episodes"], 2);
+    assert_eq!(row["bits"], 32);
+    assert!(
+        row["commands"][0]["command"]
+            .as_str()
+            .is_some_and(|c| c.starts_with("pfp eval --policy assets/models/pfp_fp32.onnx"))
+    );
+    let second = check(&pfp(&args));
+    assert!(second.contains("quant_32: recorded"), "{second}");
+    assert!(
+        !second.contains("[study] pfp "),
+        "nothing runs again: {second}"
+    );
+    let all = json(&results.join("results.json"));
+    assert_eq!(all["rows"].as_array().map(Vec::len), Some(1));
+    let report = std::fs::read_to_string(results.join("README.md")).expect("report");
+    assert!(report.contains("| fp32 |"), "{report}");
+    assert!(check(&pfp(&["study", "--list", "--results", s(&results)])).contains("recorded"));
     std::fs::remove_dir_all(&dir).ok();
 }

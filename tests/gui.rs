@@ -124,7 +124,7 @@ fn space_is_an_emergency_stop_for_a_learned_model() {
     let dir = tempfile::tempdir().unwrap();
     let model = dir.path().join("random.onnx");
     let net = pfp_net::Model {
-        params: pfp_net::Params::init(0),
+        params: pfp_net::Params::init(pfp_net::Arch::Pfp, 0),
         norm: pfp_net::Normalizer::identity(),
         info: String::new(),
     };

@@ -14,6 +14,7 @@ pub mod progress;
 pub mod record;
 pub mod rollout;
 pub mod stats;
+pub mod study;
 
 /// Sets up the `tracing` subscriber once, from `RUST_LOG` (default: warnings only).
 pub fn init_tracing() {

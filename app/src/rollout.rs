@@ -155,7 +155,7 @@ pub fn run_one(
     seed: u64,
 ) -> anyhow::Result<EpisodeResult> {
     let mut status = env.reset(seed, domain)?;
-    let (mut cube_mm, mut target_mm) = (0.0, 0.0);
+    let (mut cube_mm, mut target_mm, mut predicted_steps) = (0.0, 0.0, 0u32);
     if let Driver::Learned(p) = &mut driver {
         p.reset();
     }
@@ -170,19 +170,21 @@ pub fn run_one(
                     let truth = env.scene_state();
                     cube_mm += distance_mm(s.cube_pos(), truth.cube_pos());
                     target_mm += distance_mm(s.target_pos(), truth.target_pos());
+                    predicted_steps += 1;
                 }
                 action
             }
         };
         status = env.step(action);
     }
-    let n = f64::from(status.steps.max(1));
-    let learned = matches!(driver, Driver::Learned(_));
+    // Only a policy that predicts the scene state has a perception error.
+    let n = f64::from(predicted_steps);
+    let predicted = predicted_steps > 0;
     Ok(EpisodeResult {
         seed,
         success: status.success,
         steps: status.steps,
-        cube_error_mm: learned.then_some(cube_mm / n),
-        target_error_mm: learned.then_some(target_mm / n),
+        cube_error_mm: predicted.then_some(cube_mm / n),
+        target_error_mm: predicted.then_some(target_mm / n),
     })
 }

@@ -129,6 +129,7 @@ pub fn run(args: DaggerArgs) -> anyhow::Result<()> {
             lr: args.lr,
             warmup_steps: 100,
             seed: args.seed.wrapping_add(u64::from(round)),
+            arch: model.arch(),
             ..TrainConfig::default()
         });
         let report = pfp_train::train(

@@ -21,9 +21,10 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     let bytes = pfp_onnx::export(&model);
     std::fs::write(&args.out, &bytes).with_context(|| format!("writing {}", args.out.display()))?;
     println!(
-        "exported {} ({} parameters) to {}: {} bytes",
+        "exported {} ({} network, {} parameters) to {}: {} bytes",
         args.model.display(),
-        pfp_net::PARAM_COUNT,
+        model.arch(),
+        model.arch().param_count(),
         args.out.display(),
         bytes.len()
     );

@@ -17,6 +17,7 @@ mod run;
 mod setup_meshes;
 mod setup_motors;
 mod source_args;
+mod study;
 mod teleop;
 pub(crate) mod train;
 
@@ -64,6 +65,9 @@ pub enum Command {
     Teleop(teleop::TeleopArgs),
     /// Solves the camera's pose from known points and their pixels; writes the camera pose file.
     CameraCalibrate(camera_calibrate::CameraCalibrateArgs),
+    /// The study of Tables 1–3 (architectures, λ_priv, weight precision): resumable; writes
+    /// results.json and the report.
+    Study(study::StudyArgs),
 }
 
 impl Cli {
@@ -85,6 +89,7 @@ impl Cli {
             Command::FindPort(args) => find_port::run(args),
             Command::Teleop(args) => teleop::run(args),
             Command::CameraCalibrate(args) => camera_calibrate::run(args),
+            Command::Study(args) => study::run(args),
         }
     }
 }

@@ -46,6 +46,15 @@ pub struct TrainArgs {
     /// in the model file and its ONNX export).
     #[arg(long)]
     pub blind: bool,
+    /// The network: `pfp` (the forced state bottleneck), `bypass` (the controller also sees the
+    /// image features) or `concat` (image and proprioception features to the action, no state
+    /// head). Recorded in the model file and its ONNX export.
+    #[arg(long, default_value = "pfp", value_parser = parse_arch)]
+    pub arch: pfp_net::Arch,
+}
+
+fn parse_arch(s: &str) -> Result<pfp_net::Arch, String> {
+    pfp_net::Arch::parse(s).ok_or_else(|| format!("`{s}`: use pfp, bypass or concat"))
 }
 
 /// Training-time image augmentation.
@@ -148,6 +157,7 @@ pub fn config_from(args: &TrainArgs) -> TrainConfig {
         lr: args.lr,
         batch: args.batch,
         blind: args.blind,
+        arch: args.arch,
         ..TrainConfig::default()
     })
 }

@@ -2,7 +2,7 @@
 //! parameter vector.
 
 use crate::params::Params;
-use crate::spec::{LAYERS, layer_offset};
+use crate::spec::Arch;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct AdamW {
@@ -17,15 +17,15 @@ pub struct AdamW {
 }
 
 impl AdamW {
-    pub fn new(weight_decay: f32) -> Self {
+    pub fn new(arch: Arch, weight_decay: f32) -> Self {
         Self {
             beta1: 0.9,
             beta2: 0.999,
             eps: 1e-8,
             weight_decay,
             step: 0,
-            m: Params::zeros(),
-            v: Params::zeros(),
+            m: Params::zeros(arch),
+            v: Params::zeros(arch),
         }
     }
 
@@ -36,8 +36,9 @@ impl AdamW {
         let c1 = 1.0 / (1.0 - self.beta1.powi(t));
         let c2 = 1.0 / (1.0 - self.beta2.powi(t));
         let (b1, b2, eps) = (self.beta1, self.beta2, self.eps);
-        for (l, spec) in LAYERS.iter().enumerate() {
-            let off = layer_offset(l);
+        let arch = p.arch;
+        for (l, spec) in arch.layers().iter().enumerate() {
+            let off = arch.layer_offset(l);
             for (range, decay) in [
                 (off..off + spec.weights(), self.weight_decay),
                 (off + spec.weights()..off + spec.params(), 0.0),

@@ -29,12 +29,12 @@ pub struct Scratch {
 }
 
 impl Scratch {
-    pub fn new(capacity: usize) -> Self {
+    pub fn new(arch: Arch, capacity: usize) -> Self {
         let v = |n: usize| vec![0.0; capacity * n];
         Self {
-            dc2: v(CTRL_HIDDEN),
-            dc1: v(CTRL_HIDDEN),
-            dcin: v(CTRL_IN),
+            dc2: v(arch.ctrl_hidden()),
+            dc1: v(arch.ctrl_hidden()),
+            dcin: v(arch.ctrl_in()),
             ds: v(STATE),
             dh2: v(HEAD_HIDDEN),
             dh1: v(HEAD_HIDDEN),
@@ -71,7 +71,7 @@ fn linear_back(
     rows: usize,
     dx: Option<&mut [f32]>,
 ) {
-    let spec = LAYERS[l];
+    let spec = p.arch.layers()[l];
     let (gw, gb) = g.layer_mut(l);
     // dW = dyᵀ x.
     matmul(
@@ -98,8 +98,8 @@ fn linear_back(
 }
 
 /// Overwrites `g` with the gradient of the loss, given the loss gradients with respect to the
-/// raw head output (`d_state`, `batch × 15`) and the raw controller output (`d_action`,
-/// `batch × 6`) of the forward pass recorded in `act`.
+/// raw head output (`d_state`, `batch × 15`; ignored without a state head) and the raw
+/// controller output (`d_action`, `batch × 6`) of the forward pass recorded in `act`.
 pub fn backward(
     p: &Params,
     act: &Activations,
@@ -108,37 +108,51 @@ pub fn backward(
     g: &mut Params,
     sc: &mut Scratch,
 ) {
-    let b = act.batch;
+    let (b, arch) = (act.batch, act.arch);
+    let (hidden, width) = (arch.ctrl_hidden(), arch.ctrl_in());
 
     // Controller.
     linear_back(p, g, L_CTRL3, &act.c2, d_action, b, Some(&mut sc.dc2));
-    relu_mask(&mut sc.dc2[..b * CTRL_HIDDEN], &act.c2);
+    relu_mask(&mut sc.dc2[..b * hidden], &act.c2);
     linear_back(p, g, L_CTRL2, &act.c1, &sc.dc2, b, Some(&mut sc.dc1));
-    relu_mask(&mut sc.dc1[..b * CTRL_HIDDEN], &act.c1);
+    relu_mask(&mut sc.dc1[..b * hidden], &act.c1);
     linear_back(p, g, L_CTRL1, &act.cin, &sc.dc1, b, Some(&mut sc.dcin));
 
-    // ŝ receives the state loss and the controller's gradient (through the sigmoid on grasp).
-    for n in 0..b {
-        let ds = &mut sc.ds[n * STATE..(n + 1) * STATE];
-        let dcin = &sc.dcin[n * CTRL_IN..(n + 1) * CTRL_IN];
-        let s = &act.s[n * STATE..(n + 1) * STATE];
-        let dl = &d_state[n * STATE..(n + 1) * STATE];
-        for i in 0..STATE_CONT {
-            ds[i] = dl[i] + dcin[i];
+    if arch == Arch::Concat {
+        // The controller's input is z itself.
+        sc.dz[..b * Z].copy_from_slice(&sc.dcin[..b * Z]);
+    } else {
+        // ŝ receives the state loss and the controller's gradient (through the sigmoid on
+        // grasp).
+        for n in 0..b {
+            let ds = &mut sc.ds[n * STATE..(n + 1) * STATE];
+            let dcin = &sc.dcin[n * width..(n + 1) * width];
+            let s = &act.s[n * STATE..(n + 1) * STATE];
+            let dl = &d_state[n * STATE..(n + 1) * STATE];
+            for i in 0..STATE_CONT {
+                ds[i] = dl[i] + dcin[i];
+            }
+            let sg = sigmoid(s[STATE_CONT]);
+            ds[STATE_CONT] = dl[STATE_CONT] + dcin[STATE_CONT] * sg * (1.0 - sg);
         }
-        let sg = sigmoid(s[STATE_CONT]);
-        ds[STATE_CONT] = dl[STATE_CONT] + dcin[STATE_CONT] * sg * (1.0 - sg);
+        // Perception head.
+        linear_back(p, g, L_HEAD3, &act.h2, &sc.ds, b, Some(&mut sc.dh2));
+        relu_mask(&mut sc.dh2[..b * HEAD_HIDDEN], &act.h2);
+        linear_back(p, g, L_HEAD2, &act.h1, &sc.dh2, b, Some(&mut sc.dh1));
+        relu_mask(&mut sc.dh1[..b * HEAD_HIDDEN], &act.h1);
+        linear_back(p, g, L_HEAD1, &act.z, &sc.dh1, b, Some(&mut sc.dz));
     }
-
-    // Perception head.
-    linear_back(p, g, L_HEAD3, &act.h2, &sc.ds, b, Some(&mut sc.dh2));
-    relu_mask(&mut sc.dh2[..b * HEAD_HIDDEN], &act.h2);
-    linear_back(p, g, L_HEAD2, &act.h1, &sc.dh2, b, Some(&mut sc.dh1));
-    relu_mask(&mut sc.dh1[..b * HEAD_HIDDEN], &act.h1);
-    linear_back(p, g, L_HEAD1, &act.z, &sc.dh1, b, Some(&mut sc.dz));
     for n in 0..b {
         let dz = &sc.dz[n * Z..(n + 1) * Z];
-        sc.df[n * FEATURE..(n + 1) * FEATURE].copy_from_slice(&dz[..FEATURE]);
+        let df = &mut sc.df[n * FEATURE..(n + 1) * FEATURE];
+        df.copy_from_slice(&dz[..FEATURE]);
+        if arch == Arch::Bypass {
+            // The bypass controller also reads the image features directly.
+            let dcin = &sc.dcin[n * width + CTRL_IN..(n + 1) * width];
+            for (d, c) in df.iter_mut().zip(dcin) {
+                *d += c;
+            }
+        }
         sc.dp2[n * PROPRIO_HIDDEN..(n + 1) * PROPRIO_HIDDEN].copy_from_slice(&dz[FEATURE..]);
     }
 
@@ -147,7 +161,7 @@ pub fn backward(
     linear_back(p, g, L_PROPRIO2, &act.p1, &sc.dp2, b, Some(&mut sc.dp1));
     relu_mask(&mut sc.dp1[..b * PROPRIO_HIDDEN], &act.p1);
     linear_back(p, g, L_PROPRIO1, &act.q, &sc.dp1, b, None);
-    debug_assert_eq!(LAYERS[L_PROPRIO1].fan_in, PROPRIO_DIM);
+    debug_assert_eq!(arch.layers()[L_PROPRIO1].fan_in, PROPRIO_DIM);
 
     // Image encoder.
     relu_mask(&mut sc.df[..b * FEATURE], &act.f);

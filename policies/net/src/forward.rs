@@ -20,9 +20,10 @@ pub struct Inputs<'a> {
     pub proprio: &'a [f32],
 }
 
-/// Every activation of one forward pass, for up to `capacity` samples.
+/// Every activation of one forward pass of one architecture, for up to `capacity` samples.
 #[derive(Debug, Clone)]
 pub struct Activations {
+    pub(crate) arch: Arch,
     pub(crate) batch: usize,
     capacity: usize,
     warped: Vec<f32>,
@@ -40,7 +41,8 @@ pub struct Activations {
     pub(crate) z: Vec<f32>,
     pub(crate) h1: Vec<f32>,
     pub(crate) h2: Vec<f32>,
-    /// Raw head output ŝ: 14 normalised continuous entries, then the grasp logit.
+    /// Raw head output ŝ: 14 normalised continuous entries, then the grasp logit (empty
+    /// without a state head).
     pub(crate) s: Vec<f32>,
     pub(crate) cin: Vec<f32>,
     pub(crate) c1: Vec<f32>,
@@ -50,9 +52,11 @@ pub struct Activations {
 }
 
 impl Activations {
-    pub fn new(capacity: usize) -> Self {
+    pub fn new(arch: Arch, capacity: usize) -> Self {
         let v = |n: usize| vec![0.0; capacity * n];
+        let head = |n: usize| if arch.has_state() { v(n) } else { Vec::new() };
         Self {
+            arch,
             batch: 0,
             capacity,
             warped: vec![0.0; IMAGE_BYTES],
@@ -67,12 +71,12 @@ impl Activations {
             p1: v(PROPRIO_HIDDEN),
             p2: v(PROPRIO_HIDDEN),
             z: v(Z),
-            h1: v(HEAD_HIDDEN),
-            h2: v(HEAD_HIDDEN),
-            s: v(STATE),
-            cin: v(CTRL_IN),
-            c1: v(CTRL_HIDDEN),
-            c2: v(CTRL_HIDDEN),
+            h1: head(HEAD_HIDDEN),
+            h2: head(HEAD_HIDDEN),
+            s: head(STATE),
+            cin: v(arch.ctrl_in()),
+            c1: v(arch.ctrl_hidden()),
+            c2: v(arch.ctrl_hidden()),
             a: v(ACTION),
         }
     }
@@ -86,9 +90,13 @@ impl Activations {
         self.batch
     }
 
-    /// Raw head outputs of the last pass, `batch × 15`.
-    pub fn state_raw(&self) -> &[f32] {
-        &self.s[..self.batch * STATE]
+    pub fn arch(&self) -> Arch {
+        self.arch
+    }
+
+    /// Raw head outputs of the last pass, `batch × 15`; `None` without a state head.
+    pub fn state_raw(&self) -> Option<&[f32]> {
+        self.arch.has_state().then(|| &self.s[..self.batch * STATE])
     }
 
     /// Raw controller outputs of the last pass, `batch × 6`.
@@ -103,7 +111,7 @@ pub fn sigmoid(x: f32) -> f32 {
 
 /// `y = x Wᵀ + b` over `rows` rows, then ReLU if asked.
 pub(crate) fn linear(p: &Params, l: usize, x: &[f32], rows: usize, y: &mut [f32], relu: bool) {
-    let spec = LAYERS[l];
+    let spec = p.arch.layers()[l];
     let bias = p.bias(l);
     for row in y[..rows * spec.out].chunks_exact_mut(spec.out) {
         row.copy_from_slice(bias);
@@ -124,13 +132,17 @@ pub(crate) fn linear(p: &Params, l: usize, x: &[f32], rows: usize, y: &mut [f32]
 /// Runs the network on `inputs` (at most `act.capacity()` samples).
 ///
 /// # Panics
-/// If the batch exceeds the capacity or the input slices are inconsistent (callers check
-/// user input before this point).
+/// If the batch exceeds the capacity, the activations are of another architecture or the
+/// input slices are inconsistent (callers check user input before this point).
 pub fn forward(p: &Params, norm: &Normalizer, inputs: &Inputs<'_>, act: &mut Activations) {
     let b = inputs.proprio.len() / PROPRIO_DIM;
     assert!(
         b <= act.capacity,
         "batch larger than the activation buffers"
+    );
+    assert_eq!(
+        p.arch, act.arch,
+        "parameters and activations of different architectures"
     );
     assert_eq!(
         inputs.images.len(),
@@ -196,33 +208,52 @@ pub fn forward(p: &Params, norm: &Normalizer, inputs: &Inputs<'_>, act: &mut Act
     linear(p, L_PROPRIO1, &act.q, b, &mut act.p1, true);
     linear(p, L_PROPRIO2, &act.p1, b, &mut act.p2, true);
 
-    // Perception head g: z = [f, p] → ŝ.
+    // z = [f, p]: the perception head's input (the concat controller's).
     for n in 0..b {
         let z = &mut act.z[n * Z..(n + 1) * Z];
         z[..FEATURE].copy_from_slice(&act.f[n * FEATURE..(n + 1) * FEATURE]);
         z[FEATURE..].copy_from_slice(&act.p2[n * PROPRIO_HIDDEN..(n + 1) * PROPRIO_HIDDEN]);
     }
-    linear(p, L_HEAD1, &act.z, b, &mut act.h1, true);
-    linear(p, L_HEAD2, &act.h1, b, &mut act.h2, true);
-    linear(p, L_HEAD3, &act.h2, b, &mut act.s, false);
-
-    // Controller h: its only inputs are ŝ (grasp as a probability) and the proprioception.
-    for n in 0..b {
-        let cin = &mut act.cin[n * CTRL_IN..(n + 1) * CTRL_IN];
-        let s = &act.s[n * STATE..(n + 1) * STATE];
-        cin[..STATE_CONT].copy_from_slice(&s[..STATE_CONT]);
-        cin[STATE_CONT] = sigmoid(s[STATE_CONT]);
-        cin[STATE..].copy_from_slice(&act.q[n * PROPRIO_DIM..(n + 1) * PROPRIO_DIM]);
+    if p.arch.has_state() {
+        // Perception head g: z → ŝ.
+        linear(p, L_HEAD1, &act.z, b, &mut act.h1, true);
+        linear(p, L_HEAD2, &act.h1, b, &mut act.h2, true);
+        linear(p, L_HEAD3, &act.h2, b, &mut act.s, false);
     }
+    controller_input(p.arch, act);
     linear(p, L_CTRL1, &act.cin, b, &mut act.c1, true);
     linear(p, L_CTRL2, &act.c1, b, &mut act.c2, true);
     linear(p, L_CTRL3, &act.c2, b, &mut act.a, false);
 }
 
+/// Builds the controller's input, the one place that decides what the controller sees:
+/// PFP `[ŝ, q]` (grasp as a probability; no image feature), bypass `[ŝ, q, f]`, concat `z`.
+fn controller_input(arch: Arch, act: &mut Activations) {
+    let (b, width) = (act.batch, arch.ctrl_in());
+    for n in 0..b {
+        let cin = &mut act.cin[n * width..(n + 1) * width];
+        if arch == Arch::Concat {
+            cin.copy_from_slice(&act.z[n * Z..(n + 1) * Z]);
+            continue;
+        }
+        let s = &act.s[n * STATE..(n + 1) * STATE];
+        cin[..STATE_CONT].copy_from_slice(&s[..STATE_CONT]);
+        cin[STATE_CONT] = sigmoid(s[STATE_CONT]);
+        cin[STATE..CTRL_IN].copy_from_slice(&act.q[n * PROPRIO_DIM..(n + 1) * PROPRIO_DIM]);
+        if arch == Arch::Bypass {
+            cin[CTRL_IN..].copy_from_slice(&act.f[n * FEATURE..(n + 1) * FEATURE]);
+        }
+    }
+}
+
 /// Turns one sample's raw outputs into world units: the action (5 arm deltas in radians, then
-/// the probability of closing the gripper) and the scene state (14 entries in metres, then the
-/// grasp probability).
-pub fn decode(norm: &Normalizer, s_raw: &[f32], a_raw: &[f32]) -> ([f32; ACTION], [f32; STATE]) {
+/// the probability of closing the gripper) and, where there is one, the scene state (14
+/// entries in metres, then the grasp probability).
+pub fn decode(
+    norm: &Normalizer,
+    s_raw: Option<&[f32]>,
+    a_raw: &[f32],
+) -> ([f32; ACTION], Option<[f32; STATE]>) {
     let action = std::array::from_fn(|i| {
         if i < ACTION_CONT {
             a_raw[i] * norm.action_std[i] + norm.action_mean[i]
@@ -230,12 +261,14 @@ pub fn decode(norm: &Normalizer, s_raw: &[f32], a_raw: &[f32]) -> ([f32; ACTION]
             sigmoid(a_raw[i])
         }
     });
-    let state = std::array::from_fn(|i| {
-        if i < STATE_CONT {
-            s_raw[i] * norm.state_std[i] + norm.state_mean[i]
-        } else {
-            sigmoid(s_raw[i])
-        }
+    let state = s_raw.map(|s_raw| {
+        std::array::from_fn(|i| {
+            if i < STATE_CONT {
+                s_raw[i] * norm.state_std[i] + norm.state_mean[i]
+            } else {
+                sigmoid(s_raw[i])
+            }
+        })
     });
     (action, state)
 }

@@ -1,9 +1,11 @@
-//! The Perception-Factored Policy network of the seed, written out for this fixed
-//! architecture: parameter layout ([`spec`]), batched forward and backward passes over
-//! `gemm` kernels, the seed's loss, a fused AdamW, and the safetensors model file.
+//! The Perception-Factored Policy network of the seed and the study's two baselines (visual
+//! bypass, direct image-to-action concat), written out for these architectures: parameter
+//! layouts ([`spec`]), batched forward and backward passes over `gemm` kernels, the seed's
+//! loss, a fused AdamW, and the safetensors model file.
 //!
-//! The controller's input is built in exactly one place ([`forward::forward`]) from the
-//! predicted scene state and the proprioception; no image feature reaches it.
+//! The controller's input is built in exactly one place (`controller_input` in
+//! [`forward`]); for the PFP it is the predicted scene state and the proprioception, and no
+//! image feature reaches it.
 
 pub mod adamw;
 pub mod backward;
@@ -26,4 +28,4 @@ pub use model::{FORMAT, Model};
 pub use norm::{ColumnStats, Normalizer};
 pub use params::Params;
 pub use policy::{InferenceError, NetPolicy, action_from_output};
-pub use spec::PARAM_COUNT;
+pub use spec::{Arch, PARAM_COUNT};

@@ -83,6 +83,10 @@ pub fn loss_and_grads(
         sums.gripper_bce += f64::from(bce_logit(x, y));
         ds_i[ACTION_CONT] = (sigmoid(x) - y) / n;
 
+        // Without a state head there is no state loss.
+        let Some(s) = s else {
+            continue;
+        };
         let (si, dsi) = (
             &s[i * STATE..(i + 1) * STATE],
             &mut d_state[i * STATE..(i + 1) * STATE],

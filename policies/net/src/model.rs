@@ -1,9 +1,10 @@
 //! A trained network with its normalisation, stored as a safetensors file.
 //!
 //! Tensors: `<layer>.weight` (convolutions `[out, ky, kx, in]`, linear layers `[out, in]`,
-//! the `fc` input ordered `(h, w, c)`) and `<layer>.bias`, all F32. Metadata: `format`
-//! (`pfp-net/1`), `normalizer` (JSON of [`Normalizer`]) and `info` (free JSON text about how the
-//! model was made).
+//! the `fc` input ordered `(h, w, c)`) and `<layer>.bias`, all F32, for the layers the
+//! architecture has. Metadata: `format` (`pfp-net/1`), `arch` (`pfp`, `bypass` or `concat`; a
+//! file without it is `pfp`), `normalizer` (JSON of [`Normalizer`]) and `info` (free JSON text
+//! about how the model was made).
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -13,7 +14,7 @@ use safetensors::{Dtype, SafeTensors, tensor::TensorView};
 use crate::error::NetError;
 use crate::norm::Normalizer;
 use crate::params::Params;
-use crate::spec::{LAYERS, layer_offset, weight_shape};
+use crate::spec::Arch;
 
 pub const FORMAT: &str = "pfp-net/1";
 
@@ -32,12 +33,20 @@ fn f32_bytes(v: &[f32]) -> Vec<u8> {
 
 impl Model {
     /// Serialises to safetensors bytes.
+    pub fn arch(&self) -> Arch {
+        self.params.arch
+    }
+
     pub fn to_bytes(&self) -> Vec<u8> {
-        let mut buffers = Vec::with_capacity(LAYERS.len() * 2);
-        for (l, spec) in LAYERS.iter().enumerate() {
+        let arch = self.params.arch;
+        let mut buffers = Vec::with_capacity(24);
+        for (l, spec) in arch.layers().iter().enumerate() {
+            if !arch.has_layer(l) {
+                continue;
+            }
             buffers.push((
                 format!("{}.weight", spec.name),
-                weight_shape(l),
+                arch.weight_shape(l),
                 f32_bytes(self.params.weight(l)),
             ));
             buffers.push((
@@ -53,6 +62,7 @@ impl Model {
         });
         let mut meta = HashMap::new();
         meta.insert("format".to_string(), FORMAT.to_string());
+        meta.insert("arch".to_string(), arch.name().to_string());
         meta.insert(
             "normalizer".to_string(),
             serde_json::to_string(&self.norm).unwrap_or_default(),
@@ -97,12 +107,29 @@ impl Model {
                 .ok_or_else(|| format("no `normalizer` metadata".into()))?,
         )
         .map_err(|e| format(format!("bad `normalizer` metadata: {e}")))?;
+        let arch = match meta.get("arch") {
+            None => Arch::Pfp,
+            Some(name) => Arch::parse(name).ok_or_else(|| {
+                format(format!(
+                    "unknown architecture `{name}` (known: pfp, bypass, concat)"
+                ))
+            })?,
+        };
         let tensors = SafeTensors::deserialize(bytes).map_err(|e| format(e.to_string()))?;
-        let mut params = Params::zeros();
-        for (l, spec) in LAYERS.iter().enumerate() {
-            let off = layer_offset(l);
+        let mut params = Params::zeros(arch);
+        for (l, spec) in arch.layers().iter().enumerate() {
+            if !arch.has_layer(l) {
+                let name = format!("{}.weight", spec.name);
+                if tensors.tensor(&name).is_ok() {
+                    return Err(format(format!(
+                        "tensor `{name}` does not belong to a `{arch}` network"
+                    )));
+                }
+                continue;
+            }
+            let off = arch.layer_offset(l);
             for (suffix, shape, start, len) in [
-                ("weight", weight_shape(l), off, spec.weights()),
+                ("weight", arch.weight_shape(l), off, spec.weights()),
                 ("bias", vec![spec.out], off + spec.weights(), spec.out),
             ] {
                 let name = format!("{}.{suffix}", spec.name);
@@ -147,13 +174,21 @@ mod tests {
     #[test]
     fn round_trips_through_bytes_and_rejects_damage() {
         let m = Model {
-            params: Params::init(3),
+            params: Params::init(Arch::Pfp, 3),
             norm: Normalizer::identity(),
             info: "{\"note\":\"test\"}".into(),
         };
         let bytes = m.to_bytes();
         let back = Model::from_bytes(&bytes, Path::new("m.safetensors")).expect("loads");
         assert_eq!(back, m);
+        for arch in [Arch::Bypass, Arch::Concat] {
+            let other = Model {
+                params: Params::init(arch, 4),
+                ..m.clone()
+            };
+            let back = Model::from_bytes(&other.to_bytes(), Path::new("m.safetensors"));
+            assert_eq!(back.expect("loads").arch(), arch);
+        }
         let err = Model::from_bytes(&bytes[..bytes.len() / 2], Path::new("m.safetensors"));
         assert!(matches!(err, Err(NetError::Format { .. })), "{err:?}");
         let err = Model::from_bytes(b"not a model", Path::new("m.safetensors"));

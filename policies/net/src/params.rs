@@ -2,30 +2,35 @@
 
 use rand::{Rng as _, SeedableRng as _};
 
-use crate::spec::{LAYERS, PARAM_COUNT, layer_offset};
+use crate::spec::Arch;
 
-/// All weights and biases in one flat vector, layer after layer (see [`crate::spec`]).
-/// Gradients and optimizer moments use the same layout.
+/// All weights and biases of one architecture in one flat vector, layer after layer (see
+/// [`crate::spec`]). Gradients and optimizer moments use the same layout.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Params {
+    pub arch: Arch,
     pub data: Vec<f32>,
 }
 
 impl Params {
     /// All zeros (the shape of a gradient buffer).
-    pub fn zeros() -> Self {
+    pub fn zeros(arch: Arch) -> Self {
         Self {
-            data: vec![0.0; PARAM_COUNT],
+            arch,
+            data: vec![0.0; arch.param_count()],
         }
     }
 
     /// PyTorch's default initialisation: weights and biases uniform in ±1/√fan_in.
-    pub fn init(seed: u64) -> Self {
+    pub fn init(arch: Arch, seed: u64) -> Self {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let mut p = Self::zeros();
-        for (l, spec) in LAYERS.iter().enumerate() {
+        let mut p = Self::zeros(arch);
+        for (l, spec) in arch.layers().iter().enumerate() {
+            if spec.params() == 0 {
+                continue;
+            }
             let bound = 1.0 / (spec.fan_in as f32).sqrt();
-            let off = layer_offset(l);
+            let off = arch.layer_offset(l);
             for v in &mut p.data[off..off + spec.params()] {
                 *v = rng.random_range(-bound..bound);
             }
@@ -35,20 +40,21 @@ impl Params {
 
     /// Layer `l`'s weights, `out × fan_in` row-major.
     pub fn weight(&self, l: usize) -> &[f32] {
-        let off = layer_offset(l);
-        &self.data[off..off + LAYERS[l].weights()]
+        let off = self.arch.layer_offset(l);
+        &self.data[off..off + self.arch.layers()[l].weights()]
     }
 
     /// Layer `l`'s biases.
     pub fn bias(&self, l: usize) -> &[f32] {
-        let off = layer_offset(l) + LAYERS[l].weights();
-        &self.data[off..off + LAYERS[l].out]
+        let spec = self.arch.layers()[l];
+        let off = self.arch.layer_offset(l) + spec.weights();
+        &self.data[off..off + spec.out]
     }
 
     /// Layer `l`'s weights and biases, mutable.
     pub fn layer_mut(&mut self, l: usize) -> (&mut [f32], &mut [f32]) {
-        let off = layer_offset(l);
-        let spec = LAYERS[l];
+        let off = self.arch.layer_offset(l);
+        let spec = self.arch.layers()[l];
         self.data[off..off + spec.params()].split_at_mut(spec.weights())
     }
 
@@ -75,10 +81,10 @@ mod tests {
 
     #[test]
     fn init_is_deterministic_and_bounded() {
-        let a = Params::init(7);
-        assert_eq!(a, Params::init(7));
-        assert_ne!(a, Params::init(8));
-        let bound = 1.0 / (LAYERS[3].fan_in as f32).sqrt();
+        let a = Params::init(Arch::Pfp, 7);
+        assert_eq!(a, Params::init(Arch::Pfp, 7));
+        assert_ne!(a, Params::init(Arch::Pfp, 8));
+        let bound = 1.0 / (Arch::Pfp.layers()[3].fan_in as f32).sqrt();
         assert!(a.weight(3).iter().all(|v| v.abs() <= bound));
         assert!(a.bias(11).iter().all(|v| v.abs() <= 1.0 / 16.0));
     }

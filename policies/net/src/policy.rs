@@ -23,8 +23,8 @@ pub enum InferenceError {
 impl NetPolicy {
     pub fn new(model: Model) -> Self {
         Self {
+            act: Activations::new(model.arch(), 1),
             model,
-            act: Activations::new(1),
         }
     }
 
@@ -32,11 +32,12 @@ impl NetPolicy {
         &self.model
     }
 
-    /// Raw outputs in world units: `(action[6], state[15])`, see [`decode`].
+    /// Raw outputs in world units: `(action[6], state[15])` (no state without a head), see
+    /// [`decode`].
     pub fn infer(
         &mut self,
         observation: &Observation,
-    ) -> Result<([f32; 6], [f32; 15]), InferenceError> {
+    ) -> Result<([f32; 6], Option<[f32; 15]>), InferenceError> {
         let expected = crate::forward::IMAGE_BYTES;
         if observation.image.len() != expected {
             return Err(InferenceError::ImageSize {
@@ -78,6 +79,6 @@ impl Policy for NetPolicy {
         observation: &Observation,
     ) -> Result<(Action, Option<SceneState>), Self::Error> {
         let (a, s) = self.infer(observation)?;
-        Ok((action_from_output(&a), Some(SceneState(s))))
+        Ok((action_from_output(&a), s.map(SceneState)))
     }
 }

@@ -1,10 +1,10 @@
 //! The analytic gradient of the backward pass agrees with finite differences of the loss,
-//! layer by layer, on a small batch with augmentation.
+//! layer by layer, on a small batch with augmentation, for each architecture.
 #![allow(clippy::unwrap_used)]
 
+use pfp_net::Arch;
 use pfp_net::backward::{Scratch, backward};
 use pfp_net::loss::{Targets, loss_and_grads};
-use pfp_net::spec::{LAYERS, layer_offset};
 use pfp_net::{Activations, IMAGE_BYTES, ImageAug, Inputs, Normalizer, Params, forward};
 
 const B: usize = 3;
@@ -86,16 +86,24 @@ fn loss(
 }
 
 #[test]
-fn backward_matches_finite_differences_in_every_layer() {
+fn backward_matches_finite_differences_in_every_layer_of_every_architecture() {
+    for arch in Arch::ALL {
+        check(arch);
+    }
+}
+
+fn check(arch: Arch) {
     let f = fixture();
-    // Scale up the init so activations are not all tiny.
-    let mut p = Params::init(11);
-    let mut act = Activations::new(B);
-    let mut g = Params::zeros();
-    let mut sc = Scratch::new(B);
+    let mut p = Params::init(arch, 11);
+    let mut act = Activations::new(arch, B);
+    let mut g = Params::zeros(arch);
+    let mut sc = Scratch::new(arch, B);
     loss(&p, &f, &mut act, Some((&mut g, &mut sc)));
-    for (l, spec) in LAYERS.iter().enumerate() {
-        let off = layer_offset(l);
+    for (l, spec) in arch.layers().iter().enumerate() {
+        if !arch.has_layer(l) {
+            continue;
+        }
+        let off = arch.layer_offset(l);
         // The four entries with the largest gradient, weights and biases. A ReLU that flips
         // inside ±eps bends the finite difference, so one of the four may miss the tight bound.
         let mut idx: Vec<usize> = (off..off + spec.params()).collect();
@@ -116,7 +124,7 @@ fn backward_matches_finite_differences_in_every_layer() {
             let rel = (numeric - analytic).abs() / scale;
             assert!(
                 rel <= 0.25,
-                "{}: param {} analytic {analytic:e} numeric {numeric:e}",
+                "{arch} {}: param {} analytic {analytic:e} numeric {numeric:e}",
                 spec.name,
                 i - off
             );
@@ -126,7 +134,7 @@ fn backward_matches_finite_differences_in_every_layer() {
         }
         assert!(
             close >= 3,
-            "{}: only {close} of 4 entries within 5 %",
+            "{arch} {}: only {close} of 4 entries within 5 %",
             spec.name
         );
     }

@@ -3,12 +3,13 @@
 //! It reproduces [`pfp_net::forward`] followed by [`pfp_net::decode`] operation by operation:
 //! the image is normalised in NHWC, transposed to NCHW for the convolutions, and transposed
 //! back before flattening so the `fc` input keeps pfp-net's `(h, w, c)` order. The controller
-//! reads only `controller_input` = (continuous `state_raw`, grasp probability, normalised
-//! proprioception).
+//! reads only `controller_input`: for the PFP (continuous `state_raw`, grasp probability,
+//! normalised proprioception), for the bypass the same plus `feature`, for concat `z`
+//! (`feature`, proprioception feature). A network without a state head has no `state` output.
 
 use pfp_api::{IMAGE_SIDE, PROPRIO_DIM};
-use pfp_net::spec::{self, ConvSpec, LAYERS};
-use pfp_net::{Model, Normalizer};
+use pfp_net::spec::{self, ConvSpec};
+use pfp_net::{Arch, Model, Normalizer};
 
 use crate::builder::{Dim, GraphBuilder, attr_int, attr_ints, metadata};
 use crate::error::OnnxError;
@@ -23,6 +24,8 @@ pub const PRODUCER: &str = "pfp-studio";
 pub const INFO_KEY: &str = "pfp.info";
 /// Metadata key of the normaliser (JSON).
 pub const NORMALIZER_KEY: &str = "pfp.normalizer";
+/// Metadata key of the architecture (`pfp`, `bypass`, `concat`; absent in older files: `pfp`).
+pub const ARCH_KEY: &str = "pfp.arch";
 
 /// Graph input: `uint8 [batch, 96, 96, 3]`, RGB row-major.
 pub const IMAGE: &str = "image";
@@ -41,12 +44,12 @@ pub const FEATURE: &str = "feature";
 
 const BATCH: Dim = Dim::Symbolic("batch");
 
-fn weight_name(l: usize) -> String {
-    format!("{}.weight", LAYERS[l].name)
+fn weight_name(model: &Model, l: usize) -> String {
+    format!("{}.weight", model.arch().layers()[l].name)
 }
 
-fn bias_name(l: usize) -> String {
-    format!("{}.bias", LAYERS[l].name)
+fn bias_name(model: &Model, l: usize) -> String {
+    format!("{}.bias", model.arch().layers()[l].name)
 }
 
 /// `[out, ky, kx, in]` → `[out, in, ky, kx]`.
@@ -68,14 +71,18 @@ fn ohwi_to_oihw(w: &[f32], c: &ConvSpec) -> Vec<f32> {
 fn conv(g: &mut GraphBuilder, model: &Model, l: usize, c: &ConvSpec, input: &str) -> String {
     let dims = [c.c_out, c.c_in, c.kernel, c.kernel].map(|d| d as i64);
     let w = g.f32(
-        &weight_name(l),
+        &weight_name(model, l),
         &dims,
         &ohwi_to_oihw(model.params.weight(l), c),
     );
-    let b = g.f32(&bias_name(l), &[c.c_out as i64], model.params.bias(l));
+    let b = g.f32(
+        &bias_name(model, l),
+        &[c.c_out as i64],
+        model.params.bias(l),
+    );
     let k = c.kernel as i64;
     let s = c.stride as i64;
-    let name = LAYERS[l].name;
+    let name = model.arch().layers()[l].name;
     let y = g.op(
         "Conv",
         &[input, &w, &b],
@@ -98,13 +105,17 @@ fn linear(
     out: &str,
     relu: bool,
 ) -> String {
-    let spec = LAYERS[l];
+    let spec = model.arch().layers()[l];
     let w = g.f32(
-        &weight_name(l),
+        &weight_name(model, l),
         &[spec.out as i64, spec.fan_in as i64],
         model.params.weight(l),
     );
-    let b = g.f32(&bias_name(l), &[spec.out as i64], model.params.bias(l));
+    let b = g.f32(
+        &bias_name(model, l),
+        &[spec.out as i64],
+        model.params.bias(l),
+    );
     let gemm_out = if relu { spec.name } else { out };
     let y = g.op(
         "Gemm",
@@ -213,20 +224,32 @@ pub fn export_proto(model: &Model) -> ModelProto {
     let p = linear(&mut g, model, spec::L_PROPRIO1, &q, "proprio1_relu", true);
     let p = linear(&mut g, model, spec::L_PROPRIO2, &p, "proprio_feature", true);
 
-    // 5. Perception head.
+    // 5. Perception head (PFP and bypass).
+    let arch = model.arch();
     let z = g.op("Concat", &[&f, &p], "z", vec![attr_int("axis", 1)]);
-    let h = linear(&mut g, model, spec::L_HEAD1, &z, "head1_relu", true);
-    let h = linear(&mut g, model, spec::L_HEAD2, &h, "head2_relu", true);
-    let s = linear(&mut g, model, spec::L_HEAD3, &h, STATE_RAW, false);
+    let state = arch.has_state().then(|| {
+        let h = linear(&mut g, model, spec::L_HEAD1, &z, "head1_relu", true);
+        let h = linear(&mut g, model, spec::L_HEAD2, &h, "head2_relu", true);
+        let s = linear(&mut g, model, spec::L_HEAD3, &h, STATE_RAW, false);
+        split_logit(&mut g, &s, spec::STATE_CONT)
+    });
 
-    // 6. Controller, fed only by the scene state and the proprioception.
-    let (s_cont, grasp) = split_logit(&mut g, &s, spec::STATE_CONT);
-    let c = g.op(
-        "Concat",
-        &[&s_cont, &grasp, &q],
-        CONTROLLER_INPUT,
-        vec![attr_int("axis", 1)],
-    );
+    // 6. Controller: the PFP's is fed only by the scene state and the proprioception.
+    let c = match (&state, arch) {
+        (Some((s_cont, grasp)), Arch::Pfp) => g.op(
+            "Concat",
+            &[s_cont, grasp, &q],
+            CONTROLLER_INPUT,
+            vec![attr_int("axis", 1)],
+        ),
+        (Some((s_cont, grasp)), _) => g.op(
+            "Concat",
+            &[s_cont, grasp, &q, &f],
+            CONTROLLER_INPUT,
+            vec![attr_int("axis", 1)],
+        ),
+        (None, _) => g.op("Identity", &[&z], CONTROLLER_INPUT, vec![]),
+    };
     let c = linear(&mut g, model, spec::L_CTRL1, &c, "ctrl1_relu", true);
     let c = linear(&mut g, model, spec::L_CTRL2, &c, "ctrl2_relu", true);
     let a = linear(&mut g, model, spec::L_CTRL3, &c, "action_raw", false);
@@ -241,17 +264,19 @@ pub fn export_proto(model: &Model) -> ModelProto {
         &n.action_std,
         ACTION,
     );
-    denormalise(&mut g, &s_cont, &grasp, &n.state_mean, &n.state_std, STATE);
     g.output(
         ACTION,
         data_type::FLOAT,
         &[BATCH, Dim::Fixed(spec::ACTION as i64)],
     );
-    g.output(
-        STATE,
-        data_type::FLOAT,
-        &[BATCH, Dim::Fixed(spec::STATE as i64)],
-    );
+    if let Some((s_cont, grasp)) = &state {
+        denormalise(&mut g, s_cont, grasp, &n.state_mean, &n.state_std, STATE);
+        g.output(
+            STATE,
+            data_type::FLOAT,
+            &[BATCH, Dim::Fixed(spec::STATE as i64)],
+        );
+    }
 
     let entry = |k: &str, v: String| StringStringEntryProto {
         key: Some(k.into()),
@@ -268,12 +293,25 @@ pub fn export_proto(model: &Model) -> ModelProto {
         }],
         metadata_props: vec![
             entry(INFO_KEY, model.info.clone()),
+            entry(ARCH_KEY, arch.name().to_string()),
             entry(
                 NORMALIZER_KEY,
                 serde_json::to_string(&model.norm).unwrap_or_default(),
             ),
         ],
         ..Default::default()
+    }
+}
+
+/// The architecture stored in an exported model's metadata (`pfp` where it is absent).
+pub fn arch(model: &ModelProto) -> Result<Arch, OnnxError> {
+    match metadata(model, ARCH_KEY) {
+        None => Ok(Arch::Pfp),
+        Some(name) => Arch::parse(name).ok_or_else(|| {
+            OnnxError::NotAModel(format!(
+                "unknown `{ARCH_KEY}` `{name}` (known: pfp, bypass, concat)"
+            ))
+        }),
     }
 }
 

@@ -20,6 +20,7 @@ mod quant;
 pub use builder::{decode, encode, metadata, tensor_f32_values, tensor_i8_values};
 pub use error::OnnxError;
 pub use export::{ACTION, FEATURE, STATE};
+pub use export::{ARCH_KEY, arch};
 pub use export::{
     CONTROLLER_INPUT, IMAGE, INFO_KEY, IR_VERSION, NORMALIZER_KEY, OPSET, PRODUCER, PROPRIO,
     STATE_RAW, export, export_proto, normalizer,

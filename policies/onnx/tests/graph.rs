@@ -123,3 +123,33 @@ fn a_graph_without_the_image_path_is_rejected() {
     let err = check_state_bottleneck(&g);
     assert!(matches!(err, Err(OnnxError::Bypass(_))), "{err:?}");
 }
+
+#[test]
+fn the_bypass_and_concat_graphs_record_their_arch_and_fail_the_bottleneck_check() {
+    use pfp_net::Arch;
+    for arch in [Arch::Bypass, Arch::Concat] {
+        let model = decode(&export(&common::model_of(arch, 2))).expect("decodes");
+        assert_eq!(pfp_onnx::arch(&model).unwrap(), arch);
+        let g = model.graph.unwrap();
+        let outputs: Vec<&str> = g
+            .output
+            .iter()
+            .map(|v| v.name.as_deref().unwrap())
+            .collect();
+        let want: &[&str] = if arch == Arch::Concat {
+            &[ACTION]
+        } else {
+            &[ACTION, STATE]
+        };
+        assert_eq!(outputs, want, "{arch}");
+        let err = check_state_bottleneck(&g);
+        assert!(matches!(err, Err(OnnxError::Bypass(_))), "{arch}: {err:?}");
+        let deps = Dependencies::new(&g);
+        assert!(
+            deps.depends_on(CONTROLLER_INPUT, FEATURE, &HashSet::new()),
+            "{arch}"
+        );
+    }
+    let pfp = decode(&export(&common::model(1))).unwrap();
+    assert_eq!(pfp_onnx::arch(&pfp).unwrap(), pfp_net::Arch::Pfp);
+}

@@ -4,7 +4,7 @@
 
 mod common;
 
-use pfp_net::spec::LAYERS;
+use pfp_net::Arch;
 use pfp_onnx::pb::data_type;
 use pfp_onnx::{OnnxError, decode, dequantized_weight, export, quantize, tensor_f32_values};
 
@@ -16,11 +16,15 @@ fn dequantized_weights_are_within_half_a_scale() {
     for bits in [8u8, 6, 4] {
         let (bytes, report) = quantize(&fp32, bits).expect("quantizes");
         assert_eq!(report.bits, bits);
-        assert_eq!(report.tensors, LAYERS.len(), "every conv and linear weight");
+        assert_eq!(
+            report.tensors,
+            Arch::Pfp.layers().len(),
+            "every conv and linear weight"
+        );
         let q = decode(&bytes).unwrap();
         let g = q.graph.as_ref().unwrap();
         let qmax = f32::from((1u8 << (bits - 1)) - 1);
-        for spec in LAYERS {
+        for spec in Arch::Pfp.layers() {
             let name = format!("{}.weight", spec.name);
             let w = dequantized_weight(&original, &name).unwrap().unwrap();
             let d = dequantized_weight(&q, &name).unwrap().unwrap();

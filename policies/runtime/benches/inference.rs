@@ -60,7 +60,7 @@ fn stats(mut t: Vec<Duration>) -> (f64, f64, f64) {
 fn main() -> Result<(), Box<dyn Error>> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let reference = Model {
-        params: Params::init(1),
+        params: Params::init(pfp_net::Arch::Pfp, 1),
         norm: Normalizer::identity(),
         info: "{\"note\":\"benchmark\"}".into(),
     };

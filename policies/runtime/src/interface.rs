@@ -16,6 +16,8 @@ pub const STATE: &str = "state";
 pub(crate) struct Interface {
     /// Whether the inputs take any batch size (a symbolic first dimension) or only one sample.
     pub dynamic_batch: bool,
+    /// Whether it predicts the scene state (an output `state`).
+    pub has_state: bool,
 }
 
 fn describe(v: &ValueType) -> String {
@@ -62,8 +64,13 @@ fn find<'a>(list: &'a [Outlet], name: &str, kind: &str) -> Result<&'a Outlet, St
     })
 }
 
-/// Inputs exactly `image` and `proprio`; outputs include `action` and `state`.
-pub(crate) fn validate(inputs: &[Outlet], outputs: &[Outlet]) -> Result<Interface, String> {
+/// Inputs exactly `image` and `proprio`; outputs include `action`, and `state` exactly when the
+/// architecture has a state head.
+pub(crate) fn validate(
+    inputs: &[Outlet],
+    outputs: &[Outlet],
+    arch: pfp_net::Arch,
+) -> Result<Interface, String> {
     let mut names: Vec<&str> = inputs.iter().map(Outlet::name).collect();
     names.sort_unstable();
     if names != [IMAGE, PROPRIO] {
@@ -90,13 +97,24 @@ pub(crate) fn validate(inputs: &[Outlet], outputs: &[Outlet]) -> Result<Interfac
         &[6],
         false,
     )?;
-    check(
-        find(outputs, STATE, "output")?,
-        TensorElementType::Float32,
-        &[15],
-        false,
-    )?;
+    let has_state = outputs.iter().any(|o| o.name() == STATE);
+    if has_state != arch.has_state() {
+        return Err(format!(
+            "a `{arch}` network {} a `{STATE}` output, and this file {}",
+            if arch.has_state() { "has" } else { "has no" },
+            if has_state { "has one" } else { "has none" }
+        ));
+    }
+    if has_state {
+        check(
+            find(outputs, STATE, "output")?,
+            TensorElementType::Float32,
+            &[15],
+            false,
+        )?;
+    }
     Ok(Interface {
         dynamic_batch: image && proprio,
+        has_state,
     })
 }

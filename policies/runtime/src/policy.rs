@@ -16,8 +16,12 @@ use crate::interface::{ACTION, IMAGE, Interface, PROPRIO, STATE, validate};
 pub const IMAGE_BYTES: usize = IMAGE_SIDE * IMAGE_SIDE * 3;
 
 /// One sample's outputs: the action (5 arm deltas in rad, then the gripper-close probability)
-/// and the scene state (14 entries in m, then the grasp probability).
-pub type Output = ([f32; 6], [f32; 15]);
+/// and, for a network with a state head, the scene state (14 entries in m, then the grasp
+/// probability).
+pub type Output = ([f32; 6], Option<[f32; 15]>);
+
+/// Metadata key of the architecture (written by `pfp-onnx`).
+const ARCH_KEY: &str = "pfp.arch";
 
 /// How to run models.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -43,6 +47,7 @@ pub struct OrtPolicy {
     session: Session,
     path: PathBuf,
     interface: Interface,
+    arch: pfp_net::Arch,
 }
 
 impl std::fmt::Debug for OrtPolicy {
@@ -72,8 +77,9 @@ fn builder(config: &RuntimeConfig, path: &Path) -> Result<SessionBuilder, Runtim
 
 impl OrtPolicy {
     /// Loads `model_path` and checks that its inputs are exactly `image` (`uint8 [N, 96, 96,
-    /// 3]`) and `proprio` (`float [N, 11]`) and that its outputs include `action` (`[N, 6]`)
-    /// and `state` (`[N, 15]`).
+    /// 3]`) and `proprio` (`float [N, 11]`), that its architecture (metadata `pfp.arch`; `pfp`
+    /// where absent) is known, and that its outputs include `action` (`[N, 6]`) and, exactly
+    /// for an architecture with a state head, `state` (`[N, 15]`).
     pub fn load(model_path: &Path, config: &RuntimeConfig) -> Result<Self, RuntimeError> {
         let path = model_path.to_path_buf();
         if !model_path.is_file() {
@@ -85,12 +91,20 @@ impl OrtPolicy {
                 path: path.clone(),
                 reason: e.to_string(),
             })?;
-        let interface = validate(session.inputs(), session.outputs()).map_err(|reason| {
-            RuntimeError::Interface {
-                path: path.clone(),
-                reason,
-            }
-        })?;
+        let interface_err = |reason: String| RuntimeError::Interface {
+            path: path.clone(),
+            reason,
+        };
+        let arch = match session.metadata().ok().and_then(|m| m.custom(ARCH_KEY)) {
+            None => pfp_net::Arch::Pfp,
+            Some(name) => pfp_net::Arch::parse(&name).ok_or_else(|| {
+                interface_err(format!(
+                    "unknown architecture `{name}` (known: pfp, bypass, concat)"
+                ))
+            })?,
+        };
+        let interface =
+            validate(session.inputs(), session.outputs(), arch).map_err(interface_err)?;
         tracing::info!(
             model = %path.display(),
             threads = config.intra_threads,
@@ -101,11 +115,17 @@ impl OrtPolicy {
             session,
             path,
             interface,
+            arch,
         })
     }
 
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// The network's architecture.
+    pub fn arch(&self) -> pfp_net::Arch {
+        self.arch
     }
 
     /// One sample's outputs in world units.
@@ -168,11 +188,17 @@ impl OrtPolicy {
             Ok(data.to_vec())
         };
         let action = column(ACTION, 6)?;
-        let state = column(STATE, 15)?;
+        let state = if self.interface.has_state {
+            Some(column(STATE, 15)?)
+        } else {
+            None
+        };
         Ok((0..n)
             .map(|i| {
                 let a = std::array::from_fn(|j| action[i * 6 + j]);
-                let s = std::array::from_fn(|j| state[i * 15 + j]);
+                let s = state
+                    .as_ref()
+                    .map(|state| std::array::from_fn(|j| state[i * 15 + j]));
                 (a, s)
             })
             .collect())
@@ -187,6 +213,6 @@ impl Policy for OrtPolicy {
         observation: &Observation,
     ) -> Result<(Action, Option<SceneState>), Self::Error> {
         let (a, s) = self.infer(observation)?;
-        Ok((pfp_net::action_from_output(&a), Some(SceneState(s))))
+        Ok((pfp_net::action_from_output(&a), s.map(SceneState)))
     }
 }

@@ -22,7 +22,7 @@ fn image_effect(ort: &mut OrtPolicy, net: &mut NetPolicy) -> (f32, f32) {
     let (ob, sb) = ort.infer(&b).unwrap();
     let (na, _) = net.infer(a).unwrap();
     let (nb, _) = net.infer(&b).unwrap();
-    let ort_effect = common::max_diff(&oa, &ob).max(common::max_diff(&sa, &sb));
+    let ort_effect = common::max_diff(&oa, &ob).max(common::max_diff(&sa.unwrap(), &sb.unwrap()));
     (ort_effect, common::max_diff(&na, &nb))
 }
 

@@ -27,7 +27,7 @@ fn int8_stays_close_to_fp32_and_4_bit_is_worse() {
             let sum = |x: &[f32], y: &[f32]| -> f64 {
                 x.iter().zip(y).map(|(p, r)| f64::from((p - r).abs())).sum()
             };
-            total += sum(&a, a0) + sum(&s, s0);
+            total += sum(&a, a0) + sum(&s.unwrap(), &s0.unwrap());
         }
         eprintln!(
             "{bits}-bit: {} bytes ({} fp32), max action diff {da:e}, summed output error {total:e}",

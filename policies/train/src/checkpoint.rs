@@ -9,7 +9,7 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use pfp_net::{AdamW, Model, PARAM_COUNT, Params};
+use pfp_net::{AdamW, Model, Params};
 use safetensors::{Dtype, SafeTensors, tensor::TensorView};
 
 use crate::config::TrainConfig;
@@ -46,7 +46,7 @@ pub fn save(out: &Path, model: &Model, opt: &AdamW, state: &RunState) -> Result<
     model.save(&out.join("checkpoint.safetensors"))?;
     let (m, v) = (f32_bytes(&opt.m.data), f32_bytes(&opt.v.data));
     let views = [("m", &m), ("v", &v)].into_iter().filter_map(|(n, b)| {
-        TensorView::new(Dtype::F32, vec![PARAM_COUNT], b)
+        TensorView::new(Dtype::F32, vec![model.arch().param_count()], b)
             .ok()
             .map(|t| (n.to_string(), t))
     });
@@ -102,12 +102,14 @@ pub fn load(out: &Path, weight_decay: f32) -> Result<Option<(Model, AdamW, RunSt
         )));
     }
     let tensors = SafeTensors::deserialize(&bytes).map_err(|e| bad(e.to_string()))?;
+    let arch = model.arch();
     let read = |name: &str| -> Result<Params, TrainError> {
         let t = tensors.tensor(name).map_err(|e| bad(e.to_string()))?;
-        if t.shape() != [PARAM_COUNT] {
+        if t.shape() != [arch.param_count()] {
             return Err(bad(format!("optimizer `{name}` has the wrong size")));
         }
         Ok(Params {
+            arch,
             data: t
                 .data()
                 .chunks_exact(4)
@@ -115,7 +117,7 @@ pub fn load(out: &Path, weight_decay: f32) -> Result<Option<(Model, AdamW, RunSt
                 .collect(),
         })
     };
-    let mut opt = AdamW::new(weight_decay);
+    let mut opt = AdamW::new(arch, weight_decay);
     opt.m = read("m")?;
     opt.v = read("v")?;
     opt.step = step;

@@ -39,6 +39,8 @@ pub struct TrainConfig {
     /// The learned-blind control: the RGB input is zeroed in training and at inference, and
     /// the flag is stored in the model (default false).
     pub blind: bool,
+    /// The network: `pfp` (default), `bypass` or `concat` (stored in the model file).
+    pub arch: pfp_net::Arch,
 }
 
 impl Default for TrainConfig {
@@ -59,6 +61,7 @@ impl Default for TrainConfig {
             hue_mix: 0.0,
             checkpoint_minutes: 5.0,
             blind: false,
+            arch: pfp_net::Arch::Pfp,
         }
     }
 }

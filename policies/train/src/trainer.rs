@@ -7,7 +7,7 @@ use std::time::Instant;
 use pfp_dataset::Dataset;
 use pfp_net::backward::backward;
 use pfp_net::loss::{LossSums, loss_and_grads};
-use pfp_net::{AdamW, Model, Normalizer, PARAM_COUNT, Params, forward};
+use pfp_net::{AdamW, Model, Normalizer, Params, forward};
 use rand::SeedableRng as _;
 use rand::seq::SliceRandom as _;
 use rand_chacha::ChaCha8Rng;
@@ -51,7 +51,8 @@ fn split(ds: &Dataset, cfg: &TrainConfig) -> (Vec<usize>, Vec<usize>) {
 
 fn info_json(cfg: &TrainConfig, state: &RunState, ds: &Dataset, train: usize) -> String {
     serde_json::json!({
-        "parameters": PARAM_COUNT,
+        "arch": cfg.arch,
+        "parameters": cfg.arch.param_count(),
         "global_step": state.global_step,
         "epochs_done": state.epoch,
         "episodes": ds.episodes().len(),
@@ -73,6 +74,15 @@ pub fn train(
     progress: &dyn Progress,
 ) -> Result<TrainReport, TrainError> {
     cfg.validate().map_err(TrainError::Config)?;
+    if let Some(m) = init
+        && m.arch() != cfg.arch
+    {
+        return Err(TrainError::Config(format!(
+            "the starting model is a `{}` network, the run asks for `{}`",
+            m.arch(),
+            cfg.arch
+        )));
+    }
     std::fs::create_dir_all(out).map_err(TrainError::io(out))?;
     let ds = Dataset::open(data)?;
     let (train_idx, val_idx) = split(&ds, cfg);
@@ -102,7 +112,10 @@ pub fn train(
         None => {
             let (params, mut norm): (Params, Normalizer) = match init {
                 Some(m) => (m.params.clone(), m.norm.clone()),
-                None => (Params::init(cfg.seed), normalizer_from(&ds, &train_idx)?),
+                None => (
+                    Params::init(cfg.arch, cfg.seed),
+                    normalizer_from(&ds, &train_idx)?,
+                ),
             };
             norm.blind = cfg.blind;
             let model = Model {
@@ -118,7 +131,7 @@ pub fn train(
                 global_step: 0,
                 history: Vec::new(),
             };
-            (model, AdamW::new(cfg.weight_decay), state)
+            (model, AdamW::new(cfg.arch, cfg.weight_decay), state)
         }
     };
     state.config.epochs = cfg.epochs;
@@ -126,7 +139,9 @@ pub fn train(
     let steps_per_epoch = train_idx.len() / cfg.batch;
     let total_steps = steps_per_epoch * cfg.epochs;
     let per_shard = cfg.batch.div_ceil(cfg.shards);
-    let mut workers: Vec<Worker> = (0..cfg.shards).map(|_| Worker::new(per_shard)).collect();
+    let mut workers: Vec<Worker> = (0..cfg.shards)
+        .map(|_| Worker::new(cfg.arch, per_shard))
+        .collect();
     let mut interrupted = false;
     let mut last_ckpt = Instant::now();
 

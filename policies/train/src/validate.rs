@@ -54,12 +54,16 @@ pub fn validate(
                             &mut w.d_action,
                         );
                         let (mut c, mut t) = (0.0, 0.0);
-                        for k in 0..idx.len() {
-                            let raw = &w.act.state_raw()[k * STATE..(k + 1) * STATE];
-                            let (_, pred) = pfp_net::decode(norm, raw, &[0.0; 6]);
-                            let label = w.shard.state_label(k, norm);
-                            c += dist_mm(&pred[0..3], &label[0..3]);
-                            t += dist_mm(&pred[3..6], &label[3..6]);
+                        // Without a state head there is no perception error.
+                        if let Some(states) = w.act.state_raw() {
+                            for k in 0..idx.len() {
+                                let raw = &states[k * STATE..(k + 1) * STATE];
+                                let (_, pred) = pfp_net::decode(norm, Some(raw), &[0.0; 6]);
+                                let Some(pred) = pred else { continue };
+                                let label = w.shard.state_label(k, norm);
+                                c += dist_mm(&pred[0..3], &label[0..3]);
+                                t += dist_mm(&pred[3..6], &label[3..6]);
+                            }
                         }
                         Ok((sums, c, t))
                     })

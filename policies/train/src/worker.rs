@@ -2,7 +2,7 @@
 
 use pfp_net::backward::Scratch;
 use pfp_net::spec::{ACTION, STATE};
-use pfp_net::{Activations, Params};
+use pfp_net::{Activations, Arch, Params};
 
 use crate::batch::Shard;
 
@@ -17,12 +17,12 @@ pub(crate) struct Worker {
 }
 
 impl Worker {
-    pub fn new(capacity: usize) -> Self {
+    pub fn new(arch: Arch, capacity: usize) -> Self {
         Self {
             shard: Shard::new(capacity),
-            act: Activations::new(capacity),
-            scratch: Scratch::new(capacity),
-            grad: Params::zeros(),
+            act: Activations::new(arch, capacity),
+            scratch: Scratch::new(arch, capacity),
+            grad: Params::zeros(arch),
             d_state: vec![0.0; capacity * STATE],
             d_action: vec![0.0; capacity * ACTION],
         }

@@ -190,3 +190,52 @@ fn a_blind_run_stores_the_flag_in_its_model() {
     // A seeing run on the same data does not.
     assert!(!trained_model(&dirs, &config(1)).norm.blind);
 }
+
+#[test]
+fn bypass_and_concat_runs_learn_record_their_arch_and_export_without_the_bottleneck() {
+    let data = tempfile::tempdir().unwrap();
+    write_data(data.path(), 6, 16);
+    let dirs = [data.path().to_path_buf()];
+    for arch in pfp_net::Arch::ALL {
+        let out = tempfile::tempdir().unwrap();
+        let cfg = TrainConfig { arch, ..config(4) };
+        let stop = AtomicBool::new(false);
+        let report = train(&dirs, out.path(), &cfg, None, &stop, &Quiet).unwrap();
+        let (first, last) = (&report.history[0], &report.history[3]);
+        assert!(
+            last.train_loss < first.train_loss,
+            "{arch}: train loss {} → {}",
+            first.train_loss,
+            last.train_loss
+        );
+        let model = Model::load(&report.model.unwrap()).unwrap();
+        assert_eq!(model.arch(), arch);
+        assert!(
+            model.info.contains(&format!("\"arch\":\"{arch}\"")),
+            "{}",
+            model.info
+        );
+        let graph = pfp_onnx::decode(&pfp_onnx::export(&model))
+            .unwrap()
+            .graph
+            .unwrap();
+        let check = pfp_onnx::graph::check_state_bottleneck(&graph);
+        assert_eq!(
+            check.is_ok(),
+            arch == pfp_net::Arch::Pfp,
+            "{arch}: {check:?}"
+        );
+        // Starting a run of another architecture from this model is refused.
+        let other = TrainConfig {
+            arch: if arch == pfp_net::Arch::Pfp {
+                pfp_net::Arch::Concat
+            } else {
+                pfp_net::Arch::Pfp
+            },
+            ..cfg
+        };
+        let fresh = tempfile::tempdir().unwrap();
+        let err = train(&dirs, fresh.path(), &other, Some(&model), &stop, &Quiet).unwrap_err();
+        assert!(err.to_string().contains("network"), "{err}");
+    }
+}

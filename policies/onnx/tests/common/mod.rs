@@ -1,8 +1,12 @@
 //! Shared fixtures: a random-weight model with a non-trivial normaliser.
 
-use pfp_net::{Model, Normalizer, Params};
+use pfp_net::{Arch, Model, Normalizer, Params};
 
 pub fn model(seed: u64) -> Model {
+    model_of(Arch::Pfp, seed)
+}
+
+pub fn model_of(arch: Arch, seed: u64) -> Model {
     let mut norm = Normalizer::identity();
     norm.image_mean = [0.45, 0.5, 0.55];
     norm.image_std = [0.2, 0.25, 0.3];
@@ -19,7 +23,7 @@ pub fn model(seed: u64) -> Model {
         norm.action_std[i] = 0.01 + 0.002 * i as f32;
     }
     Model {
-        params: Params::init(seed),
+        params: Params::init(arch, seed),
         norm,
         info: "{\"note\":\"test model\"}".into(),
     }

@@ -36,7 +36,7 @@ pub fn model(seed: u64) -> Model {
         norm.action_std[i] = 0.02 + 0.005 * i as f32;
     }
     Model {
-        params: Params::init(seed),
+        params: Params::init(pfp_net::Arch::Pfp, seed),
         norm,
         info: "{\"note\":\"pfp-runtime test model\"}".into(),
     }

@@ -1,0 +1,388 @@
+//! The study's rows (the seed's Tables 1–3) and the steps that make each one: the shared
+//! demonstrations, a three-stage training recipe per trained network, filtered DAgger where a
+//! row asks for it, the export to the 8-bit file that is deployed, and the evaluations.
+
+use std::path::{Path, PathBuf};
+
+use pfp_net::Arch;
+
+/// Evaluation episodes per domain for the main protocol and the learned-blind control.
+pub const EPISODES: u64 = 600;
+pub const BLIND_EPISODES: u64 = 100;
+/// DAgger rounds of every "with DAgger" row (the same for all architectures).
+pub const DAGGER_ROUNDS: u32 = 2;
+/// Seeds: evaluation 0.., collection 1 000 000.., DAgger 5 000 000.. (disjoint).
+pub const EVAL_SEED: u64 = 0;
+pub const COLLECT_SEED: u64 = 1_000_000;
+pub const DAGGER_SEED: u64 = 5_000_000;
+pub const DEMO_EPISODES: u64 = 1000;
+
+/// How a trained row's network is made.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Recipe {
+    pub arch: Arch,
+    /// Training seed (stage `k` uses `10 × seed + k`).
+    pub seed: u64,
+    pub lambda: f32,
+    pub blind: bool,
+    pub dagger: bool,
+}
+
+/// Where a row's model comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Source {
+    /// Trained here.
+    Trained(Recipe),
+    /// The shipped PFP (`assets/models/pfp_fp32.onnx`), quantized to `bits` (32: fp32).
+    Shipped { bits: u8 },
+}
+
+/// One row of a table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    pub id: String,
+    pub table: u8,
+    pub label: String,
+    pub source: Source,
+    pub episodes: u64,
+}
+
+fn trained(table: u8, id: &str, label: &str, recipe: Recipe, episodes: u64) -> Row {
+    Row {
+        id: id.into(),
+        table,
+        label: label.into(),
+        source: Source::Trained(recipe),
+        episodes,
+    }
+}
+
+fn recipe(arch: Arch, seed: u64) -> Recipe {
+    Recipe {
+        arch,
+        seed,
+        lambda: 1.0,
+        blind: false,
+        dagger: false,
+    }
+}
+
+/// Every row, in the order the study runs them (cheap and shared work first).
+pub fn rows() -> Vec<Row> {
+    let mut rows = Vec::new();
+    for bits in [32u8, 8, 6, 4] {
+        let label = if bits == 32 {
+            "shipped PFP, fp32".to_string()
+        } else {
+            format!("shipped PFP, {bits}-bit weights")
+        };
+        rows.push(Row {
+            id: format!("quant_{bits}"),
+            table: 3,
+            label,
+            source: Source::Shipped { bits },
+            episodes: EPISODES,
+        });
+    }
+    let archs = [
+        (Arch::Pfp, "PFP"),
+        (Arch::Concat, "Concat image-to-action"),
+        (Arch::Bypass, "Visual bypass (DextrAH-G-inspired)"),
+    ];
+    // One network of each architecture first, then DAgger, then the other seeds.
+    for (arch, name) in archs {
+        rows.push(trained(
+            1,
+            &format!("{arch}_s0"),
+            &format!("{name}, w/o DAgger, seed 0"),
+            recipe(arch, 0),
+            EPISODES,
+        ));
+    }
+    for (arch, name) in archs {
+        rows.push(trained(
+            1,
+            &format!("{arch}_s0_dagger"),
+            &format!("{name}, w/ DAgger"),
+            Recipe {
+                dagger: true,
+                ..recipe(arch, 0)
+            },
+            EPISODES,
+        ));
+    }
+    for (arch, name) in archs.iter().filter(|(a, _)| *a != Arch::Bypass) {
+        for seed in [1, 2] {
+            rows.push(trained(
+                1,
+                &format!("{arch}_s{seed}"),
+                &format!("{name}, w/o DAgger, seed {seed}"),
+                recipe(*arch, seed),
+                EPISODES,
+            ));
+        }
+    }
+    rows.push(trained(
+        1,
+        "concat_blind",
+        "Learned blind Concat (RGB zeroed)",
+        Recipe {
+            blind: true,
+            ..recipe(Arch::Concat, 0)
+        },
+        BLIND_EPISODES,
+    ));
+    for lambda in [0.0f32, 0.1, 0.5, 2.0, 5.0] {
+        rows.push(trained(
+            2,
+            &format!("pfp_lambda_{lambda}"),
+            &format!("PFP, λ_priv = {lambda}"),
+            Recipe {
+                lambda,
+                ..recipe(Arch::Pfp, 0)
+            },
+            EPISODES,
+        ));
+    }
+    rows
+}
+
+/// A command to run (arguments of `pfp`) and the file that marks it done.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Step {
+    pub args: Vec<String>,
+    pub done_when: PathBuf,
+}
+
+fn step(done_when: PathBuf, args: &[&str]) -> Step {
+    Step {
+        args: args.iter().map(|s| s.to_string()).collect(),
+        done_when,
+    }
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap_or_default()
+}
+
+/// The folder a recipe trains into (shared by the rows that share it: a DAgger row starts
+/// from its plain row's network).
+fn run_dir(work: &Path, r: &Recipe) -> PathBuf {
+    let lambda = if r.lambda == 1.0 {
+        String::new()
+    } else {
+        format!("_lambda{}", r.lambda)
+    };
+    let blind = if r.blind { "_blind" } else { "" };
+    work.join("runs")
+        .join(format!("{}_s{}{lambda}{blind}", r.arch, r.seed))
+}
+
+const STAGE2_AUG: [&str; 8] = [
+    "--shift-px",
+    "3",
+    "--zoom",
+    "0.08",
+    "--color-jitter",
+    "0.25",
+    "--hue-mix",
+    "0.2",
+];
+const STRONG_AUG: [&str; 8] = [
+    "--shift-px",
+    "6",
+    "--zoom",
+    "0.15",
+    "--color-jitter",
+    "0.4",
+    "--hue-mix",
+    "0.4",
+];
+
+/// The steps that make `row`'s evaluated model file, and that file.
+pub fn model_steps(row: &Row, work: &Path, repo: &Path) -> (Vec<Step>, PathBuf) {
+    let shipped = repo.join("assets/models/pfp_fp32.onnx");
+    let recipe = match row.source {
+        Source::Shipped { bits: 32 } => return (Vec::new(), shipped),
+        Source::Shipped { bits } => {
+            let out = work.join(format!("quant/pfp_int{bits}.onnx"));
+            let b = bits.to_string();
+            let q = step(
+                out.clone(),
+                &[
+                    "quantize",
+                    "--model",
+                    s(&shipped),
+                    "--bits",
+                    &b,
+                    "--out",
+                    s(&out),
+                ],
+            );
+            return (vec![q], out);
+        }
+        Source::Trained(r) => r,
+    };
+    let data = work.join("data/demo");
+    let mut steps = vec![step(
+        data.join("collect.done"),
+        &[
+            "collect",
+            "--domain",
+            "train",
+            "--episodes",
+            &DEMO_EPISODES.to_string(),
+            "--seed",
+            &COLLECT_SEED.to_string(),
+            "--action-noise",
+            "0.5",
+            "--out",
+            s(&data),
+        ],
+    )];
+    let dir = run_dir(work, &recipe);
+    let (arch, lambda) = (recipe.arch.name().to_string(), recipe.lambda.to_string());
+    let stages: &[(&str, &str, &str, &[&str])] = if recipe.blind {
+        &[("stage1", "3", "3e-4", &[])]
+    } else {
+        &[
+            ("stage1", "3", "3e-4", &[]),
+            ("stage2", "3", "2e-4", &STAGE2_AUG),
+            ("stage3", "2", "1.5e-4", &STRONG_AUG),
+        ]
+    };
+    let mut previous: Option<PathBuf> = None;
+    for (k, (name, epochs, lr, aug)) in stages.iter().enumerate() {
+        let out = dir.join(name);
+        let seed = (10 * recipe.seed + k as u64).to_string();
+        let mut args = vec![
+            "train",
+            "--data",
+            s(&data),
+            "--out",
+            s(&out),
+            "--epochs",
+            epochs,
+            "--lr",
+            lr,
+            "--seed",
+            &seed,
+            "--arch",
+            &arch,
+            "--lambda-priv",
+            &lambda,
+        ];
+        let init = previous.as_ref().map(|p| p.join("model.safetensors"));
+        if let Some(init) = &init {
+            args.extend(["--init", s(init)]);
+        }
+        if recipe.blind {
+            args.push("--blind");
+        }
+        args.extend(aug.iter().copied());
+        steps.push(step(out.join("model.safetensors"), &args));
+        previous = Some(out);
+    }
+    let mut model = previous
+        .unwrap_or_else(|| dir.clone())
+        .join("model.safetensors");
+    let mut name = "model".to_string();
+    if recipe.dagger {
+        let out = dir.join("dagger");
+        let mut args = vec![
+            "dagger".to_string(),
+            "--data".into(),
+            s(&data).into(),
+            "--model".into(),
+            s(&model).into(),
+            "--out".into(),
+            s(&out).into(),
+            "--rounds".into(),
+            DAGGER_ROUNDS.to_string(),
+            "--episodes".into(),
+            "200".into(),
+            "--epochs".into(),
+            "1".into(),
+            "--seed".into(),
+            DAGGER_SEED.to_string(),
+        ];
+        args.extend(STRONG_AUG.iter().map(|a| a.to_string()));
+        steps.push(Step {
+            args,
+            done_when: out.join("model.safetensors"),
+        });
+        model = out.join("model.safetensors");
+        name = "dagger".into();
+    }
+    let (fp32, int8) = (
+        dir.join(format!("{name}_fp32.onnx")),
+        dir.join(format!("{name}_int8.onnx")),
+    );
+    steps.push(step(
+        fp32.clone(),
+        &["export", "--model", s(&model), "--out", s(&fp32)],
+    ));
+    steps.push(step(
+        int8.clone(),
+        &[
+            "quantize",
+            "--model",
+            s(&fp32),
+            "--bits",
+            "8",
+            "--out",
+            s(&int8),
+        ],
+    ));
+    (steps, int8)
+}
+
+/// The evaluation step of `model` on `domain` for `row`, writing `json`.
+pub fn eval_step(row: &Row, model: &Path, domain: &str, json: &Path) -> Step {
+    step(
+        json.to_path_buf(),
+        &[
+            "eval",
+            "--policy",
+            s(model),
+            "--domain",
+            domain,
+            "--episodes",
+            &row.episodes.to_string(),
+            "--seed",
+            &EVAL_SEED.to_string(),
+            "--json",
+            s(json),
+        ],
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_plan_has_every_row_and_dagger_rows_reuse_their_plain_network() {
+        let rows = rows();
+        let count = |t: u8| rows.iter().filter(|r| r.table == t).count();
+        assert_eq!((count(1), count(2), count(3)), (11, 5, 4));
+        let ids: std::collections::HashSet<_> = rows.iter().map(|r| r.id.clone()).collect();
+        assert_eq!(ids.len(), rows.len(), "ids are unique");
+        let work = Path::new("w");
+        let row = |id: &str| {
+            rows.iter()
+                .find(|r| r.id == id)
+                .cloned()
+                .unwrap_or_else(|| panic!("{id}"))
+        };
+        let (plain, _) = model_steps(&row("pfp_s0"), work, Path::new("."));
+        let (dagger, file) = model_steps(&row("pfp_s0_dagger"), work, Path::new("."));
+        assert_eq!(&dagger[..plain.len() - 2], &plain[..plain.len() - 2]);
+        assert!(file.ends_with("runs/pfp_s0/dagger_int8.onnx"), "{file:?}");
+        let (concat, _) = model_steps(&row("concat_s1"), work, Path::new("."));
+        assert!(concat[1].args.windows(2).any(|w| w == ["--arch", "concat"]));
+        assert!(concat[1].args.windows(2).any(|w| w == ["--seed", "10"]));
+        let (shipped, file) = model_steps(&row("quant_32"), work, Path::new("."));
+        assert!(shipped.is_empty() && file.ends_with("assets/models/pfp_fp32.onnx"));
+    }
+}

@@ -1,0 +1,224 @@
+//! Runs the study: each row's steps as `pfp` subcommands (this same binary), skipping every
+//! step whose output exists and every row whose result is already recorded. A row's result
+//! (both evaluations, the command lines, their wall times, the git revision and the machine)
+//! is written atomically to `<results>/runs/<id>.json`; those files are the study's cache and
+//! are committed, so a finished row is never run again, in any checkout.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Instant;
+
+use anyhow::Context as _;
+use serde_json::{Value, json};
+
+use super::plan::{Row, Source, Step, eval_step, model_steps};
+
+/// Where the study works and records.
+#[derive(Debug, Clone)]
+pub struct Paths {
+    /// Data, training runs and model files (large; not committed).
+    pub work: PathBuf,
+    /// Row results, `results.json` and the report (committed).
+    pub results: PathBuf,
+    pub repo: PathBuf,
+}
+
+impl Paths {
+    pub fn row_file(&self, id: &str) -> PathBuf {
+        self.results.join("runs").join(format!("{id}.json"))
+    }
+}
+
+/// One command that ran, for the record.
+#[derive(Debug, Clone, serde::Serialize)]
+struct Ran {
+    command: String,
+    wall_s: f64,
+}
+
+fn pfp() -> anyhow::Result<PathBuf> {
+    std::env::current_exe().context("finding the pfp binary")
+}
+
+/// Runs `step` unless it is done; its output goes to a log file under the work folder.
+fn run_step(step: &Step, paths: &Paths, ran: &mut Vec<Ran>) -> anyhow::Result<()> {
+    // Recorded relative to the repository, as a user would type it there.
+    let root = format!("{}/", paths.repo.display());
+    let command = format!("pfp {}", step.args.join(" ")).replace(&root, "");
+    if step.done_when.exists() {
+        tracing::debug!("done already: {command}");
+        return Ok(());
+    }
+    let logs = paths.work.join("logs");
+    std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
+    let log_path = logs.join(format!("{:04}.log", log_count(&logs)));
+    let log = std::fs::File::create(&log_path)
+        .with_context(|| format!("creating {}", log_path.display()))?;
+    println!("[study] {command}");
+    let started = Instant::now();
+    let status = Command::new(pfp()?)
+        .args(&step.args)
+        .env("PFP_ROOT", &paths.repo)
+        .stdin(Stdio::null())
+        .stdout(log.try_clone().context("log file")?)
+        .stderr(log)
+        .status()
+        .with_context(|| format!("starting {command}"))?;
+    let wall_s = started.elapsed().as_secs_f64();
+    anyhow::ensure!(
+        status.success(),
+        "{command} failed ({status}); its output is in {}",
+        log_path.display()
+    );
+    if !step.done_when.exists() {
+        // Commands that leave no single output file (collection) get a marker.
+        std::fs::write(&step.done_when, format!("{command}\n"))
+            .with_context(|| format!("writing {}", step.done_when.display()))?;
+    }
+    println!("[study]   done in {wall_s:.0} s");
+    ran.push(Ran { command, wall_s });
+    Ok(())
+}
+
+fn log_count(dir: &Path) -> usize {
+    std::fs::read_dir(dir).map_or(0, |d| d.count())
+}
+
+fn git_revision(repo: &Path) -> String {
+    Command::new("git")
+        .arg("-C")
+        .arg(repo)
+        .args(["rev-parse", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map_or_else(
+            || "unknown".into(),
+            |o| String::from_utf8_lossy(&o.stdout).trim().to_string(),
+        )
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+    format!("{cpu}, {cores} cores")
+}
+
+/// Stored and packed sizes of a model file: the file's bytes, and with `bits`-bit weights
+/// packed tightly (the int8 weight tensors hold one byte per weight).
+fn sizes(model: &Path, bits: u8) -> anyhow::Result<(u64, u64)> {
+    let bytes = std::fs::read(model).with_context(|| format!("reading {}", model.display()))?;
+    let file = bytes.len() as u64;
+    if bits >= 8 {
+        return Ok((file, file));
+    }
+    let proto = pfp_onnx::decode(&bytes)?;
+    let weights: u64 = proto
+        .graph
+        .iter()
+        .flat_map(|g| &g.initializer)
+        .filter(|t| t.data_type == Some(pfp_onnx::pb::data_type::INT8))
+        .map(|t| t.dims.iter().product::<i64>().max(0) as u64)
+        .sum();
+    Ok((file, file - weights * u64::from(8 - bits) / 8))
+}
+
+/// Runs `row` to its recorded result (a no-op when it is recorded).
+pub fn run_row(row: &Row, paths: &Paths) -> anyhow::Result<()> {
+    let record = paths.row_file(&row.id);
+    if record.exists() {
+        println!("[study] {}: recorded", row.id);
+        return Ok(());
+    }
+    println!("[study] {}: {}", row.id, row.label);
+    let started = Instant::now();
+    let mut ran = Vec::new();
+    let (steps, model) = model_steps(row, &paths.work, &paths.repo);
+    for step in &steps {
+        if let Some(parent) = step.done_when.parent() {
+            std::fs::create_dir_all(parent)
+                .with_context(|| format!("creating {}", parent.display()))?;
+        }
+        run_step(step, paths, &mut ran)?;
+    }
+    let evals_dir = paths.work.join("evals");
+    std::fs::create_dir_all(&evals_dir)?;
+    let mut evals = serde_json::Map::new();
+    for domain in ["train", "target"] {
+        let json_path = evals_dir.join(format!("{}_{domain}.json", row.id));
+        run_step(&eval_step(row, &model, domain, &json_path), paths, &mut ran)?;
+        let text = std::fs::read_to_string(&json_path)
+            .with_context(|| format!("reading {}", json_path.display()))?;
+        let mut eval: Value = serde_json::from_str(&text)?;
+        if let Some(obj) = eval.as_object_mut() {
+            // The file path is this machine's; the row says what it was.
+            obj.remove("policy");
+        }
+        evals.insert(domain.into(), eval);
+    }
+    let bits = match row.source {
+        Source::Shipped { bits } => bits,
+        Source::Trained(_) => 8,
+    };
+    let (file_bytes, packed_bytes) = sizes(&model, bits)?;
+    let (arch, params, recipe) = match row.source {
+        Source::Trained(r) => (
+            r.arch,
+            r.arch.param_count(),
+            json!({"arch": r.arch, "seed": r.seed, "lambda_priv": r.lambda, "blind": r.blind,
+                   "dagger_rounds": if r.dagger { super::plan::DAGGER_ROUNDS } else { 0 }}),
+        ),
+        Source::Shipped { .. } => (
+            pfp_net::Arch::Pfp,
+            pfp_net::PARAM_COUNT,
+            json!({"model": "assets/models/pfp_fp32.onnx"}),
+        ),
+    };
+    let result = json!({
+        "id": row.id,
+        "table": row.table,
+        "label": row.label,
+        "arch": arch,
+        "parameters": params,
+        "bits": bits,
+        "file_bytes": file_bytes,
+        "packed_bytes": packed_bytes,
+        "recipe": recipe,
+        "episodes_per_domain": row.episodes,
+        "eval_seed": super::plan::EVAL_SEED,
+        "evals": evals,
+        "commands": ran,
+        "wall_s": started.elapsed().as_secs_f64(),
+        "git_revision": git_revision(&paths.repo),
+        "machine": machine(),
+    });
+    let dir = paths.results.join("runs");
+    std::fs::create_dir_all(&dir)?;
+    let tmp = record.with_extension("json.tmp");
+    std::fs::write(&tmp, serde_json::to_string_pretty(&result)?)
+        .with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, &record).with_context(|| format!("writing {}", record.display()))?;
+    println!("[study] {}: recorded in {}", row.id, record.display());
+    Ok(())
+}
+
+/// Every recorded row, in plan order.
+pub fn recorded(rows: &[Row], paths: &Paths) -> anyhow::Result<Vec<Value>> {
+    let mut out = Vec::new();
+    for row in rows {
+        let p = paths.row_file(&row.id);
+        if p.exists() {
+            let text = std::fs::read_to_string(&p)?;
+            out.push(serde_json::from_str(&text).with_context(|| format!("{}", p.display()))?);
+        }
+    }
+    Ok(out)
+}
