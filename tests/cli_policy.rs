@@ -295,6 +295,42 @@ fn the_shipped_int8_model_runs_in_eval() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// Batched evaluation (several episodes per worker in lockstep, one batched inference per
+/// step, slots refilled as episodes end) gives exactly the unbatched episodes.
+#[test]
+fn batched_evaluation_is_bit_identical_to_one_episode_at_a_time() {
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models/pfp_int8.onnx");
+    let dir = temp("batched");
+    let run = |batch: &str, workers: &str| {
+        let summary = dir.join(format!("eval_{batch}_{workers}.json"));
+        check(&pfp(&[
+            "eval",
+            "--policy",
+            s(&model),
+            "--domain",
+            "target",
+            "--episodes",
+            "7",
+            "--seed",
+            "40",
+            "--workers",
+            workers,
+            "--batch",
+            batch,
+            "--json",
+            s(&summary),
+        ]));
+        let j = json(&summary);
+        assert_eq!(j["batch"].as_u64(), batch.parse().ok());
+        j["results"].clone()
+    };
+    let one = run("1", "1");
+    assert_eq!(one.as_array().map(Vec::len), Some(7));
+    assert_eq!(run("3", "1"), one, "batch 3, one worker");
+    assert_eq!(run("8", "2"), one, "batch 8, two workers");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn broken_model_files_are_clear_errors() {
     let dir = temp("broken");

@@ -3,6 +3,7 @@
 //! It is the only crate that knows about user interaction; the libraries below it never print.
 
 pub mod arms;
+pub mod batched;
 pub mod cli;
 pub mod dagger;
 pub mod deploy;

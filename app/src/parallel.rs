@@ -21,27 +21,38 @@ pub fn for_each_episode<W, T: Send>(
 ) -> anyhow::Result<Vec<Option<T>>> {
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<T>>> = Mutex::new((0..n).map(|_| None).collect());
+    on_workers(workers.clamp(1, n.max(1)), &|_| -> anyhow::Result<()> {
+        let mut env = Env::new(paths)?;
+        let mut state = init()?;
+        loop {
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            if i >= n || stop.load(Ordering::Relaxed) {
+                return Ok(());
+            }
+            let r = job(&mut state, &mut env, i)?;
+            progress(&r);
+            results
+                .lock()
+                .map_err(|_| anyhow::anyhow!("a worker panicked"))?[i] = Some(r);
+        }
+    })?;
+    results
+        .into_inner()
+        .map_err(|_| anyhow::anyhow!("a worker panicked"))
+}
+
+/// Runs `body(w)` for `w in 0..workers` on named threads (`episodes-w`) and waits for all;
+/// the first error (or panic) is returned.
+pub fn on_workers(
+    workers: usize,
+    body: &(dyn Fn(usize) -> anyhow::Result<()> + Sync),
+) -> anyhow::Result<()> {
     std::thread::scope(|scope| -> anyhow::Result<()> {
-        let handles: Vec<_> = (0..workers.clamp(1, n.max(1)))
+        let handles: Vec<_> = (0..workers)
             .map(|w| {
-                let (next, results) = (&next, &results);
                 std::thread::Builder::new()
                     .name(format!("episodes-{w}"))
-                    .spawn_scoped(scope, move || -> anyhow::Result<()> {
-                        let mut env = Env::new(paths)?;
-                        let mut state = init()?;
-                        loop {
-                            let i = next.fetch_add(1, Ordering::Relaxed);
-                            if i >= n || stop.load(Ordering::Relaxed) {
-                                return Ok(());
-                            }
-                            let r = job(&mut state, &mut env, i)?;
-                            progress(&r);
-                            results
-                                .lock()
-                                .map_err(|_| anyhow::anyhow!("a worker panicked"))?[i] = Some(r);
-                        }
-                    })
+                    .spawn_scoped(scope, move || body(w))
             })
             .collect::<Result<_, _>>()?;
         for h in handles {
@@ -49,8 +60,5 @@ pub fn for_each_episode<W, T: Send>(
                 .map_err(|_| anyhow::anyhow!("an episode worker panicked"))??;
         }
         Ok(())
-    })?;
-    results
-        .into_inner()
-        .map_err(|_| anyhow::anyhow!("a worker panicked"))
+    })
 }

@@ -63,18 +63,31 @@ impl PolicyChoice {
     }
 }
 
+/// One step's outputs: the action and the predicted scene state (if any).
+pub type Output = (Action, Option<SceneState>);
+
 /// A policy with its error type erased, so workers can hold any of them.
 pub trait AnyPolicy {
-    fn act(&mut self, observation: &Observation) -> anyhow::Result<(Action, Option<SceneState>)>;
+    fn act(&mut self, observation: &Observation) -> anyhow::Result<Output>;
     fn reset(&mut self);
+    /// See [`Policy::is_stateless`].
+    fn is_stateless(&self) -> bool;
+    /// See [`Policy::act_batch`].
+    fn act_batch(&mut self, observations: &[Observation]) -> anyhow::Result<Vec<Output>>;
 }
 
 impl<P: Policy> AnyPolicy for P {
-    fn act(&mut self, observation: &Observation) -> anyhow::Result<(Action, Option<SceneState>)> {
+    fn act(&mut self, observation: &Observation) -> anyhow::Result<Output> {
         Ok(Policy::act(self, observation)?)
     }
     fn reset(&mut self) {
         Policy::reset(self);
+    }
+    fn is_stateless(&self) -> bool {
+        Policy::is_stateless(self)
+    }
+    fn act_batch(&mut self, observations: &[Observation]) -> anyhow::Result<Vec<Output>> {
+        Ok(Policy::act_batch(self, observations)?)
     }
 }
 
@@ -95,13 +108,50 @@ pub fn load_policy(choice: &PolicyChoice) -> anyhow::Result<Option<Box<dyn AnyPo
     })
 }
 
+/// An episode's perception error so far (the steps where the policy predicted the state).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Tally {
+    cube_mm: f64,
+    target_mm: f64,
+    predicted_steps: u32,
+}
+
+impl Tally {
+    /// A step's prediction against the scene before the step.
+    pub(crate) fn add(&mut self, env: &Env, predicted: Option<SceneState>) {
+        if let Some(s) = predicted {
+            let truth = env.scene_state();
+            self.cube_mm += distance_mm(s.cube_pos(), truth.cube_pos());
+            self.target_mm += distance_mm(s.target_pos(), truth.target_pos());
+            self.predicted_steps += 1;
+        }
+    }
+
+    /// The episode's result; only a policy that predicts the state has a perception error.
+    pub(crate) fn result(&self, seed: u64, status: &pfp_sim::EpisodeStatus) -> EpisodeResult {
+        let n = f64::from(self.predicted_steps);
+        let predicted = self.predicted_steps > 0;
+        EpisodeResult {
+            seed,
+            success: status.success,
+            steps: status.steps,
+            cube_error_mm: predicted.then_some(self.cube_mm / n),
+            target_error_mm: predicted.then_some(self.target_mm / n),
+        }
+    }
+}
+
 fn distance_mm(a: [f32; 3], b: [f32; 3]) -> f64 {
     let d2: f32 = (0..3).map(|i| (a[i] - b[i]).powi(2)).sum();
     f64::from(d2.sqrt()) * 1000.0
 }
 
 /// Runs `episodes` episodes of `domain` from `seed` on `workers` threads; `progress` is called
-/// once per finished episode. Returns the results in episode order and the total wall time.
+/// once per finished episode. A stateless learned policy steps `batch` episodes per worker in
+/// lockstep with one batched inference per step ([`crate::batched`]); `batch` 1, the scripted
+/// drivers and policies with memory run one episode at a time. Returns the results in episode
+/// order and the total wall time.
+#[allow(clippy::too_many_arguments)]
 pub fn run_episodes(
     paths: &SimPaths,
     policy: &PolicyChoice,
@@ -109,9 +159,31 @@ pub fn run_episodes(
     episodes: usize,
     seed: u64,
     workers: usize,
+    batch: usize,
     progress: &(dyn Fn() + Sync),
 ) -> anyhow::Result<(Vec<EpisodeResult>, f64)> {
     let start = Instant::now();
+    let learned = matches!(policy, PolicyChoice::Onnx(_) | PolicyChoice::Net(_));
+    let stateless = learned && batch > 1 && load_policy(policy)?.is_some_and(|p| p.is_stateless());
+    if stateless {
+        let load = || -> anyhow::Result<Box<dyn AnyPolicy>> {
+            load_policy(policy)?.ok_or_else(|| anyhow::anyhow!("not a learned policy"))
+        };
+        let results = crate::batched::Batch {
+            paths,
+            domain,
+            seed,
+            episodes,
+            batch,
+            progress,
+        }
+        .run(workers, &load)?;
+        let results = results
+            .into_iter()
+            .collect::<Option<Vec<_>>>()
+            .ok_or_else(|| anyhow::anyhow!("an episode did not finish"))?;
+        return Ok((results, start.elapsed().as_secs_f64()));
+    }
     let never = AtomicBool::new(false);
     let results = for_each_episode(
         paths,
@@ -155,7 +227,7 @@ pub fn run_one(
     seed: u64,
 ) -> anyhow::Result<EpisodeResult> {
     let mut status = env.reset(seed, domain)?;
-    let (mut cube_mm, mut target_mm, mut predicted_steps) = (0.0, 0.0, 0u32);
+    let mut tally = Tally::default();
     if let Driver::Learned(p) = &mut driver {
         p.reset();
     }
@@ -166,25 +238,11 @@ pub fn run_one(
             Driver::Learned(p) => {
                 let obs = env.observation()?;
                 let (action, predicted) = p.act(&obs)?;
-                if let Some(s) = predicted {
-                    let truth = env.scene_state();
-                    cube_mm += distance_mm(s.cube_pos(), truth.cube_pos());
-                    target_mm += distance_mm(s.target_pos(), truth.target_pos());
-                    predicted_steps += 1;
-                }
+                tally.add(env, predicted);
                 action
             }
         };
         status = env.step(action);
     }
-    // Only a policy that predicts the scene state has a perception error.
-    let n = f64::from(predicted_steps);
-    let predicted = predicted_steps > 0;
-    Ok(EpisodeResult {
-        seed,
-        success: status.success,
-        steps: status.steps,
-        cube_error_mm: predicted.then_some(cube_mm / n),
-        target_error_mm: predicted.then_some(target_mm / n),
-    })
+    Ok(tally.result(seed, &status))
 }

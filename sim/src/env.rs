@@ -106,6 +106,10 @@ impl Env {
         let mut rng = EpisodeRng::new(seed);
         let s = knobs::sample(&domain, &self.task, &mut rng);
         self.data.reset();
+        // Before `knobs::apply`, whose `set_const` recomputes the bodies' contact bits from
+        // their geoms': a cube still marked held from the last episode would otherwise leave its
+        // body unable to touch the table.
+        self.set_cube_contact(CUBE_FREE_CONTACT);
         knobs::apply(&mut self.data, &self.ids, &s);
         let ids = self.ids.clone();
         let arm: [f64; ARM_JOINTS] =
@@ -133,7 +137,6 @@ impl Env {
             ctrl[ARM_JOINTS] = GRIPPER_OPEN_RAD;
         }
         self.data.mocap_pos_mut()[ids.target_mocap] = [s.target_xy[0], s.target_xy[1], 0.0005];
-        self.set_cube_contact(CUBE_FREE_CONTACT);
         self.data.eq_active_mut()[ids.grasp_weld] = false;
         self.data.forward();
         self.goal_rad = arm;
@@ -239,12 +242,17 @@ impl Env {
         s.done = s.success || fell || s.steps >= self.task.max_steps;
     }
 
+    /// Sets the cube's contact bits, on its geom and on its body (MuJoCo keeps a body's bits,
+    /// the OR over its geoms', for its broadphase; the cube body has only the cube geom).
     fn set_cube_contact(&mut self, bits: i32) {
-        // SAFETY: changes two values of one existing geom; the cube's contact bits are never 0,
-        // so it stays in the broadphase and no model size or address table changes.
+        // SAFETY: changes four values of one existing geom and its body; the cube's contact
+        // bits are never 0, so it stays in the broadphase and no model size or address table
+        // changes.
         let model = unsafe { self.data.model_mut() };
         model.geom_contype_mut()[self.ids.cube_geom] = bits;
         model.geom_conaffinity_mut()[self.ids.cube_geom] = bits;
+        model.body_contype_mut()[self.ids.cube_body] = bits;
+        model.body_conaffinity_mut()[self.ids.cube_body] = bits;
     }
 
     /// Sets the weld's relative pose to the cube's current pose in the gripper frame, then

@@ -23,6 +23,10 @@ pub struct EvalArgs {
     /// Worker threads (default: the machine's cores). Results do not depend on it.
     #[arg(long)]
     workers: Option<usize>,
+    /// Episodes per worker stepped in lockstep with one batched inference per step (learned
+    /// policies without memory; 1: one at a time). Results do not depend on it.
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u64).range(1..=64))]
+    batch: u64,
     /// Also write the summary (and per-episode results) as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -42,6 +46,8 @@ pub struct EvalSummary {
     pub steps_per_s: f64,
     pub episodes_per_min: f64,
     pub workers: usize,
+    /// Episodes per worker in lockstep (1 for the scripted drivers).
+    pub batch: usize,
     /// Mean predicted-position errors (learned policies only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub perception: Option<PerceptionSummary>,
@@ -107,6 +113,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         n,
         args.seed,
         workers,
+        args.batch as usize,
         &|| bar.inc(1),
     )?;
     bar.finish_and_clear();
@@ -125,6 +132,11 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         steps_per_s: steps as f64 / wall_s,
         episodes_per_min: n as f64 * 60.0 / wall_s,
         workers,
+        batch: if matches!(policy, PolicyChoice::Onnx(_) | PolicyChoice::Net(_)) {
+            args.batch as usize
+        } else {
+            1
+        },
         perception: perception(&results),
         results,
     };

@@ -27,4 +27,20 @@ pub trait Policy {
 
     /// Clears any per-episode memory (called at every reset).
     fn reset(&mut self) {}
+
+    /// Whether the policy keeps no memory between calls, so that observations of different
+    /// episodes may share one [`Policy::act_batch`] call.
+    fn is_stateless(&self) -> bool {
+        false
+    }
+
+    /// One control step for several observations at once (of different episodes, for a
+    /// stateless policy); the results are those of [`Policy::act`] on each, in order.
+    #[allow(clippy::type_complexity)]
+    fn act_batch(
+        &mut self,
+        observations: &[Observation],
+    ) -> Result<Vec<(Action, Option<SceneState>)>, Self::Error> {
+        observations.iter().map(|o| self.act(o)).collect()
+    }
 }

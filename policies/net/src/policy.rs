@@ -81,4 +81,8 @@ impl Policy for NetPolicy {
         let (a, s) = self.infer(observation)?;
         Ok((action_from_output(&a), s.map(SceneState)))
     }
+
+    fn is_stateless(&self) -> bool {
+        true
+    }
 }

@@ -215,4 +215,30 @@ impl Policy for OrtPolicy {
         let (a, s) = self.infer(observation)?;
         Ok((pfp_net::action_from_output(&a), s.map(SceneState)))
     }
+
+    fn is_stateless(&self) -> bool {
+        true
+    }
+
+    /// One ONNX Runtime call for the whole batch (each row bit-identical to a single call on
+    /// this graph; `pfp eval`'s batched test checks the outcomes).
+    fn act_batch(
+        &mut self,
+        observations: &[Observation],
+    ) -> Result<Vec<(Action, Option<SceneState>)>, Self::Error> {
+        if observations.len() <= 1 || !self.interface.dynamic_batch {
+            return observations.iter().map(|o| self.act(o)).collect();
+        }
+        let mut images = Vec::with_capacity(observations.len() * IMAGE_BYTES);
+        let mut proprio = Vec::with_capacity(observations.len() * PROPRIO_DIM);
+        for o in observations {
+            images.extend_from_slice(&o.image);
+            proprio.extend_from_slice(&o.proprio);
+        }
+        Ok(self
+            .infer_batch(&images, &proprio)?
+            .into_iter()
+            .map(|(a, s)| (pfp_net::action_from_output(&a), s.map(SceneState)))
+            .collect())
+    }
 }
