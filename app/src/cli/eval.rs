@@ -24,8 +24,10 @@ pub struct EvalArgs {
     #[arg(long)]
     workers: Option<usize>,
     /// Episodes per worker stepped in lockstep with one batched inference per step (learned
-    /// policies without memory; 1: one at a time). Results do not depend on it.
-    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u64).range(1..=64))]
+    /// policies without memory; 1: one at a time). Results do not depend on it. On a 2-core
+    /// machine it is no faster for the PFP (its inference is compute-bound; rendering takes
+    /// most of a step), so the default is 1.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=64))]
     batch: u64,
     /// Also write the summary (and per-episode results) as JSON.
     #[arg(long)]
