@@ -13,9 +13,9 @@ log() { printf '[setup] %s\n' "$*"; }
 # 1. Debian packages (software EGL for headless MuJoCo rendering, unzip for wheels,
 #    udev headers for the serial crate, Xvfb for `pfp gui --screenshot` without a display,
 #    ffmpeg for the LeRobot recorder's videos, clang/libclang for the USB camera crate's V4L2
-#    bindings).
+#    bindings, fontconfig and a font for the study's figures drawn by plotters).
 apt_pkgs=(libegl1 libegl-mesa0 libgl1-mesa-dri libgles2 unzip pkg-config libudev-dev xvfb xauth ffmpeg
-  clang libclang-dev)
+  clang libclang-dev libfontconfig1-dev libfreetype-dev fonts-dejavu-core)
 missing=()
 for p in "${apt_pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing+=("$p")

@@ -1,7 +1,9 @@
 //! The study of the seed's Tables 1–3 on the hardened benchmark: the plan of rows
 //! ([`plan`]), the resumable runner that makes and evaluates each row's model with this
-//! binary's own subcommands ([`runner`]), and the record and report ([`report`]).
+//! binary's own subcommands ([`runner`]), and the record, report ([`report`]) and figures
+//! ([`figures`]).
 
+pub mod figures;
 pub mod plan;
 pub mod report;
 pub mod runner;

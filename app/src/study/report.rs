@@ -171,6 +171,15 @@ pub fn write(dir: &Path, rows: &[Row], results: &[Value]) -> anyhow::Result<()> 
          scale, holding only 2^bits levels); the packed column is the size with the weights \
          packed at the bit width, computed from the weight count.\n",
     );
+    let figures = super::figures::write(dir, results)?;
+    if !figures.is_empty() {
+        md.push_str("\n## Figures\n\n");
+        for f in &figures {
+            if let Some(name) = f.file_name().and_then(|n| n.to_str()) {
+                let _ = writeln!(md, "![{name}]({name})\n");
+            }
+        }
+    }
     std::fs::write(dir.join("README.md"), md).context("writing the report")?;
     Ok(())
 }
