@@ -1,5 +1,6 @@
-//! The study's record and report from the recorded rows: `results.json` (every row) and
-//! `README.md` with Tables 1–3 (rows not yet run are listed as pending).
+//! The study's record and report from the recorded rows: `results.json` (every row, its
+//! per-episode results left in the row's own file) and `README.md` with Tables 1–3 (rows not
+//! yet run are listed as pending) and the figures.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -71,7 +72,20 @@ fn find<'a>(results: &'a [Value], id: &str) -> Option<&'a Value> {
 /// Writes `results.json` and `README.md` into `dir`.
 pub fn write(dir: &Path, rows: &[Row], results: &[Value]) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let all = serde_json::json!({ "rows": results });
+    // Every row without its per-episode results (those stay in `runs/<id>.json`).
+    let rows_only: Vec<Value> = results
+        .iter()
+        .map(|r| {
+            let mut r = r.clone();
+            for domain in ["train", "target"] {
+                if let Some(e) = r["evals"][domain].as_object_mut() {
+                    e.remove("results");
+                }
+            }
+            r
+        })
+        .collect();
+    let all = serde_json::json!({ "rows": rows_only });
     std::fs::write(
         dir.join("results.json"),
         serde_json::to_string_pretty(&all)?,

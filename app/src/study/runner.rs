@@ -203,7 +203,8 @@ pub fn run_row(row: &Row, paths: &Paths) -> anyhow::Result<()> {
     let dir = paths.results.join("runs");
     std::fs::create_dir_all(&dir)?;
     let tmp = record.with_extension("json.tmp");
-    std::fs::write(&tmp, serde_json::to_string_pretty(&result)?)
+    // One line: the per-episode results are long, and a row is written once.
+    std::fs::write(&tmp, serde_json::to_string(&result)? + "\n")
         .with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, &record).with_context(|| format!("writing {}", record.display()))?;
     println!("[study] {}: recorded in {}", row.id, record.display());

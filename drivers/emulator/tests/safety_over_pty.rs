@@ -44,7 +44,7 @@ fn a_stale_goal_in_the_servos_never_moves_the_arm_at_torque_on() {
     let mut arm = calibrated(&emu, ArmRole::Follower, ArmKind::Follower);
     let before = arm.read_state().unwrap().position;
     for s in &mut emu.bus().servos {
-        // What an earlier session left behind: a goal far from where the arm is now.
+        // What an earlier run left behind: a goal far from where the arm is now.
         s.write(reg::GOAL_POSITION.addr, &2600u16.to_le_bytes());
     }
     arm.torque_on().unwrap();
