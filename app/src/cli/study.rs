@@ -85,7 +85,7 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         }
     }
     let recorded = runner::recorded(&rows, &paths)?;
-    report::write(&paths.results, &rows, &recorded)?;
+    report::write(&paths.results, &paths.repo, &rows, &recorded)?;
     println!(
         "[study] {} of {} rows recorded; report in {}",
         recorded.len(),

@@ -70,7 +70,7 @@ fn finish<'a, 'b: 'a>(
     root.present().map_err(err)
 }
 
-fn err(e: impl std::fmt::Display) -> anyhow::Error {
+pub(crate) fn err(e: impl std::fmt::Display) -> anyhow::Error {
     anyhow::anyhow!("drawing a figure: {e}")
 }
 

@@ -4,6 +4,7 @@
 //! ([`figures`]).
 
 pub mod figures;
+pub mod overlay_grid;
 pub mod plan;
 pub mod report;
 pub mod runner;

@@ -70,7 +70,8 @@ fn find<'a>(results: &'a [Value], id: &str) -> Option<&'a Value> {
 }
 
 /// Writes `results.json` and `README.md` into `dir`.
-pub fn write(dir: &Path, rows: &[Row], results: &[Value]) -> anyhow::Result<()> {
+/// `repo` is where the shipped model and the simulator's assets are (for the overlay grid).
+pub fn write(dir: &Path, repo: &Path, rows: &[Row], results: &[Value]) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     // Every row without its per-episode results (those stay in `runs/<id>.json`).
     let rows_only: Vec<Value> = results
@@ -185,7 +186,8 @@ pub fn write(dir: &Path, rows: &[Row], results: &[Value]) -> anyhow::Result<()> 
          scale, holding only 2^bits levels); the packed column is the size with the weights \
          packed at the bit width, computed from the weight count.\n",
     );
-    let figures = super::figures::write(dir, results)?;
+    let mut figures = super::figures::write(dir, results)?;
+    figures.extend(super::overlay_grid::write(dir, repo, results)?);
     if !figures.is_empty() {
         md.push_str("\n## Figures\n\n");
         for f in &figures {
