@@ -57,17 +57,32 @@ fn collect_train_export_quantize_and_eval() {
     assert!(ds.len() > 100, "{} steps", ds.len());
 
     let run = dir.join("run");
-    let out = check(&pfp(&[
-        "train",
-        "--data",
-        s(&data),
-        "--out",
-        s(&run),
-        "--epochs",
-        "1",
-        "--batch",
-        "16",
-    ]));
+    // `--stop-after-steps` checkpoints and stops (as on Ctrl-C); the same command without it
+    // then finishes the run from that checkpoint.
+    let train = |extra: &[&str]| {
+        let mut args = vec![
+            "train",
+            "--data",
+            s(&data),
+            "--out",
+            s(&run),
+            "--epochs",
+            "1",
+            "--batch",
+            "16",
+        ];
+        args.extend_from_slice(extra);
+        pfp(&args)
+    };
+    let stopped = train(&["--stop-after-steps", "2"]);
+    let text = String::from_utf8_lossy(&stopped.stderr);
+    assert!(
+        !stopped.status.success() && text.contains("interrupted; checkpoint saved"),
+        "{text}"
+    );
+    let state = json(&run.join("state.json"));
+    assert_eq!(state["global_step"], 2, "{state}");
+    let out = check(&train(&[]));
     assert!(out.contains("epoch   1:") && out.contains("cube"), "{out}");
     let history = json(&run.join("history.json"));
     assert!(

@@ -173,7 +173,10 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         &cfg,
         init.as_ref(),
         &STOP,
-        &BarProgress::new(),
+        &BarProgress {
+            stop_after: args.stop_after_steps.map(|n| (n, &STOP)),
+            ..BarProgress::new()
+        },
     )?;
     let history = serde_json::to_string_pretty(&report.history)?;
     std::fs::write(args.out.join("history.json"), history)

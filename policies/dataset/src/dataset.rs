@@ -1,7 +1,9 @@
 //! Opening data sets (one or several folders) and reading samples.
 
+use std::fs::File;
 use std::os::unix::fs::FileExt as _;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use pfp_api::{PROPRIO_DIM, SCENE_STATE_DIM};
 
@@ -25,10 +27,12 @@ pub struct Sample {
 }
 
 /// The episodes of one or more folders, with all proprioception, actions and states in
-/// memory and images read on demand.
+/// memory and images read on demand. The episode files stay open (as many as the process's
+/// file limit comfortably allows; the rest are opened per read).
 #[derive(Debug, Clone)]
 pub struct Dataset {
     episodes: Vec<EpisodeInfo>,
+    files: Vec<Option<Arc<File>>>,
     samples: Vec<Sample>,
     proprio: Vec<f32>,
     action: Vec<f32>,
@@ -72,8 +76,10 @@ impl Dataset {
     /// Opens every episode in `dirs`. Fails on a damaged episode file (naming it) or when
     /// there are no episodes at all.
     pub fn open(dirs: &[PathBuf]) -> Result<Self, DatasetError> {
+        let keep_open = files_to_keep_open();
         let mut ds = Self {
             episodes: Vec::new(),
+            files: Vec::new(),
             samples: Vec::new(),
             proprio: Vec::new(),
             action: Vec::new(),
@@ -81,7 +87,7 @@ impl Dataset {
         };
         for dir in dirs {
             for path in episode_files(dir)? {
-                ds.add_episode(path)?;
+                ds.add_episode(path, keep_open)?;
             }
         }
         if ds.episodes.is_empty() {
@@ -97,8 +103,8 @@ impl Dataset {
         Ok(ds)
     }
 
-    fn add_episode(&mut self, path: PathBuf) -> Result<(), DatasetError> {
-        let file = std::fs::File::open(&path).map_err(DatasetError::io(&path))?;
+    fn add_episode(&mut self, path: PathBuf, keep_open: usize) -> Result<(), DatasetError> {
+        let file = File::open(&path).map_err(DatasetError::io(&path))?;
         let len = file.metadata().map_err(DatasetError::io(&path))?.len();
         let mut head = [0u8; HEADER_BYTES];
         file.read_exact_at(&mut head, 0)
@@ -117,6 +123,8 @@ impl Dataset {
         self.action.extend(read_f32s(a));
         self.state.extend(read_f32s(s));
         let episode = self.episodes.len() as u32;
+        self.files
+            .push((self.episodes.len() < keep_open).then(|| Arc::new(file)));
         self.samples
             .extend((0..t as u32).map(|step| Sample { episode, step }));
         self.episodes.push(EpisodeInfo {
@@ -156,15 +164,42 @@ impl Dataset {
         &self.state[i * SCENE_STATE_DIM..(i + 1) * SCENE_STATE_DIM]
     }
 
+    fn image_offset(s: Sample) -> u64 {
+        (HEADER_BYTES + s.step as usize * IMAGE_BYTES) as u64
+    }
+
     /// Reads sample `i`'s image into `out` (27 648 bytes).
     pub fn read_image(&self, i: usize, out: &mut [u8]) -> Result<(), DatasetError> {
         let s = self.samples[i];
         let path = &self.episodes[s.episode as usize].path;
-        let file = std::fs::File::open(path).map_err(DatasetError::io(path))?;
-        file.read_exact_at(
-            &mut out[..IMAGE_BYTES],
-            (HEADER_BYTES + s.step as usize * IMAGE_BYTES) as u64,
-        )
-        .map_err(DatasetError::io(path))
+        let out = &mut out[..IMAGE_BYTES];
+        let read = match &self.files[s.episode as usize] {
+            Some(file) => file.read_exact_at(out, Self::image_offset(s)),
+            None => File::open(path).and_then(|f| f.read_exact_at(out, Self::image_offset(s))),
+        };
+        read.map_err(DatasetError::io(path))
+    }
+
+    /// Tells the kernel that sample `i`'s image will be read soon, so that reads from a cold
+    /// page cache run ahead of the trainer, many at once. Only a hint: it never fails.
+    pub fn will_read(&self, i: usize) {
+        let s = self.samples[i];
+        if let Some(file) = &self.files[s.episode as usize] {
+            let _ = nix::fcntl::posix_fadvise(
+                file.as_ref(),
+                Self::image_offset(s) as i64,
+                IMAGE_BYTES as i64,
+                nix::fcntl::PosixFadviseAdvice::POSIX_FADV_WILLNEED,
+            );
+        }
+    }
+}
+
+/// How many episode files a data set keeps open: half the soft limit on open files, so
+/// that checkpoints, logs and the rest of the process keep theirs.
+fn files_to_keep_open() -> usize {
+    match nix::sys::resource::getrlimit(nix::sys::resource::Resource::RLIMIT_NOFILE) {
+        Ok((soft, _)) => usize::try_from(soft / 2).unwrap_or(usize::MAX),
+        Err(_) => 256,
     }
 }

@@ -19,9 +19,10 @@
 //! | T × 6 × 4 | oracle action (f32): 5 arm deltas (rad per step), gripper (1 closes) |
 //! | T × 15 × 4 | privileged scene state (f32), see `pfp_api::SceneState` |
 //!
-//! Images are read one sample at a time with positioned reads, so training streams the data
-//! set through the page cache instead of holding it in memory; the small vectors are loaded
-//! at open.
+//! Images are read one sample at a time with positioned reads on the files kept open, so
+//! training streams the data set through the page cache instead of holding it in memory;
+//! the small vectors are loaded at open. [`Dataset::will_read`] asks the kernel to fetch an
+//! image ahead of its read.
 
 mod dataset;
 mod episode;

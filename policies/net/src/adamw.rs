@@ -31,29 +31,131 @@ impl AdamW {
 
     /// One update of `p` with gradient `g` at learning rate `lr`.
     pub fn update(&mut self, p: &mut Params, g: &Params, lr: f32) {
+        self.update_summed(p, &[g], lr, 1);
+    }
+
+    /// One update of `p` with the gradient `grads[0] + grads[1] + …` (summed in that order)
+    /// at learning rate `lr`, the flat vector split into `threads` contiguous parts. Every
+    /// element is computed exactly as by a single thread, so the weights do not depend on
+    /// `threads`.
+    pub fn update_summed(&mut self, p: &mut Params, grads: &[&Params], lr: f32, threads: usize) {
         self.step += 1;
         let t = self.step as i32;
-        let c1 = 1.0 / (1.0 - self.beta1.powi(t));
-        let c2 = 1.0 / (1.0 - self.beta2.powi(t));
-        let (b1, b2, eps) = (self.beta1, self.beta2, self.eps);
+        let k = Coefficients {
+            c1: 1.0 / (1.0 - self.beta1.powi(t)),
+            c2: 1.0 / (1.0 - self.beta2.powi(t)),
+            b1: self.beta1,
+            b2: self.beta2,
+            eps: self.eps,
+            lr,
+        };
+        // (range, shrink) of every weight and bias block, in order.
         let arch = p.arch;
+        let mut segments = Vec::with_capacity(2 * arch.layers().len());
         for (l, spec) in arch.layers().iter().enumerate() {
             let off = arch.layer_offset(l);
-            for (range, decay) in [
-                (off..off + spec.weights(), self.weight_decay),
-                (off + spec.weights()..off + spec.params(), 0.0),
-            ] {
-                let shrink = 1.0 - lr * decay;
-                let (p, g) = (&mut p.data[range.clone()], &g.data[range.clone()]);
-                let (m, v) = (&mut self.m.data[range.clone()], &mut self.v.data[range]);
-                for i in 0..p.len() {
-                    let gi = g[i];
-                    m[i] = b1 * m[i] + (1.0 - b1) * gi;
-                    v[i] = b2 * v[i] + (1.0 - b2) * gi * gi;
-                    let step = (m[i] * c1) / ((v[i] * c2).sqrt() + eps);
-                    p[i] = p[i] * shrink - lr * step;
+            segments.push((off..off + spec.weights(), 1.0 - lr * self.weight_decay));
+            segments.push((off + spec.weights()..off + spec.params(), 1.0));
+        }
+        let chunk = p.data.len().div_ceil(threads.max(1)).max(1);
+        let parts = p
+            .data
+            .chunks_mut(chunk)
+            .zip(self.m.data.chunks_mut(chunk))
+            .zip(self.v.data.chunks_mut(chunk))
+            .enumerate()
+            .map(|(n, ((p, m), v))| Part {
+                start: n * chunk,
+                p,
+                m,
+                v,
+            });
+        if threads <= 1 {
+            for part in parts {
+                part.update(&segments, grads, &k);
+            }
+        } else {
+            std::thread::scope(|s| {
+                for part in parts {
+                    let (segments, k) = (&segments, &k);
+                    s.spawn(move || part.update(segments, grads, k));
                 }
+            });
+        }
+    }
+}
+
+struct Coefficients {
+    c1: f32,
+    c2: f32,
+    b1: f32,
+    b2: f32,
+    eps: f32,
+    lr: f32,
+}
+
+/// A contiguous part of the flat parameter, first- and second-moment vectors.
+struct Part<'a> {
+    start: usize,
+    p: &'a mut [f32],
+    m: &'a mut [f32],
+    v: &'a mut [f32],
+}
+
+impl Part<'_> {
+    fn update(
+        self,
+        segments: &[(std::ops::Range<usize>, f32)],
+        grads: &[&Params],
+        k: &Coefficients,
+    ) {
+        let end = self.start + self.p.len();
+        for (range, shrink) in segments {
+            let (a, b) = (range.start.max(self.start), range.end.min(end));
+            for i in a..b {
+                let mut gi = grads[0].data[i];
+                for g in &grads[1..] {
+                    gi += g.data[i];
+                }
+                let j = i - self.start;
+                self.m[j] = k.b1 * self.m[j] + (1.0 - k.b1) * gi;
+                self.v[j] = k.b2 * self.v[j] + (1.0 - k.b2) * gi * gi;
+                let step = (self.m[j] * k.c1) / ((self.v[j] * k.c2).sqrt() + k.eps);
+                self.p[j] = self.p[j] * shrink - k.lr * step;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_threaded_update_of_summed_gradients_equals_the_serial_one_bit_for_bit() {
+        let arch = Arch::Bypass;
+        let (g0, g1) = (Params::init(arch, 1), Params::init(arch, 2));
+        let mut sum = g0.clone();
+        sum.add_assign(&g1);
+        let (mut serial, mut threaded) = (AdamW::new(arch, 1e-2), AdamW::new(arch, 1e-2));
+        let (mut p_serial, mut p_threaded) = (Params::init(arch, 3), Params::init(arch, 3));
+        for step in 0..3 {
+            let lr = 1e-3 * (step + 1) as f32;
+            serial.update(&mut p_serial, &sum, lr);
+            threaded.update_summed(&mut p_threaded, &[&g0, &g1], lr, 3);
+        }
+        assert!(
+            p_serial
+                .data
+                .iter()
+                .zip(&p_threaded.data)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        );
+        assert_eq!(serial, threaded);
+        assert_ne!(
+            p_serial,
+            Params::init(arch, 3),
+            "the update moved the weights"
+        );
     }
 }

@@ -9,7 +9,7 @@ use crate::augment::{AugStrength, random_aug};
 use crate::error::TrainError;
 
 /// Inputs and targets of up to `capacity` samples.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Shard {
     pub len: usize,
     images: Vec<u8>,

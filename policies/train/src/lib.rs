@@ -1,7 +1,8 @@
 //! Training the Perception-Factored Policy on recorded episodes, on the CPU.
 //!
 //! The batch is split into fixed shards, one per worker thread, each running the forward and
-//! backward pass of `pfp-net` on its shard; the shard gradients are summed and one fused
+//! backward pass of `pfp-net` on its shard (a loader thread reads and augments the coming
+//! steps' shards meanwhile); the shard gradients are summed and one fused
 //! AdamW step follows. The shard count is part of the configuration, so a run gives the same
 //! weights on any machine. Validation holds out whole episodes. Checkpoints (weights,
 //! optimizer moments, position in the epoch) are written atomically every few minutes and on
@@ -12,6 +13,7 @@ mod batch;
 mod checkpoint;
 mod config;
 mod error;
+mod loader;
 mod report;
 mod stats;
 mod trainer;

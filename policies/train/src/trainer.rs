@@ -12,9 +12,11 @@ use rand::SeedableRng as _;
 use rand::seq::SliceRandom as _;
 use rand_chacha::ChaCha8Rng;
 
+use crate::batch::Shard;
 use crate::checkpoint::{self, RunState};
 use crate::config::TrainConfig;
 use crate::error::TrainError;
+use crate::loader::{LoadJob, Loader};
 use crate::report::{EpochReport, Progress, TrainReport};
 use crate::stats::normalizer_from;
 use crate::validate::validate;
@@ -155,39 +157,58 @@ pub fn train(
         let started = Instant::now();
         let first_step = state.step_in_epoch;
         let mut sums = LossSums::default();
-        for step in first_step..steps_per_epoch {
-            let batch = &order[step * cfg.batch..(step + 1) * cfg.batch];
-            let s = train_step(
-                &ds,
-                &mut model,
-                &mut opt,
-                cfg,
-                batch,
-                state.global_step,
-                total_steps,
-                &mut workers,
-            )?;
-            // The loss is checked every step; the weights now and then (a full pass over them).
-            let check_weights = state.global_step % 200 == 0;
-            if !s.total(cfg.lambda_priv).is_finite() || (check_weights && !model.params.is_finite())
-            {
-                return Err(TrainError::Diverged { epoch, step });
+        std::thread::scope(|scope| -> Result<(), TrainError> {
+            let loader = Loader::spawn(
+                scope,
+                LoadJob {
+                    ds: &ds,
+                    norm: model.norm.clone(),
+                    order: &order,
+                    batch: cfg.batch,
+                    shards: cfg.shards,
+                    first_step,
+                    steps: steps_per_epoch,
+                    first_global_step: state.global_step,
+                    seed: cfg.seed,
+                    aug: cfg.aug_strength(),
+                },
+            );
+            for step in first_step..steps_per_epoch {
+                let shards = loader.next()?;
+                let s = train_step(
+                    &mut model,
+                    &mut opt,
+                    cfg,
+                    &shards,
+                    state.global_step,
+                    total_steps,
+                    &mut workers,
+                )?;
+                loader.recycle(shards);
+                // The loss is checked every step; the weights now and then (a full pass over them).
+                let check_weights = state.global_step % 200 == 0;
+                if !s.total(cfg.lambda_priv).is_finite()
+                    || (check_weights && !model.params.is_finite())
+                {
+                    return Err(TrainError::Diverged { epoch, step });
+                }
+                sums.add(&s);
+                state.step_in_epoch = step + 1;
+                state.global_step += 1;
+                progress.step(state.global_step, step + 1, sums.total(cfg.lambda_priv));
+                let due = last_ckpt.elapsed().as_secs_f32() > cfg.checkpoint_minutes * 60.0;
+                interrupted = stop.load(Ordering::Relaxed);
+                if (due || interrupted) && step + 1 < steps_per_epoch {
+                    model.info = info_json(cfg, &state, &ds, train_idx.len());
+                    checkpoint::save(out, &model, &opt, &state)?;
+                    last_ckpt = Instant::now();
+                }
+                if interrupted {
+                    break;
+                }
             }
-            sums.add(&s);
-            state.step_in_epoch = step + 1;
-            state.global_step += 1;
-            progress.step(state.global_step, step + 1, sums.total(cfg.lambda_priv));
-            let due = last_ckpt.elapsed().as_secs_f32() > cfg.checkpoint_minutes * 60.0;
-            interrupted = stop.load(Ordering::Relaxed);
-            if (due || interrupted) && step + 1 < steps_per_epoch {
-                model.info = info_json(cfg, &state, &ds, train_idx.len());
-                checkpoint::save(out, &model, &opt, &state)?;
-                last_ckpt = Instant::now();
-            }
-            if interrupted {
-                break;
-            }
-        }
+            Ok(())
+        })?;
         if interrupted && state.step_in_epoch < steps_per_epoch {
             break;
         }
@@ -242,37 +263,31 @@ pub fn train(
     })
 }
 
-/// One optimizer step on `batch`, split across the workers.
-#[allow(clippy::too_many_arguments)]
+/// One optimizer step on a batch already split into `shards`, one per worker.
 fn train_step(
-    ds: &Dataset,
     model: &mut Model,
     opt: &mut AdamW,
     cfg: &TrainConfig,
-    batch: &[usize],
+    shards: &[Shard],
     global_step: usize,
     total_steps: usize,
     workers: &mut [Worker],
 ) -> Result<LossSums, TrainError> {
-    let per = batch.len().div_ceil(workers.len());
+    let batch = cfg.batch;
     let (params, norm) = (&model.params, &model.norm);
-    let results: Vec<Result<LossSums, TrainError>> = std::thread::scope(|s| {
+    let results: Vec<Option<LossSums>> = std::thread::scope(|s| {
         let handles: Vec<_> = workers
             .iter_mut()
-            .zip(batch.chunks(per))
-            .enumerate()
-            .map(|(k, (w, idx))| {
-                let seed = cfg.seed ^ ((global_step as u64) << 8) ^ k as u64;
-                s.spawn(move || -> Result<LossSums, TrainError> {
-                    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-                    w.shard
-                        .fill(ds, norm, idx, Some((&mut rng, &cfg.aug_strength())))?;
-                    forward(params, norm, &w.shard.inputs(), &mut w.act);
+            .zip(shards)
+            .filter(|(_, shard)| shard.len > 0)
+            .map(|(w, shard)| {
+                s.spawn(move || {
+                    forward(params, norm, &shard.inputs(), &mut w.act);
                     let sums = loss_and_grads(
                         &w.act,
-                        &w.shard.targets(),
+                        &shard.targets(),
                         cfg.lambda_priv,
-                        batch.len(),
+                        batch,
                         &mut w.d_state,
                         &mut w.d_action,
                     );
@@ -284,32 +299,28 @@ fn train_step(
                         &mut w.grad,
                         &mut w.scratch,
                     );
-                    Ok(sums)
+                    sums
                 })
             })
             .collect();
-        handles
-            .into_iter()
-            .map(|h| {
-                h.join().unwrap_or_else(|_| {
-                    Err(TrainError::Config("a training worker panicked".into()))
-                })
-            })
-            .collect()
+        handles.into_iter().map(|h| h.join().ok()).collect()
     });
+    let used = results.len();
     let mut sums = LossSums::default();
-    for r in results {
-        sums.add(&r?);
+    for r in &results {
+        sums.add(
+            r.as_ref()
+                .ok_or_else(|| TrainError::Config("a training worker panicked".into()))?,
+        );
     }
-    let used = batch.len().div_ceil(per);
-    let (first, rest) = workers.split_at_mut(1);
-    for w in &rest[..used - 1] {
-        first[0].grad.add_assign(&w.grad);
-    }
-    opt.update(
+    // The shard gradients are summed inside the update, which runs on as many threads as
+    // there are shards.
+    let grads: Vec<&Params> = workers[..used].iter().map(|w| &w.grad).collect();
+    opt.update_summed(
         &mut model.params,
-        &first[0].grad,
+        &grads,
         cfg.lr_at(global_step, total_steps),
+        workers.len(),
     );
     Ok(sums)
 }
