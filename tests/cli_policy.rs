@@ -307,6 +307,44 @@ fn the_shipped_int8_model_runs_in_eval() {
         .as_f64()
         .expect("cube error");
     assert!(cube < 40.0, "mean predicted cube error {cube} mm");
+
+    // The same file on the native int8 engine: the same episodes, perception within a few
+    // millimetres of ONNX Runtime's.
+    let native = dir.join("native.json");
+    let spec = format!("native:{}", model.display());
+    check(&pfp(&[
+        "eval",
+        "--policy",
+        &spec,
+        "--episodes",
+        "3",
+        "--seed",
+        "0",
+        "--json",
+        s(&native),
+    ]));
+    let n = json(&native);
+    assert!(n["successes"].as_u64().expect("successes") >= 1, "{n}");
+    let native_cube = n["perception"]["cube_error_mm"]["all"]
+        .as_f64()
+        .expect("cube error");
+    assert!(
+        (native_cube - cube).abs() < 3.0,
+        "{native_cube} vs {cube} mm"
+    );
+    // `native:` takes a quantized ONNX file only.
+    let bad = pfp(&[
+        "eval",
+        "--policy",
+        "native:model.safetensors",
+        "--episodes",
+        "1",
+    ]);
+    let text = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        !bad.status.success() && text.contains("quantized ONNX"),
+        "{text}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 

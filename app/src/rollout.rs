@@ -2,6 +2,8 @@
 //! seed `seed + i`, so results do not depend on the number of workers.
 
 use std::path::PathBuf;
+
+use anyhow::Context as _;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
@@ -37,13 +39,33 @@ pub enum PolicyChoice {
     Onnx(PathBuf),
     /// A `pfp-net` safetensors model run by the training-time forward pass.
     Net(PathBuf),
+    /// A quantized ONNX model run by pfp-net's native int8 engine (`native:FILE.onnx`).
+    Native(PathBuf),
     /// The leader arm (teleoperation; hardware deployment only).
     Leader,
 }
 
 impl PolicyChoice {
-    /// `oracle`, `leader`, a `.onnx` file or a `.safetensors` file.
+    /// The model file of a learned policy.
+    pub fn model_file(&self) -> Option<&std::path::Path> {
+        match self {
+            Self::Onnx(p) | Self::Net(p) | Self::Native(p) => Some(p),
+            Self::Oracle | Self::Nominal | Self::Leader => None,
+        }
+    }
+
+    /// `oracle`, `leader`, a `.onnx` file, `native:` and a quantized `.onnx` file, or a
+    /// `.safetensors` file.
     pub fn parse(text: &str) -> anyhow::Result<Self> {
+        if let Some(file) = text.strip_prefix("native:") {
+            let path = PathBuf::from(file);
+            anyhow::ensure!(
+                path.extension().and_then(|e| e.to_str()) == Some("onnx"),
+                "`native:` takes a quantized ONNX model file (`native:assets/models/pfp_int8.onnx`), \
+                 not `{file}`"
+            );
+            return Ok(Self::Native(path));
+        }
         match text {
             "oracle" => return Ok(Self::Oracle),
             "nominal" => return Ok(Self::Nominal),
@@ -56,8 +78,9 @@ impl PolicyChoice {
             Some("safetensors") => Ok(Self::Net(path)),
             _ => anyhow::bail!(
                 "unknown policy `{text}`: give `oracle`, `nominal` (the blind probe), `leader` \
-                 (teleoperation), a model file ending in .onnx, or a training checkpoint ending \
-                 in .safetensors"
+                 (teleoperation), a model file ending in .onnx (`native:FILE.onnx` runs a \
+                 quantized one on the native int8 engine), or a training checkpoint ending in \
+                 .safetensors"
             ),
         }
     }
@@ -105,6 +128,13 @@ pub fn load_policy(choice: &PolicyChoice) -> anyhow::Result<Option<Box<dyn AnyPo
         PolicyChoice::Net(path) => Some(Box::new(pfp_net::NetPolicy::new(pfp_net::Model::load(
             path,
         )?))),
+        PolicyChoice::Native(path) => {
+            let bytes = std::fs::read(path)
+                .with_context(|| format!("reading model file {}", path.display()))?;
+            let net = pfp_onnx::quant_net(&bytes)
+                .with_context(|| format!("loading {} on the native int8 engine", path.display()))?;
+            Some(Box::new(net))
+        }
     })
 }
 
@@ -163,7 +193,7 @@ pub fn run_episodes(
     progress: &(dyn Fn() + Sync),
 ) -> anyhow::Result<(Vec<EpisodeResult>, f64)> {
     let start = Instant::now();
-    let learned = matches!(policy, PolicyChoice::Onnx(_) | PolicyChoice::Net(_));
+    let learned = policy.model_file().is_some();
     let stateless = learned && batch > 1 && load_policy(policy)?.is_some_and(|p| p.is_stateless());
     if stateless {
         let load = || -> anyhow::Result<Box<dyn AnyPolicy>> {

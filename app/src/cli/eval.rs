@@ -8,7 +8,8 @@ use crate::stats::wilson95;
 #[derive(Debug, clap::Args)]
 pub struct EvalArgs {
     /// `oracle` (the privileged scripted teacher), `nominal` (the blind probe: the oracle's
-    /// script on the nominal cube and target positions) or a policy file.
+    /// script on the nominal cube and target positions) or a policy file (`native:FILE.onnx`
+    /// runs a quantized ONNX file on the native int8 engine instead of ONNX Runtime).
     #[arg(long)]
     policy: String,
     /// Domain name from assets/domains.toml (`train` or `target`).
@@ -134,7 +135,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         steps_per_s: steps as f64 / wall_s,
         episodes_per_min: n as f64 * 60.0 / wall_s,
         workers,
-        batch: if matches!(policy, PolicyChoice::Onnx(_) | PolicyChoice::Net(_)) {
+        batch: if policy.model_file().is_some() {
             args.batch as usize
         } else {
             1

@@ -19,7 +19,8 @@ pub struct RunArgs {
     #[arg(long, conflicts_with = "follower")]
     sim: bool,
     /// `oracle` (simulator only), `leader` (teleoperation, needs --leader) or a policy file
-    /// (.onnx or .safetensors).
+    /// (.onnx or .safetensors; `native:FILE.onnx` runs a quantized ONNX file on the native
+    /// int8 engine).
     #[arg(long)]
     policy: String,
     /// Domain name from assets/domains.toml (`train` or `target`).

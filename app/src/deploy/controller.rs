@@ -17,7 +17,7 @@ pub(crate) enum Controller {
 
 impl Controller {
     pub fn load(choice: &PolicyChoice) -> anyhow::Result<Self> {
-        if let PolicyChoice::Onnx(path) | PolicyChoice::Net(path) = choice {
+        if let Some(path) = choice.model_file() {
             anyhow::ensure!(
                 path.is_file(),
                 "model file {} not found: train and export one (`pfp train`, `pfp export`), \

@@ -104,7 +104,7 @@ fn warp(image: &[u8], aug: &ImageAug, lut: &[[f32; 256]; 3], out: &mut [f32]) {
 }
 
 /// Patch rows of a batch of `side_in² × c_in` activations: `batch·positions × patch`.
-pub fn im2col(spec: &ConvSpec, batch: usize, input: &[f32], cols: &mut [f32]) {
+pub fn im2col<T: Copy>(spec: &ConvSpec, batch: usize, input: &[T], cols: &mut [T]) {
     let (si, so, k, s, ci) = (
         spec.side_in,
         spec.side_out,
@@ -126,6 +126,11 @@ pub fn im2col(spec: &ConvSpec, batch: usize, input: &[f32], cols: &mut [f32]) {
             }
         }
     }
+}
+
+/// [`im2col`] of one sample's bytes (the int8 path's quantized activations).
+pub(crate) fn im2col_u8(spec: &ConvSpec, input: &[u8], cols: &mut [u8]) {
+    im2col(spec, 1, input, cols);
 }
 
 /// The adjoint of [`im2col`]: sums patch-row gradients back onto the input (`grad_in` is

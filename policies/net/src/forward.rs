@@ -229,20 +229,43 @@ pub fn forward(p: &Params, norm: &Normalizer, inputs: &Inputs<'_>, act: &mut Act
 /// Builds the controller's input, the one place that decides what the controller sees:
 /// PFP `[ŝ, q]` (grasp as a probability; no image feature), bypass `[ŝ, q, f]`, concat `z`.
 fn controller_input(arch: Arch, act: &mut Activations) {
-    let (b, width) = (act.batch, arch.ctrl_in());
-    for n in 0..b {
-        let cin = &mut act.cin[n * width..(n + 1) * width];
-        if arch == Arch::Concat {
-            cin.copy_from_slice(&act.z[n * Z..(n + 1) * Z]);
-            continue;
-        }
-        let s = &act.s[n * STATE..(n + 1) * STATE];
-        cin[..STATE_CONT].copy_from_slice(&s[..STATE_CONT]);
-        cin[STATE_CONT] = sigmoid(s[STATE_CONT]);
-        cin[STATE..CTRL_IN].copy_from_slice(&act.q[n * PROPRIO_DIM..(n + 1) * PROPRIO_DIM]);
-        if arch == Arch::Bypass {
-            cin[CTRL_IN..].copy_from_slice(&act.f[n * FEATURE..(n + 1) * FEATURE]);
-        }
+    let width = arch.ctrl_in();
+    for n in 0..act.batch {
+        let s = if arch.has_state() {
+            &act.s[n * STATE..(n + 1) * STATE]
+        } else {
+            &[]
+        };
+        controller_row(
+            arch,
+            s,
+            &act.q[n * PROPRIO_DIM..(n + 1) * PROPRIO_DIM],
+            &act.f[n * FEATURE..(n + 1) * FEATURE],
+            &act.z[n * Z..(n + 1) * Z],
+            &mut act.cin[n * width..(n + 1) * width],
+        );
+    }
+}
+
+/// One sample's controller input from its raw head output `s`, normalised proprioception
+/// `q`, image feature `f` and `z` (see [`controller_input`]).
+pub(crate) fn controller_row(
+    arch: Arch,
+    s: &[f32],
+    q: &[f32],
+    f: &[f32],
+    z: &[f32],
+    cin: &mut [f32],
+) {
+    if arch == Arch::Concat {
+        cin.copy_from_slice(z);
+        return;
+    }
+    cin[..STATE_CONT].copy_from_slice(&s[..STATE_CONT]);
+    cin[STATE_CONT] = sigmoid(s[STATE_CONT]);
+    cin[STATE..CTRL_IN].copy_from_slice(q);
+    if arch == Arch::Bypass {
+        cin[CTRL_IN..].copy_from_slice(f);
     }
 }
 

@@ -86,3 +86,26 @@ impl Policy for NetPolicy {
         true
     }
 }
+
+impl Policy for crate::int8::QuantNet {
+    type Error = InferenceError;
+
+    fn act(
+        &mut self,
+        observation: &Observation,
+    ) -> Result<(Action, Option<SceneState>), Self::Error> {
+        let expected = crate::forward::IMAGE_BYTES;
+        if observation.image.len() != expected {
+            return Err(InferenceError::ImageSize {
+                found: observation.image.len(),
+                expected,
+            });
+        }
+        let (a, s) = self.infer(&observation.image, &observation.proprio);
+        Ok((action_from_output(&a), s.map(SceneState)))
+    }
+
+    fn is_stateless(&self) -> bool {
+        true
+    }
+}

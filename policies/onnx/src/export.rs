@@ -52,15 +52,22 @@ fn bias_name(model: &Model, l: usize) -> String {
     format!("{}.bias", model.arch().layers()[l].name)
 }
 
-/// `[out, ky, kx, in]` → `[out, in, ky, kx]`.
-fn ohwi_to_oihw(w: &[f32], c: &ConvSpec) -> Vec<f32> {
+/// Convolution weights between pfp-net's `[out, ky, kx, in]` and ONNX's `[out, in, ky, kx]`
+/// (`to_onnx` picks the direction).
+pub(crate) fn conv_layout<T: Copy + Default>(w: &[T], c: &ConvSpec, to_onnx: bool) -> Vec<T> {
     let k = c.kernel;
-    let mut out = vec![0.0; w.len()];
+    let mut out = vec![T::default(); w.len()];
     for o in 0..c.c_out {
         for y in 0..k {
             for x in 0..k {
                 for i in 0..c.c_in {
-                    out[((o * c.c_in + i) * k + y) * k + x] = w[((o * k + y) * k + x) * c.c_in + i];
+                    let ohwi = ((o * k + y) * k + x) * c.c_in + i;
+                    let oihw = ((o * c.c_in + i) * k + y) * k + x;
+                    if to_onnx {
+                        out[oihw] = w[ohwi];
+                    } else {
+                        out[ohwi] = w[oihw];
+                    }
                 }
             }
         }
@@ -73,7 +80,7 @@ fn conv(g: &mut GraphBuilder, model: &Model, l: usize, c: &ConvSpec, input: &str
     let w = g.f32(
         &weight_name(model, l),
         &dims,
-        &ohwi_to_oihw(model.params.weight(l), c),
+        &conv_layout(model.params.weight(l), c, true),
     );
     let b = g.f32(
         &bias_name(model, l),

@@ -7,6 +7,8 @@
 //! * [`export`] writes the fp32 graph of a [`pfp_net::Model`] (inputs `image`, `proprio`;
 //!   outputs `action`, `state`; the head's raw output is the tensor `state_raw`).
 //! * [`quantize`] turns it into a weight-only int8 model (8, 6 or 4 bits of precision).
+//! * [`quant_net`] reads a quantized file into `pfp-net`'s integer network (the native int8
+//!   engine).
 //! * [`graph::Dependencies`] answers which tensors a tensor depends on, which is how the
 //!   tests prove there is no visual bypass around the scene-state bottleneck.
 
@@ -14,6 +16,7 @@ pub mod builder;
 mod error;
 mod export;
 pub mod graph;
+mod native;
 pub mod pb;
 mod quant;
 
@@ -25,4 +28,5 @@ pub use export::{
     CONTROLLER_INPUT, IMAGE, INFO_KEY, IR_VERSION, NORMALIZER_KEY, OPSET, PRODUCER, PROPRIO,
     STATE_RAW, export, export_proto, normalizer,
 };
+pub use native::quant_net;
 pub use quant::{QuantReport, dequantized_weight, quantize};

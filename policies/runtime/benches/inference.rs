@@ -1,7 +1,7 @@
-//! Single-thread latency of one policy step: ONNX Runtime on the fp32 and the int8 model, and
-//! pfp-net's Rust forward pass for reference. Calls are interleaved (fp32, int8, Rust, fp32,
-//! …) so that all three see the same machine state; median and p99 over 3000 calls each after
-//! a warm-up.
+//! Single-thread latency of one policy step: ONNX Runtime on the fp32 and the int8 model,
+//! pfp-net's native int8 engine on the same int8 file, and pfp-net's fp32 Rust forward pass
+//! for reference. Calls are interleaved (fp32, int8, native int8, Rust, fp32, …) so that all
+//! see the same machine state; median and p99 over 3000 calls each after a warm-up.
 //!
 //! Models come from `assets/models/pfp_fp32.onnx` and `pfp_int8.onnx` when they exist, else
 //! from a random-weight model exported (and quantized) on the fly. The Rust reference always
@@ -73,13 +73,10 @@ fn main() -> Result<(), Box<dyn Error>> {
     let mut fp32 = OrtPolicy::load(&fp32_path, &config)?;
     let mut int8 = OrtPolicy::load(&int8_path, &config)?;
     let mut net = NetPolicy::new(reference);
+    let mut native = pfp_onnx::quant_net(&std::fs::read(&int8_path)?)?;
     let obs = observations(&root)?;
 
-    let mut times = [
-        Vec::with_capacity(CALLS),
-        Vec::with_capacity(CALLS),
-        Vec::with_capacity(CALLS),
-    ];
+    let mut times: [Vec<Duration>; 4] = std::array::from_fn(|_| Vec::with_capacity(CALLS));
     for i in 0..WARMUP + CALLS {
         let o = &obs[i % obs.len()];
         let t0 = Instant::now();
@@ -87,12 +84,15 @@ fn main() -> Result<(), Box<dyn Error>> {
         let t1 = Instant::now();
         std::hint::black_box(int8.infer(o)?);
         let t2 = Instant::now();
-        std::hint::black_box(net.infer(o)?);
+        std::hint::black_box(native.infer(&o.image, &o.proprio));
         let t3 = Instant::now();
+        std::hint::black_box(net.infer(o)?);
+        let t4 = Instant::now();
         if i >= WARMUP {
             times[0].push(t1 - t0);
             times[1].push(t2 - t1);
             times[2].push(t3 - t2);
+            times[3].push(t4 - t3);
         }
     }
 
@@ -106,12 +106,19 @@ fn main() -> Result<(), Box<dyn Error>> {
     let rows = [
         ("ort fp32", fp32_src),
         ("ort int8 (8-bit)", int8_src),
-        ("pfp-net Rust", RANDOM_WEIGHTS),
+        ("native int8", int8_src),
+        ("pfp-net Rust fp32", RANDOM_WEIGHTS),
     ];
+    let mut medians = Vec::new();
     for ((name, src), t) in rows.into_iter().zip(times) {
         let (median, p99, mean) = stats(t);
+        medians.push(median);
         println!("{name:<22} {median:>10.3} {p99:>10.3} {mean:>10.3}  {src}");
     }
+    println!(
+        "native int8 is {:.2}x faster than ort fp32 (median)",
+        medians[0] / medians[2]
+    );
     // Remove only the files this bench wrote itself, never a shipped model (a checkout may
     // itself lie under the temp directory).
     for (p, src) in [(&fp32_path, fp32_src), (&int8_path, int8_src)] {

@@ -45,3 +45,26 @@ fn int8_stays_close_to_fp32_and_4_bit_is_worse() {
         errors[0]
     );
 }
+
+#[test]
+fn the_native_int8_engine_reads_the_quantized_file_and_follows_onnx_runtime() {
+    let model = common::model(23);
+    let fp32 = pfp_onnx::export(&model);
+    let (int8, _) = pfp_onnx::quantize(&fp32, 8).unwrap();
+    let cfg = common::config();
+    let mut ort = OrtPolicy::load(&common::write("native_int8.onnx", &int8), &cfg).unwrap();
+    let mut native = pfp_onnx::quant_net(&int8).unwrap();
+    // The file's weights, read back, are exactly what quantizing the model gives.
+    let mut direct = pfp_net::QuantNet::quantize(&model).unwrap();
+    for o in common::observations(5, 3) {
+        let (a, s) = native.infer(&o.image, &o.proprio);
+        assert_eq!((a, s), direct.infer(&o.image, &o.proprio));
+        let (a0, s0) = ort.infer(&o).unwrap();
+        let scale = a0.iter().fold(0.0f32, |m, v| m.max(v.abs())).max(1e-3);
+        assert!(common::max_diff(&a, &a0) <= 0.02 * scale, "{a:?} vs {a0:?}");
+        assert!(common::max_diff(&s.unwrap(), &s0.unwrap()) < 0.02);
+    }
+    // An fp32 file has no 8-bit weights to run.
+    let err = pfp_onnx::quant_net(&fp32).unwrap_err().to_string();
+    assert!(err.contains("pfp quantize"), "{err}");
+}
