@@ -335,4 +335,74 @@ fn teleop_on_the_hardware_path_records_a_lerobot_dataset() {
         .map(|j| stats["action"]["std"][j].as_f64().unwrap())
         .sum();
     assert!(spread > 0.5, "the recorded goals hardly moved: {spread}");
+
+    // Replay episode 0 on the follower: after the approach to its first pose, the goals
+    // received are the recorded actions, in order, at the recorded rate.
+    let recorded = pfp_lerobot::read_episode_actions(&ds, 0).unwrap();
+    let map = pfp_feetech::JointMap::new(&pfp_feetech::Calibration::load(&fcal).unwrap()).unwrap();
+    let want: Vec<[i32; 6]> = recorded
+        .frames
+        .iter()
+        .map(|a| map.goal_ticks(std::array::from_fn(|j| f64::from(a[j]).to_radians())))
+        .collect();
+    let o = pfp(&[
+        "replay",
+        "--dataset",
+        &path(&ds),
+        "--episode",
+        "0",
+        "--follower",
+        &follower.port(),
+        "--calibration",
+        &path(&fcal),
+        "--max-step",
+        "4095",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains(&format!(
+            "replayed {0} of {0} frames of episode 0",
+            want.len()
+        )),
+        "{}",
+        text(&o)
+    );
+    let log = follower.goals();
+    let per_id: Vec<Vec<_>> = (1..=6).map(|id| log.goals_of(id)).collect();
+    let n = want.len();
+    for (j, goals) in per_id.iter().enumerate() {
+        let got: Vec<i32> = goals[goals.len() - n..].iter().map(|g| g.what).collect();
+        let expected: Vec<i32> = want.iter().map(|w| w[j]).collect();
+        assert_eq!(
+            got, expected,
+            "joint {j}: the replayed goals are not the recorded ones"
+        );
+    }
+    let frames = &per_id[0][per_id[0].len() - n..];
+    let period = (frames[n - 1].at - frames[0].at).as_secs_f64() / (n - 1) as f64;
+    assert!(
+        (period - 1.0 / 30.0).abs() < 0.2 / 30.0,
+        "replayed at {:.1} fps, recorded at 30",
+        1.0 / period
+    );
+    // The torque is off afterwards.
+    let torque = log.torque.back().map(|t| t.what.on);
+    assert_eq!(torque, Some(false), "the follower was left with torque on");
+    // A missing episode is a clear error before anything moves.
+    let bad = pfp(&[
+        "replay",
+        "--dataset",
+        &path(&ds),
+        "--episode",
+        "7",
+        "--follower",
+        &follower.port(),
+        "--calibration",
+        &path(&fcal),
+    ]);
+    assert!(
+        !bad.status.success() && text(&bad).contains("no episode 7"),
+        "{}",
+        text(&bad)
+    );
 }

@@ -13,6 +13,7 @@ mod find_port;
 mod gui;
 mod quantize;
 mod render;
+mod replay;
 mod run;
 mod setup_meshes;
 mod setup_motors;
@@ -63,6 +64,8 @@ pub enum Command {
     FindPort(find_port::FindPortArgs),
     /// The leader arm drives the follower; prints the loop rate and error counts.
     Teleop(teleop::TeleopArgs),
+    /// Replays a recorded episode's actions on the follower at the data set's rate.
+    Replay(replay::ReplayArgs),
     /// Solves the camera's pose from known points and their pixels; writes the camera pose file.
     CameraCalibrate(camera_calibrate::CameraCalibrateArgs),
     /// The study of Tables 1–3 (architectures, λ_priv, weight precision): resumable; writes
@@ -88,6 +91,7 @@ impl Cli {
             Command::SetupMotors(args) => setup_motors::run(args),
             Command::FindPort(args) => find_port::run(args),
             Command::Teleop(args) => teleop::run(args),
+            Command::Replay(args) => replay::run(args),
             Command::CameraCalibrate(args) => camera_calibrate::run(args),
             Command::Study(args) => study::run(args),
         }

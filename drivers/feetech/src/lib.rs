@@ -49,6 +49,7 @@ pub mod error;
 pub mod joints;
 pub mod protocol;
 pub mod registers;
+pub mod replay;
 pub mod setup;
 pub mod so101;
 pub mod telemetry;

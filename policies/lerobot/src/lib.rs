@@ -25,6 +25,7 @@
 mod episode;
 mod error;
 mod meta;
+mod read;
 mod recorder;
 mod resume;
 mod spec;
@@ -34,6 +35,7 @@ mod video;
 
 pub use episode::{EpisodeTiming, EpisodeWriter, FrameData, Pushed};
 pub use error::LeRobotError;
+pub use read::{EpisodeActions, read_episode_actions};
 pub use recorder::{EpisodeSummary, PARTIAL_DIR, Recorder};
 pub use spec::{
     CAPTURE_TIME, CHUNKS_SIZE, CODEBASE_VERSION, CameraFeature, DatasetSpec, SO101_POSITION_NAMES,

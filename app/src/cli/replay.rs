@@ -1,0 +1,129 @@
+//! `pfp replay`: sends one recorded episode's `action` column to the follower at the data
+//! set's rate, through the driver's safety (as `lerobot-replay` does, plus a slow approach to
+//! the first recorded pose and motor protection).
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::Context as _;
+use clap::Args;
+use pfp_feetech::replay::{ReplayConfig, replay};
+use pfp_feetech::teleop::LeaderCheck;
+use pfp_feetech::{ArmRole, Safety};
+use pfp_lerobot::SO101_POSITION_NAMES;
+
+use crate::arms::{calibration_file, open_arm};
+
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// The recorded LeRobot data set folder.
+    #[arg(long)]
+    pub dataset: PathBuf,
+    /// The episode to replay (numbered from 0).
+    #[arg(long)]
+    pub episode: u64,
+    /// Serial port of the follower arm.
+    #[arg(long)]
+    pub follower: String,
+    /// Follower calibration (LeRobot JSON). Default: LeRobot's place for `so101_follower/follower`.
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+    /// Replay rate (default: the data set's fps).
+    #[arg(long)]
+    pub fps: Option<f64>,
+    /// Largest goal change per frame, ticks (4096 per turn).
+    #[arg(long, default_value_t = Safety::default().max_step_ticks)]
+    pub max_step: i32,
+    /// How far the follower may start from the first recorded pose before it approaches it
+    /// slowly, degrees.
+    #[arg(long, default_value_t = LeaderCheck::default().max_mismatch_deg)]
+    pub max_mismatch_deg: f64,
+    /// Reply timeout slack per packet, ms (USB latency; LeRobot uses 50).
+    #[arg(long, default_value_t = 50)]
+    pub latency_ms: u64,
+}
+
+/// Set by Ctrl-C: the replay ends and the follower's torque goes off.
+static STOP: AtomicBool = AtomicBool::new(false);
+
+/// The recorded goals as model joint angles (radians), after checking that the data set's
+/// actions are the SO-101's six joints in degrees, as this app records them.
+fn goals_rad(actions: &pfp_lerobot::EpisodeActions) -> anyhow::Result<Vec<[f64; 6]>> {
+    let expected: Vec<String> = SO101_POSITION_NAMES.iter().map(|n| n.to_string()).collect();
+    anyhow::ensure!(
+        actions.names == expected,
+        "the data set's actions are {:?}, not the SO-101's joints {:?}; replay takes a data set \
+         recorded by `pfp run --record` or the GUI",
+        actions.names,
+        expected
+    );
+    actions
+        .frames
+        .iter()
+        .enumerate()
+        .map(|(i, row)| {
+            anyhow::ensure!(
+                row.len() == 6 && row.iter().all(|v| v.is_finite()),
+                "frame {i} of the recorded actions is not six finite values"
+            );
+            Ok(std::array::from_fn(|j| f64::from(row[j]).to_radians()))
+        })
+        .collect()
+}
+
+pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
+    let actions =
+        pfp_lerobot::read_episode_actions(&args.dataset, args.episode).with_context(|| {
+            format!(
+                "reading episode {} of {}",
+                args.episode,
+                args.dataset.display()
+            )
+        })?;
+    let goals = goals_rad(&actions)?;
+    let fps = args.fps.unwrap_or(actions.fps);
+    anyhow::ensure!(fps > 0.0 && fps <= 1000.0, "--fps must be in (0, 1000]");
+    let calibration = calibration_file(args.calibration.as_deref(), ArmRole::Follower)?;
+    let mut follower = open_arm(
+        &args.follower,
+        ArmRole::Follower,
+        &calibration,
+        args.latency_ms,
+    )?;
+    follower.set_safety(Safety {
+        max_step_ticks: args.max_step,
+        ..Safety::default()
+    });
+    ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
+    let config = ReplayConfig {
+        fps,
+        approach: LeaderCheck {
+            max_mismatch_deg: args.max_mismatch_deg,
+            ..LeaderCheck::default()
+        },
+        ..ReplayConfig::default()
+    };
+    let report = replay(&mut follower, &goals, &config, &STOP, |_, _| {});
+    println!(
+        "replayed {} of {} frames of episode {} in {:.2} s at {fps} fps; {} approach cycles, {} \
+         frames slowed by the step limit{}",
+        report.frames,
+        goals.len(),
+        args.episode,
+        report.elapsed.as_secs_f64(),
+        report.approach_cycles,
+        report.limited_frames,
+        if report.stopped {
+            "; stopped by Ctrl-C"
+        } else {
+            ""
+        }
+    );
+    match report.error {
+        Some(e) => {
+            Err(anyhow::Error::new(e).context("replay stopped; the follower's torque is off"))
+        }
+        None => Ok(()),
+    }
+}
