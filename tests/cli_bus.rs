@@ -336,6 +336,35 @@ fn teleop_on_the_hardware_path_records_a_lerobot_dataset() {
         .sum();
     assert!(spread > 0.5, "the recorded goals hardly moved: {spread}");
 
+    // `pfp dataset info` agrees with the metadata.
+    let o = pfp(&["dataset", "info", &path(&ds), "--json"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(summary["total_episodes"], 2);
+    assert_eq!(summary["fps"], 30.0);
+    let lengths: u64 = summary["episodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["frames"].as_u64().unwrap())
+        .sum();
+    assert_eq!(lengths, frames);
+    assert!(
+        summary["features"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|f| f["key"] == "action" && f["shape"] == serde_json::json!([6])),
+        "{summary}"
+    );
+    assert!(summary["bytes"].as_u64().unwrap() > 10_000);
+    let o = pfp(&["dataset", "info", &path(&dir)]);
+    assert!(
+        !o.status.success() && text(&o).contains("meta/info.json is missing"),
+        "{}",
+        text(&o)
+    );
+
     // Replay episode 0 on the follower: after the approach to its first pose, the goals
     // received are the recorded actions, in order, at the recorded rate.
     let recorded = pfp_lerobot::read_episode_actions(&ds, 0).unwrap();

@@ -7,6 +7,7 @@ mod calibrate;
 mod camera_calibrate;
 mod collect;
 mod dagger;
+mod dataset;
 mod eval;
 mod export;
 mod find_port;
@@ -66,6 +67,8 @@ pub enum Command {
     Teleop(teleop::TeleopArgs),
     /// Replays a recorded episode's actions on the follower at the data set's rate.
     Replay(replay::ReplayArgs),
+    /// Recorded data sets: what one holds.
+    Dataset(dataset::DatasetArgs),
     /// Solves the camera's pose from known points and their pixels; writes the camera pose file.
     CameraCalibrate(camera_calibrate::CameraCalibrateArgs),
     /// The study of Tables 1–3 (architectures, λ_priv, weight precision): resumable; writes
@@ -92,6 +95,7 @@ impl Cli {
             Command::FindPort(args) => find_port::run(args),
             Command::Teleop(args) => teleop::run(args),
             Command::Replay(args) => replay::run(args),
+            Command::Dataset(args) => dataset::run(args),
             Command::CameraCalibrate(args) => camera_calibrate::run(args),
             Command::Study(args) => study::run(args),
         }

@@ -30,6 +30,7 @@ mod recorder;
 mod resume;
 mod spec;
 mod stats;
+mod summary;
 mod tables;
 mod video;
 
@@ -42,4 +43,5 @@ pub use spec::{
     VectorFeature, VideoCodec,
 };
 pub use stats::Stats;
+pub use summary::{DatasetSummary, EpisodeSummaryRow, FeatureSummary, summarize};
 pub use video::count_video_frames;

@@ -31,7 +31,7 @@ fn not_a_dataset(path: &Path, why: impl Into<String>) -> LeRobotError {
     }
 }
 
-fn int_column(path: &Path, batch: &RecordBatch, name: &str) -> Result<Vec<i64>> {
+pub(crate) fn int_column(path: &Path, batch: &RecordBatch, name: &str) -> Result<Vec<i64>> {
     batch
         .column_by_name(name)
         .and_then(|c| c.as_primitive_opt::<Int64Type>())
