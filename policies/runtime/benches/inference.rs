@@ -1,7 +1,8 @@
 //! Single-thread latency of one policy step: ONNX Runtime on the fp32 and the int8 model,
 //! pfp-net's native int8 engine on the same int8 file, and pfp-net's fp32 Rust forward pass
 //! for reference. Calls are interleaved (fp32, int8, native int8, Rust, fp32, …) so that all
-//! see the same machine state; median and p99 over 3000 calls each after a warm-up.
+//! see the same machine state; median and p99 over 3000 calls each after a warm-up. Then the
+//! native engine alone, 3000 calls back to back.
 //!
 //! Models come from `assets/models/pfp_fp32.onnx` and `pfp_int8.onnx` when they exist, else
 //! from a random-weight model exported (and quantized) on the fly. The Rust reference always
@@ -118,6 +119,22 @@ fn main() -> Result<(), Box<dyn Error>> {
     println!(
         "native int8 is {:.2}x faster than ort fp32 (median)",
         medians[0] / medians[2]
+    );
+    // The native engine alone, back to back: its weights stay in the caches that the other
+    // engines' calls flush in the interleaved loop above.
+    let mut alone = Vec::with_capacity(CALLS);
+    for i in 0..WARMUP + CALLS {
+        let o = &obs[i % obs.len()];
+        let t0 = Instant::now();
+        std::hint::black_box(native.infer(&o.image, &o.proprio));
+        if i >= WARMUP {
+            alone.push(t0.elapsed());
+        }
+    }
+    let (median, p99, mean) = stats(alone);
+    println!(
+        "{:<22} {median:>10.3} {p99:>10.3} {mean:>10.3}  {int8_src}",
+        "native int8, alone"
     );
     // Remove only the files this bench wrote itself, never a shipped model (a checkout may
     // itself lie under the temp directory).
