@@ -365,7 +365,54 @@ fn teleop_on_the_hardware_path_records_a_lerobot_dataset() {
         text(&o)
     );
 
-    // Replay episode 0 on the follower: after the approach to its first pose, the goals
+    // Deleting an episode, killed at different moments: the folder always holds the old set
+    // or the new one, complete; then the deletion runs through.
+    let copy = dir.join("ds-delete");
+    for kill_after_ms in [0u64, 2, 5, 10, 20, 40] {
+        std::fs::remove_dir_all(&copy).ok();
+        let status = Command::new("cp")
+            .args(["-r", &path(&ds), &path(&copy)])
+            .status()
+            .unwrap();
+        assert!(status.success());
+        let mut child = Command::new(env!("CARGO_BIN_EXE_pfp"))
+            .args([
+                "dataset",
+                "delete-episodes",
+                &path(&copy),
+                "--episodes",
+                "0",
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(kill_after_ms));
+        child.kill().ok();
+        child.wait().unwrap();
+        let episodes = dataset::videos_match_rows(&copy);
+        assert!(
+            episodes == 1 || episodes == 2,
+            "killed after {kill_after_ms} ms: {episodes} episodes"
+        );
+    }
+    let o = pfp(&["dataset", "delete-episodes", &path(&ds), "--episodes", "0"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(dataset::videos_match_rows(&ds), 1);
+    let info = dataset::json(&ds.join("meta/info.json"));
+    assert_eq!(info["total_episodes"], 1);
+    assert_eq!(
+        info["total_frames"],
+        lengths - summary["episodes"][0]["frames"].as_u64().unwrap()
+    );
+    let o = pfp(&["dataset", "delete-episodes", &path(&ds), "--episodes", "5"]);
+    assert!(
+        !o.status.success() && text(&o).contains("no episode 5"),
+        "{}",
+        text(&o)
+    );
+
+    // Replay episode 0 (recorded as episode 1) on the follower: after the approach to its first pose, the goals
     // received are the recorded actions, in order, at the recorded rate.
     let recorded = pfp_lerobot::read_episode_actions(&ds, 0).unwrap();
     let map = pfp_feetech::JointMap::new(&pfp_feetech::Calibration::load(&fcal).unwrap()).unwrap();

@@ -1,4 +1,4 @@
-//! `pfp dataset …`: looking at a recorded LeRobot data set.
+//! `pfp dataset …`: looking at a recorded LeRobot data set, deleting episodes from it.
 
 use std::path::PathBuf;
 
@@ -15,6 +15,18 @@ pub struct DatasetArgs {
 pub enum DatasetCommand {
     /// Episodes, frames, fps, features and size of a data set.
     Info(InfoArgs),
+    /// Deletes episodes; the rest are renumbered from 0 (crash-safe: a kill leaves the old
+    /// set or the new one).
+    DeleteEpisodes(DeleteArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct DeleteArgs {
+    /// The data set folder.
+    pub dir: PathBuf,
+    /// Episodes to delete, e.g. `3,7`.
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub episodes: Vec<u64>,
 }
 
 #[derive(Debug, Args)]
@@ -29,7 +41,25 @@ pub struct InfoArgs {
 pub fn run(args: DatasetArgs) -> anyhow::Result<()> {
     match args.command {
         DatasetCommand::Info(a) => info(a),
+        DatasetCommand::DeleteEpisodes(a) => delete(a),
     }
+}
+
+fn delete(args: DeleteArgs) -> anyhow::Result<()> {
+    let mut episodes = args.episodes.clone();
+    episodes.sort_unstable();
+    episodes.dedup();
+    let r = pfp_lerobot::delete_episodes(&args.dir, &episodes)
+        .with_context(|| format!("deleting episodes from {}", args.dir.display()))?;
+    println!(
+        "{}: deleted {} episodes ({:?}); {} episodes, {} frames remain, numbered from 0",
+        args.dir.display(),
+        r.deleted,
+        episodes,
+        r.kept,
+        r.frames
+    );
+    Ok(())
 }
 
 fn info(args: InfoArgs) -> anyhow::Result<()> {

@@ -1,4 +1,5 @@
-//! LeRobotDataset v3.0 writer, crash-safe episode by episode.
+//! LeRobotDataset v3.0 writer, crash-safe episode by episode; reading episodes back, a data
+//! set's summary, and crash-safe deletion of episodes.
 //!
 //! Layout (what LeRobot's own loader opens):
 //!
@@ -22,6 +23,7 @@
 //! the indices. Videos go through the `ffmpeg` command line (H.264 by default, AV1 on request),
 //! `yuv420p`, a key frame every 2 frames, as LeRobot encodes them.
 
+mod delete;
 mod episode;
 mod error;
 mod meta;
@@ -34,6 +36,7 @@ mod summary;
 mod tables;
 mod video;
 
+pub use delete::{DeleteReport, delete_episodes};
 pub use episode::{EpisodeTiming, EpisodeWriter, FrameData, Pushed};
 pub use error::LeRobotError;
 pub use read::{EpisodeActions, read_episode_actions};

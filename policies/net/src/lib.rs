@@ -1,7 +1,9 @@
 //! The Perception-Factored Policy network of the seed and the study's two baselines (visual
 //! bypass, direct image-to-action concat), written out for these architectures: parameter
 //! layouts ([`spec`]), batched forward and backward passes over `gemm` kernels, the seed's
-//! loss, a fused AdamW, and the safetensors model file.
+//! loss, a fused AdamW, the safetensors model file, and the native int8 inference engine
+//! ([`QuantNet`]: 8-bit weights kept 8-bit, integer products on AVX-512 VNNI or a portable
+//! loop).
 //!
 //! The controller's input is built in exactly one place (`controller_input` in
 //! [`forward`]); for the PFP it is the predicted scene state and the proprioception, and no
