@@ -2,10 +2,10 @@
 //! seed `seed + i`, so results do not depend on the number of workers.
 
 use std::path::PathBuf;
-
-use anyhow::Context as _;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
+
+use anyhow::Context as _;
 
 use pfp_api::{Action, Observation, Policy, SceneState};
 use pfp_sim::{Env, NominalProbe, Oracle, SimPaths};

@@ -113,17 +113,16 @@ fn run(
     report: &mut ReplayReport,
     on_frame: &mut impl FnMut(usize, [i32; 6]),
 ) -> Result<()> {
-    let Some(first) = goals_rad.first() else {
-        return Ok(());
-    };
     let map = *follower.joint_map()?;
     let targets: Vec<[i32; 6]> = goals_rad.iter().map(|g| map.goal_ticks(*g)).collect();
+    let Some(&first) = targets.first() else {
+        return Ok(());
+    };
     let period = Duration::from_secs_f64(1.0 / config.fps.clamp(0.1, 1000.0));
     follower.torque_on()?;
     let mut next = Instant::now();
 
     // Approach the first goal.
-    let first = map.goal_ticks(*first);
     let mut approach = Approach::start(config.approach);
     let approach_start = Instant::now();
     while !stop.load(Ordering::Relaxed) {

@@ -14,10 +14,10 @@ use arrow_array::{ArrayRef, BooleanArray, Int64Array, RecordBatch};
 
 use crate::error::{IoContext as _, LeRobotError, Result};
 use crate::meta::{
-    chunk_file, data_path, dataset_stats_json, episodes_path, info_json, read_json, video_path,
+    chunk_file, data_file_path, data_path, dataset_stats_json, episodes_path, info_json, read_json,
+    video_file_path, video_path,
 };
-use crate::read::int_column;
-use crate::resume::{chunked_files, read_episode_rows, read_tasks};
+use crate::resume::{chunked_files, ints, read_episode_rows, read_tasks};
 use crate::spec::{
     CHUNKS_SIZE, CameraFeature, DatasetSpec, RESERVED_KEYS, VectorFeature, VideoCodec,
 };
@@ -33,22 +33,15 @@ pub struct DeleteReport {
     pub frames: u64,
 }
 
-fn not_a_dataset(path: &Path, why: impl Into<String>) -> LeRobotError {
-    LeRobotError::NotADataset {
-        path: path.to_path_buf(),
-        why: why.into(),
-    }
-}
-
 /// The spec a data set was recorded with, from its `info.json`.
 fn spec_from_info(path: &Path, info: &serde_json::Value) -> Result<DatasetSpec> {
     let fps = info["fps"]
         .as_u64()
         .and_then(|f| u32::try_from(f).ok())
-        .ok_or_else(|| not_a_dataset(path, "no integer `fps`"))?;
+        .ok_or_else(|| LeRobotError::not_a_dataset(path, "no integer `fps`"))?;
     let features = info["features"]
         .as_object()
-        .ok_or_else(|| not_a_dataset(path, "no `features`"))?;
+        .ok_or_else(|| LeRobotError::not_a_dataset(path, "no `features`"))?;
     let (mut vectors, mut cameras, mut codec) = (Vec::new(), Vec::new(), VideoCodec::default());
     for (key, f) in features {
         if RESERVED_KEYS.contains(&key.as_str()) {
@@ -68,7 +61,7 @@ fn spec_from_info(path: &Path, info: &serde_json::Value) -> Result<DatasetSpec> 
                     .map(|s| s.iter().filter_map(serde_json::Value::as_u64).collect())
                     .unwrap_or_default();
                 let [h, w, _] = shape[..] else {
-                    return Err(not_a_dataset(
+                    return Err(LeRobotError::not_a_dataset(
                         path,
                         format!("`{key}` has no [h, w, 3] shape"),
                     ));
@@ -83,7 +76,7 @@ fn spec_from_info(path: &Path, info: &serde_json::Value) -> Result<DatasetSpec> 
                 }
             }
             _ => {
-                return Err(not_a_dataset(
+                return Err(LeRobotError::not_a_dataset(
                     path,
                     format!("feature `{key}` is neither float32 nor video"),
                 ));
@@ -103,7 +96,7 @@ fn spec_from_info(path: &Path, info: &serde_json::Value) -> Result<DatasetSpec> 
 fn work_dir(root: &Path) -> Result<PathBuf> {
     let name = root
         .file_name()
-        .ok_or_else(|| not_a_dataset(root, "it has no folder name"))?;
+        .ok_or_else(|| LeRobotError::not_a_dataset(root, "it has no folder name"))?;
     Ok(root.with_file_name(format!(".{}.rewrite", name.to_string_lossy())))
 }
 
@@ -135,22 +128,19 @@ fn renumbered_frames(
     new_index: u64,
     first: u64,
 ) -> Result<RecordBatch> {
-    let path = root.join(format!(
-        "data/chunk-{:03}/file-{:03}.parquet",
-        row.data_chunk, row.data_file
-    ));
+    let path = data_file_path(root, row.data_chunk, row.data_file);
     let batch = read_parquet(&path)?;
-    let episodes = int_column(&path, &batch, "episode_index")?;
+    let episodes = ints(&path, &batch, "episode_index")?;
     let mask = BooleanArray::from(
         episodes
             .iter()
-            .map(|&e| e == row.episode_index as i64)
+            .map(|&e| e == row.episode_index)
             .collect::<Vec<_>>(),
     );
     let batch = arrow_select::filter::filter_record_batch(&batch, &mask)?;
     let n = batch.num_rows();
     if n as u64 != row.length {
-        return Err(not_a_dataset(
+        return Err(LeRobotError::not_a_dataset(
             &path,
             format!(
                 "episode {} has {n} rows, its table says {}",
@@ -193,7 +183,10 @@ pub fn delete_episodes(root: &Path, delete: &[u64]) -> Result<DeleteReport> {
     }
     let info_path = root.join("meta/info.json");
     if !info_path.is_file() {
-        return Err(not_a_dataset(root, "meta/info.json is missing"));
+        return Err(LeRobotError::not_a_dataset(
+            root,
+            "meta/info.json is missing",
+        ));
     }
     let info = read_json(&info_path)?;
     let spec = spec_from_info(&info_path, &info)?;
@@ -204,7 +197,7 @@ pub fn delete_episodes(root: &Path, delete: &[u64]) -> Result<DeleteReport> {
     rows.sort_by_key(|r| r.episode_index);
     for e in delete {
         if !rows.iter().any(|r| r.episode_index == *e) {
-            return Err(not_a_dataset(
+            return Err(LeRobotError::not_a_dataset(
                 root,
                 format!(
                     "it has no episode {e} ({} episodes, numbered from 0)",
@@ -236,15 +229,12 @@ pub fn delete_episodes(root: &Path, delete: &[u64]) -> Result<DeleteReport> {
         let mut videos = Vec::with_capacity(spec.cameras.len());
         for (camera, v) in spec.cameras.iter().zip(&row.videos) {
             if v.from_s > 0.0 {
-                return Err(not_a_dataset(
+                return Err(LeRobotError::not_a_dataset(
                     root,
                     "its videos hold several episodes per file, which deleting does not handle yet",
                 ));
             }
-            let from = root.join(format!(
-                "videos/{}/chunk-{:03}/file-{:03}.mp4",
-                camera.key, v.chunk, v.file
-            ));
+            let from = video_file_path(root, &camera.key, v.chunk, v.file);
             link_or_copy(&from, &video_path(&work, &camera.key, k))?;
             videos.push(VideoRef { chunk, file, ..*v });
         }

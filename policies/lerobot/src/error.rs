@@ -52,6 +52,15 @@ pub enum LeRobotError {
 
 pub type Result<T, E = LeRobotError> = std::result::Result<T, E>;
 
+impl LeRobotError {
+    pub(crate) fn not_a_dataset(path: &std::path::Path, why: impl Into<String>) -> Self {
+        Self::NotADataset {
+            path: path.to_path_buf(),
+            why: why.into(),
+        }
+    }
+}
+
 /// Attaches a path to an I/O error.
 pub(crate) trait IoContext<T> {
     fn at(self, path: &std::path::Path) -> Result<T>;

@@ -21,11 +21,21 @@ pub(crate) fn chunk_file(n: u64) -> (u64, u64) {
 
 pub(crate) fn data_path(root: &Path, n: u64) -> PathBuf {
     let (c, f) = chunk_file(n);
+    data_file_path(root, c, f)
+}
+
+/// The data file of chunk `c`, file `f` (as an episode row names it).
+pub(crate) fn data_file_path(root: &Path, c: u64, f: u64) -> PathBuf {
     root.join(format!("data/chunk-{c:03}/file-{f:03}.parquet"))
 }
 
 pub(crate) fn video_path(root: &Path, key: &str, n: u64) -> PathBuf {
     let (c, f) = chunk_file(n);
+    video_file_path(root, key, c, f)
+}
+
+/// Camera `key`'s video file of chunk `c`, file `f`.
+pub(crate) fn video_file_path(root: &Path, key: &str, c: u64, f: u64) -> PathBuf {
     root.join(format!("videos/{key}/chunk-{c:03}/file-{f:03}.mp4"))
 }
 

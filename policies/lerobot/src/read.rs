@@ -2,15 +2,15 @@
 //! replay. It follows the episode table to the data file (so episodes packed many to a file,
 //! as LeRobot writes them, read the same way).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
+use arrow_array::Array;
 use arrow_array::cast::AsArray as _;
-use arrow_array::types::{Float32Type, Int64Type};
-use arrow_array::{Array, RecordBatch};
+use arrow_array::types::Float32Type;
 
 use crate::error::{LeRobotError, Result};
-use crate::meta::read_json;
-use crate::resume::chunked_files;
+use crate::meta::{data_file_path, read_json};
+use crate::resume::{chunked_files, ints};
 use crate::tables::read_parquet;
 
 /// One episode's actions.
@@ -24,36 +24,21 @@ pub struct EpisodeActions {
     pub frames: Vec<Vec<f32>>,
 }
 
-fn not_a_dataset(path: &Path, why: impl Into<String>) -> LeRobotError {
-    LeRobotError::NotADataset {
-        path: path.to_path_buf(),
-        why: why.into(),
-    }
-}
-
-pub(crate) fn int_column(path: &Path, batch: &RecordBatch, name: &str) -> Result<Vec<i64>> {
-    batch
-        .column_by_name(name)
-        .and_then(|c| c.as_primitive_opt::<Int64Type>())
-        .map(|a| a.values().to_vec())
-        .ok_or_else(|| not_a_dataset(path, format!("no int64 column `{name}`")))
-}
-
 /// Where episode `episode`'s frames are: the data file's chunk and file index.
-fn data_file(root: &Path, episode: u64) -> Result<(i64, i64)> {
+fn data_file(root: &Path, episode: u64) -> Result<(u64, u64)> {
     let files = chunked_files(&root.join("meta/episodes"), "parquet");
     let mut known = 0u64;
     for path in &files {
         let batch = read_parquet(path)?;
-        let index = int_column(path, &batch, "episode_index")?;
-        let chunk = int_column(path, &batch, "data/chunk_index")?;
-        let file = int_column(path, &batch, "data/file_index")?;
+        let index = ints(path, &batch, "episode_index")?;
+        let chunk = ints(path, &batch, "data/chunk_index")?;
+        let file = ints(path, &batch, "data/file_index")?;
         known += index.len() as u64;
-        if let Some(r) = index.iter().position(|&i| i == episode as i64) {
+        if let Some(r) = index.iter().position(|&i| i == episode) {
             return Ok((chunk[r], file[r]));
         }
     }
-    Err(not_a_dataset(
+    Err(LeRobotError::not_a_dataset(
         root,
         format!("it has no episode {episode} ({known} episodes, numbered from 0)"),
     ))
@@ -79,35 +64,38 @@ fn action_names(info: &serde_json::Value) -> Vec<String> {
 pub fn read_episode_actions(root: &Path, episode: u64) -> Result<EpisodeActions> {
     let info_path = root.join("meta/info.json");
     if !info_path.is_file() {
-        return Err(not_a_dataset(root, "meta/info.json is missing"));
+        return Err(LeRobotError::not_a_dataset(
+            root,
+            "meta/info.json is missing",
+        ));
     }
     let info = read_json(&info_path)?;
     let fps = info["fps"]
         .as_f64()
         .filter(|f| *f > 0.0)
-        .ok_or_else(|| not_a_dataset(&info_path, "no positive `fps`"))?;
+        .ok_or_else(|| LeRobotError::not_a_dataset(&info_path, "no positive `fps`"))?;
     let (chunk, file) = data_file(root, episode)?;
-    let path: PathBuf = root.join(format!("data/chunk-{chunk:03}/file-{file:03}.parquet"));
+    let path = data_file_path(root, chunk, file);
     let batch = read_parquet(&path)?;
-    let episodes = int_column(&path, &batch, "episode_index")?;
-    let frame_index = int_column(&path, &batch, "frame_index")?;
+    let episodes = ints(&path, &batch, "episode_index")?;
+    let frame_index = ints(&path, &batch, "frame_index")?;
     let actions = batch
         .column_by_name("action")
         .and_then(|c| c.as_fixed_size_list_opt())
-        .ok_or_else(|| not_a_dataset(&path, "no fixed-size list column `action`"))?;
+        .ok_or_else(|| LeRobotError::not_a_dataset(&path, "no fixed-size list column `action`"))?;
     let mut rows = Vec::new();
     for r in 0..batch.num_rows() {
-        if episodes[r] != episode as i64 || !actions.is_valid(r) {
+        if episodes[r] != episode || !actions.is_valid(r) {
             continue;
         }
         let row = actions.value(r);
-        let values = row
-            .as_primitive_opt::<Float32Type>()
-            .ok_or_else(|| not_a_dataset(&path, "`action` does not hold float32 values"))?;
+        let values = row.as_primitive_opt::<Float32Type>().ok_or_else(|| {
+            LeRobotError::not_a_dataset(&path, "`action` does not hold float32 values")
+        })?;
         rows.push((frame_index[r], values.values().to_vec()));
     }
     if rows.is_empty() {
-        return Err(not_a_dataset(
+        return Err(LeRobotError::not_a_dataset(
             &path,
             format!("no frames of episode {episode}"),
         ));

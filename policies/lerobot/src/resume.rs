@@ -38,7 +38,7 @@ fn column<'a>(path: &Path, batch: &'a RecordBatch, name: &str) -> Result<&'a Arr
         })
 }
 
-fn ints(path: &Path, batch: &RecordBatch, name: &str) -> Result<Vec<u64>> {
+pub(crate) fn ints(path: &Path, batch: &RecordBatch, name: &str) -> Result<Vec<u64>> {
     let a = column(path, batch, name)?;
     let a = a
         .as_primitive_opt::<Int64Type>()

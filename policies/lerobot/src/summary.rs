@@ -8,8 +8,7 @@ use arrow_array::{Array, RecordBatch};
 
 use crate::error::{LeRobotError, Result};
 use crate::meta::read_json;
-use crate::read::int_column;
-use crate::resume::chunked_files;
+use crate::resume::{chunked_files, ints};
 use crate::tables::read_parquet;
 
 /// One feature of the data set.
@@ -58,16 +57,16 @@ fn folder_bytes(dir: &Path) -> u64 {
 
 fn episode_rows(path: &Path, batch: &RecordBatch) -> Result<Vec<EpisodeSummaryRow>> {
     let (index, length) = (
-        int_column(path, batch, "episode_index")?,
-        int_column(path, batch, "length")?,
+        ints(path, batch, "episode_index")?,
+        ints(path, batch, "length")?,
     );
     let tasks = batch
         .column_by_name("tasks")
         .and_then(|c| c.as_list_opt::<i32>());
     Ok((0..batch.num_rows())
         .map(|r| EpisodeSummaryRow {
-            episode: index[r].max(0) as u64,
-            frames: length[r].max(0) as u64,
+            episode: index[r],
+            frames: length[r],
             tasks: tasks
                 .filter(|t| t.is_valid(r))
                 .and_then(|t| {
@@ -84,10 +83,10 @@ fn episode_rows(path: &Path, batch: &RecordBatch) -> Result<Vec<EpisodeSummaryRo
 pub fn summarize(root: &Path) -> Result<DatasetSummary> {
     let info_path = root.join("meta/info.json");
     if !info_path.is_file() {
-        return Err(LeRobotError::NotADataset {
-            path: root.to_path_buf(),
-            why: "meta/info.json is missing".into(),
-        });
+        return Err(LeRobotError::not_a_dataset(
+            root,
+            "meta/info.json is missing",
+        ));
     }
     let info = read_json(&info_path)?;
     let text = |k: &str| info[k].as_str().unwrap_or("").to_string();
