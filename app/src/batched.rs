@@ -7,11 +7,12 @@
 
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
 
 use pfp_api::Observation;
 use pfp_sim::{Env, EpisodeStatus, SimPaths};
 
-use crate::rollout::{AnyPolicy, EpisodeResult, Tally};
+use crate::rollout::{AnyPolicy, EpisodeResult, StepTimes, Tally};
 
 /// An episode in flight.
 struct Slot {
@@ -29,6 +30,8 @@ pub struct Batch<'a> {
     pub episodes: usize,
     pub batch: usize,
     pub progress: &'a (dyn Fn() + Sync),
+    /// Where the steps' time goes (summed over workers).
+    pub times: &'a StepTimes,
 }
 
 impl Batch<'_> {
@@ -96,11 +99,14 @@ impl Batch<'_> {
                 }
                 continue;
             }
+            let t = Instant::now();
             let observations: Vec<Observation> = active
                 .iter()
                 .map(|&k| envs[k].observation())
                 .collect::<Result<_, _>>()?;
+            let rendered = Instant::now();
             let outputs = policy.act_batch(&observations)?;
+            let inferred = Instant::now();
             anyhow::ensure!(
                 outputs.len() == active.len(),
                 "the policy returned {} outputs for {} observations",
@@ -117,6 +123,12 @@ impl Batch<'_> {
                     self.finish(slots[k].take(), results)?;
                 }
             }
+            self.times.add(
+                rendered - t,
+                inferred - rendered,
+                inferred.elapsed(),
+                active.len() as u64,
+            );
         }
     }
 

@@ -2,8 +2,8 @@
 //! seed `seed + i`, so results do not depend on the number of workers.
 
 use std::path::PathBuf;
-use std::sync::atomic::AtomicBool;
-use std::time::Instant;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 
@@ -176,11 +176,58 @@ fn distance_mm(a: [f32; 3], b: [f32; 3]) -> f64 {
     f64::from(d2.sqrt()) * 1000.0
 }
 
+/// Where an evaluation's time goes, summed over every worker's steps: rendering the
+/// observation, the policy (inference, or the scripted driver) and the simulator's step.
+#[derive(Debug, Default)]
+pub struct StepTimes {
+    render_ns: AtomicU64,
+    policy_ns: AtomicU64,
+    physics_ns: AtomicU64,
+    steps: AtomicU64,
+}
+
+/// [`StepTimes`] per step, in milliseconds of one worker's time.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct StepTimesMs {
+    pub render: f64,
+    pub policy: f64,
+    pub physics: f64,
+}
+
+impl StepTimes {
+    /// Adds `steps` steps that spent these times.
+    pub(crate) fn add(&self, render: Duration, policy: Duration, physics: Duration, steps: u64) {
+        let ns = |d: Duration| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX);
+        self.render_ns.fetch_add(ns(render), Ordering::Relaxed);
+        self.policy_ns.fetch_add(ns(policy), Ordering::Relaxed);
+        self.physics_ns.fetch_add(ns(physics), Ordering::Relaxed);
+        self.steps.fetch_add(steps, Ordering::Relaxed);
+    }
+
+    /// The mean times per step.
+    pub fn per_step_ms(&self) -> StepTimesMs {
+        let steps = self.steps.load(Ordering::Relaxed).max(1) as f64;
+        let ms = |a: &AtomicU64| a.load(Ordering::Relaxed) as f64 / 1e6 / steps;
+        StepTimesMs {
+            render: ms(&self.render_ns),
+            policy: ms(&self.policy_ns),
+            physics: ms(&self.physics_ns),
+        }
+    }
+}
+
+/// An evaluation's results in episode order, its wall time and where the time went.
+#[derive(Debug)]
+pub struct Evaluation {
+    pub results: Vec<EpisodeResult>,
+    pub wall_s: f64,
+    pub per_step_ms: StepTimesMs,
+}
+
 /// Runs `episodes` episodes of `domain` from `seed` on `workers` threads; `progress` is called
 /// once per finished episode. A stateless learned policy steps `batch` episodes per worker in
 /// lockstep with one batched inference per step ([`crate::batched`]); `batch` 1, the scripted
-/// drivers and policies with memory run one episode at a time. Returns the results in episode
-/// order and the total wall time.
+/// drivers and policies with memory run one episode at a time.
 #[allow(clippy::too_many_arguments)]
 pub fn run_episodes(
     paths: &SimPaths,
@@ -191,8 +238,9 @@ pub fn run_episodes(
     workers: usize,
     batch: usize,
     progress: &(dyn Fn() + Sync),
-) -> anyhow::Result<(Vec<EpisodeResult>, f64)> {
+) -> anyhow::Result<Evaluation> {
     let start = Instant::now();
+    let times = StepTimes::default();
     let learned = policy.model_file().is_some();
     let stateless = learned && batch > 1 && load_policy(policy)?.is_some_and(|p| p.is_stateless());
     if stateless {
@@ -206,13 +254,18 @@ pub fn run_episodes(
             episodes,
             batch,
             progress,
+            times: &times,
         }
         .run(workers, &load)?;
         let results = results
             .into_iter()
             .collect::<Option<Vec<_>>>()
             .ok_or_else(|| anyhow::anyhow!("an episode did not finish"))?;
-        return Ok((results, start.elapsed().as_secs_f64()));
+        return Ok(Evaluation {
+            results,
+            wall_s: start.elapsed().as_secs_f64(),
+            per_step_ms: times.per_step_ms(),
+        });
     }
     let never = AtomicBool::new(false);
     let results = for_each_episode(
@@ -227,7 +280,7 @@ pub fn run_episodes(
                 (PolicyChoice::Nominal, None) => Driver::Nominal,
                 (_, None) => Driver::Oracle,
             };
-            run_one(env, driver, domain, seed.wrapping_add(i as u64))
+            run_one(env, driver, domain, seed.wrapping_add(i as u64), &times)
         },
         &|_| progress(),
     )?;
@@ -236,7 +289,11 @@ pub fn run_episodes(
         .into_iter()
         .collect::<Option<Vec<_>>>()
         .ok_or_else(|| anyhow::anyhow!("an episode did not finish"))?;
-    Ok((results, wall_s))
+    Ok(Evaluation {
+        results,
+        wall_s,
+        per_step_ms: times.per_step_ms(),
+    })
 }
 
 /// What drives an evaluation episode.
@@ -249,30 +306,42 @@ pub enum Driver<'a> {
     Learned(&'a mut (dyn AnyPolicy + 'static)),
 }
 
-/// One episode driven by `driver`.
+/// One episode driven by `driver`; its step times are added to `times`.
 pub fn run_one(
     env: &mut Env,
     mut driver: Driver<'_>,
     domain: &str,
     seed: u64,
+    times: &StepTimes,
 ) -> anyhow::Result<EpisodeResult> {
     let mut status = env.reset(seed, domain)?;
     let mut tally = Tally::default();
     if let Driver::Learned(p) = &mut driver {
         p.reset();
     }
+    let (mut render, mut policy, mut physics) = (Duration::ZERO, Duration::ZERO, Duration::ZERO);
     while !status.done {
+        let t = Instant::now();
         let action = match &mut driver {
             Driver::Oracle => Oracle.act(env).0,
             Driver::Nominal => NominalProbe.act(env).0,
             Driver::Learned(p) => {
                 let obs = env.observation()?;
+                let rendered = Instant::now();
+                render += rendered - t;
                 let (action, predicted) = p.act(&obs)?;
                 tally.add(env, predicted);
+                policy += rendered.elapsed();
                 action
             }
         };
+        if !matches!(driver, Driver::Learned(_)) {
+            policy += t.elapsed();
+        }
+        let t = Instant::now();
         status = env.step(action);
+        physics += t.elapsed();
     }
+    times.add(render, policy, physics, u64::from(status.steps));
     Ok(tally.result(seed, &status))
 }

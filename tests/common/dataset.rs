@@ -54,7 +54,8 @@ pub fn pyarrow_check(root: &Path) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).expect("summary json")
 }
 
-/// Every episode's video holds as many frames as its rows.
+/// The set passes the table and video check, and its videos (decoded) hold as many frames
+/// as its rows; returns the number of episodes.
 pub fn videos_match_rows(root: &Path) -> u64 {
     let info = json(&root.join("meta/info.json"));
     let episodes = info["total_episodes"].as_u64().expect("total_episodes");
@@ -65,9 +66,10 @@ pub fn videos_match_rows(root: &Path) -> u64 {
         .expect("one camera")
         .to_string();
     let mut frames = 0;
-    for e in 0..episodes {
-        let video = root.join(format!("videos/{camera}/chunk-000/file-{e:03}.mp4"));
-        frames += ffprobe_frames(&video);
+    for chunk in std::fs::read_dir(root.join("videos").join(&camera)).expect("videos") {
+        for file in std::fs::read_dir(chunk.expect("chunk").path()).expect("chunk") {
+            frames += ffprobe_frames(&file.expect("file").path());
+        }
     }
     assert_eq!(frames, info["total_frames"].as_u64().expect("total_frames"));
     episodes

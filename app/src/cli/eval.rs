@@ -2,7 +2,7 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 
-use crate::rollout::{EpisodeResult, PolicyChoice, run_episodes};
+use crate::rollout::{EpisodeResult, Evaluation, PolicyChoice, StepTimesMs, run_episodes};
 use crate::stats::wilson95;
 
 #[derive(Debug, clap::Args)]
@@ -51,6 +51,9 @@ pub struct EvalSummary {
     pub workers: usize,
     /// Episodes per worker in lockstep (1 for the scripted drivers).
     pub batch: usize,
+    /// Where a step's time went, in one worker's milliseconds: rendering the observation,
+    /// the policy (inference or the scripted driver), the simulator's step.
+    pub time_per_step_ms: StepTimesMs,
     /// Mean predicted-position errors (learned policies only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub perception: Option<PerceptionSummary>,
@@ -109,7 +112,11 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     let n = args.episodes as usize;
     let bar = crate::progress::bar(n as u64, "episodes");
     bar.set_prefix(format!("eval {} on {}", args.policy, args.domain));
-    let (results, wall_s) = run_episodes(
+    let Evaluation {
+        results,
+        wall_s,
+        per_step_ms,
+    } = run_episodes(
         &paths,
         &policy,
         &args.domain,
@@ -140,6 +147,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         } else {
             1
         },
+        time_per_step_ms: per_step_ms,
         perception: perception(&results),
         results,
     };
@@ -154,6 +162,10 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         summary.wilson95[1],
         summary.mean_steps,
         summary.steps_per_s
+    );
+    println!(
+        "per step, one worker: render {:.2} ms, policy {:.2} ms, physics {:.2} ms ({} workers, {} per batch)",
+        per_step_ms.render, per_step_ms.policy, per_step_ms.physics, workers, summary.batch
     );
     if let Some(p) = &summary.perception {
         let f = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.1}"));

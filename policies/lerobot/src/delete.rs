@@ -1,8 +1,9 @@
 //! Deleting episodes from a data set, crash-safe.
 //!
-//! The kept episodes are written as a new data set in a sibling folder: their frames with
-//! new episode and frame-global indices, their videos hard-linked (copied across file
-//! systems), the episode table, tasks, statistics and, last, `info.json`. Then one
+//! The kept episodes are written as a new data set in a sibling folder, packed again up to
+//! the set's file size limits: their frames with new episode and frame-global indices, their
+//! videos cut out of the old files and joined into new ones without re-encoding (each episode
+//! starts on a key frame), the episode table, tasks, statistics and, last, `info.json`. Then one
 //! `renameat2(RENAME_EXCHANGE)` swaps the two folders atomically and the old set is removed.
 //! A kill at any point leaves the data set folder holding either the old set or the new one;
 //! a leftover sibling folder is removed by the next run.
@@ -17,6 +18,7 @@ use crate::meta::{
     chunk_file, data_file_path, data_path, dataset_stats_json, episodes_path, info_json, read_json,
     video_file_path, video_path,
 };
+use crate::pack::{joined_video, video_segment};
 use crate::resume::{chunked_files, ints, read_episode_rows, read_tasks};
 use crate::spec::{
     CHUNKS_SIZE, CameraFeature, DatasetSpec, RESERVED_KEYS, VectorFeature, VideoCodec,
@@ -89,6 +91,7 @@ fn spec_from_info(path: &Path, info: &serde_json::Value) -> Result<DatasetSpec> 
         vectors,
         cameras,
         codec,
+        limits: crate::meta::limits_from_info(info),
     })
 }
 
@@ -122,22 +125,34 @@ fn create_parent(path: &Path) -> Result<()> {
 
 /// Episode `row`'s frames from its data file, renumbered as episode `new_index` starting at
 /// global frame `first`.
+/// Also returns the episode's share of its data file's bytes (the size it will add to a file).
 fn renumbered_frames(
     root: &Path,
+    source: &mut SourceFile,
     row: &EpisodeRow,
     new_index: u64,
     first: u64,
-) -> Result<RecordBatch> {
+) -> Result<(RecordBatch, u64)> {
     let path = data_file_path(root, row.data_chunk, row.data_file);
-    let batch = read_parquet(&path)?;
-    let episodes = ints(&path, &batch, "episode_index")?;
+    if source.path != path {
+        let batch = read_parquet(&path)?;
+        let bytes = std::fs::metadata(&path).at(&path)?.len();
+        *source = SourceFile {
+            path: path.clone(),
+            batch,
+            bytes,
+        };
+    }
+    let batch = &source.batch;
+    let episodes = ints(&path, batch, "episode_index")?;
     let mask = BooleanArray::from(
         episodes
             .iter()
             .map(|&e| e == row.episode_index)
             .collect::<Vec<_>>(),
     );
-    let batch = arrow_select::filter::filter_record_batch(&batch, &mask)?;
+    let share = source.bytes * row.length / (batch.num_rows().max(1) as u64);
+    let batch = arrow_select::filter::filter_record_batch(batch, &mask)?;
     let n = batch.num_rows();
     if n as u64 != row.length {
         return Err(LeRobotError::not_a_dataset(
@@ -163,15 +178,68 @@ fn renumbered_frames(
             }
         })
         .collect();
-    Ok(RecordBatch::try_new(schema, columns)?)
+    Ok((RecordBatch::try_new(schema, columns)?, share))
 }
 
-fn link_or_copy(from: &Path, to: &Path) -> Result<()> {
-    create_parent(to)?;
-    if std::fs::hard_link(from, to).is_err() {
-        std::fs::copy(from, to).at(to)?;
+/// The data file last read (episodes packed many to a file are read once).
+struct SourceFile {
+    path: PathBuf,
+    batch: RecordBatch,
+    bytes: u64,
+}
+
+/// An output file being filled: its number, its parts so far, their bytes.
+struct Filling<T> {
+    n: u64,
+    parts: Vec<T>,
+    bytes: u64,
+}
+
+impl<T> Filling<T> {
+    fn new() -> Self {
+        Self {
+            n: 0,
+            parts: Vec::new(),
+            bytes: 0,
+        }
     }
-    Ok(())
+
+    /// Whether a part of `bytes` must start the next file (the first part always fits).
+    fn full(&self, bytes: u64, limit: u64) -> bool {
+        !self.parts.is_empty() && self.bytes + bytes > limit
+    }
+
+    fn push(&mut self, part: T, bytes: u64) {
+        self.parts.push(part);
+        self.bytes += bytes;
+    }
+
+    /// The parts of the file just finished; the next file starts empty.
+    fn next_file(&mut self) -> Vec<T> {
+        self.n += 1;
+        self.bytes = 0;
+        std::mem::take(&mut self.parts)
+    }
+}
+
+fn write_frames(work: &Path, n: u64, parts: &[RecordBatch]) -> Result<()> {
+    let Some(first) = parts.first() else {
+        return Ok(());
+    };
+    let batch = arrow_select::concat::concat_batches(&first.schema(), parts)?;
+    let dest = data_path(work, n);
+    create_parent(&dest)?;
+    write_parquet(&dest, &batch)
+}
+
+fn write_video(work: &Path, key: &str, n: u64, parts: &[(PathBuf, u64)], fps: u32) -> Result<()> {
+    if parts.is_empty() {
+        return Ok(());
+    }
+    let dest = video_path(work, key, n);
+    create_parent(&dest)?;
+    let parts: Vec<(&Path, u64)> = parts.iter().map(|(p, n)| (p.as_path(), *n)).collect();
+    joined_video(&parts, fps, &dest)
 }
 
 /// Deletes episodes `delete` from the data set at `root` (see the module docs).
@@ -217,41 +285,71 @@ pub fn delete_episodes(root: &Path, delete: &[u64]) -> Result<DeleteReport> {
     }
     let tasks = read_tasks(&root.join("meta/tasks.parquet"))?;
 
+    // The kept episodes, packed again up to the set's size limits: frames renumbered,
+    // each video cut out of its file without re-encoding and joined into the new files.
+    let segments = work.join(".segments");
+    std::fs::create_dir_all(&segments).at(&segments)?;
     let mut new_rows = Vec::with_capacity(kept.len());
     let mut first = 0u64;
+    let mut source = SourceFile {
+        path: PathBuf::new(),
+        batch: RecordBatch::new_empty(Arc::new(arrow_schema::Schema::empty())),
+        bytes: 0,
+    };
+    let mut data = Filling::<RecordBatch>::new();
+    let mut videos: Vec<Filling<(PathBuf, u64)>> =
+        spec.cameras.iter().map(|_| Filling::new()).collect();
     for (k, row) in kept.iter().enumerate() {
         let k = k as u64;
-        let frames = renumbered_frames(root, row, k, first)?;
-        let dest = data_path(&work, k);
-        create_parent(&dest)?;
-        write_parquet(&dest, &frames)?;
-        let (chunk, file) = chunk_file(k);
-        let mut videos = Vec::with_capacity(spec.cameras.len());
-        for (camera, v) in spec.cameras.iter().zip(&row.videos) {
-            if v.from_s > 0.0 {
-                return Err(LeRobotError::not_a_dataset(
-                    root,
-                    "its videos hold several episodes per file, which deleting does not handle yet",
-                ));
+        let (frames, bytes) = renumbered_frames(root, &mut source, row, k, first)?;
+        if data.full(bytes, spec.limits.data_bytes) {
+            let n = data.n;
+            write_frames(&work, n, &data.next_file())?;
+        }
+        data.push(frames, bytes);
+        let (data_chunk, data_file) = chunk_file(data.n);
+        let mut refs = Vec::with_capacity(spec.cameras.len());
+        for (c, (camera, v)) in spec.cameras.iter().zip(&row.videos).enumerate() {
+            let src = video_file_path(root, &camera.key, v.chunk, v.file);
+            let segment = segments.join(format!("camera{c}_{k:06}.mp4"));
+            let start = (v.from_s * f64::from(spec.fps)).round() as u64;
+            video_segment(&src, start, row.length, spec.fps, &segment)?;
+            let bytes = std::fs::metadata(&segment).at(&segment)?.len();
+            let filling = &mut videos[c];
+            if filling.full(bytes, spec.limits.video_bytes) {
+                let n = filling.n;
+                write_video(&work, &camera.key, n, &filling.next_file(), spec.fps)?;
             }
-            let from = video_file_path(root, &camera.key, v.chunk, v.file);
-            link_or_copy(&from, &video_path(&work, &camera.key, k))?;
-            videos.push(VideoRef { chunk, file, ..*v });
+            let before: u64 = filling.parts.iter().map(|(_, f)| f).sum();
+            filling.push((segment, row.length), bytes);
+            let (chunk, file) = chunk_file(filling.n);
+            let fps = f64::from(spec.fps);
+            refs.push(VideoRef {
+                chunk,
+                file,
+                from_s: before as f64 / fps,
+                to_s: (before + row.length) as f64 / fps,
+            });
         }
         let (meta_chunk, meta_file) = chunk_file(k / CHUNKS_SIZE);
         new_rows.push(EpisodeRow {
             episode_index: k,
-            data_chunk: chunk,
-            data_file: file,
+            data_chunk,
+            data_file,
             from_index: first,
             to_index: first + row.length,
-            videos,
+            videos: refs,
             meta_chunk,
             meta_file,
             ..(*row).clone()
         });
         first += row.length;
     }
+    write_frames(&work, data.n, &data.parts)?;
+    for (camera, filling) in spec.cameras.iter().zip(&videos) {
+        write_video(&work, &camera.key, filling.n, &filling.parts, spec.fps)?;
+    }
+    std::fs::remove_dir_all(&segments).at(&segments)?;
     for group in 0..=(new_rows.len() as u64 - 1) / CHUNKS_SIZE {
         let part: Vec<EpisodeRow> = new_rows
             .iter()

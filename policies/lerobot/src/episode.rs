@@ -55,8 +55,6 @@ pub struct EpisodeWriter {
     pub(crate) index: u64,
     pub(crate) task: String,
     pub(crate) task_index: u64,
-    /// The global number of the data and video files this episode gets.
-    pub(crate) file_n: u64,
     pub(crate) first_index: u64,
     pub(crate) spec: DatasetSpec,
     pub(crate) cols: FrameColumns,

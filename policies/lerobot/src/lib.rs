@@ -8,14 +8,16 @@
 //! meta/stats.json                     per-feature statistics over all episodes
 //! meta/tasks.parquet                  task text (the pandas index) → task_index
 //! meta/episodes/chunk-000/file-000.parquet   one row per episode: length, files, statistics
-//! data/chunk-CCC/file-FFF.parquet     the frames of one episode (snappy)
-//! videos/<camera key>/chunk-CCC/file-FFF.mp4   one camera's frames of that episode
+//! data/chunk-CCC/file-FFF.parquet     the frames of many episodes (snappy)
+//! videos/<camera key>/chunk-CCC/file-FFF.mp4   one camera's frames of those episodes
 //! .recording/                         the episode in progress (the loader ignores it)
 //! ```
 //!
-//! LeRobot packs many episodes into each data and video file; this writer gives each episode
-//! its own files (the format allows it: every episode row names its files), so that a
-//! finished episode is never rewritten and a crash can only lose the episode in progress.
+//! As LeRobot does, episodes are packed many to a file up to its size limits (100 MB of
+//! frames, 200 MB of video; [`FileLimits`]), each episode row naming its files and, for the
+//! videos, its time span in them. A file grows by a whole new file renamed over it (see
+//! `pack`), so a crash can only lose the episode in progress; sets written one file per
+//! episode open, resume and grow the same way.
 //!
 //! Per frame: every vector feature (`action`, `observation.state`, extras such as a simulator's
 //! privileged `observation.environment_state`), LeRobot's `timestamp` (nominal,
@@ -27,6 +29,7 @@ mod delete;
 mod episode;
 mod error;
 mod meta;
+mod pack;
 mod read;
 mod recorder;
 mod resume;
@@ -42,9 +45,9 @@ pub use error::LeRobotError;
 pub use read::{EpisodeActions, read_episode_actions};
 pub use recorder::{EpisodeSummary, PARTIAL_DIR, Recorder};
 pub use spec::{
-    CAPTURE_TIME, CHUNKS_SIZE, CODEBASE_VERSION, CameraFeature, DatasetSpec, SO101_POSITION_NAMES,
-    VectorFeature, VideoCodec,
+    CAPTURE_TIME, CHUNKS_SIZE, CODEBASE_VERSION, CameraFeature, DatasetSpec, FileLimits,
+    SO101_POSITION_NAMES, VectorFeature, VideoCodec,
 };
 pub use stats::Stats;
-pub use summary::{DatasetSummary, EpisodeSummaryRow, FeatureSummary, summarize};
+pub use summary::{DatasetSummary, EpisodeSummaryRow, EpisodeVideo, FeatureSummary, summarize};
 pub use video::count_video_frames;

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use serde_json::{Value, json};
 
 use crate::error::{IoContext as _, LeRobotError, Result};
-use crate::spec::{CAPTURE_TIME, CHUNKS_SIZE, CODEBASE_VERSION, DatasetSpec};
+use crate::spec::{CAPTURE_TIME, CHUNKS_SIZE, CODEBASE_VERSION, DatasetSpec, FileLimits};
 use crate::stats::Stats;
 use crate::tables::FeatureStats;
 use crate::video::{GOP, PIX_FMT};
@@ -96,6 +96,30 @@ pub(crate) fn features_json(spec: &DatasetSpec) -> Value {
     Value::Object(features)
 }
 
+/// A size limit in LeRobot's MB (2^20 bytes): a whole number where it is one.
+fn megabytes(bytes: u64) -> Value {
+    if bytes.is_multiple_of(1 << 20) {
+        json!(bytes >> 20)
+    } else {
+        json!(bytes as f64 / f64::from(1u32 << 20))
+    }
+}
+
+/// The size limits an `info.json` records (LeRobot's defaults where it has none).
+pub(crate) fn limits_from_info(info: &Value) -> FileLimits {
+    let bytes = |key: &str, default: u64| {
+        info[key]
+            .as_f64()
+            .filter(|mb| *mb >= 0.0)
+            .map_or(default, |mb| (mb * f64::from(1u32 << 20)).round() as u64)
+    };
+    let d = FileLimits::default();
+    FileLimits {
+        data_bytes: bytes("data_files_size_in_mb", d.data_bytes),
+        video_bytes: bytes("video_files_size_in_mb", d.video_bytes),
+    }
+}
+
 /// The whole `info.json`.
 pub(crate) fn info_json(spec: &DatasetSpec, episodes: u64, frames: u64, tasks: u64) -> Value {
     json!({
@@ -107,8 +131,8 @@ pub(crate) fn info_json(spec: &DatasetSpec, episodes: u64, frames: u64, tasks: u
         "total_frames": frames,
         "total_tasks": tasks,
         "chunks_size": CHUNKS_SIZE,
-        "data_files_size_in_mb": 100,
-        "video_files_size_in_mb": 200,
+        "data_files_size_in_mb": megabytes(spec.limits.data_bytes),
+        "video_files_size_in_mb": megabytes(spec.limits.video_bytes),
         "data_path": DATA_PATH,
         "video_path": if spec.cameras.is_empty() { Value::Null } else { VIDEO_PATH.into() },
         "splits": {"train": format!("0:{episodes}")}

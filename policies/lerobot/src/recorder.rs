@@ -13,7 +13,10 @@ use std::path::{Path, PathBuf};
 use crate::episode::{EpisodeTiming, EpisodeWriter};
 use crate::error::{IoContext as _, LeRobotError, Result};
 use crate::meta::{self, chunk_file};
-use crate::resume::{chunked_files, file_number, read_episode_rows, read_tasks, stats_layout};
+use crate::pack;
+
+mod reopen;
+use crate::resume::stats_layout;
 use crate::spec::{CHUNKS_SIZE, DatasetSpec};
 use crate::stats::Stats;
 use crate::tables::{self, EpisodeRow, FeatureStats, FrameColumns, VideoRef};
@@ -39,7 +42,6 @@ pub struct Recorder {
     spec: DatasetSpec,
     tasks: Vec<String>,
     episodes: Vec<EpisodeRow>,
-    next_file: u64,
     total_frames: u64,
     open_episode: bool,
 }
@@ -56,7 +58,6 @@ impl Recorder {
             spec,
             tasks: Vec::new(),
             episodes: Vec::new(),
-            next_file: 0,
             total_frames: 0,
             open_episode: false,
         };
@@ -136,7 +137,6 @@ impl Recorder {
             index,
             task: task.to_string(),
             task_index,
-            file_n: self.next_file,
             first_index: self.total_frames,
             cols: FrameColumns {
                 vectors: vec![Vec::new(); self.spec.vectors.len()],
@@ -192,6 +192,10 @@ impl Recorder {
             }
             Err(e) => {
                 self.discard_episode(episode);
+                // Files the failed commit grew go back to the committed episodes.
+                if let Err(cut) = self.cut_tails() {
+                    tracing::error!(%cut, "could not cut the files back after a failed commit");
+                }
                 Err(e)
             }
         }
@@ -221,17 +225,20 @@ impl Recorder {
         }
         let stats = episode_stats(&self.spec, ep);
         let batch = tables::frames_batch(&self.spec, &ep.cols)?;
-        let data_file = meta::data_path(&self.root, ep.file_n);
-        self.atomic(&data_file, |tmp| tables::write_parquet(tmp, &batch))?;
-        let mut video_files = Vec::new();
-        for (camera, partial) in self.spec.cameras.iter().zip(&ep.partial_videos) {
-            let dest = meta::video_path(&self.root, &camera.key, ep.file_n);
-            rename_into(partial, &dest)?;
+        let last = self.episodes.last().cloned();
+        // Videos first, then frames: a kill in between leaves files that hold an uncommitted
+        // episode at their end, which resume cuts off.
+        let mut videos = Vec::with_capacity(self.spec.cameras.len());
+        let mut video_files = Vec::with_capacity(self.spec.cameras.len());
+        for (c, partial) in ep.partial_videos.iter().enumerate() {
+            let (video, dest) =
+                self.place_video(c, last.as_ref().map(|r| r.videos[c].clone()), partial, rows)?;
+            videos.push(video);
             video_files.push(dest);
         }
-        let (data_chunk, data_file_index) = chunk_file(ep.file_n);
+        let (data_chunk, data_file_index, data_file) =
+            self.place_frames(last.as_ref().map(|r| (r.data_chunk, r.data_file)), &batch)?;
         let (meta_chunk, meta_file) = chunk_file(ep.index / CHUNKS_SIZE);
-        let nominal_s = rows as f64 / f64::from(self.spec.fps);
         self.episodes.push(EpisodeRow {
             episode_index: ep.index,
             tasks: vec![ep.task.clone()],
@@ -240,22 +247,11 @@ impl Recorder {
             data_file: data_file_index,
             from_index: ep.first_index,
             to_index: ep.first_index + rows,
-            videos: self
-                .spec
-                .cameras
-                .iter()
-                .map(|_| VideoRef {
-                    chunk: data_chunk,
-                    file: data_file_index,
-                    from_s: 0.0,
-                    to_s: nominal_s,
-                })
-                .collect(),
+            videos,
             stats,
             meta_chunk,
             meta_file,
         });
-        self.next_file = ep.file_n + 1;
         self.total_frames += rows;
         if let Err(e) = self.write_meta(ep.index / CHUNKS_SIZE) {
             // Keep memory in line with what is committed (info.json was not replaced).
@@ -271,6 +267,80 @@ impl Recorder {
             data_file,
             video_files,
         })
+    }
+
+    /// Puts camera `c`'s video of a `rows`-frame episode (at `partial`) in place: appended to
+    /// the camera's last file (`tail`, the previous episode's span in it) while that stays
+    /// within the size limit, else as the next file. Returns the episode's span and the file.
+    fn place_video(
+        &self,
+        c: usize,
+        tail: Option<VideoRef>,
+        partial: &Path,
+        rows: u64,
+    ) -> Result<(VideoRef, PathBuf)> {
+        let key = &self.spec.cameras[c].key;
+        let fps = self.spec.fps;
+        let limit = self.spec.limits.video_bytes;
+        let span = |n: u64, before: u64| {
+            let (chunk, file) = chunk_file(n);
+            VideoRef {
+                chunk,
+                file,
+                from_s: before as f64 / f64::from(fps),
+                to_s: (before + rows) as f64 / f64::from(fps),
+            }
+        };
+        let Some(tail) = tail else {
+            let dest = meta::video_path(&self.root, key, 0);
+            rename_into(partial, &dest)?;
+            return Ok((span(0, 0), dest));
+        };
+        let n = tail.chunk * CHUNKS_SIZE + tail.file;
+        let current = meta::video_file_path(&self.root, key, tail.chunk, tail.file);
+        let before = frames_at(tail.to_s, fps);
+        if file_len(&current)? + file_len(partial)? > limit {
+            let dest = meta::video_path(&self.root, key, n + 1);
+            rename_into(partial, &dest)?;
+            return Ok((span(n + 1, 0), dest));
+        }
+        let joined = self
+            .root
+            .join(PARTIAL_DIR)
+            .join(format!("joined_camera{c}.mp4"));
+        pack::joined_video(&[(&current, before), (partial, rows)], fps, &joined)?;
+        rename_into(&joined, &current)?;
+        std::fs::remove_file(partial).at(partial)?;
+        Ok((span(n, before), current))
+    }
+
+    /// Puts an episode's frames in place: appended to the last data file (`tail`: its chunk
+    /// and file) while that stays within the size limit, else as the next file.
+    fn place_frames(
+        &self,
+        tail: Option<(u64, u64)>,
+        batch: &arrow_array::RecordBatch,
+    ) -> Result<(u64, u64, PathBuf)> {
+        let alone = self.root.join(PARTIAL_DIR).join("episode.parquet");
+        tables::write_parquet(&alone, batch)?;
+        let Some((chunk, file)) = tail else {
+            let dest = meta::data_path(&self.root, 0);
+            rename_into(&alone, &dest)?;
+            return Ok((0, 0, dest));
+        };
+        let current = meta::data_file_path(&self.root, chunk, file);
+        if file_len(&current)? + file_len(&alone)? > self.spec.limits.data_bytes {
+            let n = chunk * CHUNKS_SIZE + file + 1;
+            let dest = meta::data_path(&self.root, n);
+            rename_into(&alone, &dest)?;
+            let (chunk, file) = chunk_file(n);
+            return Ok((chunk, file, dest));
+        }
+        let joined = self.root.join(PARTIAL_DIR).join("joined.parquet");
+        pack::appended_frames(&current, batch, &joined)?;
+        rename_into(&joined, &current)?;
+        std::fs::remove_file(&alone).at(&alone)?;
+        Ok((chunk, file, current))
     }
 
     /// Rewrites the episodes file of group `group`, the tasks, the statistics and, last,
@@ -328,80 +398,19 @@ impl Recorder {
         write(&tmp)?;
         rename_into(&tmp, dest)
     }
+}
 
-    fn load_existing(&mut self, info_path: &Path) -> Result<()> {
-        let info = meta::read_json(info_path)?;
-        meta::check_compatible(info_path, &info, &self.spec)?;
-        let committed = info["total_episodes"].as_u64().unwrap_or(0);
-        let mut rows = Vec::new();
-        for file in chunked_files(&self.root.join("meta/episodes"), "parquet") {
-            rows.extend(read_episode_rows(&file, &self.spec)?);
-        }
-        rows.sort_by_key(|r| r.episode_index);
-        let found = rows.len() as u64;
-        rows.retain(|r| r.episode_index < committed);
-        let contiguous = rows
-            .iter()
-            .enumerate()
-            .all(|(i, r)| r.episode_index == i as u64);
-        if rows.len() as u64 != committed || !contiguous {
-            return Err(LeRobotError::NotADataset {
-                path: self.root.clone(),
-                why: format!(
-                    "info.json counts {committed} episodes but the episodes table has \
-                     {} of them",
-                    rows.len()
-                ),
-            });
-        }
-        self.tasks = read_tasks(&self.root.join("meta/tasks.parquet"))?;
-        self.total_frames = rows.iter().map(|r| r.length).sum();
-        let last_file = |r: &EpisodeRow| {
-            let mut n = r.data_chunk * CHUNKS_SIZE + r.data_file;
-            for v in &r.videos {
-                n = n.max(v.chunk * CHUNKS_SIZE + v.file);
-            }
-            n
-        };
-        self.next_file = rows.iter().map(last_file).max().map_or(0, |n| n + 1);
-        self.episodes = rows;
-        let orphans = self.remove_orphans()?;
-        if found > committed || orphans > 0 {
-            tracing::warn!(
-                orphans,
-                rows = found - committed.min(found),
-                "removed what an interrupted commit left"
-            );
-            if let Some(last) = self.episodes.last() {
-                self.write_meta(last.episode_index / CHUNKS_SIZE)?;
-            }
-        }
-        Ok(())
-    }
+/// The frame count of a video span that ends at `to_s` seconds.
+pub(crate) fn frames_at(to_s: f64, fps: u32) -> u64 {
+    (to_s * f64::from(fps)).round() as u64
+}
 
-    /// Deletes data and video files numbered at or after the next file (an interrupted
-    /// commit's); returns how many.
-    fn remove_orphans(&self) -> Result<u64> {
-        let mut files = chunked_files(&self.root.join("data"), "parquet");
-        for camera in &self.spec.cameras {
-            files.extend(chunked_files(
-                &self.root.join("videos").join(&camera.key),
-                "mp4",
-            ));
-        }
-        let mut removed = 0;
-        for f in files {
-            if file_number(&f).is_some_and(|n| n >= self.next_file) {
-                std::fs::remove_file(&f).at(&f)?;
-                removed += 1;
-            }
-        }
-        Ok(removed)
-    }
+fn file_len(path: &Path) -> Result<u64> {
+    Ok(std::fs::metadata(path).at(path)?.len())
 }
 
 /// Renames `from` to `to` (creating `to`'s folder) and syncs the folder.
-fn rename_into(from: &Path, to: &Path) -> Result<()> {
+pub(crate) fn rename_into(from: &Path, to: &Path) -> Result<()> {
     let dir = to.parent().unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).at(dir)?;
     std::fs::rename(from, to).at(to)?;

@@ -49,6 +49,19 @@ pub(crate) fn ints(path: &Path, batch: &RecordBatch, name: &str) -> Result<Vec<u
     Ok(a.values().iter().map(|&v| v.max(0) as u64).collect())
 }
 
+/// A numeric column as f64 values, one per row.
+pub(crate) fn floats(path: &Path, batch: &RecordBatch, name: &str) -> Result<Vec<f64>> {
+    let mut out = Vec::new();
+    flatten(column(path, batch, name)?.as_ref(), &mut out);
+    if out.len() != batch.num_rows() {
+        return Err(LeRobotError::not_a_dataset(
+            path,
+            format!("column `{name}` is not one number per row"),
+        ));
+    }
+    Ok(out)
+}
+
 /// All numbers of a (nested) list value, depth first.
 fn flatten(a: &dyn Array, out: &mut Vec<f64>) {
     match a.data_type() {

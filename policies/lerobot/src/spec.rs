@@ -93,6 +93,26 @@ impl VideoCodec {
     }
 }
 
+/// How large a data file and a video file may grow before the next episode starts a new
+/// one (LeRobot's `data_files_size_in_mb` / `video_files_size_in_mb`). Episodes are packed
+/// many to a file up to these sizes; 0 gives every episode its own files.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FileLimits {
+    pub data_bytes: u64,
+    pub video_bytes: u64,
+}
+
+/// LeRobot's defaults: 100 MB of frames, 200 MB of video per file (MB as LeRobot counts them,
+/// 2^20 bytes).
+impl Default for FileLimits {
+    fn default() -> Self {
+        Self {
+            data_bytes: 100 << 20,
+            video_bytes: 200 << 20,
+        }
+    }
+}
+
 /// Everything fixed for the life of a data set.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct DatasetSpec {
@@ -104,6 +124,8 @@ pub struct DatasetSpec {
     pub vectors: Vec<VectorFeature>,
     pub cameras: Vec<CameraFeature>,
     pub codec: VideoCodec,
+    /// File sizes up to which episodes are packed (a set being resumed keeps its own).
+    pub limits: FileLimits,
 }
 
 /// The per-frame capture time this recorder adds beside LeRobot's nominal `timestamp`:
@@ -132,6 +154,7 @@ impl DatasetSpec {
             ],
             cameras,
             codec: VideoCodec::default(),
+            limits: FileLimits::default(),
         }
     }
 

@@ -7,8 +7,8 @@ use arrow_array::cast::AsArray as _;
 use arrow_array::{Array, RecordBatch};
 
 use crate::error::{LeRobotError, Result};
-use crate::meta::read_json;
-use crate::resume::{chunked_files, ints};
+use crate::meta::{data_file_path, read_json, video_file_path};
+use crate::resume::{chunked_files, floats, ints};
 use crate::tables::read_parquet;
 
 /// One feature of the data set.
@@ -25,6 +25,21 @@ pub struct EpisodeSummaryRow {
     pub episode: u64,
     pub frames: u64,
     pub tasks: Vec<String>,
+    /// The data file holding its frames, relative to the data set's folder.
+    pub data_file: String,
+    /// Where each camera's frames of it are.
+    pub videos: Vec<EpisodeVideo>,
+}
+
+/// An episode's span in one camera's video file.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct EpisodeVideo {
+    /// The camera's feature key (`observation.images.front`).
+    pub key: String,
+    /// The video file, relative to the data set's folder.
+    pub file: String,
+    pub from_s: f64,
+    pub to_s: f64,
 }
 
 /// A data set at a glance.
@@ -55,11 +70,30 @@ fn folder_bytes(dir: &Path) -> u64 {
         .sum()
 }
 
-fn episode_rows(path: &Path, batch: &RecordBatch) -> Result<Vec<EpisodeSummaryRow>> {
+fn episode_rows(
+    path: &Path,
+    batch: &RecordBatch,
+    cameras: &[String],
+) -> Result<Vec<EpisodeSummaryRow>> {
     let (index, length) = (
         ints(path, batch, "episode_index")?,
         ints(path, batch, "length")?,
     );
+    let data = (
+        ints(path, batch, "data/chunk_index")?,
+        ints(path, batch, "data/file_index")?,
+    );
+    let mut videos = Vec::new();
+    for key in cameras {
+        let col = |name: &str| format!("videos/{key}/{name}");
+        videos.push((
+            key,
+            ints(path, batch, &col("chunk_index"))?,
+            ints(path, batch, &col("file_index"))?,
+            floats(path, batch, &col("from_timestamp"))?,
+            floats(path, batch, &col("to_timestamp"))?,
+        ));
+    }
     let tasks = batch
         .column_by_name("tasks")
         .and_then(|c| c.as_list_opt::<i32>());
@@ -75,8 +109,22 @@ fn episode_rows(path: &Path, batch: &RecordBatch) -> Result<Vec<EpisodeSummaryRo
                         .map(|s| s.iter().flatten().map(str::to_string).collect())
                 })
                 .unwrap_or_default(),
+            data_file: relative(&data_file_path(Path::new(""), data.0[r], data.1[r])),
+            videos: videos
+                .iter()
+                .map(|(key, chunk, file, from, to)| EpisodeVideo {
+                    key: (*key).clone(),
+                    file: relative(&video_file_path(Path::new(""), key, chunk[r], file[r])),
+                    from_s: from[r],
+                    to_s: to[r],
+                })
+                .collect(),
         })
         .collect())
+}
+
+fn relative(path: &Path) -> String {
+    path.display().to_string()
 }
 
 /// Reads the summary of the data set at `root`.
@@ -106,9 +154,14 @@ pub fn summarize(root: &Path) -> Result<DatasetSummary> {
         })
         .unwrap_or_default();
     features.sort_by(|a, b| a.key.cmp(&b.key));
+    let cameras: Vec<String> = features
+        .iter()
+        .filter(|f| f.dtype == "video")
+        .map(|f| f.key.clone())
+        .collect();
     let mut episodes = Vec::new();
     for path in chunked_files(&root.join("meta/episodes"), "parquet") {
-        episodes.extend(episode_rows(&path, &read_parquet(&path)?)?);
+        episodes.extend(episode_rows(&path, &read_parquet(&path)?, &cameras)?);
     }
     episodes.sort_by_key(|e| e.episode);
     Ok(DatasetSummary {

@@ -83,8 +83,12 @@ fn episodes_commit_whole_and_resume_appends() {
     let a = record(&mut rec, 20, "pick");
     let b = record(&mut rec, 25, "pick");
     assert_eq!((a.frames, b.frames), (20, 25));
-    assert_eq!(count_video_frames(&a.video_files[0]).unwrap(), 20);
-    assert_eq!(count_video_frames(&b.video_files[0]).unwrap(), 25);
+    // Packed: both episodes in one data file and one video file.
+    assert_eq!(
+        (&a.data_file, &a.video_files),
+        (&b.data_file, &b.video_files)
+    );
+    assert_eq!(count_video_frames(&b.video_files[0]).unwrap(), 45);
     let i = info(&root);
     assert_eq!(
         (i["total_episodes"].as_u64(), i["total_frames"].as_u64()),
@@ -203,5 +207,165 @@ fn resume_removes_what_an_interrupted_commit_left() {
     assert_eq!((b.index, b.frames), (1, 12));
     if let Some(summary) = pyarrow_check(&root) {
         assert_eq!(summary["frames"], 22);
+    }
+}
+
+/// The green level of a decoded frame (the test images carry `t * 9 % 256` in green).
+fn decoded_green(video: &Path, at_s: f64) -> f64 {
+    let out = Command::new("ffmpeg")
+        .args(["-v", "error", "-ss", &format!("{at_s:.6}"), "-i"])
+        .arg(video)
+        .args(["-frames:v", "1", "-f", "rawvideo", "-pix_fmt", "rgb24", "-"])
+        .output()
+        .unwrap();
+    assert!(out.status.success() && out.stdout.len() == (W * H * 3) as usize);
+    out.stdout
+        .chunks_exact(3)
+        .map(|p| f64::from(p[1]))
+        .sum::<f64>()
+        / f64::from(W * H)
+}
+
+fn episode_rows(root: &Path) -> Vec<serde_json::Value> {
+    let summary = pfp_lerobot::summarize(root).unwrap();
+    let value = serde_json::to_value(&summary).unwrap();
+    value["episodes"].as_array().unwrap().clone()
+}
+
+#[test]
+fn episodes_pack_into_shared_files_and_resume_cuts_an_uncommitted_one_off() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("ds");
+    // A video limit of about three episodes' videos, so that files fill and the next starts.
+    let mut s = spec();
+    s.limits = pfp_lerobot::FileLimits {
+        data_bytes: 1 << 20,
+        video_bytes: 12_000,
+    };
+    let mut rec = Recorder::open(&root, s.clone(), false).unwrap();
+    let lengths = [20, 23, 17, 21, 22, 19, 16];
+    let summaries: Vec<_> = lengths
+        .iter()
+        .map(|&n| record(&mut rec, n, "pick"))
+        .collect();
+    drop(rec);
+    let videos: std::collections::BTreeSet<_> =
+        summaries.iter().map(|s| s.video_files[0].clone()).collect();
+    let data: std::collections::BTreeSet<_> =
+        summaries.iter().map(|s| s.data_file.clone()).collect();
+    assert_eq!(data.len(), 1, "all frames fit one data file: {data:?}");
+    let sizes: Vec<u64> = videos
+        .iter()
+        .map(|v| std::fs::metadata(v).unwrap().len())
+        .collect();
+    assert!(
+        videos.len() > 1 && videos.len() < lengths.len(),
+        "7 episodes in {} video files ({sizes:?} bytes)",
+        videos.len()
+    );
+    let i = info(&root);
+    assert_eq!(
+        i["video_files_size_in_mb"].as_f64().unwrap() * 1048576.0,
+        12_000.0
+    );
+    if let Some(summary) = pyarrow_check(&root) {
+        assert_eq!(summary["episodes"], 7);
+        assert_eq!(summary["video_files"], videos.len());
+    }
+    // Each episode's frames are where its row says: frame j of episode k decodes to image j
+    // (green j * 9, so a frame off by one is 9 levels off; episodes stay below 24 frames, where
+    // green would near the top of video range).
+    let rows = episode_rows(&root);
+    for (k, &n) in lengths.iter().enumerate() {
+        let from = rows[k]["videos"][0]["from_s"].as_f64().unwrap();
+        for j in [0, n / 2, n - 1] {
+            let green = decoded_green(&summaries[k].video_files[0], from + j as f64 / 30.0);
+            let want = (j * 9 % 256) as f64;
+            assert!(
+                (green - want).abs() < 5.0,
+                "episode {k} frame {j}: green {green:.1}, want {want}"
+            );
+        }
+    }
+
+    // A commit killed after growing the files but before info.json: the files hold episode 7,
+    // the metadata does not. Resume cuts it off again and appends the next episode after 6.
+    let meta = dir.path().join("meta-before");
+    copy_dir(&root.join("meta"), &meta);
+    let committed_in_last: u64 = rows
+        .iter()
+        .filter(|r| r["videos"][0]["file"] == rows[6]["videos"][0]["file"])
+        .map(|r| r["frames"].as_u64().unwrap())
+        .sum();
+    let mut rec = Recorder::open(&root, s.clone(), true).unwrap();
+    let grown = record(&mut rec, 4, "pick");
+    drop(rec);
+    assert_eq!(
+        grown.video_files[0],
+        *videos.last().unwrap(),
+        "appended to the last file"
+    );
+    assert_eq!(
+        count_video_frames(&grown.video_files[0]).unwrap(),
+        committed_in_last + 4
+    );
+    std::fs::remove_dir_all(root.join("meta")).unwrap();
+    copy_dir(&meta, &root.join("meta"));
+    let mut rec = Recorder::open(&root, s, true).unwrap();
+    assert_eq!(rec.episodes(), 7);
+    assert_eq!(
+        count_video_frames(videos.last().unwrap()).unwrap(),
+        committed_in_last
+    );
+    let next = record(&mut rec, 12, "pick");
+    assert_eq!(next.index, 7);
+    if let Some(summary) = pyarrow_check(&root) {
+        assert_eq!(summary["episodes"], 8);
+        assert_eq!(summary["frames"], lengths.iter().sum::<usize>() + 12);
+    }
+}
+
+#[test]
+fn deleting_from_a_packed_set_repacks_the_kept_episodes() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("ds");
+    let mut s = spec();
+    s.limits.video_bytes = 12_000;
+    let mut rec = Recorder::open(&root, s, false).unwrap();
+    let lengths = [20, 25, 17, 30, 22];
+    for &n in &lengths {
+        record(&mut rec, n, "pick");
+    }
+    drop(rec);
+    let report = pfp_lerobot::delete_episodes(&root, &[1, 3]).unwrap();
+    assert_eq!((report.kept, report.deleted, report.frames), (3, 2, 59));
+    if let Some(summary) = pyarrow_check(&root) {
+        assert_eq!(summary["episodes"], 3);
+        assert_eq!(summary["frames"], 59);
+    }
+    // The kept episodes 0, 2 and 4 are now 0, 1 and 2, their frames where their rows say.
+    let rows = episode_rows(&root);
+    for (k, (&n, old)) in [20usize, 17, 22].iter().zip([0, 2, 4]).enumerate() {
+        assert_eq!(rows[k]["frames"], n);
+        let video = root.join(rows[k]["videos"][0]["file"].as_str().unwrap());
+        let from = rows[k]["videos"][0]["from_s"].as_f64().unwrap();
+        let green = decoded_green(&video, from + (n - 1) as f64 / 30.0);
+        let want = ((n - 1) * 9 % 256) as f64;
+        assert!(
+            (green - want).abs() < 5.0,
+            "kept episode {old}: green {green:.1}"
+        );
+    }
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap().flatten() {
+        let dest = to.join(e.file_name());
+        if e.path().is_dir() {
+            copy_dir(&e.path(), &dest);
+        } else {
+            std::fs::copy(e.path(), dest).unwrap();
+        }
     }
 }

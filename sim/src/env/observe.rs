@@ -161,14 +161,25 @@ impl Env {
         }
     }
 
-    fn build_renderer(&self, side: u32) -> Result<MjRenderer, SimError> {
-        MjRenderer::builder()
+    /// A renderer whose offscreen buffer is exactly `side × side`: MuJoCo sizes the buffer from
+    /// the model's `offwidth`/`offheight`, and a software rasterizer pays for every pixel of it
+    /// (clears included), so the model's larger limit is lowered while the context is made and
+    /// restored after. The pixels are the same as from a larger buffer.
+    fn build_renderer(&mut self, side: u32) -> Result<MjRenderer, SimError> {
+        let vis = self.data.model_vis_mut();
+        let saved = (vis.global.offwidth, vis.global.offheight);
+        let side_i = i32::try_from(side).unwrap_or(i32::MAX);
+        vis.global.offwidth = side_i;
+        vis.global.offheight = side_i;
+        let built = MjRenderer::builder()
             .width(side)
             .height(side)
             .num_visual_internal_geom(0)
             .camera(MjvCamera::new_fixed(self.ids.camera))
-            .build(self.data.model())
-            .map_err(|e| SimError::Render(e.to_string()))
+            .build(self.data.model());
+        let vis = self.data.model_vis_mut();
+        (vis.global.offwidth, vis.global.offheight) = saved;
+        built.map_err(|e| SimError::Render(e.to_string()))
     }
 }
 
@@ -192,5 +203,38 @@ impl Env {
     /// Read-only access to the MuJoCo model and data (for tests, tools and overlays).
     pub fn data(&self) -> &MjData<Box<MjModel>> {
         &self.data
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use mujoco_rs::prelude::*;
+    use mujoco_rs::renderer::MjRenderer;
+
+    use crate::{Env, SimPaths};
+
+    /// The policy renderer's buffer is cut to the image size; its pixels must equal those of a
+    /// renderer with the model's full-size buffer, and the model's limit must be left as it was.
+    #[test]
+    fn a_buffer_cut_to_the_image_renders_the_same_pixels() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let mut env = Env::new(&SimPaths::under(&root)).expect("env");
+        env.reset(7, "target").expect("reset");
+        let limit = env.data.model().vis().global.offwidth;
+        assert!(limit > 96, "the scene allows larger images ({limit})");
+        let small = env.render_overview(96).expect("render");
+        assert_eq!(env.data.model().vis().global.offwidth, limit);
+        let mut full = MjRenderer::builder()
+            .width(96)
+            .height(96)
+            .num_visual_internal_geom(0)
+            .camera(MjvCamera::new_fixed(env.ids.camera))
+            .build(env.data.model())
+            .expect("renderer");
+        full.sync_data(&mut env.data).expect("sync");
+        full.render().expect("render");
+        assert_eq!(full.rgb_flat().expect("rgb"), &small[..]);
     }
 }
