@@ -13,6 +13,7 @@ pub mod parallel;
 pub mod paths;
 pub mod progress;
 pub mod record;
+pub mod review;
 pub mod rollout;
 pub mod stats;
 pub mod study;

@@ -12,6 +12,7 @@ use super::automation::Automation;
 use super::calibration::CalibrationTool;
 use super::overlay::{self, Mark, OverlayToggles};
 use super::plots::History;
+use super::review::ReviewWindow;
 use super::{Settings, controls, telemetry, view};
 use anyhow::Context as _;
 use pfp_camera::CameraSpec;
@@ -40,6 +41,8 @@ pub struct PfpApp {
     automation: Option<Automation>,
     /// The camera calibration tool, while open.
     pub calibration: Option<CalibrationTool>,
+    /// The data set review window, while open.
+    pub review: Option<ReviewWindow>,
 }
 
 impl std::fmt::Debug for PfpApp {
@@ -63,6 +66,7 @@ impl PfpApp {
             error: None,
             automation: None,
             calibration: None,
+            review: None,
         }
     }
 
@@ -226,6 +230,16 @@ impl eframe::App for PfpApp {
             });
         });
         egui::CentralPanel::default_margins().show(ui, |ui| view::camera_ui(ui, self));
+        if let Some(review) = self.review.as_mut() {
+            let mut open = true;
+            egui::Window::new("Data set review")
+                .open(&mut open)
+                .default_size([960.0, 680.0])
+                .show(ui.ctx(), |ui| review.ui(ui));
+            if !open {
+                self.review = None;
+            }
+        }
         if self.handle.is_some() {
             ui.ctx().request_repaint_after(Duration::from_millis(30));
         }

@@ -5,6 +5,7 @@ use eframe::egui::{self, Color32, RichText};
 use super::PfpApp;
 use super::calibration::{CALIBRATE_LABEL, CalibrationTool};
 use super::overlay;
+use super::review::{REVIEW_LABEL, ReviewWindow};
 use super::{HardwareSettings, SourceKind};
 use crate::deploy::Command;
 
@@ -132,6 +133,18 @@ fn settings_ui(ui: &mut egui::Ui, app: &mut PfpApp) {
         ui.add(egui::DragValue::new(&mut r.episodes).range(0..=10_000))
             .labelled_by(l.id);
     });
+    if ui.button(REVIEW_LABEL).clicked() {
+        app.review = match app.review.take() {
+            Some(_) => None,
+            None => {
+                let mut window = ReviewWindow::new(app.settings.record.dir.trim());
+                if !window.folder.is_empty() {
+                    window.open_set();
+                }
+                Some(window)
+            }
+        };
+    }
 
     ui.add_space(8.0);
     ui.heading("Camera calibration");

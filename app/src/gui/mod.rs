@@ -7,6 +7,7 @@ pub mod calibration;
 mod controls;
 pub mod overlay;
 mod plots;
+pub mod review;
 pub mod telemetry;
 pub mod view;
 

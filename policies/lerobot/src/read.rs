@@ -44,8 +44,8 @@ fn data_file(root: &Path, episode: u64) -> Result<(u64, u64)> {
     ))
 }
 
-fn action_names(info: &serde_json::Value) -> Vec<String> {
-    let names = &info["features"]["action"]["names"];
+fn feature_names(info: &serde_json::Value, key: &str) -> Vec<String> {
+    let names = &info["features"][key]["names"];
     // LeRobot writes a list, or a map with one list (`{"motors": [...]}`) in older sets.
     let list = names.as_array().or_else(|| {
         names
@@ -60,8 +60,17 @@ fn action_names(info: &serde_json::Value) -> Vec<String> {
     .unwrap_or_default()
 }
 
-/// Reads episode `episode` of the data set at `root`.
-pub fn read_episode_actions(root: &Path, episode: u64) -> Result<EpisodeActions> {
+/// One vector feature of one episode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodeVector {
+    pub key: String,
+    /// The entries' names (`shoulder_pan.pos`, …).
+    pub names: Vec<String>,
+    /// One row per frame, in frame order.
+    pub frames: Vec<Vec<f32>>,
+}
+
+fn info_and_fps(root: &Path) -> Result<(serde_json::Value, f64)> {
     let info_path = root.join("meta/info.json");
     if !info_path.is_file() {
         return Err(LeRobotError::not_a_dataset(
@@ -74,37 +83,73 @@ pub fn read_episode_actions(root: &Path, episode: u64) -> Result<EpisodeActions>
         .as_f64()
         .filter(|f| *f > 0.0)
         .ok_or_else(|| LeRobotError::not_a_dataset(&info_path, "no positive `fps`"))?;
+    Ok((info, fps))
+}
+
+/// Reads the float32 vector features `keys` of episode `episode` of the data set at `root`.
+pub fn read_episode_vectors(
+    root: &Path,
+    episode: u64,
+    keys: &[&str],
+) -> Result<Vec<EpisodeVector>> {
+    let (info, _) = info_and_fps(root)?;
     let (chunk, file) = data_file(root, episode)?;
     let path = data_file_path(root, chunk, file);
     let batch = read_parquet(&path)?;
     let episodes = ints(&path, &batch, "episode_index")?;
     let frame_index = ints(&path, &batch, "frame_index")?;
-    let actions = batch
-        .column_by_name("action")
-        .and_then(|c| c.as_fixed_size_list_opt())
-        .ok_or_else(|| LeRobotError::not_a_dataset(&path, "no fixed-size list column `action`"))?;
-    let mut rows = Vec::new();
-    for r in 0..batch.num_rows() {
-        if episodes[r] != episode || !actions.is_valid(r) {
-            continue;
-        }
-        let row = actions.value(r);
-        let values = row.as_primitive_opt::<Float32Type>().ok_or_else(|| {
-            LeRobotError::not_a_dataset(&path, "`action` does not hold float32 values")
-        })?;
-        rows.push((frame_index[r], values.values().to_vec()));
-    }
-    if rows.is_empty() {
+    let mut order: Vec<(u64, usize)> = (0..batch.num_rows())
+        .filter(|&r| episodes[r] == episode)
+        .map(|r| (frame_index[r], r))
+        .collect();
+    if order.is_empty() {
         return Err(LeRobotError::not_a_dataset(
             &path,
             format!("no frames of episode {episode}"),
         ));
     }
-    rows.sort_by_key(|(f, _)| *f);
+    order.sort_unstable();
+    let mut out = Vec::with_capacity(keys.len());
+    for key in keys {
+        let column = batch
+            .column_by_name(key)
+            .and_then(|c| c.as_fixed_size_list_opt())
+            .ok_or_else(|| {
+                LeRobotError::not_a_dataset(&path, format!("no fixed-size list column `{key}`"))
+            })?;
+        let mut frames = Vec::with_capacity(order.len());
+        for &(_, r) in &order {
+            if !column.is_valid(r) {
+                return Err(LeRobotError::not_a_dataset(
+                    &path,
+                    format!("`{key}` is missing in frame row {r}"),
+                ));
+            }
+            let row = column.value(r);
+            let values = row.as_primitive_opt::<Float32Type>().ok_or_else(|| {
+                LeRobotError::not_a_dataset(&path, format!("`{key}` does not hold float32 values"))
+            })?;
+            frames.push(values.values().to_vec());
+        }
+        out.push(EpisodeVector {
+            key: (*key).to_string(),
+            names: feature_names(&info, key),
+            frames,
+        });
+    }
+    Ok(out)
+}
+
+/// Reads episode `episode`'s actions from the data set at `root`.
+pub fn read_episode_actions(root: &Path, episode: u64) -> Result<EpisodeActions> {
+    let (_, fps) = info_and_fps(root)?;
+    let action = read_episode_vectors(root, episode, &["action"])?
+        .pop()
+        .ok_or_else(|| LeRobotError::not_a_dataset(root, "no `action` feature"))?;
     Ok(EpisodeActions {
         episode,
         fps,
-        names: action_names(&info),
-        frames: rows.into_iter().map(|(_, a)| a).collect(),
+        names: action.names,
+        frames: action.frames,
     })
 }
