@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Verify a local LeRobotDataset (v3.0) directory with LeRobot's own loader.
 
-Outside CI (LeRobot needs PyTorch). Checked with lerobot 0.6.1 on Python 3.12:
-    python3.12 -m venv venv && venv/bin/pip install 'lerobot[dataset]==0.6.1'
+Outside CI (LeRobot needs PyTorch). Checked with lerobot 0.6.1 on Python 3.12 and with
+lerobot 0.4.4 (the newest that runs on Python 3.11):
+    python3.11 -m venv venv && venv/bin/pip install 'lerobot==0.4.4'
     venv/bin/python scripts/check_lerobot_load.py DATASET_DIR
 (torchcodec uses the system FFmpeg, Debian `ffmpeg`; LeRobot falls back to pyav.)
 
@@ -81,8 +82,12 @@ def main() -> None:
     meta, tol = ds.meta, args.tolerance_s
     fps = meta.fps
     video_keys = list(meta.video_keys)
-    print(f"lerobot {lerobot.__version__} | backend {ds._video_backend} | {root}")
-    print(f"codebase_version={meta.info.codebase_version} fps={fps} robot_type={meta.robot_type} "
+    # The attribute is public in 0.4 and private in 0.6.
+    backend = getattr(ds, "video_backend", None) or getattr(ds, "_video_backend", "?")
+    print(f"lerobot {lerobot.__version__} | backend {backend} | {root}")
+    info = meta.info
+    version = info["codebase_version"] if isinstance(info, dict) else info.codebase_version
+    print(f"codebase_version={version} fps={fps} robot_type={meta.robot_type} "
           f"total_episodes={meta.total_episodes} total_frames={meta.total_frames} "
           f"total_tasks={meta.total_tasks} len(dataset)={len(ds)} hf_rows={len(ds.hf_dataset)} "
           f"video_keys={video_keys}")
@@ -182,7 +187,7 @@ def main() -> None:
                  "(tasks.parquet must be indexed by the task string, see pandas index 'task')")
 
     summary = {"ok": True, "lerobot": lerobot.__version__, "root": str(root), "episodes": meta.total_episodes,
-               "frames": len(ds), "fps": fps, "cameras": video_keys, "video_backend": ds._video_backend,
+               "frames": len(ds), "fps": fps, "cameras": video_keys, "video_backend": backend,
                "codecs": {vk: (meta.features[vk].get("info") or {}).get("video.codec") for vk in video_keys}}
     print(json.dumps(summary))
 
