@@ -83,6 +83,41 @@ fn recorded_sim_episodes_agree_across_tables_videos_and_metadata() {
     ]);
     assert!(resumed.status.success(), "{}", text(&resumed.stderr));
     assert_eq!(videos_match_rows(&ds), 3);
+    // Packed: three episodes, one data file and one video file.
+    assert!(ds.join("data/chunk-000/file-000.parquet").is_file());
+    assert!(!ds.join("data/chunk-000/file-001.parquet").exists());
+
+    // Each episode keeps its simulator origin, and replaying its goals there from that scene
+    // succeeds as the oracle did, step for step.
+    let summary = pfp(&["dataset", "info", ds_arg, "--json"]);
+    let summary: serde_json::Value = serde_json::from_slice(&summary.stdout).expect("json");
+    assert_eq!(summary["episodes"][2]["sim"]["seed"], 7);
+    assert_eq!(summary["episodes"][1]["sim"]["domain"], "train");
+    for (episode, seed) in [(0usize, 0), (2, 7)] {
+        let n = episode.to_string();
+        let replay = pfp(&["replay", "--dataset", ds_arg, "--episode", &n, "--sim"]);
+        let said = text(&replay.stdout);
+        assert!(replay.status.success(), "{}", text(&replay.stderr));
+        assert!(
+            said.contains(&format!("seed {seed}, as recorded")) && said.contains(": success after"),
+            "{said}"
+        );
+        let frames = summary["episodes"][episode]["frames"]
+            .as_u64()
+            .expect("frames");
+        assert!(
+            said.contains(&format!("success after {frames} steps")),
+            "{said}"
+        );
+    }
+    // Without --sim, replay needs the follower.
+    let no_arm = pfp(&["replay", "--dataset", ds_arg, "--episode", "0"]);
+    assert!(!no_arm.status.success());
+    assert!(
+        text(&no_arm.stderr).contains("--follower"),
+        "{}",
+        text(&no_arm.stderr)
+    );
 }
 
 #[test]

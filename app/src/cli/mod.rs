@@ -15,6 +15,7 @@ mod gui;
 mod quantize;
 mod render;
 mod replay;
+mod replay_sim;
 mod run;
 mod setup_meshes;
 mod setup_motors;

@@ -23,8 +23,19 @@ pub struct ReplayArgs {
     #[arg(long)]
     pub episode: u64,
     /// Serial port of the follower arm.
+    #[arg(long, required_unless_present = "sim", conflicts_with = "sim")]
+    pub follower: Option<String>,
+    /// Replay into the simulator instead: the episode's recorded domain and seed (or
+    /// `--domain`/`--seed`), the recorded goals stepped at the simulator's own rate; reports
+    /// whether the episode succeeds there.
     #[arg(long)]
-    pub follower: String,
+    pub sim: bool,
+    /// With `--sim`: the domain, where the episode was not recorded in the simulator.
+    #[arg(long, requires = "sim")]
+    pub domain: Option<String>,
+    /// With `--sim`: the episode seed, where the episode was not recorded in the simulator.
+    #[arg(long, requires = "sim")]
+    pub seed: Option<u64>,
     /// Follower calibration (LeRobot JSON). Default: LeRobot's place for `so101_follower/follower`.
     #[arg(long)]
     pub calibration: Option<PathBuf>,
@@ -48,7 +59,7 @@ static STOP: AtomicBool = AtomicBool::new(false);
 
 /// The recorded goals as model joint angles (radians), after checking that the data set's
 /// actions are the SO-101's six joints in degrees, as this app records them.
-fn goals_rad(actions: &pfp_lerobot::EpisodeActions) -> anyhow::Result<Vec<[f64; 6]>> {
+pub(super) fn goals_rad(actions: &pfp_lerobot::EpisodeActions) -> anyhow::Result<Vec<[f64; 6]>> {
     let expected: Vec<String> = SO101_POSITION_NAMES.iter().map(|n| n.to_string()).collect();
     anyhow::ensure!(
         actions.names == expected,
@@ -81,15 +92,13 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
             )
         })?;
     let goals = goals_rad(&actions)?;
+    let Some(port) = args.follower.as_deref() else {
+        return super::replay_sim::run(&args, &goals);
+    };
     let fps = args.fps.unwrap_or(actions.fps);
     anyhow::ensure!(fps > 0.0 && fps <= 1000.0, "--fps must be in (0, 1000]");
     let calibration = calibration_file(args.calibration.as_deref(), ArmRole::Follower)?;
-    let mut follower = open_arm(
-        &args.follower,
-        ArmRole::Follower,
-        &calibration,
-        args.latency_ms,
-    )?;
+    let mut follower = open_arm(port, ArmRole::Follower, &calibration, args.latency_ms)?;
     follower.set_safety(Safety {
         max_step_ticks: args.max_step,
         ..Safety::default()

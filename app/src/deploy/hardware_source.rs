@@ -297,6 +297,7 @@ impl Source for HardwareSource {
             camera: self.config.camera_model,
             joints_read_at,
             telemetry: self.config.telemetry.then_some(self.telemetry.motors),
+            sim_episode: None,
         })
     }
 

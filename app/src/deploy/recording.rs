@@ -170,7 +170,10 @@ impl Recording {
             anyhow::bail!("an episode is still being committed (the loop holds meanwhile)");
         }
         if self.current.is_none() {
-            let started = self.lock().start_episode(&self.config.task)?;
+            let mut started = self.lock().start_episode(&self.config.task)?;
+            if let Some(origin) = &sample.sim_episode {
+                started.set_sim_origin(origin.clone());
+            }
             self.current = Some(started);
         }
         let Some(episode) = self.current.as_mut() else {

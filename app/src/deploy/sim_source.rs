@@ -118,6 +118,10 @@ impl Source for SimSource {
             camera: Some(self.camera()),
             joints_read_at: captured_at,
             telemetry: None,
+            sim_episode: Some(pfp_lerobot::SimOrigin {
+                domain: self.config.domain.clone(),
+                seed: self.episode_seed(),
+            }),
         })
     }
 

@@ -72,6 +72,9 @@ pub struct Sample {
     pub joints_read_at: Instant,
     /// The latest telemetry sample of each motor, where the source has motors.
     pub telemetry: Option<[Option<MotorTelemetry>; 6]>,
+    /// The simulator episode (domain and seed), where the source is the simulator; recorded
+    /// with the episode so that `pfp replay --sim` can reset to the same scene.
+    pub sim_episode: Option<pfp_lerobot::SimOrigin>,
 }
 
 impl Sample {

@@ -47,6 +47,7 @@ impl Source for Scripted {
             camera: None,
             joints_read_at: captured_at,
             telemetry: None,
+            sim_episode: None,
         })
     }
     fn apply(&mut self, _action: Action) -> anyhow::Result<SourceStatus> {

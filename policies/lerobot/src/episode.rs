@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use crate::error::{LeRobotError, Result};
-use crate::spec::DatasetSpec;
+use crate::spec::{DatasetSpec, SimOrigin};
 use crate::tables::FrameColumns;
 use crate::video::VideoSink;
 
@@ -64,6 +64,7 @@ pub struct EpisodeWriter {
     pub(crate) partial_videos: Vec<PathBuf>,
     pub(crate) histograms: Vec<[[u64; 256]; 3]>,
     pub(crate) timing: EpisodeTiming,
+    pub(crate) sim: Option<SimOrigin>,
 }
 
 impl std::fmt::Debug for EpisodeWriter {
@@ -76,6 +77,12 @@ impl std::fmt::Debug for EpisodeWriter {
 }
 
 impl EpisodeWriter {
+    /// Records that the episode comes from the simulator (domain and seed), so that it can be
+    /// replayed there.
+    pub fn set_sim_origin(&mut self, origin: SimOrigin) {
+        self.sim = Some(origin);
+    }
+
     /// The episode's index in the data set.
     pub fn index(&self) -> u64 {
         self.index

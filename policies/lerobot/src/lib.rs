@@ -46,7 +46,7 @@ pub use read::{EpisodeActions, EpisodeVector, read_episode_actions, read_episode
 pub use recorder::{EpisodeSummary, PARTIAL_DIR, Recorder};
 pub use spec::{
     CAPTURE_TIME, CHUNKS_SIZE, CODEBASE_VERSION, CameraFeature, DatasetSpec, FileLimits,
-    SO101_POSITION_NAMES, VectorFeature, VideoCodec,
+    SO101_POSITION_NAMES, SimOrigin, VectorFeature, VideoCodec,
 };
 pub use stats::Stats;
 pub use summary::{DatasetSummary, EpisodeSummaryRow, EpisodeVideo, FeatureSummary, summarize};

@@ -148,6 +148,7 @@ impl Recorder {
             partial_videos,
             histograms: vec![[[0; 256]; 3]; self.spec.cameras.len()],
             timing: EpisodeTiming::default(),
+            sim: None,
         })
     }
 
@@ -251,6 +252,7 @@ impl Recorder {
             stats,
             meta_chunk,
             meta_file,
+            sim: ep.sim.clone(),
         });
         self.total_frames += rows;
         if let Err(e) = self.write_meta(ep.index / CHUNKS_SIZE) {

@@ -125,6 +125,7 @@ pub(crate) fn read_episode_rows(path: &Path, spec: &DatasetSpec) -> Result<Vec<E
         ));
     }
     let layout = stats_layout(spec);
+    let mut sims = crate::tables::sim_origins(&batch).into_iter();
     let mut rows = Vec::with_capacity(n);
     for r in 0..n {
         let tasks_value = tasks_col.value(r);
@@ -166,6 +167,7 @@ pub(crate) fn read_episode_rows(path: &Path, spec: &DatasetSpec) -> Result<Vec<E
             stats,
             meta_chunk: meta_chunk[r],
             meta_file: meta_file[r],
+            sim: sims.next().flatten(),
         });
     }
     Ok(rows)

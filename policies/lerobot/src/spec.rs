@@ -113,6 +113,14 @@ impl Default for FileLimits {
     }
 }
 
+/// Where a simulator episode came from: its domain and seed, enough to reset the simulator to
+/// the same scene (kept in the episode table as `sim/domain` and `sim/seed`).
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct SimOrigin {
+    pub domain: String,
+    pub seed: u64,
+}
+
 /// Everything fixed for the life of a data set.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct DatasetSpec {

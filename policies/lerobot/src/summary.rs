@@ -9,6 +9,7 @@ use arrow_array::{Array, RecordBatch};
 use crate::error::{LeRobotError, Result};
 use crate::meta::{data_file_path, read_json, video_file_path};
 use crate::resume::{chunked_files, floats, ints};
+use crate::spec::SimOrigin;
 use crate::tables::read_parquet;
 
 /// One feature of the data set.
@@ -29,6 +30,9 @@ pub struct EpisodeSummaryRow {
     pub data_file: String,
     /// Where each camera's frames of it are.
     pub videos: Vec<EpisodeVideo>,
+    /// The simulator episode it was recorded from, if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sim: Option<SimOrigin>,
 }
 
 /// An episode's span in one camera's video file.
@@ -97,6 +101,7 @@ fn episode_rows(
     let tasks = batch
         .column_by_name("tasks")
         .and_then(|c| c.as_list_opt::<i32>());
+    let sims = crate::tables::sim_origins(batch);
     Ok((0..batch.num_rows())
         .map(|r| EpisodeSummaryRow {
             episode: index[r],
@@ -119,6 +124,7 @@ fn episode_rows(
                     to_s: to[r],
                 })
                 .collect(),
+            sim: sims[r].clone(),
         })
         .collect())
 }

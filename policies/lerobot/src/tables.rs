@@ -15,7 +15,7 @@ use parquet::basic::Compression;
 use parquet::file::properties::WriterProperties;
 
 use crate::error::{IoContext as _, LeRobotError, Result};
-use crate::spec::{CAPTURE_TIME, DatasetSpec};
+use crate::spec::{CAPTURE_TIME, DatasetSpec, SimOrigin};
 use crate::stats::Stats;
 
 /// The frames of one episode, column-major, as recorded.
@@ -130,6 +130,8 @@ pub(crate) struct EpisodeRow {
     pub stats: Vec<FeatureStats>,
     pub meta_chunk: u64,
     pub meta_file: u64,
+    /// The simulator episode it was recorded from, if any.
+    pub sim: Option<SimOrigin>,
 }
 
 fn int_column(rows: &[EpisodeRow], f: impl Fn(&EpisodeRow) -> u64) -> ArrayRef {
@@ -170,6 +172,29 @@ fn stat_column(rows: &[EpisodeRow], feature: usize, stat: usize) -> ArrayRef {
         b.append(true);
     }
     Arc::new(b.finish())
+}
+
+/// Episode-table columns of a simulator episode's origin (null for other episodes).
+pub(crate) const SIM_DOMAIN: &str = "sim/domain";
+pub(crate) const SIM_SEED: &str = "sim/seed";
+
+/// The simulator origins in an episodes table (all `None` where it has no such columns).
+pub(crate) fn sim_origins(batch: &RecordBatch) -> Vec<Option<SimOrigin>> {
+    let domains = batch
+        .column_by_name(SIM_DOMAIN)
+        .and_then(|c| c.as_any().downcast_ref::<StringArray>());
+    let seeds = batch
+        .column_by_name(SIM_SEED)
+        .and_then(|c| c.as_any().downcast_ref::<Int64Array>());
+    (0..batch.num_rows())
+        .map(|r| match (domains, seeds) {
+            (Some(d), Some(s)) if d.is_valid(r) && s.is_valid(r) => Some(SimOrigin {
+                domain: d.value(r).to_string(),
+                seed: s.value(r) as u64,
+            }),
+            _ => None,
+        })
+        .collect()
 }
 
 /// The episodes table for `rows` (all in one meta file).
@@ -229,6 +254,18 @@ pub(crate) fn episodes_batch(spec: &DatasetSpec, rows: &[EpisodeRow]) -> Result<
                 columns.push((format!("stats/{}/{name}", fs.key), stat_column(rows, i, s)));
             }
         }
+    }
+    if rows.iter().any(|r| r.sim.is_some()) {
+        let domains: StringArray = rows
+            .iter()
+            .map(|r| r.sim.as_ref().map(|o| o.domain.as_str()))
+            .collect();
+        let seeds: Int64Array = rows
+            .iter()
+            .map(|r| r.sim.as_ref().map(|o| o.seed as i64))
+            .collect();
+        columns.push((SIM_DOMAIN.into(), Arc::new(domains)));
+        columns.push((SIM_SEED.into(), Arc::new(seeds)));
     }
     columns.push((
         "meta/episodes/chunk_index".into(),
