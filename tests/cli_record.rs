@@ -110,6 +110,9 @@ fn recorded_sim_episodes_agree_across_tables_videos_and_metadata() {
             "{said}"
         );
     }
+    // The app's review replays them too: every oracle episode succeeds.
+    let review = pfp_app::review::ReviewSet::open(&ds).expect("review");
+    assert_eq!(review.success, [Some(true); 3]);
     // Without --sim, replay needs the follower.
     let no_arm = pfp(&["replay", "--dataset", ds_arg, "--episode", "0"]);
     assert!(!no_arm.status.success());

@@ -77,6 +77,8 @@ fn a_recorded_set_is_listed_played_and_an_episode_deleted() {
     assert_eq!(set.summary.total_episodes, 3);
     let flags: Vec<String> = set.flags.iter().map(|f| f.label()).collect();
     assert_eq!(flags, ["", "still", "jerky"]);
+    // Not recorded in the simulator: no success to replay.
+    assert_eq!(set.success, [None; 3]);
     h.get_by_label("still");
     h.get_by_label("jerky");
 

@@ -15,6 +15,7 @@ pub mod progress;
 pub mod record;
 pub mod review;
 pub mod rollout;
+pub mod sim_replay;
 pub mod stats;
 pub mod study;
 

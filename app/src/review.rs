@@ -1,6 +1,7 @@
 //! Reviewing a recorded data set: its episodes, flags computed from their actions (still,
-//! jerky), one episode's joint states, actions and camera frames (decoded by ffmpeg, as the
-//! recorder encodes them), and deleting the episodes marked for it.
+//! jerky), success where the episode came from the simulator (replayed there), one episode's
+//! joint states, actions and camera frames (decoded by ffmpeg, as the recorder encodes them),
+//! and deleting the episodes marked for it.
 
 use std::io::Read as _;
 use std::path::{Path, PathBuf};
@@ -75,24 +76,39 @@ pub struct ReviewSet {
     pub summary: DatasetSummary,
     /// Per episode, in episode order.
     pub flags: Vec<EpisodeFlags>,
+    /// Per episode: whether it succeeds when its goals are replayed in the simulator from
+    /// its recorded scene (`None`: not recorded in the simulator, or no simulator here).
+    pub success: Vec<Option<bool>>,
 }
 
 impl ReviewSet {
-    /// Opens the data set at `root` and reads every episode's actions for its flags.
+    /// Opens the data set at `root`, reads every episode's actions for its flags and replays
+    /// the simulator's episodes there for their success (a few ms per episode: no rendering).
     pub fn open(root: &Path) -> anyhow::Result<Self> {
         let summary = pfp_lerobot::summarize(root)?;
-        let flags = summary
-            .episodes
-            .iter()
-            .map(|e| {
-                let actions = pfp_lerobot::read_episode_actions(root, e.episode)?;
-                Ok(EpisodeFlags::of(&actions.frames))
-            })
-            .collect::<anyhow::Result<_>>()?;
+        let mut env = None;
+        let (mut flags, mut success) = (Vec::new(), Vec::new());
+        for e in &summary.episodes {
+            let actions = pfp_lerobot::read_episode_actions(root, e.episode)?;
+            flags.push(EpisodeFlags::of(&actions.frames));
+            success.push(e.sim.as_ref().and_then(|origin| {
+                if env.is_none() {
+                    let paths = pfp_sim::SimPaths::under(&crate::paths::repo_root());
+                    env = paths
+                        .check()
+                        .ok()
+                        .and_then(|()| pfp_sim::Env::new(&paths).ok());
+                }
+                let goals = crate::sim_replay::goals_rad(&actions).ok()?;
+                let replay = crate::sim_replay::replay_in_sim(env.as_mut()?, origin, &goals);
+                replay.ok().map(|r| r.success)
+            }));
+        }
         Ok(Self {
             root: root.to_path_buf(),
             summary,
             flags,
+            success,
         })
     }
 

@@ -10,7 +10,6 @@ use clap::Args;
 use pfp_feetech::replay::{ReplayConfig, replay};
 use pfp_feetech::teleop::LeaderCheck;
 use pfp_feetech::{ArmRole, Safety};
-use pfp_lerobot::SO101_POSITION_NAMES;
 
 use crate::arms::{calibration_file, open_arm};
 
@@ -57,31 +56,6 @@ pub struct ReplayArgs {
 /// Set by Ctrl-C: the replay ends and the follower's torque goes off.
 static STOP: AtomicBool = AtomicBool::new(false);
 
-/// The recorded goals as model joint angles (radians), after checking that the data set's
-/// actions are the SO-101's six joints in degrees, as this app records them.
-pub(super) fn goals_rad(actions: &pfp_lerobot::EpisodeActions) -> anyhow::Result<Vec<[f64; 6]>> {
-    let expected: Vec<String> = SO101_POSITION_NAMES.iter().map(|n| n.to_string()).collect();
-    anyhow::ensure!(
-        actions.names == expected,
-        "the data set's actions are {:?}, not the SO-101's joints {:?}; replay takes a data set \
-         recorded by `pfp run --record` or the GUI",
-        actions.names,
-        expected
-    );
-    actions
-        .frames
-        .iter()
-        .enumerate()
-        .map(|(i, row)| {
-            anyhow::ensure!(
-                row.len() == 6 && row.iter().all(|v| v.is_finite()),
-                "frame {i} of the recorded actions is not six finite values"
-            );
-            Ok(std::array::from_fn(|j| f64::from(row[j]).to_radians()))
-        })
-        .collect()
-}
-
 pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
     let actions =
         pfp_lerobot::read_episode_actions(&args.dataset, args.episode).with_context(|| {
@@ -91,7 +65,7 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
                 args.dataset.display()
             )
         })?;
-    let goals = goals_rad(&actions)?;
+    let goals = crate::sim_replay::goals_rad(&actions)?;
     let Some(port) = args.follower.as_deref() else {
         return super::replay_sim::run(&args, &goals);
     };

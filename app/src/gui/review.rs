@@ -202,11 +202,12 @@ impl ReviewWindow {
             .max_height(420.0)
             .show(ui, |ui| {
                 egui::Grid::new("episodes").striped(true).show(ui, |ui| {
-                    for h in ["episode", "frames", "s", "task", "flags", ""] {
+                    for h in ["episode", "frames", "s", "task", "success", "flags", ""] {
                         ui.strong(h);
                     }
                     ui.end_row();
-                    for (k, (e, flags)) in s.episodes.iter().zip(&set.flags).enumerate() {
+                    let rows = s.episodes.iter().zip(&set.flags).zip(&set.success);
+                    for (k, ((e, flags), success)) in rows.enumerate() {
                         let chosen = self.loaded.as_ref().is_some_and(|(i, _)| *i == k);
                         if ui
                             .selectable_label(chosen, episode_label(e.episode))
@@ -217,6 +218,12 @@ impl ReviewWindow {
                         ui.label(e.frames.to_string());
                         ui.label(format!("{:.1}", e.frames as f64 / s.fps.max(1.0)));
                         ui.label(e.tasks.join("; "));
+                        ui.label(match success {
+                            Some(true) => "yes",
+                            Some(false) => "no",
+                            None => "-",
+                        })
+                        .on_hover_text("Replayed in the simulator from the recorded scene");
                         ui.label(flags.label());
                         let mut marked = self.marked.contains(&e.episode);
                         if ui.checkbox(&mut marked, mark_label(e.episode)).changed() {

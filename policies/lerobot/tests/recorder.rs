@@ -369,3 +369,39 @@ fn copy_dir(from: &Path, to: &Path) {
         }
     }
 }
+
+#[test]
+fn a_set_written_one_file_per_episode_resumes_and_packs_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("ds");
+    // Limits of 0 write every episode to its own files, as this recorder did before packing.
+    let mut s = spec();
+    s.limits = pfp_lerobot::FileLimits {
+        data_bytes: 0,
+        video_bytes: 0,
+    };
+    let mut rec = Recorder::open(&root, s, false).unwrap();
+    let a = record(&mut rec, 10, "pick");
+    let b = record(&mut rec, 12, "pick");
+    drop(rec);
+    assert_ne!(a.data_file, b.data_file);
+    assert_ne!(a.video_files, b.video_files);
+    // Such a set's info.json names LeRobot's default limits.
+    let path = root.join("meta/info.json");
+    let mut i = info(&root);
+    i["data_files_size_in_mb"] = 100.into();
+    i["video_files_size_in_mb"] = 200.into();
+    std::fs::write(&path, serde_json::to_string_pretty(&i).unwrap()).unwrap();
+    let mut rec = Recorder::open(&root, spec(), true).unwrap();
+    let c = record(&mut rec, 14, "pick");
+    assert_eq!(
+        (c.index, &c.data_file, &c.video_files),
+        (2, &b.data_file, &b.video_files)
+    );
+    assert_eq!(count_video_frames(&c.video_files[0]).unwrap(), 26);
+    if let Some(summary) = pyarrow_check(&root) {
+        assert_eq!(summary["episodes"], 3);
+        assert_eq!(summary["data_files"], 2);
+        assert_eq!(summary["video_files"], 2);
+    }
+}
