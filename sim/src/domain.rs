@@ -80,6 +80,16 @@ impl DomainSet {
         Ok(Self { domains })
     }
 
+    /// The domain `name`, or, where `name` is a domain file's path (it ends in `.toml`), the
+    /// domain in that file (read once, then kept under its path).
+    pub fn resolve(&mut self, name: &str) -> Result<&Domain, SimError> {
+        if is_domain_file(name) && !self.domains.contains_key(name) {
+            let domain = Domain::load_file(Path::new(name))?;
+            self.domains.insert(name.to_owned(), domain);
+        }
+        self.get(name)
+    }
+
     /// The domain of that name.
     pub fn get(&self, name: &str) -> Result<&Domain, SimError> {
         self.domains
@@ -96,7 +106,29 @@ impl DomainSet {
     }
 }
 
+/// Whether a domain argument is the path of a domain file (it ends in `.toml`) rather than
+/// the name of a domain in `assets/domains.toml`.
+pub fn is_domain_file(name: &str) -> bool {
+    name.ends_with(".toml")
+}
+
 impl Domain {
+    /// Reads a file that holds one domain: the keys of one table of `assets/domains.toml`,
+    /// at the top level.
+    pub fn load_file(path: &Path) -> Result<Self, SimError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        let fail = |message: String| SimError::DomainFile {
+            path: path.to_owned(),
+            message,
+        };
+        let domain: Domain = toml::from_str(&text).map_err(|e| fail(e.to_string()))?;
+        domain.validate().map_err(fail)?;
+        Ok(domain)
+    }
+
     fn validate(&self) -> Result<(), String> {
         let ranges = [
             ("light_diffuse", self.light_diffuse, 0.0, 2.0),

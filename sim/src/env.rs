@@ -102,7 +102,7 @@ impl Env {
     /// Starts an episode: samples and applies the domain's knobs, places cube, target and arm.
     /// The same seed and domain give the same episode, bit for bit.
     pub fn reset(&mut self, seed: u64, domain: &str) -> Result<EpisodeStatus, SimError> {
-        let domain = self.domains.get(domain)?.clone();
+        let domain = self.domains.resolve(domain)?.clone();
         let mut rng = EpisodeRng::new(seed);
         let s = knobs::sample(&domain, &self.task, &mut rng);
         self.data.reset();

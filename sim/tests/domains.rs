@@ -91,3 +91,41 @@ fn unknown_domain_is_a_clear_error() {
         "{text}"
     );
 }
+
+#[test]
+fn a_domain_file_path_works_where_a_domain_name_does() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/domains.toml"),
+    )
+    .expect("domains.toml");
+    // The train domain's keys at the top level, with a blue cube and no colour jitter.
+    let train: String = text
+        .split("[train]")
+        .nth(1)
+        .and_then(|t| t.split("[target]").next())
+        .expect("a [train] table")
+        .replace(
+            "cube_rgb = [0.85, 0.15, 0.15]",
+            "cube_rgb = [0.1, 0.2, 0.9]",
+        )
+        .replace("color_jitter = 0.06", "color_jitter = 0.0");
+    let file = dir.path().join("desk.toml");
+    std::fs::write(&file, &train).expect("write");
+    let mut env = common::env();
+    let path = file.to_str().expect("utf-8");
+    env.reset(3, path).expect("reset from a domain file");
+    let cube = knobs(&env).rgba[0];
+    assert!(
+        (cube[0] - 0.1).abs() < 1e-6 && (cube[2] - 0.9).abs() < 1e-6,
+        "{cube:?}"
+    );
+    // A broken file names the file and the problem.
+    std::fs::write(&file, train.replace("cube_friction", "cube_frictoin")).expect("write");
+    let mut fresh = common::env();
+    let err = fresh.reset(3, path).expect_err("a bad key");
+    assert!(
+        err.to_string().contains("desk.toml") && err.to_string().contains("cube_frictoin"),
+        "{err}"
+    );
+}

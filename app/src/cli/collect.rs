@@ -12,7 +12,7 @@ use crate::record::{noisy_oracle, record_episode};
 
 #[derive(Debug, Args)]
 pub struct CollectArgs {
-    /// Domain name from assets/domains.toml.
+    /// Domain name from assets/domains.toml, or a domain file (`.toml`).
     #[arg(long, default_value = "train")]
     pub domain: String,
     /// Number of episodes; episode i uses seed + i and is written as episode_<i>.pfpep.
@@ -56,7 +56,7 @@ pub fn run(args: CollectArgs) -> anyhow::Result<()> {
     }
     let paths = pfp_sim::SimPaths::under(&crate::paths::repo_root());
     paths.check()?;
-    pfp_sim::DomainSet::load(&paths.domains)?.get(&args.domain)?;
+    pfp_sim::DomainSet::load(&paths.domains)?.resolve(&args.domain)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let meta = serde_json::json!({

@@ -39,7 +39,7 @@ pub struct DaggerArgs {
     /// Fine-tuning peak learning rate.
     #[arg(long, default_value_t = 1e-4)]
     pub lr: f32,
-    /// Domain of the rollouts.
+    /// Domain of the rollouts: a name from assets/domains.toml, or a domain file (`.toml`).
     #[arg(long, default_value = "train")]
     pub domain: String,
     /// Seed; round r's episode i uses seed + 1 000 000·r + i.
@@ -66,7 +66,7 @@ struct RoundReport {
 pub fn run(args: DaggerArgs) -> anyhow::Result<()> {
     let paths = pfp_sim::SimPaths::under(&crate::paths::repo_root());
     paths.check()?;
-    pfp_sim::DomainSet::load(&paths.domains)?.get(&args.domain)?;
+    pfp_sim::DomainSet::load(&paths.domains)?.resolve(&args.domain)?;
     ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed))
         .context("installing the Ctrl-C handler")?;
     let filter = DaggerFilter::default();

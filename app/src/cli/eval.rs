@@ -12,7 +12,7 @@ pub struct EvalArgs {
     /// runs a quantized ONNX file on the native int8 engine instead of ONNX Runtime).
     #[arg(long)]
     policy: String,
-    /// Domain name from assets/domains.toml (`train` or `target`).
+    /// Domain name from assets/domains.toml (`train` or `target`), or a domain file (`.toml`).
     #[arg(long, default_value = "train")]
     domain: String,
     /// Number of episodes.
@@ -104,8 +104,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     let paths = pfp_sim::SimPaths::under(&crate::paths::repo_root());
     // Fail fast (before any thread starts) on a missing set-up or an unknown domain.
     paths.check()?;
-    let domains = pfp_sim::DomainSet::load(&paths.domains)?;
-    domains.get(&args.domain)?;
+    pfp_sim::DomainSet::load(&paths.domains)?.resolve(&args.domain)?;
     let workers = args
         .workers
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));

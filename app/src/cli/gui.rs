@@ -32,7 +32,7 @@ pub struct GuiArgs {
     /// `oracle` or a policy file (default: assets/models/pfp_int8.onnx).
     #[arg(long)]
     policy: Option<String>,
-    /// Domain name from assets/domains.toml (`train` or `target`).
+    /// Domain name from assets/domains.toml (`train` or `target`), or a domain file (`.toml`).
     #[arg(long, default_value = "train")]
     domain: String,
     /// Seed of the first episode.

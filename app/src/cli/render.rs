@@ -4,7 +4,7 @@ use anyhow::Context as _;
 
 #[derive(Debug, clap::Args)]
 pub struct RenderArgs {
-    /// Domain name from assets/domains.toml (`train` or `target`).
+    /// Domain name from assets/domains.toml (`train` or `target`), or a domain file (`.toml`).
     #[arg(long, default_value = "train")]
     domain: String,
     /// Episode seed.

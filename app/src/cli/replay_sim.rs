@@ -30,7 +30,7 @@ pub fn run(args: &ReplayArgs, goals: &[[f64; 6]]) -> anyhow::Result<()> {
     };
     let paths = SimPaths::under(&crate::paths::repo_root());
     paths.check()?;
-    pfp_sim::DomainSet::load(&paths.domains)?.get(&origin.domain)?;
+    pfp_sim::DomainSet::load(&paths.domains)?.resolve(&origin.domain)?;
     let r = replay_in_sim(&mut pfp_sim::Env::new(&paths)?, &origin, goals)?;
     let from = match &recorded {
         Some(o) if *o == origin => "as recorded",

@@ -23,7 +23,7 @@ pub struct RunArgs {
     /// int8 engine).
     #[arg(long)]
     policy: String,
-    /// Domain name from assets/domains.toml (`train` or `target`).
+    /// Domain name from assets/domains.toml (`train` or `target`), or a domain file (`.toml`).
     #[arg(long, default_value = "train")]
     domain: String,
     /// Seed of the first episode; episode i uses seed + i.
