@@ -182,3 +182,90 @@ fn bad_input_gives_a_clear_error_and_a_non_zero_exit() {
     }
     std::fs::remove_dir_all(&bare).ok();
 }
+
+/// The desk workflow on the target domain as the stand-in desk: a nominal snapshot and the
+/// calibration target's clicks from the simulator, the camera solved, a domain made from the
+/// view, and that domain file evaluated like a named domain.
+#[test]
+fn a_domain_made_from_a_calibrated_view_runs_like_a_named_one() {
+    let dir = temp("desk");
+    let p = |name: &str| dir.join(name).display().to_string();
+    let o = pfp(&[
+        "render",
+        "--domain",
+        "target",
+        "--seed",
+        "5",
+        "--size",
+        "320",
+        "--nominal",
+        "--out",
+        &p("snap.png"),
+        "--pairs",
+        &p("clicks.toml"),
+        "--click-noise-px",
+        "0.5",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = pfp(&[
+        "camera-calibrate",
+        "--pairs",
+        &p("clicks.toml"),
+        "--out",
+        &p("camera.toml"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = pfp(&[
+        "domain",
+        "from-camera",
+        "--pose",
+        &p("camera.toml"),
+        "--snapshot",
+        &p("snap.png"),
+        "--base",
+        "train",
+        "--out",
+        &p("desk/mydesk.toml"),
+        "--masks",
+        &p("masks.png"),
+    ]);
+    let said = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(o.status.success(), "{}", stderr(&o));
+    for surface in ["table", "cube", "target"] {
+        assert!(said.contains(surface), "{said}");
+    }
+    assert!(dir.join("masks.png").is_file());
+    let file = p("desk/mydesk.toml");
+    let text = std::fs::read_to_string(&file).expect("domain file");
+    assert!(
+        text.contains("cube_rgb") && text.contains("# table:"),
+        "{text}"
+    );
+    let o = pfp(&[
+        "eval",
+        "--policy",
+        "oracle",
+        "--domain",
+        &file,
+        "--episodes",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // A snapshot that is not a PNG is a clear error.
+    let bad = pfp(&[
+        "domain",
+        "from-camera",
+        "--pose",
+        &p("camera.toml"),
+        "--snapshot",
+        &p("clicks.toml"),
+        "--out",
+        &p("x.toml"),
+    ]);
+    assert!(
+        !bad.status.success() && stderr(&bad).contains("not a PNG"),
+        "{}",
+        stderr(&bad)
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -7,6 +7,7 @@ pub mod batched;
 pub mod cli;
 pub mod dagger;
 pub mod deploy;
+pub mod desk;
 pub mod gui;
 pub mod image;
 pub mod parallel;

@@ -1,7 +1,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::SimError;
 
@@ -10,7 +10,7 @@ pub type Range = [f64; 2];
 
 /// One simulator domain: every knob that differs between `train` and `target`.
 /// All lengths in metres, angles in degrees, colours as linear RGB in `[0, 1]`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Domain {
     /// Overview camera.
@@ -36,7 +36,7 @@ pub struct Domain {
 }
 
 /// The overview camera of a domain: where it is, what it looks at, its field of view.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct CameraKnobs {
     /// Camera position, world frame.
@@ -129,7 +129,8 @@ impl Domain {
         Ok(domain)
     }
 
-    fn validate(&self) -> Result<(), String> {
+    /// Checks every knob's range (what loading a domain checks).
+    pub fn validate(&self) -> Result<(), String> {
         let ranges = [
             ("light_diffuse", self.light_diffuse, 0.0, 2.0),
             ("light_ambient", self.light_ambient, 0.0, 2.0),

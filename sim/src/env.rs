@@ -145,6 +145,20 @@ impl Env {
         Ok(self.status)
     }
 
+    /// Moves the cube and the target marker to the task's nominal positions (keeping the
+    /// episode's cube size and everything else): the scene a desk snapshot is taken of.
+    pub fn place_nominal(&mut self) {
+        let (cube, target) = (self.task.cube_nominal_xy_m, self.task.target_nominal_xy_m);
+        let c = self.ids.cube_qpos;
+        let qpos = self.data.qpos_mut();
+        qpos[c] = cube[0];
+        qpos[c + 1] = cube[1];
+        let t = self.ids.target_mocap;
+        let z = self.data.mocap_pos()[t][2];
+        self.data.mocap_pos_mut()[t] = [target[0], target[1], z];
+        self.data.forward();
+    }
+
     /// Applies one action for one control step (`SUBSTEPS` physics steps) and updates the
     /// episode status. Arm deltas are clipped; targets stay within the joint ranges.
     pub fn step(&mut self, action: Action) -> EpisodeStatus {

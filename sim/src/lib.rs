@@ -23,7 +23,7 @@ mod paths;
 mod rng;
 mod task;
 
-pub use domain::{Domain, DomainSet, is_domain_file};
+pub use domain::{CameraKnobs, Domain, DomainSet, is_domain_file};
 pub use env::{Env, EpisodeStatus};
 pub use error::SimError;
 pub use oracle::{NominalProbe, Oracle, OraclePhase, reach};

@@ -8,6 +8,7 @@ mod camera_calibrate;
 mod collect;
 mod dagger;
 mod dataset;
+mod domain;
 mod eval;
 mod export;
 mod find_port;
@@ -70,6 +71,8 @@ pub enum Command {
     Replay(replay::ReplayArgs),
     /// Recorded data sets: what one holds.
     Dataset(dataset::DatasetArgs),
+    /// Simulator domains: one made from a calibrated camera view of a desk.
+    Domain(domain::DomainArgs),
     /// Solves the camera's pose from known points and their pixels; writes the camera pose file.
     CameraCalibrate(camera_calibrate::CameraCalibrateArgs),
     /// The study of Tables 1–3 (architectures, λ_priv, weight precision): resumable; writes
@@ -97,6 +100,7 @@ impl Cli {
             Command::Teleop(args) => teleop::run(args),
             Command::Replay(args) => replay::run(args),
             Command::Dataset(args) => dataset::run(args),
+            Command::Domain(args) => domain::run(args),
             Command::CameraCalibrate(args) => camera_calibrate::run(args),
             Command::Study(args) => study::run(args),
         }

@@ -1,0 +1,127 @@
+//! `pfp domain …`: simulator domains made from a real camera view.
+
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use clap::{Args, Subcommand};
+
+use crate::deploy::CameraPoseFile;
+use crate::desk::{self, SURFACES, SceneLight, Snapshot};
+
+#[derive(Debug, Args)]
+pub struct DomainArgs {
+    #[command(subcommand)]
+    pub command: DomainCommand,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum DomainCommand {
+    /// A training domain from one calibrated camera view: the camera pose and field of view
+    /// from the calibration (jitter sized from its error), the table, cube and target colours
+    /// from a snapshot with the cube and the target at their nominal places; the rest from
+    /// `--base`.
+    FromCamera(FromCameraArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct FromCameraArgs {
+    /// The camera pose file (`pfp camera-calibrate` or the app's calibration tool).
+    #[arg(long)]
+    pub pose: PathBuf,
+    /// A PNG snapshot of the desk from that camera, cube and target at their nominal places.
+    #[arg(long)]
+    pub snapshot: PathBuf,
+    /// The domain every other knob comes from: a name from assets/domains.toml or a domain
+    /// file.
+    #[arg(long, default_value = "train")]
+    pub base: String,
+    /// The domain file to write (`.toml`).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also write the snapshot with the masks the colours were read from drawn over it.
+    #[arg(long)]
+    pub masks: Option<PathBuf>,
+}
+
+pub fn run(args: DomainArgs) -> anyhow::Result<()> {
+    match args.command {
+        DomainCommand::FromCamera(a) => from_camera(a),
+    }
+}
+
+/// Mask colours: table, cube, target.
+const MASK_RGB: [[u8; 3]; 3] = [[255, 255, 0], [255, 0, 255], [0, 255, 255]];
+
+fn from_camera(args: FromCameraArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        pfp_sim::is_domain_file(&args.out.display().to_string()),
+        "--out must name a `.toml` file, not {}",
+        args.out.display()
+    );
+    let pose = CameraPoseFile::load(&args.pose)?;
+    let snapshot = Snapshot::load_png(&args.snapshot)?;
+    let paths = pfp_sim::SimPaths::under(&crate::paths::repo_root());
+    paths.check()?;
+    let env = pfp_sim::Env::new(&paths)?;
+    let base = pfp_sim::DomainSet::load(&paths.domains)?
+        .resolve(&args.base)?
+        .clone();
+    let desk = desk::from_camera(&pose, &snapshot, &base, env.task(), &SceneLight::of(&env)?)?;
+    let note = format!(
+        "Camera from {} (reprojection error {:.2} px); colours from {}; other knobs from `{}`.",
+        args.pose.display(),
+        pose.rms_px,
+        args.snapshot.display(),
+        args.base
+    );
+    let text = desk::domain_toml(&desk, &note)?;
+    if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    std::fs::write(&args.out, text).with_context(|| format!("writing {}", args.out.display()))?;
+    // What was written must load as a domain.
+    pfp_sim::Domain::load_file(&args.out)?;
+    let c = &desk.domain.camera;
+    println!(
+        "camera at [{:.3}, {:.3}, {:.3}] m looking at [{:.3}, {:.3}, 0] m, fovy {:.1}–{:.1}°, \
+         position jitter {:.1} mm",
+        c.pos_m[0],
+        c.pos_m[1],
+        c.pos_m[2],
+        c.lookat_m[0],
+        c.lookat_m[1],
+        c.fovy_deg[0],
+        c.fovy_deg[1],
+        c.pos_jitter_m * 1e3
+    );
+    for s in &desk.surfaces {
+        println!(
+            "{:<6} {:>5} px  colour [{:.3}, {:.3}, {:.3}]{}",
+            s.surface,
+            s.pixels,
+            s.rgb[0],
+            s.rgb[1],
+            s.rgb[2],
+            if s.saturated.iter().any(|&b| b) {
+                "  (saturated: a lower bound)"
+            } else {
+                ""
+            }
+        );
+    }
+    if let Some(path) = &args.masks {
+        let mut rgb = snapshot.rgb.clone();
+        for &(s, x, y) in &desk.masks {
+            let i = ((y * snapshot.width + x) * 3) as usize;
+            rgb[i..i + 3].copy_from_slice(&MASK_RGB[s]);
+        }
+        crate::image::write_png(path, snapshot.width, snapshot.height, &rgb)?;
+        println!(
+            "masks ({}: yellow, magenta, cyan) drawn in {}",
+            SURFACES.join(", "),
+            path.display()
+        );
+    }
+    println!("wrote {}", args.out.display());
+    Ok(())
+}
