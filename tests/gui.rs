@@ -9,7 +9,7 @@ use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable as _;
 use pfp_app::deploy::RunState;
-use pfp_app::gui::calibration::CALIBRATE_LABEL;
+use pfp_app::gui::calibration::{CALIBRATE_LABEL, MAKE_DOMAIN_LABEL};
 use pfp_app::gui::overlay::{Mark, MarkKind};
 use pfp_app::gui::view::CAMERA_IMAGE_LABEL;
 use pfp_app::gui::{ESTOP_LABEL, POLICY_LABEL, PfpApp, Settings};
@@ -216,4 +216,24 @@ fn the_camera_is_calibrated_by_clicking_known_points_on_the_live_image() {
     h.run_ok();
     let saved = pfp_app::deploy::CameraPoseFile::load(&pose).unwrap();
     assert_eq!(saved.points.len(), points.len());
+
+    // Saved: the tool offers a training domain from this view, written beside the pose.
+    h.get_by_label(MAKE_DOMAIN_LABEL).click();
+    h.run_ok();
+    let tool = h.state().calibration.clone().unwrap();
+    let made = tool.made.as_ref().expect("a domain was made");
+    assert_eq!(made.file, dir.path().join("camera_domain.toml"));
+    let domain = pfp_sim::Domain::load_file(&made.file).unwrap();
+    assert_eq!(domain.camera.pos_m, made.desk.domain.camera.pos_m);
+    assert!(
+        (domain.camera.pos_m[2] - 0.46).abs() < 0.05,
+        "{:?}",
+        domain.camera
+    );
+    assert_eq!(made.desk.surfaces.len(), 3);
+    assert_eq!(
+        made.masks_rgb.len(),
+        (made.width * made.height * 3) as usize
+    );
+    h.get_by_label_contains("table:");
 }

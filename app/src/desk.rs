@@ -245,6 +245,64 @@ fn iso_pos(camera: &PinholeCamera) -> [f64; 3] {
     camera.world_from_camera.translation.vector.into()
 }
 
+/// Mask colours over a snapshot: table, cube, target.
+pub const MASK_RGB: [[u8; 3]; 3] = [[255, 255, 0], [255, 0, 255], [0, 255, 255]];
+
+/// The snapshot with the masks the colours were read from drawn over it.
+pub fn draw_masks(snapshot: &Snapshot, desk: &DeskDomain) -> Vec<u8> {
+    let mut rgb = snapshot.rgb.clone();
+    for &(s, x, y) in &desk.masks {
+        let i = ((y * snapshot.width + x) * 3) as usize;
+        rgb[i..i + 3].copy_from_slice(&MASK_RGB[s]);
+    }
+    rgb
+}
+
+/// `from-camera` end to end: the pose file, the scene's lights and the base domain (a name
+/// from assets/domains.toml or a domain file) loaded, the domain estimated and written to
+/// `out`, and read back once to be sure it loads.
+pub fn make_domain(
+    pose_path: &std::path::Path,
+    snapshot: &Snapshot,
+    base: &str,
+    out: &std::path::Path,
+) -> anyhow::Result<DeskDomain> {
+    anyhow::ensure!(
+        pfp_sim::is_domain_file(&out.display().to_string()),
+        "the domain file must end in `.toml`, not {}",
+        out.display()
+    );
+    let pose = CameraPoseFile::load(pose_path)?;
+    let paths = pfp_sim::SimPaths::under(&crate::paths::repo_root());
+    paths.check()?;
+    let env = Env::new(&paths)?;
+    let base_domain = pfp_sim::DomainSet::load(&paths.domains)?
+        .resolve(base)?
+        .clone();
+    let desk = from_camera(
+        &pose,
+        snapshot,
+        &base_domain,
+        env.task(),
+        &SceneLight::of(&env)?,
+    )?;
+    let note = format!(
+        "Camera from {} (reprojection error {:.2} px); colours from a {}×{} snapshot; other \
+         knobs from `{base}`.",
+        pose_path.display(),
+        pose.rms_px,
+        snapshot.width,
+        snapshot.height
+    );
+    let text = domain_toml(&desk, &note)?;
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    std::fs::write(out, text).with_context(|| format!("writing {}", out.display()))?;
+    Domain::load_file(out)?;
+    Ok(desk)
+}
+
 /// The domain as a commented TOML file that [`Domain::load_file`] reads back.
 pub fn domain_toml(desk: &DeskDomain, note: &str) -> anyhow::Result<String> {
     let mut text = String::from(

@@ -2,11 +2,9 @@
 
 use std::path::PathBuf;
 
-use anyhow::Context as _;
 use clap::{Args, Subcommand};
 
-use crate::deploy::CameraPoseFile;
-use crate::desk::{self, SURFACES, SceneLight, Snapshot};
+use crate::desk::{self, SURFACES, Snapshot};
 
 #[derive(Debug, Args)]
 pub struct DomainArgs {
@@ -49,38 +47,9 @@ pub fn run(args: DomainArgs) -> anyhow::Result<()> {
     }
 }
 
-/// Mask colours: table, cube, target.
-const MASK_RGB: [[u8; 3]; 3] = [[255, 255, 0], [255, 0, 255], [0, 255, 255]];
-
 fn from_camera(args: FromCameraArgs) -> anyhow::Result<()> {
-    anyhow::ensure!(
-        pfp_sim::is_domain_file(&args.out.display().to_string()),
-        "--out must name a `.toml` file, not {}",
-        args.out.display()
-    );
-    let pose = CameraPoseFile::load(&args.pose)?;
     let snapshot = Snapshot::load_png(&args.snapshot)?;
-    let paths = pfp_sim::SimPaths::under(&crate::paths::repo_root());
-    paths.check()?;
-    let env = pfp_sim::Env::new(&paths)?;
-    let base = pfp_sim::DomainSet::load(&paths.domains)?
-        .resolve(&args.base)?
-        .clone();
-    let desk = desk::from_camera(&pose, &snapshot, &base, env.task(), &SceneLight::of(&env)?)?;
-    let note = format!(
-        "Camera from {} (reprojection error {:.2} px); colours from {}; other knobs from `{}`.",
-        args.pose.display(),
-        pose.rms_px,
-        args.snapshot.display(),
-        args.base
-    );
-    let text = desk::domain_toml(&desk, &note)?;
-    if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    }
-    std::fs::write(&args.out, text).with_context(|| format!("writing {}", args.out.display()))?;
-    // What was written must load as a domain.
-    pfp_sim::Domain::load_file(&args.out)?;
+    let desk = desk::make_domain(&args.pose, &snapshot, &args.base, &args.out)?;
     let c = &desk.domain.camera;
     println!(
         "camera at [{:.3}, {:.3}, {:.3}] m looking at [{:.3}, {:.3}, 0] m, fovy {:.1}–{:.1}°, \
@@ -110,11 +79,7 @@ fn from_camera(args: FromCameraArgs) -> anyhow::Result<()> {
         );
     }
     if let Some(path) = &args.masks {
-        let mut rgb = snapshot.rgb.clone();
-        for &(s, x, y) in &desk.masks {
-            let i = ((y * snapshot.width + x) * 3) as usize;
-            rgb[i..i + 3].copy_from_slice(&MASK_RGB[s]);
-        }
+        let rgb = desk::draw_masks(&snapshot, &desk);
         crate::image::write_png(path, snapshot.width, snapshot.height, &rgb)?;
         println!(
             "masks ({}: yellow, magenta, cyan) drawn in {}",

@@ -2,9 +2,12 @@
 //! camera's pose, check it by drawing every point back, and save the camera pose file that the
 //! hardware source then uses for the overlay.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use eframe::egui::{self, Color32, Pos2, Rect, Stroke};
+
+use crate::deploy::Frame;
+use crate::desk::{DeskDomain, Snapshot};
 
 use crate::deploy::{
     CameraFit, CameraPoseFile, KnownPoint, PointPair, load_known_points, solve_camera,
@@ -12,8 +15,29 @@ use crate::deploy::{
 
 /// Label of the button that opens the tool.
 pub const CALIBRATE_LABEL: &str = "Calibrate camera";
+/// Label of the button, shown once a pose is saved, that makes a domain from the view.
+pub const MAKE_DOMAIN_LABEL: &str = "Make a training domain from this view";
 
-#[derive(Debug, Clone, PartialEq)]
+/// The domain made from the calibrated view: where it was written, what it estimated, the
+/// frame with the masks drawn over it.
+#[derive(Debug, Clone)]
+pub struct MadeDomain {
+    pub file: PathBuf,
+    pub desk: DeskDomain,
+    pub width: u32,
+    pub height: u32,
+    pub masks_rgb: Vec<u8>,
+}
+
+/// The domain file written beside a camera pose file `camera.toml`: `camera_domain.toml`.
+pub fn domain_file_for(pose: &Path) -> PathBuf {
+    let stem = pose
+        .file_stem()
+        .map_or("camera".into(), |s| s.to_string_lossy().into_owned());
+    pose.with_file_name(format!("{stem}_domain.toml"))
+}
+
+#[derive(Debug, Clone)]
 pub struct CalibrationTool {
     pub points: Vec<KnownPoint>,
     /// Where each point was clicked, frame pixels.
@@ -24,6 +48,21 @@ pub struct CalibrationTool {
     pub frame: Option<(u32, u32)>,
     pub fit: Option<CameraFit>,
     pub message: Option<String>,
+    /// The pose file last saved.
+    pub saved: Option<PathBuf>,
+    /// The domain made from the view, once asked for.
+    pub made: Option<MadeDomain>,
+    masks_texture: MasksTexture,
+}
+
+/// The masks image's texture, once uploaded.
+#[derive(Clone, Default)]
+struct MasksTexture(Option<egui::TextureHandle>);
+
+impl std::fmt::Debug for MasksTexture {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(if self.0.is_some() { "uploaded" } else { "none" })
+    }
 }
 
 impl CalibrationTool {
@@ -35,6 +74,9 @@ impl CalibrationTool {
             frame: None,
             fit: None,
             message: None,
+            saved: None,
+            made: None,
+            masks_texture: MasksTexture::default(),
         }
     }
 
@@ -106,6 +148,28 @@ impl CalibrationTool {
             "saved {}; it is used at the next Start",
             path.display()
         ));
+        self.saved = Some(path.to_path_buf());
+        Ok(())
+    }
+
+    /// Makes a training domain from `frame` (the current camera image) and the saved pose,
+    /// every other knob from `base`; writes it beside the pose file.
+    pub fn make_domain(&mut self, frame: &Snapshot, base: &str) -> anyhow::Result<()> {
+        let pose = self
+            .saved
+            .clone()
+            .ok_or_else(|| anyhow::anyhow!("save the pose first"))?;
+        let file = domain_file_for(&pose);
+        let desk = crate::desk::make_domain(&pose, frame, base, &file)?;
+        self.message = Some(format!("wrote {}", file.display()));
+        self.masks_texture = MasksTexture::default();
+        self.made = Some(MadeDomain {
+            masks_rgb: crate::desk::draw_masks(frame, &desk),
+            file,
+            desk,
+            width: frame.width,
+            height: frame.height,
+        });
         Ok(())
     }
 
@@ -132,8 +196,9 @@ impl CalibrationTool {
         }
     }
 
-    /// The tool's panel section; `pose_path` is the camera pose file to write.
-    pub fn ui(&mut self, ui: &mut egui::Ui, pose_path: &str) {
+    /// The tool's panel section; `pose_path` is the camera pose file to write, `frame` the
+    /// camera's current image and `base` the domain a made domain takes its other knobs from.
+    pub fn ui(&mut self, ui: &mut egui::Ui, pose_path: &str, frame: Option<&Frame>, base: &str) {
         match self.points.get(self.next) {
             Some(p) => ui.label(format!(
                 "Click on the image: {} ({:.3}, {:.3}, {:.3}) m",
@@ -157,9 +222,59 @@ impl CalibrationTool {
                 }
             }
         });
+        if self.saved.is_some() && ui.button(MAKE_DOMAIN_LABEL).clicked() {
+            let made = match frame {
+                Some(f) => self.make_domain(
+                    &Snapshot {
+                        width: f.width,
+                        height: f.height,
+                        rgb: f.rgb.to_vec(),
+                    },
+                    base,
+                ),
+                None => Err(anyhow::anyhow!("no camera image yet: Start first")),
+            };
+            if let Err(e) = made {
+                self.message = Some(format!("{e:#}"));
+            }
+        }
         if let Some(m) = &self.message {
             ui.label(m);
         }
+        self.made_ui(ui);
+    }
+
+    /// What the made domain estimated, and the frame with its masks.
+    fn made_ui(&mut self, ui: &mut egui::Ui) {
+        let Some(made) = &self.made else {
+            return;
+        };
+        for s in &made.desk.surfaces {
+            ui.label(format!(
+                "{}: {} px, colour [{:.2}, {:.2}, {:.2}]{}",
+                s.surface,
+                s.pixels,
+                s.rgb[0],
+                s.rgb[1],
+                s.rgb[2],
+                if s.saturated.iter().any(|&b| b) {
+                    " (saturated)"
+                } else {
+                    ""
+                }
+            ));
+        }
+        let texture = self.masks_texture.0.get_or_insert_with(|| {
+            let size = [made.width as usize, made.height as usize];
+            let image = egui::ColorImage::from_rgb(size, &made.masks_rgb);
+            ui.ctx()
+                .load_texture("domain masks", image, egui::TextureOptions::LINEAR)
+        });
+        let width = ui.available_width().min(240.0);
+        let height = width * made.height as f32 / made.width.max(1) as f32;
+        let sized = egui::load::SizedTexture::new(texture.id(), egui::vec2(width, height));
+        ui.add(egui::Image::from_texture(sized))
+            .on_hover_text("Table (yellow), cube (magenta) and target (cyan) masks");
     }
 }
 

@@ -161,8 +161,10 @@ fn settings_ui(ui: &mut egui::Ui, app: &mut PfpApp) {
         };
     }
     let pose = app.settings.hardware.camera_pose.clone();
+    let snapshot = app.snapshot().clone();
+    let base = app.settings.domain.clone();
     if let Some(tool) = app.calibration.as_mut() {
-        tool.ui(ui, &pose);
+        tool.ui(ui, &pose, snapshot.frame.as_ref(), &base);
     }
 
     ui.add_space(8.0);
