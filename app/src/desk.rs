@@ -74,6 +74,22 @@ pub struct SurfaceEstimate {
     pub saturated: [bool; 3],
 }
 
+impl std::fmt::Display for SurfaceEstimate {
+    /// `table: 1246 px, colour [0.373, 0.439, 0.395]`, and whether a channel saturated.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let [r, g, b] = self.rgb;
+        write!(
+            f,
+            "{}: {} px, colour [{r:.3}, {g:.3}, {b:.3}]",
+            self.surface, self.pixels
+        )?;
+        if self.saturated.iter().any(|&s| s) {
+            f.write_str(" (saturated: a lower bound)")?;
+        }
+        Ok(())
+    }
+}
+
 /// The new domain and how it was made.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DeskDomain {

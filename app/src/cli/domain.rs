@@ -64,19 +64,7 @@ fn from_camera(args: FromCameraArgs) -> anyhow::Result<()> {
         c.pos_jitter_m * 1e3
     );
     for s in &desk.surfaces {
-        println!(
-            "{:<6} {:>5} px  colour [{:.3}, {:.3}, {:.3}]{}",
-            s.surface,
-            s.pixels,
-            s.rgb[0],
-            s.rgb[1],
-            s.rgb[2],
-            if s.saturated.iter().any(|&b| b) {
-                "  (saturated: a lower bound)"
-            } else {
-                ""
-            }
-        );
+        println!("{s}");
     }
     if let Some(path) = &args.masks {
         let rgb = desk::draw_masks(&snapshot, &desk);

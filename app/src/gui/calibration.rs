@@ -250,19 +250,7 @@ impl CalibrationTool {
             return;
         };
         for s in &made.desk.surfaces {
-            ui.label(format!(
-                "{}: {} px, colour [{:.2}, {:.2}, {:.2}]{}",
-                s.surface,
-                s.pixels,
-                s.rgb[0],
-                s.rgb[1],
-                s.rgb[2],
-                if s.saturated.iter().any(|&b| b) {
-                    " (saturated)"
-                } else {
-                    ""
-                }
-            ));
+            ui.label(s.to_string());
         }
         let texture = self.masks_texture.0.get_or_insert_with(|| {
             let size = [made.width as usize, made.height as usize];
