@@ -20,8 +20,8 @@ fn main() -> std::process::ExitCode {
 /// Mesa's software rasterizer (llvmpipe) hands every frame to its own thread pool, one thread
 /// per core by default. Headless commands already run one simulator per core, and at 96×96
 /// the hand-off costs more than it saves: rasterizing on the calling thread renders the same
-/// pixels about a quarter faster there (`pfp eval`, 2 cores). The GUI keeps Mesa's default,
-/// and a value the user set is kept.
+/// pixels, and `pfp eval` on 2 cores runs 1.4 times the steps per second (`cargo bench -p
+/// pfp-app --bench eval`). The GUI keeps Mesa's default, and a value the user set is kept.
 #[allow(unsafe_code)]
 fn rasterize_on_calling_threads() {
     if std::env::var_os("LP_NUM_THREADS").is_none() {

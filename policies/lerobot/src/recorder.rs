@@ -2,11 +2,14 @@
 //!
 //! An episode's frames stay in memory and its videos are encoded into `.recording/` while it
 //! runs. [`Recorder::finish_episode`] then, in order: waits for the encoders and checks each
-//! video's frame count against the rows (ffprobe); moves the data file and the videos into
-//! place; rewrites the episodes table, the tasks table, `stats.json` and, last, `info.json`
-//! (each written to a temporary file, synced and renamed). A crash before that leaves the
-//! data set as it was after the previous episode; LeRobot's loader ignores `.recording/`.
-//! Opening the folder again with `resume` removes the leftovers of an interrupted commit.
+//! video's frame count against the rows (ffprobe); puts each video and then the frames in
+//! place, appended to the last file while it stays within the size limit (a grown file is
+//! built in `.recording/` and renamed over the old one) or as the next file; rewrites the
+//! episodes table, the tasks table, `stats.json` and, last, `info.json` (each written to a
+//! temporary file, synced and renamed). A crash before `info.json` is replaced leaves every
+//! committed episode whole; opening the folder again with `resume` removes files past the
+//! committed ones and cuts an uncommitted episode off the last files (`reopen`). LeRobot's
+//! loader ignores `.recording/`.
 
 use std::path::{Path, PathBuf};
 
@@ -14,13 +17,13 @@ use crate::episode::{EpisodeTiming, EpisodeWriter};
 use crate::error::{IoContext as _, LeRobotError, Result};
 use crate::meta::{self, chunk_file};
 use crate::pack;
-
-mod reopen;
 use crate::resume::stats_layout;
 use crate::spec::{CHUNKS_SIZE, DatasetSpec};
 use crate::stats::Stats;
 use crate::tables::{self, EpisodeRow, FeatureStats, FrameColumns, VideoRef};
 use crate::video::{VideoSink, count_video_frames};
+
+mod reopen;
 
 /// Where in-progress files live until their episode is committed.
 pub const PARTIAL_DIR: &str = ".recording";
