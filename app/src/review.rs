@@ -86,10 +86,21 @@ impl ReviewSet {
     /// the simulator's episodes there for their success (a few ms per episode: no rendering).
     pub fn open(root: &Path) -> anyhow::Result<Self> {
         let summary = pfp_lerobot::summarize(root)?;
+        let mut all = pfp_lerobot::read_all_episode_vectors(root, &["action"])?.into_iter();
         let mut env = None;
         let (mut flags, mut success) = (Vec::new(), Vec::new());
         for e in &summary.episodes {
-            let actions = pfp_lerobot::read_episode_actions(root, e.episode)?;
+            let action = match all.next() {
+                Some((episode, mut v)) if episode == e.episode => v.pop(),
+                _ => None,
+            }
+            .with_context(|| format!("reading the actions of episode {}", e.episode))?;
+            let actions = pfp_lerobot::EpisodeActions {
+                episode: e.episode,
+                fps: summary.fps,
+                names: action.names,
+                frames: action.frames,
+            };
             flags.push(EpisodeFlags::of(&actions.frames));
             success.push(e.sim.as_ref().and_then(|origin| {
                 if env.is_none() {

@@ -42,7 +42,10 @@ mod video;
 pub use delete::{DeleteReport, delete_episodes};
 pub use episode::{EpisodeTiming, EpisodeWriter, FrameData, Pushed};
 pub use error::LeRobotError;
-pub use read::{EpisodeActions, EpisodeVector, read_episode_actions, read_episode_vectors};
+pub use read::{
+    EpisodeActions, EpisodeVector, read_all_episode_vectors, read_episode_actions,
+    read_episode_vectors,
+};
 pub use recorder::{EpisodeSummary, PARTIAL_DIR, Recorder};
 pub use spec::{
     CAPTURE_TIME, CHUNKS_SIZE, CODEBASE_VERSION, CameraFeature, DatasetSpec, FileLimits,

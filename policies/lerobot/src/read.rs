@@ -86,25 +86,23 @@ fn info_and_fps(root: &Path) -> Result<(serde_json::Value, f64)> {
     Ok((info, fps))
 }
 
-/// Reads the float32 vector features `keys` of episode `episode` of the data set at `root`.
-pub fn read_episode_vectors(
-    root: &Path,
+/// The vector features `keys` of `episode`'s rows in `batch` (the data file at `path`).
+fn episode_vectors(
+    path: &Path,
+    batch: &arrow_array::RecordBatch,
+    info: &serde_json::Value,
     episode: u64,
     keys: &[&str],
 ) -> Result<Vec<EpisodeVector>> {
-    let (info, _) = info_and_fps(root)?;
-    let (chunk, file) = data_file(root, episode)?;
-    let path = data_file_path(root, chunk, file);
-    let batch = read_parquet(&path)?;
-    let episodes = ints(&path, &batch, "episode_index")?;
-    let frame_index = ints(&path, &batch, "frame_index")?;
+    let episodes = ints(path, batch, "episode_index")?;
+    let frame_index = ints(path, batch, "frame_index")?;
     let mut order: Vec<(u64, usize)> = (0..batch.num_rows())
         .filter(|&r| episodes[r] == episode)
         .map(|r| (frame_index[r], r))
         .collect();
     if order.is_empty() {
         return Err(LeRobotError::not_a_dataset(
-            &path,
+            path,
             format!("no frames of episode {episode}"),
         ));
     }
@@ -115,27 +113,72 @@ pub fn read_episode_vectors(
             .column_by_name(key)
             .and_then(|c| c.as_fixed_size_list_opt())
             .ok_or_else(|| {
-                LeRobotError::not_a_dataset(&path, format!("no fixed-size list column `{key}`"))
+                LeRobotError::not_a_dataset(path, format!("no fixed-size list column `{key}`"))
             })?;
         let mut frames = Vec::with_capacity(order.len());
         for &(_, r) in &order {
             if !column.is_valid(r) {
                 return Err(LeRobotError::not_a_dataset(
-                    &path,
+                    path,
                     format!("`{key}` is missing in frame row {r}"),
                 ));
             }
             let row = column.value(r);
             let values = row.as_primitive_opt::<Float32Type>().ok_or_else(|| {
-                LeRobotError::not_a_dataset(&path, format!("`{key}` does not hold float32 values"))
+                LeRobotError::not_a_dataset(path, format!("`{key}` does not hold float32 values"))
             })?;
             frames.push(values.values().to_vec());
         }
         out.push(EpisodeVector {
             key: (*key).to_string(),
-            names: feature_names(&info, key),
+            names: feature_names(info, key),
             frames,
         });
+    }
+    Ok(out)
+}
+
+/// Reads the float32 vector features `keys` of episode `episode` of the data set at `root`.
+pub fn read_episode_vectors(
+    root: &Path,
+    episode: u64,
+    keys: &[&str],
+) -> Result<Vec<EpisodeVector>> {
+    let (info, _) = info_and_fps(root)?;
+    let (chunk, file) = data_file(root, episode)?;
+    let path = data_file_path(root, chunk, file);
+    episode_vectors(&path, &read_parquet(&path)?, &info, episode, keys)
+}
+
+/// Every episode's vector features `keys`, in episode order, each data file read once (a
+/// packed file holds many episodes).
+pub fn read_all_episode_vectors(
+    root: &Path,
+    keys: &[&str],
+) -> Result<Vec<(u64, Vec<EpisodeVector>)>> {
+    let (info, _) = info_and_fps(root)?;
+    let mut episodes: Vec<(u64, (u64, u64))> = Vec::new();
+    for path in chunked_files(&root.join("meta/episodes"), "parquet") {
+        let batch = read_parquet(&path)?;
+        let index = ints(&path, &batch, "episode_index")?;
+        let chunk = ints(&path, &batch, "data/chunk_index")?;
+        let file = ints(&path, &batch, "data/file_index")?;
+        episodes.extend((0..index.len()).map(|r| (index[r], (chunk[r], file[r]))));
+    }
+    episodes.sort_unstable();
+    let mut out = Vec::with_capacity(episodes.len());
+    let mut loaded: Option<((u64, u64), arrow_array::RecordBatch)> = None;
+    for (episode, at) in episodes {
+        let path = data_file_path(root, at.0, at.1);
+        if loaded.as_ref().is_none_or(|(l, _)| *l != at) {
+            loaded = Some((at, read_parquet(&path)?));
+        }
+        if let Some((_, batch)) = &loaded {
+            out.push((
+                episode,
+                episode_vectors(&path, batch, &info, episode, keys)?,
+            ));
+        }
     }
     Ok(out)
 }
