@@ -14,14 +14,17 @@
 //! [`Checkpoint::open`] reads all of it and checks it before anything runs: the policy type,
 //! the features, the statistics every normalised feature needs, and that the weights the
 //! inference path uses are there with the shapes the configuration implies. Every problem is
-//! an [`ActError`] naming the file and what is wrong.
+//! an [`ActError`] naming the file and what is wrong. [`ActNet`] then runs the inference
+//! pass: one observation to an action chunk.
 
 mod checkpoint;
 mod config;
 mod error;
+mod forward;
 mod stats;
 
 pub use checkpoint::{Checkpoint, expected_weights};
 pub use config::{ActConfig, Feature, FeatureKind, NormMode};
 pub use error::ActError;
+pub use forward::{ActInput, ActNet};
 pub use stats::{FeatureStats, Normalizer};

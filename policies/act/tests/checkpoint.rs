@@ -228,3 +228,48 @@ fn a_folder_lerobot_saved_opens_when_given() {
         ck.parameters
     );
 }
+
+/// The inference pass end to end on zero weights but the action head's bias: every action of
+/// the chunk is that bias, unnormalised (× std + mean); wrong inputs are errors.
+#[test]
+fn the_inference_pass_runs_from_inputs_to_unnormalised_actions() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), &config(), None, |t| {
+        for (n, _, b) in t.iter_mut() {
+            if n == "model.action_head.bias" {
+                *b = f32_bytes(6, 0.5);
+            }
+        }
+    });
+    let ck = Checkpoint::open(dir.path()).unwrap();
+    let net = pfp_act::ActNet::load(&ck).unwrap();
+    let image = vec![128u8; 32 * 32 * 3];
+    let state = [0.1f32; 6];
+    let input = pfp_act::ActInput {
+        images: vec![&image],
+        state: Some(&state),
+        env_state: None,
+    };
+    let chunk = net.predict_chunk(&input).unwrap();
+    assert_eq!(chunk.len(), 5);
+    for row in &chunk {
+        for a in row {
+            assert!((a - 1.5).abs() < 1e-5, "{a}");
+        }
+    }
+    let small = vec![0u8; 10];
+    let err = net
+        .predict_chunk(&pfp_act::ActInput {
+            images: vec![&small],
+            ..input.clone()
+        })
+        .unwrap_err();
+    assert!(err.to_string().contains("32×32×3"), "{err}");
+    let err = net
+        .predict_chunk(&pfp_act::ActInput {
+            state: None,
+            ..input
+        })
+        .unwrap_err();
+    assert!(err.to_string().contains("observation.state"), "{err}");
+}

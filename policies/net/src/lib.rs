@@ -16,7 +16,7 @@ mod error;
 pub mod forward;
 mod int8;
 pub mod loss;
-mod matmul;
+pub mod matmul;
 mod model;
 pub mod norm;
 mod params;

@@ -1,0 +1,713 @@
+//! ACT's inference pass, as LeRobot's `ACT.forward` computes it without the CVAE encoder
+//! (the latent is zero): the ResNet's last feature map per camera projected to tokens with a
+//! 2-D sine position embedding, the robot/environment state and latent tokens with learned
+//! positions, the transformer encoder over all of them, the decoder over `chunk_size` zero
+//! queries with learned positions, and the action head. Inputs and outputs are normalised as
+//! the checkpoint's processors say. Post-norm or pre-norm layers, ReLU or GELU.
+
+use std::collections::HashMap;
+
+use pfp_net::matmul::{MatRef, matmul};
+
+use crate::checkpoint::Checkpoint;
+use crate::config::{ActConfig, FeatureKind, NormMode};
+use crate::error::ActError;
+
+/// LayerNorm's and FrozenBatchNorm's epsilon in LeRobot's modules.
+const NORM_EPS: f32 = 1e-5;
+
+/// One observation: each camera's image (RGB bytes, `H × W × 3`, top row first, in the
+/// checkpoint's camera order), the robot state and the environment state where the policy
+/// takes them.
+#[derive(Debug, Clone, Default)]
+pub struct ActInput<'a> {
+    pub images: Vec<&'a [u8]>,
+    pub state: Option<&'a [f32]>,
+    pub env_state: Option<&'a [f32]>,
+}
+
+/// The weights, by LeRobot's name.
+#[derive(Debug, Clone)]
+pub struct ActNet {
+    config: ActConfig,
+    w: HashMap<String, Vec<f32>>,
+    /// Per input feature key: `(scale, shift)` so that `normalised = x · scale + shift`.
+    input_norm: HashMap<String, (Vec<f32>, Vec<f32>)>,
+    /// The action's `(scale, shift)` back to real units: `a = n · scale + shift`.
+    action_norm: (Vec<f32>, Vec<f32>),
+}
+
+/// `(scale, shift)` of a normaliser: MEAN_STD `(x − mean) / (std + eps)`, MIN_MAX to
+/// `[−1, 1]`, IDENTITY.
+fn affine(
+    mode: NormMode,
+    stats: &crate::stats::FeatureStats,
+    n: usize,
+    eps: f64,
+) -> (Vec<f32>, Vec<f32>) {
+    let get = |s: &str| stats.stats.get(s).cloned().unwrap_or_else(|| vec![0.0; n]);
+    let eps = eps as f32;
+    match mode {
+        NormMode::MeanStd => {
+            let (mean, std) = (get("mean"), get("std"));
+            let scale: Vec<f32> = std.iter().map(|s| 1.0 / (s + eps)).collect();
+            let shift = mean.iter().zip(&scale).map(|(m, s)| -m * s).collect();
+            (scale, shift)
+        }
+        NormMode::MinMax => {
+            let (min, max) = (get("min"), get("max"));
+            let scale: Vec<f32> = min
+                .iter()
+                .zip(&max)
+                .map(|(lo, hi)| 2.0 / (hi - lo + eps))
+                .collect();
+            let shift = min
+                .iter()
+                .zip(&scale)
+                .map(|(lo, s)| -lo * s - 1.0)
+                .collect();
+            (scale, shift)
+        }
+        NormMode::Identity => (vec![1.0; n], vec![0.0; n]),
+    }
+}
+
+fn invert((scale, shift): (Vec<f32>, Vec<f32>)) -> (Vec<f32>, Vec<f32>) {
+    let inv: Vec<f32> = scale.iter().map(|s| 1.0 / s).collect();
+    let back = shift.iter().zip(&inv).map(|(b, i)| -b * i).collect();
+    (inv, back)
+}
+
+impl ActNet {
+    /// Loads the weights of an opened checkpoint.
+    pub fn load(ck: &Checkpoint) -> Result<Self, ActError> {
+        let path = ck.dir.join("model.safetensors");
+        let bytes = crate::error::read(&path)?;
+        let tensors =
+            safetensors::SafeTensors::deserialize(&bytes).map_err(|e| ActError::Safetensors {
+                path: path.clone(),
+                message: e.to_string(),
+            })?;
+        let mut w = HashMap::new();
+        for (name, _) in &ck.weights {
+            let view = tensors.tensor(name).map_err(|_| ActError::MissingTensor {
+                path: path.clone(),
+                name: name.clone(),
+            })?;
+            if view.dtype() != safetensors::Dtype::F32 {
+                return Err(crate::error::invalid(
+                    &path,
+                    format!("`{name}` is not float32"),
+                ));
+            }
+            let values = view
+                .data()
+                .chunks_exact(4)
+                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                .collect();
+            w.insert(name.clone(), values);
+        }
+        let c = &ck.config;
+        let mut input_norm = HashMap::new();
+        for f in c.features().filter(|f| f.kind != FeatureKind::Action) {
+            let stats = ck.inputs.features.get(&f.key).cloned().unwrap_or_default();
+            input_norm.insert(
+                f.key.clone(),
+                affine(c.norm(f.kind), &stats, f.channels(), ck.inputs.eps),
+            );
+        }
+        let stats = ck
+            .outputs
+            .features
+            .get(&c.action.key)
+            .cloned()
+            .unwrap_or_default();
+        let to_norm = affine(
+            c.norm(FeatureKind::Action),
+            &stats,
+            c.action.channels(),
+            ck.outputs.eps,
+        );
+        Ok(Self {
+            config: c.clone(),
+            w,
+            input_norm,
+            action_norm: invert(to_norm),
+        })
+    }
+
+    pub fn config(&self) -> &ActConfig {
+        &self.config
+    }
+
+    fn t(&self, name: &str) -> &[f32] {
+        // Every name asked for is in `expected_weights`, which `load` read in full.
+        self.w.get(name).map_or(&[], Vec::as_slice)
+    }
+
+    /// The action chunk for one observation, in the action's real units: `chunk_size` rows.
+    ///
+    /// # Errors
+    /// If the input does not match the checkpoint's features (count or size).
+    pub fn predict_chunk(&self, input: &ActInput<'_>) -> Result<Vec<Vec<f32>>, ActError> {
+        let c = &self.config;
+        let d = c.dim_model;
+        let bad = |what: String| crate::error::invalid(std::path::Path::new("input"), what);
+        if input.images.len() != c.images.len() {
+            return Err(bad(format!(
+                "{} images for {} cameras",
+                input.images.len(),
+                c.images.len()
+            )));
+        }
+        // Encoder tokens and their positions: latent, state, env state, then image cells.
+        let mut tokens: Vec<f32> = Vec::new();
+        let mut pos: Vec<f32> = Vec::new();
+        let pos_1d = self.t("model.encoder_1d_feature_pos_embed.weight");
+        tokens.extend_from_slice(self.t("model.encoder_latent_input_proj.bias"));
+        let mut k1 = 1;
+        for (feature, value, proj) in [
+            (
+                &c.state,
+                input.state,
+                "model.encoder_robot_state_input_proj",
+            ),
+            (
+                &c.env_state,
+                input.env_state,
+                "model.encoder_env_state_input_proj",
+            ),
+        ] {
+            let Some(f) = feature else { continue };
+            let x = value.ok_or_else(|| bad(format!("`{}` is missing", f.key)))?;
+            if x.len() != f.channels() {
+                return Err(bad(format!(
+                    "`{}` has {} values, not {}",
+                    f.key,
+                    x.len(),
+                    f.channels()
+                )));
+            }
+            let (scale, shift) = &self.input_norm[&f.key];
+            let xn: Vec<f32> = x
+                .iter()
+                .zip(scale)
+                .zip(shift)
+                .map(|((v, s), b)| v * s + b)
+                .collect();
+            tokens.extend(linear(
+                &xn,
+                1,
+                self.t(&format!("{proj}.weight")),
+                self.t(&format!("{proj}.bias")),
+                d,
+            ));
+            k1 += 1;
+        }
+        pos.extend_from_slice(&pos_1d[..k1 * d]);
+        for (f, image) in c.images.iter().zip(&input.images) {
+            let (h, w) = (f.shape[1], f.shape[2]);
+            if image.len() != h * w * 3 {
+                return Err(bad(format!(
+                    "camera `{}` gives {} bytes, not {h}×{w}×3",
+                    f.key,
+                    image.len()
+                )));
+            }
+            let (scale, shift) = &self.input_norm[&f.key];
+            // (3, H, W) in [0, 1], normalised per channel.
+            let mut x = vec![0.0f32; 3 * h * w];
+            for (i, px) in image.chunks_exact(3).enumerate() {
+                for ch in 0..3 {
+                    x[ch * h * w + i] = f32::from(px[ch]) / 255.0 * scale[ch] + shift[ch];
+                }
+            }
+            let (feat, fh, fw, fc) = self.backbone(x, h, w);
+            // 1×1 projection to the model width, cells row-major.
+            let cells = fh * fw;
+            let mut cell_major = vec![0.0f32; cells * fc];
+            for ch in 0..fc {
+                for p in 0..cells {
+                    cell_major[p * fc + ch] = feat[ch * cells + p];
+                }
+            }
+            tokens.extend(linear(
+                &cell_major,
+                cells,
+                self.t("model.encoder_img_feat_input_proj.weight"),
+                self.t("model.encoder_img_feat_input_proj.bias"),
+                d,
+            ));
+            pos.extend(sine_2d(fh, fw, d));
+        }
+        let n = tokens.len() / d;
+        let mut x = tokens;
+        for i in 0..c.n_encoder_layers {
+            x = self.encoder_layer(&format!("model.encoder.layers.{i}"), x, &pos, n);
+        }
+        if c.pre_norm {
+            layer_norm(
+                &mut x,
+                self.t("model.encoder.norm.weight"),
+                self.t("model.encoder.norm.bias"),
+                d,
+            );
+        }
+        let q = c.chunk_size;
+        let dec_pos = self.t("model.decoder_pos_embed.weight").to_vec();
+        let mut y = vec![0.0f32; q * d];
+        for i in 0..c.n_decoder_layers {
+            y = self.decoder_layer(
+                &format!("model.decoder.layers.{i}"),
+                y,
+                &dec_pos,
+                &x,
+                &pos,
+                q,
+                n,
+            );
+        }
+        layer_norm(
+            &mut y,
+            self.t("model.decoder.norm.weight"),
+            self.t("model.decoder.norm.bias"),
+            d,
+        );
+        let a_dim = c.action.channels();
+        let out = linear(
+            &y,
+            q,
+            self.t("model.action_head.weight"),
+            self.t("model.action_head.bias"),
+            a_dim,
+        );
+        let (scale, shift) = &self.action_norm;
+        Ok(out
+            .chunks_exact(a_dim)
+            .map(|row| {
+                row.iter()
+                    .zip(scale)
+                    .zip(shift)
+                    .map(|((v, s), b)| v * s + b)
+                    .collect()
+            })
+            .collect())
+    }
+
+    /// The ResNet up to its last stage: `(features (C, h, w), h, w, C)`.
+    fn backbone(&self, x: Vec<f32>, h: usize, w: usize) -> (Vec<f32>, usize, usize, usize) {
+        let b = "model.backbone";
+        let (mut x, mut h, mut w) = conv(
+            &x,
+            3,
+            h,
+            w,
+            self.t(&format!("{b}.conv1.weight")),
+            64,
+            7,
+            2,
+            3,
+        );
+        self.batch_norm(&mut x, &format!("{b}.bn1"), 64, true);
+        (x, h, w) = max_pool(&x, 64, h, w);
+        let mut c = 64;
+        for (stage, blocks) in self.config.backbone_blocks().into_iter().enumerate() {
+            let out = 64 << stage;
+            for k in 0..blocks {
+                let p = format!("{b}.layer{}.{k}", stage + 1);
+                let stride = if k == 0 && stage > 0 { 2 } else { 1 };
+                let (mut y, oh, ow) = conv(
+                    &x,
+                    c,
+                    h,
+                    w,
+                    self.t(&format!("{p}.conv1.weight")),
+                    out,
+                    3,
+                    stride,
+                    1,
+                );
+                self.batch_norm(&mut y, &format!("{p}.bn1"), out, true);
+                let (mut y, _, _) = conv(
+                    &y,
+                    out,
+                    oh,
+                    ow,
+                    self.t(&format!("{p}.conv2.weight")),
+                    out,
+                    3,
+                    1,
+                    1,
+                );
+                self.batch_norm(&mut y, &format!("{p}.bn2"), out, false);
+                let skip = if k == 0 && stage > 0 {
+                    let (mut s, _, _) = conv(
+                        &x,
+                        c,
+                        h,
+                        w,
+                        self.t(&format!("{p}.downsample.0.weight")),
+                        out,
+                        1,
+                        2,
+                        0,
+                    );
+                    self.batch_norm(&mut s, &format!("{p}.downsample.1"), out, false);
+                    s
+                } else {
+                    x
+                };
+                for (v, s) in y.iter_mut().zip(&skip) {
+                    *v = (*v + s).max(0.0);
+                }
+                (x, h, w, c) = (y, oh, ow, out);
+            }
+        }
+        (x, h, w, c)
+    }
+
+    /// A frozen batch norm over `(c, …)` planes, then ReLU where asked.
+    fn batch_norm(&self, x: &mut [f32], name: &str, c: usize, relu: bool) {
+        let (g, b) = (
+            self.t(&format!("{name}.weight")),
+            self.t(&format!("{name}.bias")),
+        );
+        let (m, v) = (
+            self.t(&format!("{name}.running_mean")),
+            self.t(&format!("{name}.running_var")),
+        );
+        let plane = x.len() / c;
+        for (ch, values) in x.chunks_exact_mut(plane).enumerate() {
+            let scale = g[ch] / (v[ch] + NORM_EPS).sqrt();
+            let shift = b[ch] - m[ch] * scale;
+            for value in values {
+                let y = *value * scale + shift;
+                *value = if relu { y.max(0.0) } else { y };
+            }
+        }
+    }
+
+    fn feed_forward(&self, p: &str, x: &[f32], n: usize) -> Vec<f32> {
+        let (d, ff) = (self.config.dim_model, self.config.dim_feedforward);
+        let mut h = linear(
+            x,
+            n,
+            self.t(&format!("{p}.linear1.weight")),
+            self.t(&format!("{p}.linear1.bias")),
+            ff,
+        );
+        let gelu = self.config.feedforward_activation == "gelu";
+        for v in &mut h {
+            *v = if gelu { gelu_erf(*v) } else { v.max(0.0) };
+        }
+        linear(
+            &h,
+            n,
+            self.t(&format!("{p}.linear2.weight")),
+            self.t(&format!("{p}.linear2.bias")),
+            d,
+        )
+    }
+
+    fn norm(&self, x: &mut [f32], name: &str) {
+        let d = self.config.dim_model;
+        layer_norm(
+            x,
+            self.t(&format!("{name}.weight")),
+            self.t(&format!("{name}.bias")),
+            d,
+        );
+    }
+
+    fn encoder_layer(&self, p: &str, x: Vec<f32>, pos: &[f32], n: usize) -> Vec<f32> {
+        let pre = self.config.pre_norm;
+        let mut h = x.clone();
+        if pre {
+            self.norm(&mut h, &format!("{p}.norm1"));
+        }
+        let qk = add(&h, pos);
+        let a = self.attention(&format!("{p}.self_attn"), &qk, n, &qk, &h, n);
+        let mut x = add(&x, &a);
+        let mut h = x.clone();
+        if pre {
+            self.norm(&mut h, &format!("{p}.norm2"));
+        } else {
+            self.norm(&mut x, &format!("{p}.norm1"));
+            h.clone_from(&x);
+        }
+        let f = self.feed_forward(p, &h, n);
+        let mut x = add(&x, &f);
+        if !pre {
+            self.norm(&mut x, &format!("{p}.norm2"));
+        }
+        x
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn decoder_layer(
+        &self,
+        p: &str,
+        y: Vec<f32>,
+        y_pos: &[f32],
+        memory: &[f32],
+        memory_pos: &[f32],
+        q: usize,
+        n: usize,
+    ) -> Vec<f32> {
+        let pre = self.config.pre_norm;
+        let mut h = y.clone();
+        if pre {
+            self.norm(&mut h, &format!("{p}.norm1"));
+        }
+        let qk = add(&h, y_pos);
+        let a = self.attention(&format!("{p}.self_attn"), &qk, q, &qk, &h, q);
+        let mut y = add(&y, &a);
+        let mut h = y.clone();
+        if pre {
+            self.norm(&mut h, &format!("{p}.norm2"));
+        } else {
+            self.norm(&mut y, &format!("{p}.norm1"));
+            h.clone_from(&y);
+        }
+        let keys = add(memory, memory_pos);
+        let a = self.attention(
+            &format!("{p}.multihead_attn"),
+            &add(&h, y_pos),
+            q,
+            &keys,
+            memory,
+            n,
+        );
+        let mut y = add(&y, &a);
+        let mut h = y.clone();
+        if pre {
+            self.norm(&mut h, &format!("{p}.norm3"));
+        } else {
+            self.norm(&mut y, &format!("{p}.norm2"));
+            h.clone_from(&y);
+        }
+        let f = self.feed_forward(p, &h, q);
+        let mut y = add(&y, &f);
+        if !pre {
+            self.norm(&mut y, &format!("{p}.norm3"));
+        }
+        y
+    }
+
+    /// `nn.MultiheadAttention(query, key, value)` on `nq` query rows and `nk` key rows.
+    fn attention(
+        &self,
+        p: &str,
+        query: &[f32],
+        nq: usize,
+        key: &[f32],
+        value: &[f32],
+        nk: usize,
+    ) -> Vec<f32> {
+        let d = self.config.dim_model;
+        let heads = self.config.n_heads;
+        let hd = d / heads;
+        let (w, b) = (
+            self.t(&format!("{p}.in_proj_weight")),
+            self.t(&format!("{p}.in_proj_bias")),
+        );
+        let qp = linear(query, nq, &w[..d * d], &b[..d], d);
+        let kp = linear(key, nk, &w[d * d..2 * d * d], &b[d..2 * d], d);
+        let vp = linear(value, nk, &w[2 * d * d..], &b[2 * d..], d);
+        let scale = 1.0 / (hd as f32).sqrt();
+        let mut out = vec![0.0f32; nq * d];
+        let mut scores = vec![0.0f32; nk];
+        for hh in 0..heads {
+            let o = hh * hd;
+            for i in 0..nq {
+                let qi = &qp[i * d + o..][..hd];
+                let mut max = f32::NEG_INFINITY;
+                for (j, s) in scores.iter_mut().enumerate() {
+                    let kj = &kp[j * d + o..][..hd];
+                    *s = qi.iter().zip(kj).map(|(a, b)| a * b).sum::<f32>() * scale;
+                    max = max.max(*s);
+                }
+                let mut total = 0.0;
+                for s in &mut scores {
+                    *s = (*s - max).exp();
+                    total += *s;
+                }
+                let row = &mut out[i * d + o..][..hd];
+                for (j, s) in scores.iter().enumerate() {
+                    let vj = &vp[j * d + o..][..hd];
+                    for (r, v) in row.iter_mut().zip(vj) {
+                        *r += s / total * v;
+                    }
+                }
+            }
+        }
+        linear(
+            &out,
+            nq,
+            self.t(&format!("{p}.out_proj.weight")),
+            self.t(&format!("{p}.out_proj.bias")),
+            d,
+        )
+    }
+}
+
+fn add(a: &[f32], b: &[f32]) -> Vec<f32> {
+    a.iter().zip(b).map(|(x, y)| x + y).collect()
+}
+
+/// `x (n × k) · wᵀ + b` for `w` row-major `n_out × k`.
+fn linear(x: &[f32], n: usize, w: &[f32], b: &[f32], n_out: usize) -> Vec<f32> {
+    let k = x.len() / n.max(1);
+    let mut y: Vec<f32> = b.iter().copied().cycle().take(n * n_out).collect();
+    matmul(
+        &mut y,
+        MatRef::rows(x, n, k),
+        MatRef::rows(w, n_out, k).t(),
+        true,
+    );
+    y
+}
+
+/// Row-wise LayerNorm over the last `d` values.
+fn layer_norm(x: &mut [f32], g: &[f32], b: &[f32], d: usize) {
+    for row in x.chunks_exact_mut(d) {
+        let mean = row.iter().sum::<f32>() / d as f32;
+        let var = row.iter().map(|v| (v - mean) * (v - mean)).sum::<f32>() / d as f32;
+        let inv = 1.0 / (var + NORM_EPS).sqrt();
+        for ((v, g), b) in row.iter_mut().zip(g).zip(b) {
+            *v = (*v - mean) * inv * g + b;
+        }
+    }
+}
+
+/// GELU with the exact error function (PyTorch's default).
+fn gelu_erf(x: f32) -> f32 {
+    0.5 * x * (1.0 + erf(x / std::f32::consts::SQRT_2))
+}
+
+/// The error function in f64: its Maclaurin series below 2.5, the asymptotic series of
+/// `erfc` above (both far below f32's resolution there).
+fn erf(x: f32) -> f32 {
+    erf_f64(f64::from(x)) as f32
+}
+
+fn erf_f64(x: f64) -> f64 {
+    let ax = x.abs();
+    let r = if ax < 2.5 {
+        let mut sum = ax;
+        let mut term = ax;
+        let x2 = ax * ax;
+        for n in 1..60 {
+            term *= -x2 / n as f64;
+            sum += term / (2 * n + 1) as f64;
+        }
+        sum * 2.0 / std::f64::consts::PI.sqrt()
+    } else {
+        let x2 = ax * ax;
+        let mut tail = 1.0;
+        let mut term = 1.0;
+        for n in 1..6 {
+            term *= -((2 * n - 1) as f64) / (2.0 * x2);
+            tail += term;
+        }
+        1.0 - (-x2).exp() / (ax * std::f64::consts::PI.sqrt()) * tail
+    };
+    r.copysign(x)
+}
+
+/// A convolution without bias, NCHW, square kernel: `(y, h_out, w_out)`.
+#[allow(clippy::too_many_arguments)]
+fn conv(
+    x: &[f32],
+    c_in: usize,
+    h: usize,
+    w: usize,
+    weight: &[f32],
+    c_out: usize,
+    k: usize,
+    stride: usize,
+    pad: usize,
+) -> (Vec<f32>, usize, usize) {
+    let ho = (h + 2 * pad - k) / stride + 1;
+    let wo = (w + 2 * pad - k) / stride + 1;
+    let patch = c_in * k * k;
+    // Patch rows (position-major), in the weight's (c, ky, kx) order.
+    let mut cols = vec![0.0f32; ho * wo * patch];
+    for oy in 0..ho {
+        for ox in 0..wo {
+            let row = &mut cols[(oy * wo + ox) * patch..][..patch];
+            for c in 0..c_in {
+                for ky in 0..k {
+                    let iy = (oy * stride + ky) as isize - pad as isize;
+                    if iy < 0 || iy >= h as isize {
+                        continue;
+                    }
+                    for kx in 0..k {
+                        let ix = (ox * stride + kx) as isize - pad as isize;
+                        if ix >= 0 && ix < w as isize {
+                            row[(c * k + ky) * k + kx] = x[(c * h + iy as usize) * w + ix as usize];
+                        }
+                    }
+                }
+            }
+        }
+    }
+    // y (c_out × positions) = W (c_out × patch) · colsᵀ.
+    let mut y = vec![0.0f32; c_out * ho * wo];
+    matmul(
+        &mut y,
+        MatRef::rows(weight, c_out, patch),
+        MatRef::rows(&cols, ho * wo, patch).t(),
+        false,
+    );
+    (y, ho, wo)
+}
+
+/// 3×3 max pooling, stride 2, padding 1 (ResNet's stem).
+fn max_pool(x: &[f32], c: usize, h: usize, w: usize) -> (Vec<f32>, usize, usize) {
+    let (ho, wo) = ((h + 2 - 3) / 2 + 1, (w + 2 - 3) / 2 + 1);
+    let mut y = vec![f32::NEG_INFINITY; c * ho * wo];
+    for ch in 0..c {
+        for oy in 0..ho {
+            for ox in 0..wo {
+                let mut m = f32::NEG_INFINITY;
+                for ky in 0..3 {
+                    for kx in 0..3 {
+                        let (iy, ix) = ((oy * 2 + ky) as isize - 1, (ox * 2 + kx) as isize - 1);
+                        if iy >= 0 && ix >= 0 && (iy as usize) < h && (ix as usize) < w {
+                            m = m.max(x[(ch * h + iy as usize) * w + ix as usize]);
+                        }
+                    }
+                }
+                y[(ch * ho + oy) * wo + ox] = m;
+            }
+        }
+    }
+    (y, ho, wo)
+}
+
+/// ACT's 2-D sine position embedding of an `h × w` map, `d` channels, cell-major: the first
+/// `d/2` channels from the row index, the rest from the column index, each interleaving sine
+/// and cosine; indices run from 1, scaled so that the last is 2π.
+fn sine_2d(h: usize, w: usize, d: usize) -> Vec<f32> {
+    let half = d / 2;
+    let two_pi = 2.0 * std::f32::consts::PI;
+    let eps = 1e-6f32;
+    let freq: Vec<f32> = (0..half)
+        .map(|i| 10000f32.powf((2 * (i / 2)) as f32 / half as f32))
+        .collect();
+    let mut out = vec![0.0f32; h * w * d];
+    for y in 0..h {
+        for x in 0..w {
+            let cell = &mut out[(y * w + x) * d..][..d];
+            let ry = (y + 1) as f32 / (h as f32 + eps) * two_pi;
+            let rx = (x + 1) as f32 / (w as f32 + eps) * two_pi;
+            for i in 0..half {
+                let (vy, vx) = (ry / freq[i], rx / freq[i]);
+                cell[i] = if i % 2 == 0 { vy.sin() } else { vy.cos() };
+                cell[half + i] = if i % 2 == 0 { vx.sin() } else { vx.cos() };
+            }
+        }
+    }
+    out
+}
