@@ -21,10 +21,12 @@ mod checkpoint;
 mod config;
 mod error;
 mod forward;
+mod schedule;
 mod stats;
 
 pub use checkpoint::{Checkpoint, expected_weights};
 pub use config::{ActConfig, Feature, FeatureKind, NormMode};
 pub use error::ActError;
 pub use forward::{ActInput, ActNet};
+pub use schedule::{ActRunner, TemporalEnsembler};
 pub use stats::{FeatureStats, Normalizer};

@@ -257,6 +257,12 @@ fn the_inference_pass_runs_from_inputs_to_unnormalised_actions() {
             assert!((a - 1.5).abs() < 1e-5, "{a}");
         }
     }
+    // Stepped with the checkpoint's chunking: n_action_steps (5) actions per chunk.
+    let mut runner = pfp_act::ActRunner::new(net.clone());
+    for _ in 0..6 {
+        assert!((runner.step(&input).unwrap()[0] - 1.5).abs() < 1e-5);
+    }
+    assert_eq!(runner.chunks, 2);
     let small = vec![0u8; 10];
     let err = net
         .predict_chunk(&pfp_act::ActInput {

@@ -1,0 +1,169 @@
+//! One action per control step from action chunks, as LeRobot's `ACTPolicy.select_action`
+//! does: either the first `n_action_steps` of a chunk, queued, and a new chunk when the queue
+//! is empty, or temporal ensembling: a chunk every step, and each step's action the weighted
+//! mean of every chunk's prediction for it, weight `exp(−coeff · i)` with `i = 0` the oldest.
+
+use std::collections::VecDeque;
+
+use crate::error::ActError;
+use crate::forward::{ActInput, ActNet};
+
+/// Temporal ensembling, computed online (Algorithm 2 of the ACT paper).
+#[derive(Debug, Clone)]
+pub struct TemporalEnsembler {
+    weights: Vec<f64>,
+    cumsum: Vec<f64>,
+    /// The running mean for each coming step, and how many chunks it holds.
+    actions: VecDeque<(Vec<f64>, usize)>,
+}
+
+impl TemporalEnsembler {
+    pub fn new(coeff: f64, chunk_size: usize) -> Self {
+        let weights: Vec<f64> = (0..chunk_size).map(|i| (-coeff * i as f64).exp()).collect();
+        let cumsum = weights
+            .iter()
+            .scan(0.0, |s, w| {
+                *s += w;
+                Some(*s)
+            })
+            .collect();
+        Self {
+            weights,
+            cumsum,
+            actions: VecDeque::new(),
+        }
+    }
+
+    /// Forgets the episode so far.
+    pub fn reset(&mut self) {
+        self.actions.clear();
+    }
+
+    /// Adds this step's chunk (`chunk_size` actions from now on) and returns this step's action.
+    pub fn update(&mut self, chunk: &[Vec<f32>]) -> Vec<f32> {
+        let wide = |a: &[f32]| a.iter().map(|&v| f64::from(v)).collect::<Vec<f64>>();
+        if self.actions.is_empty() {
+            self.actions = chunk.iter().map(|a| (wide(a), 1)).collect();
+        } else {
+            for ((mean, n), new) in self.actions.iter_mut().zip(chunk) {
+                let (before, w, after) = (self.cumsum[*n - 1], self.weights[*n], self.cumsum[*n]);
+                for (m, v) in mean.iter_mut().zip(new) {
+                    *m = (*m * before + f64::from(*v) * w) / after;
+                }
+                *n = (*n + 1).min(self.weights.len());
+            }
+            if let Some(last) = chunk.last() {
+                self.actions.push_back((wide(last), 1));
+            }
+        }
+        self.actions
+            .pop_front()
+            .map(|(m, _)| m.iter().map(|&v| v as f32).collect())
+            .unwrap_or_default()
+    }
+}
+
+/// How chunks become steps.
+#[derive(Debug, Clone)]
+enum Schedule {
+    Queue(VecDeque<Vec<f32>>),
+    Ensemble(TemporalEnsembler),
+}
+
+/// ACT stepped one action at a time, with the checkpoint's chunking.
+#[derive(Debug, Clone)]
+pub struct ActRunner {
+    net: ActNet,
+    schedule: Schedule,
+    /// Chunks predicted since the last reset.
+    pub chunks: u64,
+}
+
+impl ActRunner {
+    pub fn new(net: ActNet) -> Self {
+        let c = net.config();
+        let schedule = match c.temporal_ensemble_coeff {
+            Some(coeff) => Schedule::Ensemble(TemporalEnsembler::new(coeff, c.chunk_size)),
+            None => Schedule::Queue(VecDeque::new()),
+        };
+        Self {
+            net,
+            schedule,
+            chunks: 0,
+        }
+    }
+
+    pub fn net(&self) -> &ActNet {
+        &self.net
+    }
+
+    /// A new episode: queued or ensembled actions are dropped.
+    pub fn reset(&mut self) {
+        match &mut self.schedule {
+            Schedule::Queue(q) => q.clear(),
+            Schedule::Ensemble(e) => e.reset(),
+        }
+    }
+
+    /// This step's action (real units), predicting a chunk when the schedule needs one.
+    pub fn step(&mut self, input: &ActInput<'_>) -> Result<Vec<f32>, ActError> {
+        let n = self.net.config().n_action_steps;
+        match &mut self.schedule {
+            Schedule::Ensemble(e) => {
+                let chunk = self.net.predict_chunk(input)?;
+                self.chunks += 1;
+                Ok(e.update(&chunk))
+            }
+            Schedule::Queue(q) => {
+                if q.is_empty() {
+                    let chunk = self.net.predict_chunk(input)?;
+                    self.chunks += 1;
+                    q.extend(chunk.into_iter().take(n));
+                }
+                Ok(q.pop_front().unwrap_or_default())
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    /// The online ensemble equals the offline weighted mean over every chunk that predicted
+    /// each step, the oldest weighted `exp(0)`.
+    #[test]
+    fn online_ensembling_equals_the_offline_weighted_mean() {
+        let (chunk_size, steps, coeff) = (4usize, 9usize, 0.3f64);
+        // chunks[t][i]: the prediction made at step t for step t + i.
+        let chunks: Vec<Vec<Vec<f32>>> = (0..steps)
+            .map(|t| {
+                (0..chunk_size)
+                    .map(|i| vec![(t * 10 + i) as f32, ((t * 7 + 3 * i) % 5) as f32])
+                    .collect()
+            })
+            .collect();
+        let mut e = TemporalEnsembler::new(coeff, chunk_size);
+        for (t, chunk) in chunks.iter().enumerate() {
+            let got = e.update(chunk);
+            let first = t.saturating_sub(chunk_size - 1);
+            let (mut num, mut den) = (vec![0.0f64; 2], 0.0f64);
+            for (k, made_at) in (first..=t).enumerate() {
+                let w = (-coeff * k as f64).exp();
+                for (n, v) in num.iter_mut().zip(&chunks[made_at][t - made_at]) {
+                    *n += w * f64::from(*v);
+                }
+                den += w;
+            }
+            for (g, n) in got.iter().zip(&num) {
+                assert!(
+                    (f64::from(*g) - n / den).abs() < 1e-4,
+                    "step {t}: {got:?} vs {num:?}/{den}"
+                );
+            }
+        }
+        e.reset();
+        assert_eq!(e.update(&chunks[5]), chunks[5][0]);
+    }
+}
