@@ -3,16 +3,18 @@
 
 Outside CI (LeRobot needs PyTorch); checked with lerobot 0.4.4 on Python 3.11:
     python3.11 -m venv venv && venv/bin/pip install 'lerobot==0.4.4'
-    venv/bin/python scripts/make_lerobot_act.py OUT_DIR
-    PFP_LEROBOT_ACT=OUT_DIR cargo test -p pfp-act
+    venv/bin/python scripts/make_lerobot_act.py OUT_DIR [--default-size]
+    PFP_LEROBOT_ACT=OUT_DIR cargo test -p pfp-act -- --nocapture
 
 OUT_DIR gets what `save_pretrained` writes for the policy and its pre/post-processors
-(random weights, seed 0; statistics made up, non-trivial), plus `reference.json`: a fixed
+(random weights, seed 0; statistics made up, non-trivial): a small model (dim 64, chunk 10),
+or with --default-size LeRobot's default sizes (dim 512, 8 heads, ff 3200, 4 encoder and
+1 decoder layers, chunk 100). Also `reference.json`: a fixed
 observation (state and a 96x96 image, values from a formula) and the action chunk LeRobot
 predicts for it, unnormalised, for the Rust forward pass to match.
 """
+import argparse
 import json
-import sys
 from pathlib import Path
 
 import torch
@@ -23,19 +25,25 @@ from lerobot.policies.factory import make_pre_post_processors
 
 
 def main():
-    if len(sys.argv) != 2:
-        sys.exit("usage: make_lerobot_act.py OUT_DIR")
-    out = Path(sys.argv[1])
+    parser = argparse.ArgumentParser()
+    parser.add_argument("out")
+    parser.add_argument("--default-size", action="store_true")
+    args = parser.parse_args()
+    out = Path(args.out)
     torch.manual_seed(0)
     side = 96
+    if args.default_size:
+        sizes = dict(chunk_size=100, n_action_steps=100)
+    else:
+        sizes = dict(chunk_size=10, n_action_steps=10, dim_model=64, n_heads=4,
+                     dim_feedforward=128, n_encoder_layers=2, n_decoder_layers=1)
     config = ACTConfig(
         input_features={
             "observation.state": PolicyFeature(type=FeatureType.STATE, shape=(6,)),
             "observation.images.front": PolicyFeature(type=FeatureType.VISUAL, shape=(3, side, side)),
         },
         output_features={"action": PolicyFeature(type=FeatureType.ACTION, shape=(6,))},
-        chunk_size=10, n_action_steps=10, dim_model=64, n_heads=4, dim_feedforward=128,
-        n_encoder_layers=2, n_decoder_layers=1, pretrained_backbone_weights=None, device="cpu")
+        pretrained_backbone_weights=None, device="cpu", **sizes)
     policy = ACTPolicy(config).eval()
     ramp = torch.linspace(-1.0, 1.0, 6)
     stats = {
