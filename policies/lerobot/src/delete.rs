@@ -15,7 +15,7 @@ use arrow_array::{ArrayRef, BooleanArray, Int64Array, RecordBatch};
 
 use crate::error::{IoContext as _, LeRobotError, Result};
 use crate::meta::{
-    chunk_file, data_file_path, data_path, dataset_stats_json, episodes_path, info_json, read_json,
+    chunk_file, data_file_path, data_path, dataset_stats_json, episodes_path, info_json, read_info,
     video_file_path, video_path,
 };
 use crate::pack::{joined_video, video_segment};
@@ -249,14 +249,7 @@ pub fn delete_episodes(root: &Path, delete: &[u64]) -> Result<DeleteReport> {
         // What a killed earlier run left: never the data set itself.
         std::fs::remove_dir_all(&work).at(&work)?;
     }
-    let info_path = root.join("meta/info.json");
-    if !info_path.is_file() {
-        return Err(LeRobotError::not_a_dataset(
-            root,
-            "meta/info.json is missing",
-        ));
-    }
-    let info = read_json(&info_path)?;
+    let (info_path, info) = read_info(root)?;
     let spec = spec_from_info(&info_path, &info)?;
     let mut rows = Vec::new();
     for path in chunked_files(&root.join("meta/episodes"), "parquet") {

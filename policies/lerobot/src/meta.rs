@@ -230,6 +230,19 @@ pub(crate) fn dataset_stats_json(per_episode: &[&[FeatureStats]]) -> Value {
 }
 
 /// Reads a JSON file.
+/// A data set's `meta/info.json`: its path and contents, or a clear error where it has none.
+pub(crate) fn read_info(root: &Path) -> Result<(PathBuf, Value)> {
+    let path = root.join("meta/info.json");
+    if !path.is_file() {
+        return Err(LeRobotError::not_a_dataset(
+            root,
+            "meta/info.json is missing",
+        ));
+    }
+    let info = read_json(&path)?;
+    Ok((path, info))
+}
+
 pub(crate) fn read_json(path: &Path) -> Result<Value> {
     let text = std::fs::read_to_string(path).at(path)?;
     serde_json::from_str(&text).map_err(|e| LeRobotError::Json {

@@ -9,7 +9,7 @@ use arrow_array::cast::AsArray as _;
 use arrow_array::types::Float32Type;
 
 use crate::error::{LeRobotError, Result};
-use crate::meta::{data_file_path, read_json};
+use crate::meta::{data_file_path, read_info};
 use crate::resume::{chunked_files, ints};
 use crate::tables::read_parquet;
 
@@ -71,14 +71,7 @@ pub struct EpisodeVector {
 }
 
 fn info_and_fps(root: &Path) -> Result<(serde_json::Value, f64)> {
-    let info_path = root.join("meta/info.json");
-    if !info_path.is_file() {
-        return Err(LeRobotError::not_a_dataset(
-            root,
-            "meta/info.json is missing",
-        ));
-    }
-    let info = read_json(&info_path)?;
+    let (info_path, info) = read_info(root)?;
     let fps = info["fps"]
         .as_f64()
         .filter(|f| *f > 0.0)

@@ -6,8 +6,8 @@ use std::path::Path;
 use arrow_array::cast::AsArray as _;
 use arrow_array::{Array, RecordBatch};
 
-use crate::error::{LeRobotError, Result};
-use crate::meta::{data_file_path, read_json, video_file_path};
+use crate::error::Result;
+use crate::meta::{data_file_path, read_info, video_file_path};
 use crate::resume::{chunked_files, floats, ints};
 use crate::spec::SimOrigin;
 use crate::tables::read_parquet;
@@ -135,14 +135,7 @@ fn relative(path: &Path) -> String {
 
 /// Reads the summary of the data set at `root`.
 pub fn summarize(root: &Path) -> Result<DatasetSummary> {
-    let info_path = root.join("meta/info.json");
-    if !info_path.is_file() {
-        return Err(LeRobotError::not_a_dataset(
-            root,
-            "meta/info.json is missing",
-        ));
-    }
-    let info = read_json(&info_path)?;
+    let (_, info) = read_info(root)?;
     let text = |k: &str| info[k].as_str().unwrap_or("").to_string();
     let mut features: Vec<FeatureSummary> = info["features"]
         .as_object()
