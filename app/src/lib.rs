@@ -2,6 +2,7 @@
 //! desktop GUI.
 //! It is the only crate that knows about user interaction; the libraries below it never print.
 
+pub mod act_options;
 pub mod arms;
 pub mod batched;
 pub mod cli;

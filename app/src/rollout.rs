@@ -43,19 +43,29 @@ pub enum PolicyChoice {
     Native(PathBuf),
     /// The leader arm (teleoperation; hardware deployment only).
     Leader,
+    /// A LeRobot ACT checkpoint folder (deployment loop only).
+    Act(crate::act_options::ActChoice),
 }
 
 impl PolicyChoice {
+    /// The same choice with these ACT options, where it is an ACT checkpoint.
+    pub fn with_act_options(mut self, options: crate::act_options::ActOptions) -> Self {
+        if let Self::Act(a) = &mut self {
+            a.options = options;
+        }
+        self
+    }
+
     /// The model file of a learned policy.
     pub fn model_file(&self) -> Option<&std::path::Path> {
         match self {
             Self::Onnx(p) | Self::Net(p) | Self::Native(p) => Some(p),
-            Self::Oracle | Self::Nominal | Self::Leader => None,
+            Self::Oracle | Self::Nominal | Self::Leader | Self::Act(_) => None,
         }
     }
 
-    /// `oracle`, `leader`, a `.onnx` file, `native:` and a quantized `.onnx` file, or a
-    /// `.safetensors` file.
+    /// `oracle`, `leader`, a `.onnx` file, `native:` and a quantized `.onnx` file, a
+    /// `.safetensors` file, or a LeRobot ACT checkpoint folder.
     pub fn parse(text: &str) -> anyhow::Result<Self> {
         if let Some(file) = text.strip_prefix("native:") {
             let path = PathBuf::from(file);
@@ -73,14 +83,17 @@ impl PolicyChoice {
             _ => {}
         }
         let path = PathBuf::from(text);
+        if path.is_dir() {
+            return Ok(Self::Act(crate::act_options::ActChoice::new(path)));
+        }
         match path.extension().and_then(|e| e.to_str()) {
             Some("onnx") => Ok(Self::Onnx(path)),
             Some("safetensors") => Ok(Self::Net(path)),
             _ => anyhow::bail!(
                 "unknown policy `{text}`: give `oracle`, `nominal` (the blind probe), `leader` \
                  (teleoperation), a model file ending in .onnx (`native:FILE.onnx` runs a \
-                 quantized one on the native int8 engine), or a training checkpoint ending in \
-                 .safetensors"
+                 quantized one on the native int8 engine), a training checkpoint ending in \
+                 .safetensors, or a LeRobot ACT checkpoint folder"
             ),
         }
     }
@@ -120,6 +133,11 @@ pub fn load_policy(choice: &PolicyChoice) -> anyhow::Result<Option<Box<dyn AnyPo
         PolicyChoice::Oracle | PolicyChoice::Nominal => None,
         PolicyChoice::Leader => anyhow::bail!(
             "the leader arm drives only the hardware loop (`pfp run --follower … --leader …`)"
+        ),
+        PolicyChoice::Act(a) => anyhow::bail!(
+            "{} is an ACT checkpoint folder: it runs in the deployment loop (`pfp run`, \
+             `pfp gui`), which gives it the camera frame and joint goals it was trained on",
+            a.dir.display()
         ),
         PolicyChoice::Onnx(path) => {
             let config = pfp_runtime::RuntimeConfig::under(&crate::paths::repo_root());

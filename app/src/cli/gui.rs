@@ -29,9 +29,12 @@ pub struct GuiArgs {
     /// Camera of the real arm: `usb:N[:WxH][@FPS]`, `pattern[:WxH][@FPS]` or `images:DIR[@FPS]`.
     #[arg(long, requires = "follower")]
     camera: Option<String>,
-    /// `oracle` or a policy file (default: assets/models/pfp_int8.onnx).
+    /// `oracle`, a policy file (default: assets/models/pfp_int8.onnx) or a LeRobot ACT
+    /// checkpoint folder.
     #[arg(long)]
     policy: Option<String>,
+    #[command(flatten)]
+    act: crate::act_options::ActArgs,
     /// Domain name from assets/domains.toml (`train` or `target`), or a domain file (`.toml`).
     #[arg(long, default_value = "train")]
     domain: String,
@@ -76,6 +79,7 @@ pub fn run(args: GuiArgs) -> anyhow::Result<()> {
         seed: args.seed,
         hz: args.hz,
         frame_side: args.frame_side,
+        act: args.act.options(),
         ..Settings::default()
     };
     if let Some(p) = args.policy {

@@ -8,6 +8,7 @@ use std::time::Duration;
 use anyhow::Context as _;
 
 use super::source_args::{HardwareArgs, RecordArgs};
+use crate::act_options::ActArgs;
 use crate::deploy::{LoopConfig, LoopHandle, RunReport, RunState, SimConfig, SourceChoice};
 use crate::rollout::PolicyChoice;
 
@@ -18,9 +19,9 @@ pub struct RunArgs {
     /// Run on the simulator (or give --follower for the real arm).
     #[arg(long, conflicts_with = "follower")]
     sim: bool,
-    /// `oracle` (simulator only), `leader` (teleoperation, needs --leader) or a policy file
+    /// `oracle` (simulator only), `leader` (teleoperation, needs --leader), a policy file
     /// (.onnx or .safetensors; `native:FILE.onnx` runs a quantized ONNX file on the native
-    /// int8 engine).
+    /// int8 engine) or a LeRobot ACT checkpoint folder.
     #[arg(long)]
     policy: String,
     /// Domain name from assets/domains.toml (`train` or `target`), or a domain file (`.toml`).
@@ -43,13 +44,15 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 96, value_parser = clap::value_parser!(u32).range(16..=1024))]
     frame_side: u32,
     #[command(flatten)]
+    act: ActArgs,
+    #[command(flatten)]
     record: RecordArgs,
     #[command(flatten)]
     hardware: HardwareArgs,
 }
 
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
-    let policy = PolicyChoice::parse(&args.policy)?;
+    let policy = PolicyChoice::parse(&args.policy)?.with_act_options(args.act.options());
     let mut record = args.record.config(args.hz)?;
     let mut config = LoopConfig {
         hz: args.hz,

@@ -1,9 +1,12 @@
 //! What decides the actions: the simulator's privileged oracle, a learned policy, or the
 //! operator through the leader arm.
 
+use std::time::Duration;
+
 use anyhow::Context as _;
 use pfp_api::{Action, SceneState};
 
+use super::act::ActController;
 use super::source::{Sample, Source};
 use crate::rollout::{AnyPolicy, PolicyChoice, load_policy};
 
@@ -11,12 +14,20 @@ use crate::rollout::{AnyPolicy, PolicyChoice, load_policy};
 pub(crate) enum Controller {
     Oracle,
     Learned(Box<dyn AnyPolicy>),
+    /// A LeRobot ACT checkpoint, bound to the source's camera and joints.
+    Act(Box<ActController>),
     /// The source's leader arm sets the follower's goals.
     Teleop,
 }
 
 impl Controller {
-    pub fn load(choice: &PolicyChoice) -> anyhow::Result<Self> {
+    /// Loads the policy for `source` (an ACT checkpoint is checked against one observation of
+    /// it, and timed, before anything moves); `period` is the control period.
+    pub fn load(
+        choice: &PolicyChoice,
+        source: &mut dyn Source,
+        period: Duration,
+    ) -> anyhow::Result<Self> {
         if let Some(path) = choice.model_file() {
             anyhow::ensure!(
                 path.is_file(),
@@ -27,6 +38,9 @@ impl Controller {
         }
         match choice {
             PolicyChoice::Leader => return Ok(Self::Teleop),
+            PolicyChoice::Act(a) => {
+                return Ok(Self::Act(Box::new(ActController::load(a, source, period)?)));
+            }
             PolicyChoice::Nominal => anyhow::bail!(
                 "`nominal` is the blind probe of `pfp eval`; the deployment loop runs the \
                  oracle, a policy file or the leader arm"
@@ -50,13 +64,16 @@ impl Controller {
                 .map(|(a, s)| (a, Some(s)))
                 .context("the oracle needs the simulator's full state: choose a policy file"),
             Self::Learned(p) => p.act(&sample.observation),
+            Self::Act(a) => Ok((a.act(sample)?, None)),
             Self::Teleop => anyhow::bail!("teleoperation sends goals, not actions"),
         }
     }
 
     pub fn reset(&mut self) {
-        if let Self::Learned(p) = self {
-            p.reset();
+        match self {
+            Self::Learned(p) => p.reset(),
+            Self::Act(a) => a.reset(),
+            Self::Oracle | Self::Teleop => {}
         }
     }
 }

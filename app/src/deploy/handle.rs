@@ -69,13 +69,18 @@ impl LoopHandle {
         policy: PolicyChoice,
         config: LoopConfig,
     ) -> anyhow::Result<Self> {
-        Self::spawn_controlled(open, move || Controller::load(&policy), config)
+        let period = config.period();
+        Self::spawn_controlled(
+            open,
+            move |source| Controller::load(&policy, source, period),
+            config,
+        )
     }
 
     /// [`Self::spawn_with`] with any controller, built on the control thread.
     pub(crate) fn spawn_controlled(
         open: impl FnOnce() -> anyhow::Result<Box<dyn Source>> + Send + 'static,
-        controller: impl FnOnce() -> anyhow::Result<Controller> + Send + 'static,
+        controller: impl FnOnce(&mut dyn Source) -> anyhow::Result<Controller> + Send + 'static,
         config: LoopConfig,
     ) -> anyhow::Result<Self> {
         anyhow::ensure!(
@@ -92,7 +97,7 @@ impl LoopHandle {
             .name("pfp-control".into())
             .spawn(move || {
                 let setup = open().and_then(|mut source| {
-                    let controller = controller()?;
+                    let controller = controller(&mut *source)?;
                     let recording = match config.record.clone() {
                         Some(rc) => {
                             let first = source.observe().context("observing the source")?;

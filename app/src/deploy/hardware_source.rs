@@ -263,6 +263,10 @@ impl Source for HardwareSource {
         )
     }
 
+    fn camera_name(&self) -> String {
+        self.config.camera.name()
+    }
+
     fn observe(&mut self) -> anyhow::Result<Sample> {
         let frame = self.camera.latest().context("the camera has no frame")?;
         anyhow::ensure!(

@@ -78,7 +78,7 @@ fn spawn(config: HardwareConfig, lc: LoopConfig, stall_at: u64) -> (LoopHandle, 
     };
     let handle = LoopHandle::spawn_controlled(
         move || SourceChoice::Hardware(Box::new(config)).open(),
-        move || Ok(Controller::Learned(Box::new(policy))),
+        move |_| Ok(Controller::Learned(Box::new(policy))),
         LoopConfig {
             autostart: true,
             ..lc
@@ -286,7 +286,7 @@ fn a_stale_camera_halts_the_follower() {
                 frozen_at: None,
             }) as Box<dyn Source>)
         },
-        || Ok(Controller::Learned(Box::new(StillPolicy))),
+        |_| Ok(Controller::Learned(Box::new(StillPolicy))),
         LoopConfig {
             autostart: true,
             ..LoopConfig::default()

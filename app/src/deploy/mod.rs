@@ -10,6 +10,7 @@
 //!   loop checks right before every action, so no action is sent after it is seen.
 //! * Frames older than [`LoopConfig::max_frame_age`] are never fed to the policy.
 
+mod act;
 mod camera_config;
 mod camera_pose;
 mod commands;
@@ -29,6 +30,8 @@ mod stats;
 mod timing;
 mod writer;
 
+#[cfg(test)]
+mod act_tests;
 #[cfg(test)]
 mod hardware_tests;
 #[cfg(test)]

@@ -95,6 +95,10 @@ impl Source for SimSource {
         )
     }
 
+    fn camera_name(&self) -> String {
+        OVERVIEW_CAMERA.into()
+    }
+
     fn observe(&mut self) -> anyhow::Result<Sample> {
         let observation = self.env.observation()?;
         let side = self.config.frame_side;

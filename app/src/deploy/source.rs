@@ -139,6 +139,10 @@ pub struct SourceStatus {
 pub trait Source {
     /// A short human-readable description ("simulator, domain train, seed 0").
     fn describe(&self) -> String;
+    /// The camera's short name, as `--camera-map` names it (`overview`, `usb:0`, `pattern`).
+    fn camera_name(&self) -> String {
+        "camera".into()
+    }
     /// Reads the current camera frame and joint state.
     fn observe(&mut self) -> anyhow::Result<Sample>;
     /// Sends one action (joint-goal deltas and gripper command).

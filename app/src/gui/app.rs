@@ -104,7 +104,7 @@ impl PfpApp {
 
     fn open(&self) -> anyhow::Result<LoopHandle> {
         let s = &self.settings;
-        let policy = PolicyChoice::parse(s.policy.trim())?;
+        let policy = PolicyChoice::parse(s.policy.trim())?.with_act_options(s.act.clone());
         let mut config = LoopConfig {
             hz: s.hz,
             autostart: true,

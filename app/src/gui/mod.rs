@@ -104,6 +104,8 @@ pub struct Settings {
     /// extra render; a larger frame is a second render per step (the simulator keeps its
     /// renderer), so keep it small enough for the control rate on a software renderer.
     pub frame_side: u32,
+    /// How an ACT checkpoint folder given as the policy runs.
+    pub act: crate::act_options::ActOptions,
 }
 
 impl Default for Settings {
@@ -118,6 +120,7 @@ impl Default for Settings {
             policy: default_model().display().to_string(),
             hz: pfp_sim::CONTROL_HZ,
             frame_side: 2 * pfp_api::IMAGE_SIDE as u32,
+            act: crate::act_options::ActOptions::default(),
         }
     }
 }

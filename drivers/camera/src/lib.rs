@@ -159,6 +159,15 @@ impl CameraSpec {
         ))
     }
 
+    /// The camera's short name, as `--camera-map` names it: `usb:N`, `pattern` or `images`.
+    pub fn name(&self) -> String {
+        match self {
+            Self::Pattern { .. } => "pattern".into(),
+            Self::Images { .. } => "images".into(),
+            Self::Usb { index, .. } => format!("usb:{index}"),
+        }
+    }
+
     /// Opens the camera (call on the thread that will use it).
     pub fn open(&self) -> Result<Box<dyn Camera>, CameraError> {
         Ok(match self {

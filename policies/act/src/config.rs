@@ -5,7 +5,8 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use crate::error::{ActError, invalid, json};
+use crate::error::{ActError, invalid, read};
+use crate::ordered::Ordered;
 
 /// What a feature is to ACT (LeRobot's `FeatureType`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -119,8 +120,8 @@ struct Raw {
     kind: String,
     #[serde(default = "one")]
     n_obs_steps: usize,
-    input_features: BTreeMap<String, RawFeature>,
-    output_features: BTreeMap<String, RawFeature>,
+    input_features: Ordered<RawFeature>,
+    output_features: Ordered<RawFeature>,
     chunk_size: usize,
     n_action_steps: usize,
     normalization_mapping: BTreeMap<String, String>,
@@ -150,8 +151,7 @@ fn one() -> usize {
 pub struct ActConfig {
     pub state: Option<Feature>,
     pub env_state: Option<Feature>,
-    /// Cameras, sorted by key. (LeRobot stacks them in the order `config.json` lists them;
-    /// for several cameras that order still has to be kept.)
+    /// Cameras in the order `config.json` lists them, the order LeRobot stacks them in.
     pub images: Vec<Feature>,
     pub action: Feature,
     pub chunk_size: usize,
@@ -175,7 +175,12 @@ pub struct ActConfig {
 impl ActConfig {
     /// Reads and checks `config.json`.
     pub fn load(path: &Path) -> Result<Self, ActError> {
-        let value = json(path)?;
+        let bytes = read(path)?;
+        let json_error = |e: serde_json::Error| ActError::Json {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        };
+        let value: serde_json::Value = serde_json::from_slice(&bytes).map_err(json_error)?;
         let kind = value["type"].as_str().unwrap_or("(none)").to_string();
         if kind != "act" {
             return Err(ActError::NotAct {
@@ -183,10 +188,9 @@ impl ActConfig {
                 found: kind,
             });
         }
-        let raw: Raw = serde_json::from_value(value).map_err(|e| ActError::Json {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
+        // From the text, not the value: a value's map sorts its keys, and the cameras' order
+        // matters.
+        let raw: Raw = serde_json::from_slice(&bytes).map_err(json_error)?;
         Self::check(path, raw)
     }
 
@@ -194,7 +198,7 @@ impl ActConfig {
         debug_assert_eq!(raw.kind, "act");
         let bad = |what: String| Err(invalid(path, what));
         let mut features = Vec::new();
-        for (key, f) in raw.input_features.iter().chain(&raw.output_features) {
+        for (key, f) in raw.input_features.0.iter().chain(&raw.output_features.0) {
             features.push(Feature {
                 key: key.clone(),
                 kind: FeatureKind::parse(path, key, &f.kind)?,

@@ -20,9 +20,12 @@
 mod checkpoint;
 mod config;
 mod error;
+pub mod fixture;
 mod forward;
+mod ordered;
 mod schedule;
 mod stats;
+mod timeline;
 
 pub use checkpoint::{Checkpoint, expected_weights};
 pub use config::{ActConfig, Feature, FeatureKind, NormMode};
@@ -30,3 +33,4 @@ pub use error::ActError;
 pub use forward::{ActInput, ActNet};
 pub use schedule::{ActRunner, TemporalEnsembler};
 pub use stats::{FeatureStats, Normalizer};
+pub use timeline::{Blend, ChunkTimeline};

@@ -6,39 +6,13 @@
 use std::collections::HashMap;
 use std::path::Path;
 
+use pfp_act::fixture::Fixture;
 use pfp_act::{ActConfig, ActError, Checkpoint, expected_weights};
 use serde_json::json;
 
+/// The tiny fixture's `config.json` (one 32×32 camera, chunks of 5, dim 16), to damage.
 fn config() -> serde_json::Value {
-    json!({
-        "type": "act",
-        "n_obs_steps": 1,
-        "input_features": {
-            "observation.state": {"type": "STATE", "shape": [6]},
-            "observation.images.front": {"type": "VISUAL", "shape": [3, 32, 32]}
-        },
-        "output_features": {"action": {"type": "ACTION", "shape": [6]}},
-        "device": "cpu",
-        "chunk_size": 5,
-        "n_action_steps": 5,
-        "normalization_mapping": {"VISUAL": "MEAN_STD", "STATE": "MEAN_STD", "ACTION": "MEAN_STD"},
-        "vision_backbone": "resnet18",
-        "pretrained_backbone_weights": null,
-        "replace_final_stride_with_dilation": false,
-        "pre_norm": false,
-        "dim_model": 16,
-        "n_heads": 2,
-        "dim_feedforward": 32,
-        "feedforward_activation": "relu",
-        "n_encoder_layers": 1,
-        "n_decoder_layers": 1,
-        "use_vae": true,
-        "latent_dim": 8,
-        "n_vae_encoder_layers": 1,
-        "temporal_ensemble_coeff": null,
-        "dropout": 0.1,
-        "kl_weight": 10.0
-    })
+    serde_json::from_str(&Fixture::tiny().config_text()).unwrap()
 }
 
 fn f32_bytes(n: usize, v: f32) -> Vec<u8> {

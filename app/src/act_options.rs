@@ -1,0 +1,110 @@
+//! How a LeRobot ACT checkpoint is run in the deployment loop: the folder, which of the
+//! source's cameras each of its cameras is, where inference runs, and the gripper's units.
+
+use std::path::PathBuf;
+
+/// Where ACT's chunks are predicted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum ActInference {
+    /// On the control thread when a chunk takes at most half a period, else on a worker.
+    #[default]
+    Auto,
+    /// Always on the control thread (each step waits for its chunk, as LeRobot does).
+    ControlThread,
+    /// Always on the `pfp-act` worker thread (chunks are placed at their observation's step).
+    Worker,
+}
+
+/// The units of the gripper entry of ACT's state and action.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum GripperUnits {
+    /// LeRobot's SO-101 convention: 0 closed to 100 open, over the calibrated range
+    /// (data sets recorded by LeRobot).
+    #[default]
+    Percent,
+    /// The model's gripper angle in degrees (data sets recorded by this app).
+    Degrees,
+}
+
+/// How to run an ACT checkpoint (the flags `--camera-map`, `--act-inference`,
+/// `--act-gripper`).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ActOptions {
+    /// `(checkpoint camera key, source camera name)`; empty: a checkpoint with one camera
+    /// takes the source's camera.
+    pub camera_map: Vec<(String, String)>,
+    pub inference: ActInference,
+    pub gripper: GripperUnits,
+}
+
+/// A LeRobot ACT checkpoint folder and how to run it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActChoice {
+    pub dir: PathBuf,
+    pub options: ActOptions,
+}
+
+impl ActChoice {
+    pub fn new(dir: PathBuf) -> Self {
+        Self {
+            dir,
+            options: ActOptions::default(),
+        }
+    }
+}
+
+/// The ACT flags of `pfp run` and `pfp gui`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ActArgs {
+    /// ACT: which camera of the source each camera of the checkpoint is, `KEY=CAMERA`
+    /// (`observation.images.front=usb:0`; the simulator's camera is `overview`). Repeat per
+    /// camera; a checkpoint with one camera takes the source's camera without it.
+    #[arg(long = "camera-map", value_parser = parse_camera_map)]
+    pub camera_map: Vec<(String, String)>,
+    /// ACT: where chunks are predicted (`auto`: off the control thread when a chunk takes
+    /// more than half a period).
+    #[arg(long, value_enum, default_value = "auto")]
+    pub act_inference: ActInference,
+    /// ACT: the gripper's units in the checkpoint's state and action: `percent` (LeRobot's
+    /// SO-101 recordings) or `degrees` (data sets recorded by this app).
+    #[arg(long, value_enum, default_value = "percent")]
+    pub act_gripper: GripperUnits,
+}
+
+impl ActArgs {
+    pub fn options(&self) -> ActOptions {
+        ActOptions {
+            camera_map: self.camera_map.clone(),
+            inference: self.act_inference,
+            gripper: self.act_gripper,
+        }
+    }
+}
+
+/// Parses one `--camera-map KEY=CAMERA` (`observation.images.front=usb:0`).
+pub fn parse_camera_map(text: &str) -> Result<(String, String), String> {
+    match text.split_once('=') {
+        Some((key, camera)) if !key.trim().is_empty() && !camera.trim().is_empty() => {
+            Ok((key.trim().to_string(), camera.trim().to_string()))
+        }
+        _ => Err(format!(
+            "`{text}` is not KEY=CAMERA (e.g. observation.images.front=usb:0)"
+        )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn camera_maps_parse_or_say_why_not() {
+        assert_eq!(
+            parse_camera_map("observation.images.front=usb:0"),
+            Ok(("observation.images.front".into(), "usb:0".into()))
+        );
+        for bad in ["front", "=usb:0", "front=", ""] {
+            assert!(parse_camera_map(bad).is_err(), "{bad}");
+        }
+    }
+}

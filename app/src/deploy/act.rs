@@ -1,0 +1,509 @@
+//! A LeRobot ACT checkpoint driving the deployment loop.
+//!
+//! ACT sees the source's full camera frame (resized to the checkpoint's image size when the
+//! aspect ratio matches) and the six joint positions in degrees, and predicts absolute joint
+//! goals in degrees, in chunks. Each goal becomes a delta from the goal last sent, so the
+//! source's own limits (step and range on the arm, goal lead in the simulator) still apply.
+//!
+//! Everything that can be wrong is checked in [`ActController::load`], on the first
+//! observation, before any action is sent: the checkpoint, its features, the camera map and
+//! the image size. The first chunk is also timed there: when a chunk takes more than half a
+//! period, inference moves to the `pfp-act` worker thread (see [`pfp_act::ChunkTimeline`]).
+
+use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, TrySendError, sync_channel};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use anyhow::Context as _;
+use pfp_act::{ActInput, ActNet, ActRunner, Blend, Checkpoint, ChunkTimeline};
+use pfp_api::{ARM_JOINTS, Action, GRIPPER_CLOSED_RAD, GRIPPER_OPEN_RAD};
+use pfp_feetech::MODEL_RANGES_RAD;
+
+use super::source::{JointState, Sample, Source};
+use crate::act_options::{ActChoice, ActInference, GripperUnits};
+
+/// The joints ACT's state and action hold, in order.
+const JOINTS: usize = 6;
+
+/// A camera of the checkpoint, fed from the source's frame.
+#[derive(Debug, Clone)]
+struct CameraInput {
+    height: u32,
+    width: u32,
+}
+
+/// Where the chunks are predicted.
+enum Engine {
+    ControlThread(Box<ActRunner>),
+    Worker(Worker),
+}
+
+/// How a source's sample becomes ACT's input.
+#[derive(Debug, Clone)]
+struct Binding {
+    cameras: Vec<CameraInput>,
+    takes_state: bool,
+    gripper: GripperUnits,
+}
+
+impl Binding {
+    /// The cameras' images and the state, as the checkpoint takes them.
+    fn inputs(&self, sample: &Sample) -> (Vec<Vec<u8>>, Option<Vec<f32>>) {
+        let f = &sample.frame;
+        let images = self
+            .cameras
+            .iter()
+            .map(|c| {
+                if (c.width, c.height) == (f.width, f.height) {
+                    f.rgb.to_vec()
+                } else {
+                    pfp_camera::resize_rgb(&f.rgb, f.width, f.height, c.width, c.height)
+                }
+            })
+            .collect();
+        let state = self
+            .takes_state
+            .then(|| state_deg(&sample.joints, self.gripper).to_vec());
+        (images, state)
+    }
+}
+
+/// A checkpoint loaded and bound to a source.
+pub(crate) struct ActController {
+    binding: Binding,
+    engine: Engine,
+    /// Steps that had no chunk yet (the arm held).
+    pub held_steps: u64,
+}
+
+impl std::fmt::Debug for ActController {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ActController")
+            .field("binding", &self.binding)
+            .field("worker", &self.on_worker())
+            .finish_non_exhaustive()
+    }
+}
+
+impl ActController {
+    /// Opens and checks the checkpoint against `source` (one observation) and times one chunk.
+    pub fn load(
+        choice: &ActChoice,
+        source: &mut dyn Source,
+        period: Duration,
+    ) -> anyhow::Result<Self> {
+        let ck = Checkpoint::open(&choice.dir)
+            .with_context(|| format!("opening the ACT checkpoint {}", choice.dir.display()))?;
+        let c = &ck.config;
+        anyhow::ensure!(
+            c.action.channels() == JOINTS,
+            "{}: the action has {} entries; the SO-101 takes {JOINTS} joint goals",
+            choice.dir.display(),
+            c.action.channels()
+        );
+        if let Some(s) = &c.state {
+            anyhow::ensure!(
+                s.channels() == JOINTS,
+                "{}: `{}` has {} entries; the SO-101 gives {JOINTS} joint positions",
+                choice.dir.display(),
+                s.key,
+                s.channels()
+            );
+        }
+        anyhow::ensure!(
+            c.env_state.is_none(),
+            "{}: this ACT takes an environment state, which only LeRobot's simulators give",
+            choice.dir.display()
+        );
+        let source_camera = source.camera_name();
+        let keys: Vec<String> = c.images.iter().map(|f| f.key.clone()).collect();
+        bind_cameras(&keys, &choice.options.camera_map, &source_camera)?;
+        let sample = source.observe().context("observing the source")?;
+        let (fw, fh) = (sample.frame.width, sample.frame.height);
+        let mut cameras = Vec::new();
+        for f in &c.images {
+            let (height, width) = (f.shape[1] as u32, f.shape[2] as u32);
+            anyhow::ensure!(
+                same_aspect(fw, fh, width, height),
+                "ACT camera `{}` takes {width}×{height} images, but `{source_camera}` gives \
+                 {fw}×{fh}: give frames of the same aspect ratio (on the arm \
+                 `--camera usb:N:{width}x{height}`; the simulator's frames are square, \
+                 `--frame-side`)",
+                f.key
+            );
+            cameras.push(CameraInput { height, width });
+        }
+        let net = ActNet::load(&ck)?;
+        let binding = Binding {
+            cameras,
+            takes_state: c.state.is_some(),
+            gripper: choice.options.gripper,
+        };
+        let (images, state) = binding.inputs(&sample);
+        let t0 = Instant::now();
+        net.predict_chunk(&input(&images, state.as_deref()))?;
+        let chunk = t0.elapsed();
+        let worker = match choice.options.inference {
+            ActInference::ControlThread => false,
+            ActInference::Worker => true,
+            ActInference::Auto => chunk > period / 2,
+        };
+        tracing::info!(
+            chunk_ms = chunk.as_secs_f64() * 1e3,
+            worker,
+            "ACT checkpoint loaded"
+        );
+        let engine = if worker {
+            Engine::Worker(Worker::spawn(net, chunk, period)?)
+        } else {
+            Engine::ControlThread(Box::new(ActRunner::new(net)))
+        };
+        Ok(Self {
+            binding,
+            engine,
+            held_steps: 0,
+        })
+    }
+
+    /// Whether inference runs on the worker thread.
+    pub fn on_worker(&self) -> bool {
+        matches!(self.engine, Engine::Worker(_))
+    }
+
+    /// This step's action: toward ACT's goal, or holding where no chunk has come yet.
+    pub fn act(&mut self, sample: &Sample) -> anyhow::Result<Action> {
+        let (images, state) = self.binding.inputs(sample);
+        let goal = match &mut self.engine {
+            Engine::ControlThread(runner) => Some(runner.step(&input(&images, state.as_deref()))?),
+            Engine::Worker(w) => w.step(images, state)?,
+        };
+        Ok(match goal {
+            Some(g) => toward(&g, &sample.joints, self.binding.gripper),
+            None => {
+                self.held_steps += 1;
+                hold(&sample.joints)
+            }
+        })
+    }
+
+    /// A new episode: queued and ensembled actions are dropped.
+    pub fn reset(&mut self) {
+        match &mut self.engine {
+            Engine::ControlThread(r) => r.reset(),
+            Engine::Worker(w) => w.reset(),
+        }
+    }
+}
+
+fn input<'a>(images: &'a [Vec<u8>], state: Option<&'a [f32]>) -> ActInput<'a> {
+    ActInput {
+        images: images.iter().map(Vec::as_slice).collect(),
+        state,
+        env_state: None,
+    }
+}
+
+/// Checks that every camera of the checkpoint is the source's camera: by the map, or, with
+/// no map and one camera, by default.
+fn bind_cameras(
+    keys: &[String],
+    map: &[(String, String)],
+    source_camera: &str,
+) -> anyhow::Result<()> {
+    for (key, _) in map {
+        anyhow::ensure!(
+            keys.contains(key),
+            "--camera-map names `{key}`, which the checkpoint does not take; it takes {keys:?}"
+        );
+    }
+    if map.is_empty() && keys.len() == 1 {
+        return Ok(());
+    }
+    for key in keys {
+        let Some((_, camera)) = map.iter().find(|(k, _)| k == key) else {
+            anyhow::bail!(
+                "the checkpoint's camera `{key}` is not mapped: give --camera-map \
+                 {key}={source_camera}"
+            );
+        };
+        anyhow::ensure!(
+            camera == source_camera,
+            "--camera-map maps `{key}` to `{camera}`, but this source's only camera is \
+             `{source_camera}`"
+        );
+    }
+    Ok(())
+}
+
+/// Whether a `w × h` frame scales to `tw × th` without distortion (to within 1 %).
+fn same_aspect(w: u32, h: u32, tw: u32, th: u32) -> bool {
+    let (a, b) = (f64::from(w) * f64::from(th), f64::from(h) * f64::from(tw));
+    (a - b).abs() <= 0.01 * a.max(b)
+}
+
+/// The gripper's model range, radians.
+fn gripper_range() -> (f64, f64) {
+    (MODEL_RANGES_RAD[5][0], MODEL_RANGES_RAD[5][1])
+}
+
+/// The six joint positions as ACT's state: arm joints in degrees, the gripper in `units`.
+fn state_deg(joints: &JointState, units: GripperUnits) -> [f32; JOINTS] {
+    let mut s = joints.positions_deg();
+    if units == GripperUnits::Percent {
+        let (lo, hi) = gripper_range();
+        s[5] = ((joints.gripper_rad - lo) / (hi - lo) * 100.0) as f32;
+    }
+    s
+}
+
+/// The action that moves the goals toward ACT's `goal` (six values: degrees, the gripper in
+/// `units`), clipped to the largest step.
+fn toward(goal: &[f32], joints: &JointState, units: GripperUnits) -> Action {
+    let arm_delta_rad: [f32; ARM_JOINTS] = std::array::from_fn(|j| {
+        let g = goal.get(j).copied().unwrap_or(f32::NAN);
+        (f64::from(g).to_radians() - joints.goal_rad[j]) as f32
+    });
+    let g = f64::from(goal.get(5).copied().unwrap_or(f32::NAN));
+    let gripper_rad = match units {
+        GripperUnits::Degrees => g.to_radians(),
+        GripperUnits::Percent => {
+            let (lo, hi) = gripper_range();
+            lo + g / 100.0 * (hi - lo)
+        }
+    };
+    let close_gripper = if gripper_rad.is_nan() {
+        // A NaN goal keeps the gripper as it is.
+        gripper_closed(joints)
+    } else {
+        gripper_rad < (GRIPPER_CLOSED_RAD + GRIPPER_OPEN_RAD) / 2.0
+    };
+    Action {
+        arm_delta_rad,
+        close_gripper,
+    }
+    .clipped()
+}
+
+fn gripper_closed(joints: &JointState) -> bool {
+    joints.gripper_goal_rad < (GRIPPER_CLOSED_RAD + GRIPPER_OPEN_RAD) / 2.0
+}
+
+/// No arm motion, the gripper as it is.
+fn hold(joints: &JointState) -> Action {
+    Action {
+        arm_delta_rad: [0.0; ARM_JOINTS],
+        close_gripper: gripper_closed(joints),
+    }
+}
+
+/// What the control thread asks the worker: a chunk for this step's observation.
+struct Request {
+    episode: u64,
+    step: u64,
+    images: Vec<Vec<u8>>,
+    state: Option<Vec<f32>>,
+}
+
+struct Reply {
+    episode: u64,
+    step: u64,
+    chunk: Result<Vec<Vec<f32>>, String>,
+    elapsed: Duration,
+}
+
+/// Inference on the `pfp-act` thread: at most one request outstanding, each chunk placed at
+/// its observation's step.
+struct Worker {
+    requests: Option<SyncSender<Request>>,
+    replies: Receiver<Reply>,
+    thread: Option<JoinHandle<()>>,
+    timeline: ChunkTimeline,
+    episode: u64,
+    step: u64,
+    pending: bool,
+    period: Duration,
+    /// How long a chunk takes, smoothed.
+    chunk_time: Duration,
+}
+
+impl Worker {
+    fn spawn(net: ActNet, chunk_time: Duration, period: Duration) -> anyhow::Result<Self> {
+        let blend = match net.config().temporal_ensemble_coeff {
+            Some(coeff) => Blend::Ensemble { coeff },
+            None => Blend::Queue {
+                n_action_steps: net.config().n_action_steps,
+            },
+        };
+        let (requests, inbox) = sync_channel::<Request>(1);
+        let (outbox, replies) = sync_channel::<Reply>(2);
+        let thread = std::thread::Builder::new()
+            .name("pfp-act".into())
+            .spawn(move || {
+                for r in inbox {
+                    let t0 = Instant::now();
+                    let chunk = net
+                        .predict_chunk(&input(&r.images, r.state.as_deref()))
+                        .map_err(|e| e.to_string());
+                    let reply = Reply {
+                        episode: r.episode,
+                        step: r.step,
+                        chunk,
+                        elapsed: t0.elapsed(),
+                    };
+                    if outbox.send(reply).is_err() {
+                        break;
+                    }
+                }
+            })
+            .context("starting the ACT inference thread")?;
+        Ok(Self {
+            requests: Some(requests),
+            replies,
+            thread: Some(thread),
+            timeline: ChunkTimeline::new(blend),
+            episode: 0,
+            step: 0,
+            pending: false,
+            period,
+            chunk_time,
+        })
+    }
+
+    /// Steps a chunk takes to come back, plus one.
+    fn lead(&self) -> u64 {
+        let p = self.period.as_secs_f64().max(1e-6);
+        (self.chunk_time.as_secs_f64() / p).ceil() as u64 + 1
+    }
+
+    /// Takes the chunks that came back, asks for the next one when due, and returns this
+    /// step's goal, if a chunk covers it.
+    fn step(
+        &mut self,
+        images: Vec<Vec<u8>>,
+        state: Option<Vec<f32>>,
+    ) -> anyhow::Result<Option<Vec<f32>>> {
+        loop {
+            match self.replies.try_recv() {
+                Ok(r) => {
+                    self.pending = false;
+                    self.chunk_time = (self.chunk_time * 3 + r.elapsed) / 4;
+                    let chunk = r
+                        .chunk
+                        .map_err(|e| anyhow::anyhow!("ACT inference failed: {e}"))?;
+                    if r.episode == self.episode {
+                        self.timeline.add(r.step, chunk);
+                    }
+                }
+                Err(TryRecvError::Empty) => break,
+                Err(TryRecvError::Disconnected) => anyhow::bail!("the ACT inference thread ended"),
+            }
+        }
+        if !self.pending && self.timeline.wants_chunk(self.step, self.lead()) {
+            let request = Request {
+                episode: self.episode,
+                step: self.step,
+                images,
+                state,
+            };
+            let sender = self.requests.as_ref().context("the ACT worker is closed")?;
+            match sender.try_send(request) {
+                Ok(()) => self.pending = true,
+                Err(TrySendError::Full(_)) => {}
+                Err(TrySendError::Disconnected(_)) => {
+                    anyhow::bail!("the ACT inference thread ended")
+                }
+            }
+        }
+        let goal = self.timeline.action(self.step);
+        self.step += 1;
+        Ok(goal)
+    }
+
+    fn reset(&mut self) {
+        self.episode += 1;
+        self.step = 0;
+        self.timeline.reset();
+    }
+}
+
+impl Drop for Worker {
+    /// Closes both channels, so that the thread ends after its current chunk, and joins it.
+    fn drop(&mut self) {
+        self.requests = None;
+        self.replies = sync_channel(1).1;
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cameras_bind_by_default_by_map_or_not_at_all() {
+        let one = vec!["observation.images.front".to_string()];
+        assert!(bind_cameras(&one, &[], "usb:0").is_ok());
+        let map = vec![("observation.images.front".to_string(), "usb:0".to_string())];
+        assert!(bind_cameras(&one, &map, "usb:0").is_ok());
+        let err = bind_cameras(&one, &map, "pattern").unwrap_err().to_string();
+        assert!(err.contains("only camera is `pattern`"), "{err}");
+        let two = vec![
+            "observation.images.front".to_string(),
+            "observation.images.wrist".to_string(),
+        ];
+        let err = bind_cameras(&two, &map, "usb:0").unwrap_err().to_string();
+        assert!(
+            err.contains("`observation.images.wrist` is not mapped"),
+            "{err}"
+        );
+        let stray = vec![("observation.images.top".to_string(), "usb:0".to_string())];
+        let err = bind_cameras(&one, &stray, "usb:0").unwrap_err().to_string();
+        assert!(err.contains("does not take"), "{err}");
+    }
+
+    #[test]
+    fn goals_become_clipped_deltas_from_the_last_goal() {
+        let joints = JointState {
+            goal_rad: [0.1, 0.0, 0.0, 0.0, 0.0],
+            gripper_goal_rad: GRIPPER_OPEN_RAD,
+            ..JointState::default()
+        };
+        let goal = [0.1f32.to_degrees() + 0.5, 0.0, -90.0, 0.0, 0.0, 0.0];
+        let a = toward(&goal, &joints, GripperUnits::Percent);
+        assert!((f64::from(a.arm_delta_rad[0]) - 0.5f64.to_radians()).abs() < 1e-5);
+        assert_eq!(a.arm_delta_rad[2], -pfp_api::MAX_ARM_DELTA_RAD);
+        assert!(a.close_gripper, "0 % is closed");
+        let open = toward(
+            &[0.0, 0.0, 0.0, 0.0, 0.0, 100.0],
+            &joints,
+            GripperUnits::Percent,
+        );
+        assert!(!open.close_gripper);
+        let deg = toward(
+            &[0.0, 0.0, 0.0, 0.0, 0.0, -10.0],
+            &joints,
+            GripperUnits::Degrees,
+        );
+        assert!(deg.close_gripper);
+        let nan = toward(&[f32::NAN; 6], &joints, GripperUnits::Percent);
+        assert_eq!(nan.arm_delta_rad, [0.0; ARM_JOINTS]);
+        assert!(!nan.close_gripper, "a NaN keeps the open gripper open");
+    }
+
+    #[test]
+    fn the_gripper_state_is_in_percent_of_the_range() {
+        let (lo, hi) = gripper_range();
+        let joints = JointState {
+            gripper_rad: lo + 0.25 * (hi - lo),
+            ..JointState::default()
+        };
+        assert!((state_deg(&joints, GripperUnits::Percent)[5] - 25.0).abs() < 1e-4);
+        let deg = state_deg(&joints, GripperUnits::Degrees)[5];
+        assert!((f64::from(deg) - joints.gripper_rad.to_degrees()).abs() < 1e-4);
+        assert!(same_aspect(640, 480, 96, 72));
+        assert!(!same_aspect(640, 480, 96, 96));
+    }
+}

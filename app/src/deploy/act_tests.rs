@@ -1,0 +1,98 @@
+//! A LeRobot-format ACT checkpoint (written by the test, zero weights: every chunk is the
+//! action mean) drives the simulator through the deployment loop, on the control thread and
+//! on the worker thread, and each of its goals reaches the simulator's joint goals.
+#![allow(clippy::unwrap_used)]
+
+use pfp_act::fixture::Fixture;
+
+use super::tests::wait_for;
+use super::*;
+use crate::act_options::{ActChoice, ActInference, ActOptions, GripperUnits};
+use crate::rollout::PolicyChoice;
+
+/// Arm goals the fixture's actions hold, degrees.
+const GOAL_DEG: [f32; 5] = [20.0, -10.0, 15.0, 5.0, -30.0];
+
+fn checkpoint(dir: &std::path::Path, ensemble: bool) {
+    let mut f = Fixture::tiny();
+    f.action_mean = GOAL_DEG.iter().copied().chain([100.0]).collect();
+    if ensemble {
+        f.n_action_steps = 1;
+        f.temporal_ensemble_coeff = Some(0.01);
+    }
+    f.write(dir).unwrap();
+}
+
+fn run(dir: &std::path::Path, inference: ActInference) -> std::sync::Arc<Snapshot> {
+    let policy = PolicyChoice::Act(ActChoice {
+        dir: dir.to_path_buf(),
+        options: ActOptions {
+            camera_map: vec![("observation.images.front".into(), OVERVIEW_CAMERA.into())],
+            inference,
+            gripper: GripperUnits::Percent,
+        },
+    });
+    let config = LoopConfig {
+        hz: 100.0,
+        autostart: true,
+        episodes: Some(1),
+        ..LoopConfig::default()
+    };
+    let handle = LoopHandle::spawn(
+        SourceChoice::Sim(SimConfig::new("train", 0)),
+        policy,
+        config,
+    )
+    .unwrap();
+    wait_for(&handle, "the goals to settle", |s| {
+        s.error.is_some() || s.actions_applied >= 80
+    })
+}
+
+#[test]
+fn an_act_checkpoint_moves_the_simulators_goals_to_its_actions() {
+    for (ensemble, inference) in [
+        (false, ActInference::ControlThread),
+        (false, ActInference::Worker),
+        (true, ActInference::Worker),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        checkpoint(dir.path(), ensemble);
+        let s = run(dir.path(), inference);
+        assert_eq!(s.error, None, "{inference:?}");
+        for (j, want) in GOAL_DEG.iter().enumerate() {
+            let got = s.joints.goal_rad[j].to_degrees();
+            assert!(
+                (got - f64::from(*want)).abs() < 0.5,
+                "{inference:?}, ensemble {ensemble}: joint {j} goal {got:.2}° for {want}°"
+            );
+        }
+        assert!(
+            (s.joints.gripper_goal_rad - pfp_api::GRIPPER_OPEN_RAD).abs() < 1e-9,
+            "100 % is open"
+        );
+    }
+}
+
+#[test]
+fn a_camera_the_source_does_not_have_stops_the_loop_before_it_acts() {
+    let dir = tempfile::tempdir().unwrap();
+    checkpoint(dir.path(), false);
+    let policy = PolicyChoice::Act(ActChoice {
+        dir: dir.path().to_path_buf(),
+        options: ActOptions {
+            camera_map: vec![("observation.images.front".into(), "usb:0".into())],
+            ..ActOptions::default()
+        },
+    });
+    let err = LoopHandle::spawn(
+        SourceChoice::Sim(SimConfig::new("train", 0)),
+        policy,
+        LoopConfig::default(),
+    )
+    .unwrap_err();
+    assert!(
+        format!("{err:#}").contains("only camera is `overview`"),
+        "{err:#}"
+    );
+}

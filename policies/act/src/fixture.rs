@@ -1,0 +1,252 @@
+//! A small ACT checkpoint folder in LeRobot 0.4's layout with chosen weights, written by the
+//! tests of this crate and of the app (CI has no LeRobot). With [`Weights::Zero`] every chunk
+//! is the action statistics' mean, so a test knows where the policy sends the arm.
+
+use std::path::Path;
+
+use serde_json::json;
+
+use crate::checkpoint::expected_weights;
+use crate::config::ActConfig;
+use crate::error::{ActError, invalid};
+
+/// How the weights are filled.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Weights {
+    /// All zero: every action is the action's mean.
+    Zero,
+    /// Uniform in `±scale`, from a fixed seed.
+    Random { seed: u64, scale: f32 },
+}
+
+/// What the folder holds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fixture {
+    /// Cameras, `(key, [height, width])`, in this order in `config.json`.
+    pub cameras: Vec<(String, [usize; 2])>,
+    /// `observation.state` entries (`None`: no robot state).
+    pub state_dim: Option<usize>,
+    /// The action's mean and standard deviation (their length is the action's).
+    pub action_mean: Vec<f32>,
+    pub action_std: Vec<f32>,
+    pub chunk_size: usize,
+    pub n_action_steps: usize,
+    pub temporal_ensemble_coeff: Option<f64>,
+    pub weights: Weights,
+}
+
+impl Fixture {
+    /// One 32×32 camera `observation.images.front`, a 6-D state and action, chunks of 5.
+    pub fn tiny() -> Self {
+        Self {
+            cameras: vec![("observation.images.front".into(), [32, 32])],
+            state_dim: Some(6),
+            action_mean: vec![0.0; 6],
+            action_std: vec![1.0; 6],
+            chunk_size: 5,
+            n_action_steps: 5,
+            temporal_ensemble_coeff: None,
+            weights: Weights::Zero,
+        }
+    }
+
+    /// `config.json`'s fields (those this crate reads, and a few it ignores), input features
+    /// aside: [`Self::config_text`] puts them in in order.
+    fn config(&self) -> serde_json::Value {
+        json!({
+            "type": "act",
+            "n_obs_steps": 1,
+            "output_features": {"action": {"type": "ACTION", "shape": [self.action_mean.len()]}},
+            "device": "cpu",
+            "chunk_size": self.chunk_size,
+            "n_action_steps": self.n_action_steps,
+            "normalization_mapping": {"VISUAL": "MEAN_STD", "STATE": "MEAN_STD", "ACTION": "MEAN_STD"},
+            "vision_backbone": "resnet18",
+            "pretrained_backbone_weights": null,
+            "replace_final_stride_with_dilation": false,
+            "pre_norm": false,
+            "dim_model": 16,
+            "n_heads": 2,
+            "dim_feedforward": 32,
+            "feedforward_activation": "relu",
+            "n_encoder_layers": 1,
+            "n_decoder_layers": 1,
+            "use_vae": true,
+            "latent_dim": 8,
+            "n_vae_encoder_layers": 1,
+            "temporal_ensemble_coeff": self.temporal_ensemble_coeff,
+            "dropout": 0.1,
+            "kl_weight": 10.0
+        })
+    }
+
+    /// Writes the folder: `config.json`, both processors with their statistics, and
+    /// `model.safetensors` with every inference weight.
+    pub fn write(&self, dir: &Path) -> Result<(), ActError> {
+        std::fs::create_dir_all(dir).map_err(|source| io(dir, source))?;
+        // serde_json's map sorts keys; the cameras' order is the text's, so build it by hand.
+        let config = self.config_text();
+        let config_path = dir.join("config.json");
+        std::fs::write(&config_path, &config).map_err(|source| io(&config_path, source))?;
+        let parsed = ActConfig::load(&config_path)?;
+        let n = self.action_mean.len();
+        if self.action_std.len() != n {
+            return Err(invalid(dir, "action mean and std differ in length"));
+        }
+        let mut stats: Vec<(String, Vec<usize>, Vec<f32>)> = Vec::new();
+        let mut add = |key: &str, shape: Vec<usize>, mean: Vec<f32>, std: Vec<f32>| {
+            let (min, max) = (
+                mean.iter().zip(&std).map(|(m, s)| m - 2.0 * s).collect(),
+                mean.iter().zip(&std).map(|(m, s)| m + 2.0 * s).collect(),
+            );
+            for (stat, v) in [("mean", mean), ("std", std), ("min", min), ("max", max)] {
+                stats.push((format!("{key}.{stat}"), shape.clone(), v));
+            }
+        };
+        if let Some(s) = self.state_dim {
+            add("observation.state", vec![s], vec![0.0; s], vec![1.0; s]);
+        }
+        for (key, _) in &self.cameras {
+            add(key, vec![3, 1, 1], vec![0.45; 3], vec![0.25; 3]);
+        }
+        add(
+            "action",
+            vec![n],
+            self.action_mean.clone(),
+            self.action_std.clone(),
+        );
+        for (name, step) in [
+            ("policy_preprocessor", "normalizer_processor"),
+            ("policy_postprocessor", "unnormalizer_processor"),
+        ] {
+            let file = format!("{name}_step_1_{step}.safetensors");
+            let processor = json!({"name": name, "steps": [
+                {"registry_name": "to_batch_processor", "config": {}},
+                {"registry_name": step, "config": {"eps": 1e-8}, "state_file": file}
+            ]});
+            let path = dir.join(format!("{name}.json"));
+            std::fs::write(&path, processor.to_string()).map_err(|source| io(&path, source))?;
+            write_safetensors(&dir.join(&file), &stats)?;
+        }
+        let mut rng = self.weights;
+        let tensors: Vec<(String, Vec<usize>, Vec<f32>)> = expected_weights(&parsed)
+            .into_iter()
+            .map(|(name, shape)| {
+                let len = shape.iter().product();
+                let values = (0..len).map(|_| next(&mut rng)).collect();
+                (name, shape, values)
+            })
+            .collect();
+        write_safetensors(&dir.join("model.safetensors"), &tensors)
+    }
+
+    /// `config.json`'s text, with the input features in this fixture's order.
+    pub fn config_text(&self) -> String {
+        let mut value = self.config();
+        let mut inputs = Vec::new();
+        if let Some(n) = self.state_dim {
+            inputs.push(format!(
+                r#""observation.state": {{"type": "STATE", "shape": [{n}]}}"#
+            ));
+        }
+        for (key, [h, w]) in &self.cameras {
+            inputs.push(format!(
+                r#"{}: {{"type": "VISUAL", "shape": [3, {h}, {w}]}}"#,
+                serde_json::Value::String(key.clone())
+            ));
+        }
+        value["input_features"] = json!("@inputs@");
+        // A JSON string holds no unescaped quote, so the placeholder appears only here.
+        value
+            .to_string()
+            .replace(r#""@inputs@""#, &format!("{{{}}}", inputs.join(", ")))
+    }
+}
+
+fn io(path: &Path, source: std::io::Error) -> ActError {
+    ActError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// The next weight: zero, or a step of a xorshift generator mapped to `±scale`.
+fn next(w: &mut Weights) -> f32 {
+    match w {
+        Weights::Zero => 0.0,
+        Weights::Random { seed, scale } => {
+            let mut x = *seed | 1;
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            *seed = x;
+            let unit = (x >> 40) as f32 / (1u64 << 24) as f32;
+            (2.0 * unit - 1.0) * *scale
+        }
+    }
+}
+
+fn write_safetensors(
+    path: &Path,
+    tensors: &[(String, Vec<usize>, Vec<f32>)],
+) -> Result<(), ActError> {
+    let bytes: Vec<Vec<u8>> = tensors
+        .iter()
+        .map(|(_, _, v)| v.iter().flat_map(|x| x.to_le_bytes()).collect())
+        .collect();
+    let mut views = Vec::new();
+    for ((name, shape, _), data) in tensors.iter().zip(&bytes) {
+        let view =
+            safetensors::tensor::TensorView::new(safetensors::Dtype::F32, shape.clone(), data)
+                .map_err(|e| ActError::Safetensors {
+                    path: path.to_path_buf(),
+                    message: e.to_string(),
+                })?;
+        views.push((name.clone(), view));
+    }
+    safetensors::serialize_to_file(views, None, path).map_err(|e| ActError::Safetensors {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use crate::{ActInput, ActNet, Checkpoint};
+
+    #[test]
+    fn a_zero_fixture_predicts_the_action_mean_and_keeps_the_camera_order() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut f = Fixture::tiny();
+        f.cameras = vec![
+            ("observation.images.wrist".into(), [16, 16]),
+            ("observation.images.front".into(), [16, 16]),
+        ];
+        f.action_mean = vec![10.0, -20.0, 30.0, 0.0, 5.0, 50.0];
+        f.write(dir.path()).unwrap();
+        let ck = Checkpoint::open(dir.path()).unwrap();
+        let keys: Vec<&str> = ck.config.images.iter().map(|c| c.key.as_str()).collect();
+        assert_eq!(
+            keys,
+            ["observation.images.wrist", "observation.images.front"]
+        );
+        let net = ActNet::load(&ck).unwrap();
+        let image = vec![128u8; 16 * 16 * 3];
+        let state = [0.0f32; 6];
+        let chunk = net
+            .predict_chunk(&ActInput {
+                images: vec![&image, &image],
+                state: Some(&state),
+                env_state: None,
+            })
+            .unwrap();
+        assert_eq!(chunk.len(), 5);
+        for row in &chunk {
+            for (a, m) in row.iter().zip(&f.action_mean) {
+                assert!((a - m).abs() < 1e-4, "{row:?}");
+            }
+        }
+    }
+}

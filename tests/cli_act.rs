@@ -1,0 +1,201 @@
+//! `pfp run --policy DIR` with a LeRobot-format ACT checkpoint folder (written by the test in
+//! LeRobot 0.4's layout, zero weights: every chunk is the action mean), in the simulator and
+//! on the emulated arm; and each kind of bad input stopping the run before the arm moves.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+
+use pfp_act::fixture::Fixture;
+use pfp_feetech::JointMap;
+use pfp_servo_emulator::{ArmKind, Emulator, EmulatorConfig, matching_calibration};
+
+fn pfp(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pfp"))
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .expect("run pfp")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// Arm goals of the checkpoint's actions, degrees; the gripper at 100 % (open).
+const GOAL_DEG: [f32; 5] = [20.0, -10.0, 15.0, 5.0, -30.0];
+
+fn checkpoint(dir: &Path, cameras: &[(&str, [usize; 2])]) {
+    let mut f = Fixture::tiny();
+    f.cameras = cameras.iter().map(|(k, s)| (k.to_string(), *s)).collect();
+    f.action_mean = GOAL_DEG.iter().copied().chain([100.0]).collect();
+    f.write(dir).unwrap();
+}
+
+const FRONT: &str = "observation.images.front";
+
+#[test]
+fn a_lerobot_act_folder_runs_in_the_simulator() {
+    let dir = tempfile::tempdir().unwrap();
+    let ck = dir.path().join("act");
+    checkpoint(&ck, &[(FRONT, [32, 32])]);
+    let o = pfp(&[
+        "run",
+        "--sim",
+        "--policy",
+        ck.to_str().unwrap(),
+        "--episodes",
+        "1",
+        "--hz",
+        "300",
+        "--act-inference",
+        "worker",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    // The arm goes to a fixed pose and never grasps: the episode runs to its step limit.
+    assert!(
+        text(&o).contains("episode 1: failure after"),
+        "{}",
+        text(&o)
+    );
+    assert!(text(&o).contains("0/1 episodes succeeded"), "{}", text(&o));
+}
+
+struct Arm {
+    emu: Emulator,
+    calibration: std::path::PathBuf,
+    _dir: tempfile::TempDir,
+}
+
+fn arm() -> Arm {
+    let emu = Emulator::start(EmulatorConfig::new(ArmKind::Follower)).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let calibration = dir.path().join("follower.json");
+    matching_calibration(ArmKind::Follower)
+        .save(&calibration)
+        .unwrap();
+    Arm {
+        emu,
+        calibration,
+        _dir: dir,
+    }
+}
+
+fn run_on_arm(arm: &Arm, ck: &Path, extra: &[&str]) -> Output {
+    let port = arm.emu.port();
+    let mut args = vec![
+        "run",
+        "--follower",
+        &port,
+        "--calibration",
+        arm.calibration.to_str().unwrap(),
+        "--policy",
+        ck.to_str().unwrap(),
+        "--camera",
+        "pattern:64x48@60",
+        "--hz",
+        "60",
+        "--episodes",
+        "1",
+        "--episode-time",
+        "1.5",
+        "--reset-time",
+        "0",
+    ];
+    args.extend_from_slice(extra);
+    pfp(&args)
+}
+
+fn torque_went_on(emu: &Emulator) -> bool {
+    emu.goals().torque.iter().any(|t| t.what.on)
+}
+
+#[test]
+fn a_lerobot_act_folder_drives_the_emulated_arm_to_its_goals() {
+    let dir = tempfile::tempdir().unwrap();
+    let ck = dir.path().join("act");
+    // 4:3 like the camera's 64×48 frames, so they are resized to 32×24.
+    checkpoint(&ck, &[(FRONT, [24, 32])]);
+    let arm = arm();
+    let o = run_on_arm(&arm, &ck, &["--camera-map", &format!("{FRONT}=pattern")]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("episode 1: ended"), "{}", text(&o));
+    let map = JointMap::new(&matching_calibration(ArmKind::Follower)).unwrap();
+    let log = arm.emu.goals();
+    for (j, deg) in GOAL_DEG.iter().enumerate() {
+        let want = map.from_model_rad(j, f64::from(*deg).to_radians());
+        let got = log.goals_of(j as u8 + 1).last().expect("goals").what;
+        assert!(
+            (got - want).abs() <= 2,
+            "joint {j}: last goal {got} ticks, ACT's goal is {want}"
+        );
+    }
+    let open = map.from_model_rad(5, pfp_api::GRIPPER_OPEN_RAD);
+    assert_eq!(log.goals_of(6).last().expect("goals").what, open);
+    // The run ends in the configured halt: torque off.
+    let mut bus = arm.emu.bus();
+    bus.advance(std::time::Instant::now());
+    assert!(bus.servos.iter().all(|s| !s.torque_on()));
+}
+
+#[test]
+fn bad_act_input_stops_the_run_before_the_arm_moves() {
+    let dir = tempfile::tempdir().unwrap();
+    let square = dir.path().join("square");
+    checkpoint(&square, &[(FRONT, [32, 32])]);
+    let two = dir.path().join("two");
+    checkpoint(
+        &two,
+        &[(FRONT, [24, 32]), ("observation.images.wrist", [24, 32])],
+    );
+    let other = dir.path().join("other");
+    checkpoint(&other, &[(FRONT, [24, 32])]);
+    let config = other.join("config.json");
+    let text_of = std::fs::read_to_string(&config).unwrap();
+    std::fs::write(
+        &config,
+        text_of.replace(r#""type":"act""#, r#""type":"diffusion""#),
+    )
+    .unwrap();
+    let no_stats = dir.path().join("no_stats");
+    checkpoint(&no_stats, &[(FRONT, [24, 32])]);
+    std::fs::remove_file(
+        no_stats.join("policy_postprocessor_step_1_unnormalizer_processor.safetensors"),
+    )
+    .unwrap();
+    let cases: [(&Path, &[&str], &str); 5] = [
+        (
+            &square,
+            &[],
+            "takes 32×32 images, but `pattern` gives 64×48",
+        ),
+        (&two, &[], "`observation.images.front` is not mapped"),
+        (&other, &[], "is a `diffusion` policy, not ACT"),
+        (&no_stats, &[], "unnormalizer_processor.safetensors"),
+        (
+            &two,
+            &[
+                "--camera-map",
+                "observation.images.front=usb:0",
+                "--camera-map",
+                "observation.images.wrist=usb:1",
+            ],
+            "only camera is `pattern`",
+        ),
+    ];
+    for (ck, extra, want) in cases {
+        let arm = arm();
+        let o = run_on_arm(&arm, ck, extra);
+        assert!(!o.status.success(), "{want}: {}", text(&o));
+        assert!(text(&o).contains(want), "wanted `{want}` in:\n{}", text(&o));
+        assert!(!text(&o).contains("panicked"), "{}", text(&o));
+        assert!(
+            !torque_went_on(&arm.emu),
+            "{want}: the arm's torque went on"
+        );
+    }
+}
