@@ -19,9 +19,43 @@ pub enum Weights {
     Random { seed: u64, scale: f32 },
 }
 
+/// The transformer's sizes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Size {
+    pub dim_model: usize,
+    pub n_heads: usize,
+    pub dim_feedforward: usize,
+    pub n_encoder_layers: usize,
+    pub n_decoder_layers: usize,
+    pub latent_dim: usize,
+}
+
+impl Size {
+    /// Dim 16, 2 heads, feed-forward 32, one encoder and one decoder layer, latent 8.
+    pub const TINY: Self = Self {
+        dim_model: 16,
+        n_heads: 2,
+        dim_feedforward: 32,
+        n_encoder_layers: 1,
+        n_decoder_layers: 1,
+        latent_dim: 8,
+    };
+    /// LeRobot's `ACTConfig` defaults: dim 512, 8 heads, feed-forward 3200, 4 encoder layers
+    /// and 1 decoder layer, latent 32.
+    pub const LEROBOT_DEFAULT: Self = Self {
+        dim_model: 512,
+        n_heads: 8,
+        dim_feedforward: 3200,
+        n_encoder_layers: 4,
+        n_decoder_layers: 1,
+        latent_dim: 32,
+    };
+}
+
 /// What the folder holds.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Fixture {
+    pub size: Size,
     /// Cameras, `(key, [height, width])`, in this order in `config.json`.
     pub cameras: Vec<(String, [usize; 2])>,
     /// `observation.state` entries (`None`: no robot state).
@@ -39,6 +73,7 @@ impl Fixture {
     /// One 32×32 camera `observation.images.front`, a 6-D state and action, chunks of 5.
     pub fn tiny() -> Self {
         Self {
+            size: Size::TINY,
             cameras: vec![("observation.images.front".into(), [32, 32])],
             state_dim: Some(6),
             action_mean: vec![0.0; 6],
@@ -65,14 +100,14 @@ impl Fixture {
             "pretrained_backbone_weights": null,
             "replace_final_stride_with_dilation": false,
             "pre_norm": false,
-            "dim_model": 16,
-            "n_heads": 2,
-            "dim_feedforward": 32,
+            "dim_model": self.size.dim_model,
+            "n_heads": self.size.n_heads,
+            "dim_feedforward": self.size.dim_feedforward,
             "feedforward_activation": "relu",
-            "n_encoder_layers": 1,
-            "n_decoder_layers": 1,
+            "n_encoder_layers": self.size.n_encoder_layers,
+            "n_decoder_layers": self.size.n_decoder_layers,
             "use_vae": true,
-            "latent_dim": 8,
+            "latent_dim": self.size.latent_dim,
             "n_vae_encoder_layers": 1,
             "temporal_ensemble_coeff": self.temporal_ensemble_coeff,
             "dropout": 0.1,

@@ -2,7 +2,12 @@
 //! pfp-net's native int8 engine on the same int8 file, and pfp-net's fp32 Rust forward pass
 //! for reference. Calls are interleaved (fp32, int8, native int8, Rust, fp32, …) so that all
 //! see the same machine state; median and p99 over 3000 calls each after a warm-up. Then the
-//! native engine alone, 3000 calls back to back.
+//! native engine alone, 3000 calls back to back, and ONNX Runtime fp32 alone likewise (a
+//! deployment runs one engine, whose weights then stay as near the core as they fit).
+//!
+//! Last, ACT at LeRobot's default size (random weights, written in LeRobot's checkpoint
+//! layout): per chunk, and per step with LeRobot's default of 100 actions per chunk and with
+//! temporal ensembling (a chunk every step), for a 96×96 and a 640×480 camera.
 //!
 //! Models come from `assets/models/pfp_fp32.onnx` and `pfp_int8.onnx` when they exist, else
 //! from a random-weight model exported (and quantized) on the fly. The Rust reference always
@@ -120,22 +125,21 @@ fn main() -> Result<(), Box<dyn Error>> {
         "native int8 is {:.2}x faster than ort fp32 (median)",
         medians[0] / medians[2]
     );
-    // The native engine alone, back to back: its weights stay in the caches that the other
+    // Each engine alone, back to back: its weights stay in the caches that the other
     // engines' calls flush in the interleaved loop above.
-    let mut alone = Vec::with_capacity(CALLS);
-    for i in 0..WARMUP + CALLS {
-        let o = &obs[i % obs.len()];
-        let t0 = Instant::now();
+    let native_alone = alone(&obs, "native int8, alone", int8_src, |o| {
         std::hint::black_box(native.infer(&o.image, &o.proprio));
-        if i >= WARMUP {
-            alone.push(t0.elapsed());
-        }
-    }
-    let (median, p99, mean) = stats(alone);
+        Ok(())
+    })?;
+    let ort_alone = alone(&obs, "ort fp32, alone", fp32_src, |o| {
+        std::hint::black_box(fp32.infer(o)?);
+        Ok(())
+    })?;
     println!(
-        "{:<22} {median:>10.3} {p99:>10.3} {mean:>10.3}  {int8_src}",
-        "native int8, alone"
+        "alone, native int8 is {:.2}x faster than ort fp32 (median)",
+        ort_alone / native_alone
     );
+    act_latency(medians[2])?;
     // Remove only the files this bench wrote itself, never a shipped model (a checkout may
     // itself lie under the temp directory).
     for (p, src) in [(&fp32_path, fp32_src), (&int8_path, int8_src)] {
@@ -143,5 +147,77 @@ fn main() -> Result<(), Box<dyn Error>> {
             std::fs::remove_file(p).ok();
         }
     }
+    Ok(())
+}
+
+/// `CALLS` calls of `step` back to back after a warm-up; prints the row, returns the median.
+fn alone(
+    obs: &[Observation],
+    name: &str,
+    src: &str,
+    mut step: impl FnMut(&Observation) -> Result<(), Box<dyn Error>>,
+) -> Result<f64, Box<dyn Error>> {
+    let mut t = Vec::with_capacity(CALLS);
+    for i in 0..WARMUP + CALLS {
+        let o = &obs[i % obs.len()];
+        let t0 = Instant::now();
+        step(o)?;
+        if i >= WARMUP {
+            t.push(t0.elapsed());
+        }
+    }
+    let (median, p99, mean) = stats(t);
+    println!("{name:<22} {median:>10.3} {p99:>10.3} {mean:>10.3}  {src}");
+    Ok(median)
+}
+
+/// ACT at LeRobot's default size, per chunk and per step, beside the native PFP's median.
+fn act_latency(pfp_ms: f64) -> Result<(), Box<dyn Error>> {
+    use pfp_act::fixture::{Fixture, Size, Weights};
+    println!(
+        "ACT at LeRobot's default size (resnet18, dim 512, 4+1 layers, chunk 100), one thread"
+    );
+    println!(
+        "{:<22} {:>10} {:>10} {:>16} {:>18}",
+        "camera", "weights M", "chunk ms", "per step, n=100", "per step, ensemble"
+    );
+    for (h, w, calls) in [(96usize, 96usize, 20usize), (480, 640, 5)] {
+        let dir = tempfile::tempdir()?;
+        let mut f = Fixture::tiny();
+        f.size = Size::LEROBOT_DEFAULT;
+        f.cameras = vec![("observation.images.front".into(), [h, w])];
+        f.chunk_size = 100;
+        f.n_action_steps = 100;
+        f.weights = Weights::Random {
+            seed: 1,
+            scale: 0.02,
+        };
+        f.write(dir.path())?;
+        let ck = pfp_act::Checkpoint::open(dir.path())?;
+        let net = pfp_act::ActNet::load(&ck)?;
+        let image: Vec<u8> = (0..h * w * 3).map(|i| (i * 31 % 251) as u8).collect();
+        let state = [1.0f32, -2.0, 3.0, 0.5, 10.0, 40.0];
+        let input = pfp_act::ActInput {
+            images: vec![&image],
+            state: Some(&state),
+            env_state: None,
+        };
+        let mut t = Vec::with_capacity(calls);
+        for i in 0..calls + 1 {
+            let t0 = Instant::now();
+            std::hint::black_box(net.predict_chunk(&input)?);
+            if i > 0 {
+                t.push(t0.elapsed());
+            }
+        }
+        let (median, _, _) = stats(t);
+        println!(
+            "{:<22} {:>10.1} {median:>10.1} {:>16.3} {median:>18.1}",
+            format!("{w}x{h}"),
+            ck.parameters as f64 / 1e6,
+            median / 100.0
+        );
+    }
+    println!("native int8 PFP, same run: {pfp_ms:.3} ms per step");
     Ok(())
 }
