@@ -269,3 +269,79 @@ fn a_domain_made_from_a_calibrated_view_runs_like_a_named_one() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `pfp adapt` on a tiny run: collection in the domain, fine-tuning from the shipped int8
+/// model, one DAgger round, export and quantization; the result evaluates, stays near the
+/// model it started from, and a second run resumes with nothing left to do.
+#[test]
+fn adapt_fine_tunes_the_shipped_model_in_a_domain_and_resumes() {
+    let dir = temp("adapt");
+    let out = dir.join("desk");
+    let run = || {
+        pfp(&[
+            "adapt",
+            "--domain",
+            "target",
+            "--out",
+            out.to_str().expect("utf-8"),
+            "--episodes",
+            "2",
+            "--epochs",
+            "1",
+            "--dagger-rounds",
+            "1",
+            "--dagger-episodes",
+            "2",
+        ])
+    };
+    let o = run();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    for step in [
+        "pfp collect",
+        "pfp train",
+        "pfp dagger",
+        "pfp export",
+        "pfp quantize",
+    ] {
+        assert!(stdout.contains(&format!("[adapt] {step}")), "{stdout}");
+    }
+    let int8 = out.join("model_int8.onnx");
+    let shipped = repo().join("assets/models/pfp_int8.onnx");
+    let read = |p: &Path| pfp_onnx::import(&std::fs::read(p).expect("model")).expect("import");
+    let (a, b) = (read(&shipped), read(&int8));
+    let norm = |v: &[f32]| v.iter().map(|x| f64::from(*x).powi(2)).sum::<f64>().sqrt();
+    let diff: Vec<f32> = a
+        .params
+        .data
+        .iter()
+        .zip(&b.params.data)
+        .map(|(x, y)| x - y)
+        .collect();
+    let relative = norm(&diff) / norm(&a.params.data);
+    assert!(
+        relative > 0.0 && relative < 0.05,
+        "fine-tuned from the shipped weights: relative change {relative}"
+    );
+    let eval = pfp(&[
+        "eval",
+        "--policy",
+        int8.to_str().expect("utf-8"),
+        "--domain",
+        "target",
+        "--episodes",
+        "1",
+    ]);
+    assert!(eval.status.success(), "{}", stderr(&eval));
+    let again = run();
+    assert!(again.status.success(), "{}", stderr(&again));
+    assert!(
+        !String::from_utf8_lossy(&again.stdout).contains("[adapt] pfp"),
+        "a finished adaptation runs nothing again"
+    );
+    let record: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("adapt.json")).expect("adapt.json"))
+            .expect("json");
+    assert_eq!(record["steps"].as_array().expect("steps").len(), 5);
+    std::fs::remove_dir_all(&dir).ok();
+}

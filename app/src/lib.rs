@@ -3,6 +3,7 @@
 //! It is the only crate that knows about user interaction; the libraries below it never print.
 
 pub mod act_options;
+pub mod adapt;
 pub mod arms;
 pub mod batched;
 pub mod cli;
@@ -19,6 +20,7 @@ pub mod review;
 pub mod rollout;
 pub mod sim_replay;
 pub mod stats;
+pub mod steps;
 pub mod study;
 
 /// Sets up the `tracing` subscriber once, from `RUST_LOG` (default: warnings only).

@@ -127,6 +127,18 @@ impl<P: Policy> AnyPolicy for P {
     }
 }
 
+/// A network to train from: a `pfp train` model (`.safetensors`) or an exported model
+/// (`.onnx`, fp32 or quantized: its weights are dequantized), such as a shipped one.
+pub fn load_model(path: &std::path::Path) -> anyhow::Result<pfp_net::Model> {
+    if path.extension().and_then(|e| e.to_str()) == Some("onnx") {
+        let bytes = std::fs::read(path)
+            .with_context(|| format!("reading model file {}", path.display()))?;
+        return pfp_onnx::import(&bytes)
+            .with_context(|| format!("reading the network in {}", path.display()));
+    }
+    Ok(pfp_net::Model::load(path)?)
+}
+
 /// Loads a learned policy (`None` for the scripted oracle and probe).
 pub fn load_policy(choice: &PolicyChoice) -> anyhow::Result<Option<Box<dyn AnyPolicy>>> {
     Ok(match choice {

@@ -7,7 +7,7 @@ use anyhow::Context as _;
 use clap::Args;
 use pfp_api::Policy as _;
 use pfp_dataset::file_name;
-use pfp_net::{Model, NetPolicy};
+use pfp_net::NetPolicy;
 use pfp_train::TrainConfig;
 
 use crate::cli::train::BarProgress;
@@ -20,7 +20,8 @@ pub struct DaggerArgs {
     /// The data the model was trained on (repeatable); DAgger data is added to it.
     #[arg(long, required = true)]
     pub data: Vec<PathBuf>,
-    /// The starting model (a `pfp train` model.safetensors).
+    /// The starting model: a `pfp train` model.safetensors, or an exported .onnx file (such as
+    /// the shipped assets/models/pfp_int8.onnx).
     #[arg(long)]
     pub model: PathBuf,
     /// Output folder: round_N/data (relabelled episodes), round_N/train (the retrained
@@ -81,7 +82,7 @@ pub fn run(args: DaggerArgs) -> anyhow::Result<()> {
         let (data_dir, train_dir) = (dir.join("data"), dir.join("train"));
         std::fs::create_dir_all(&data_dir)
             .with_context(|| format!("creating {}", data_dir.display()))?;
-        let model = Model::load(&model_path)?;
+        let model = crate::rollout::load_model(&model_path)?;
         let n = args.episodes as usize;
         let base = args.seed.wrapping_add(1_000_000 * u64::from(round));
         let bar = crate::progress::bar(n as u64, "rollouts");

@@ -1,5 +1,6 @@
 //! Command-line definition: one file per subcommand.
 
+mod adapt;
 mod bus;
 mod bus_emulate;
 mod bus_scan;
@@ -45,6 +46,8 @@ pub enum Command {
     Train(train::TrainArgs),
     /// Filtered DAgger: student rollouts relabelled by the oracle, filtered, aggregated, retrained.
     Dagger(dagger::DaggerArgs),
+    /// Fits a policy to a new domain (your desk): collect there, fine-tune, DAgger, quantize.
+    Adapt(adapt::AdaptArgs),
     /// Runs the deployment loop headless (simulator or camera + arm); teleoperates, records.
     Run(Box<run::RunArgs>),
     /// The desktop app: camera view with the policy's overlay, controls, emergency stop.
@@ -87,6 +90,7 @@ impl Cli {
             Command::Collect(args) => collect::run(args),
             Command::Train(args) => train::run(args),
             Command::Dagger(args) => dagger::run(args),
+            Command::Adapt(args) => adapt::run(args),
             Command::Run(args) => run::run(*args),
             Command::Gui(args) => gui::run(args),
             Command::Export(args) => export::run(args),

@@ -33,7 +33,9 @@ pub struct TrainArgs {
     /// Samples per optimizer step.
     #[arg(long, default_value_t = TrainConfig::default().batch)]
     pub batch: usize,
-    /// Start from this model's weights and normalisation (fine-tuning).
+    /// Start from this model's weights and normalisation (fine-tuning): a `pfp train`
+    /// model.safetensors, or an exported .onnx file such as assets/models/pfp_int8.onnx (its
+    /// 8-bit weights dequantized).
     #[arg(long)]
     pub init: Option<PathBuf>,
     #[command(flatten)]
@@ -149,6 +151,19 @@ impl Progress for BarProgress {
     }
 }
 
+/// The strong augmentation of the shipped model's last stage (shift, zoom, colour, hue), as
+/// `pfp train` flags.
+pub(crate) const STRONG_AUG: [&str; 8] = [
+    "--shift-px",
+    "6",
+    "--zoom",
+    "0.15",
+    "--color-jitter",
+    "0.4",
+    "--hue-mix",
+    "0.4",
+];
+
 pub fn config_from(args: &TrainArgs) -> TrainConfig {
     args.aug.apply(TrainConfig {
         epochs: args.epochs,
@@ -164,7 +179,11 @@ pub fn config_from(args: &TrainArgs) -> TrainConfig {
 
 pub fn run(args: TrainArgs) -> anyhow::Result<()> {
     let cfg = config_from(&args);
-    let init = args.init.as_deref().map(pfp_net::Model::load).transpose()?;
+    let init = args
+        .init
+        .as_deref()
+        .map(crate::rollout::load_model)
+        .transpose()?;
     ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed))
         .context("installing the Ctrl-C handler")?;
     let report = pfp_train::train(

@@ -35,6 +35,14 @@ impl SourceChoice {
     }
 }
 
+fn check_rate(hz: f64) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        hz.is_finite() && hz > 0.0 && hz <= 1000.0,
+        "the control rate must be in (0, 1000] Hz, not {hz}"
+    );
+    Ok(())
+}
+
 /// The running loop. Commands never block; the snapshot is the latest one published. Dropping
 /// the handle stops the loop (which halts the arm) and waits for its threads.
 pub struct LoopHandle {
@@ -69,6 +77,7 @@ impl LoopHandle {
         policy: PolicyChoice,
         config: LoopConfig,
     ) -> anyhow::Result<Self> {
+        check_rate(config.hz)?;
         let period = config.period();
         Self::spawn_controlled(
             open,
@@ -83,11 +92,7 @@ impl LoopHandle {
         controller: impl FnOnce(&mut dyn Source) -> anyhow::Result<Controller> + Send + 'static,
         config: LoopConfig,
     ) -> anyhow::Result<Self> {
-        anyhow::ensure!(
-            config.hz.is_finite() && config.hz > 0.0 && config.hz <= 1000.0,
-            "the control rate must be in (0, 1000] Hz, not {}",
-            config.hz
-        );
+        check_rate(config.hz)?;
         let shared = Arc::new(Shared::default());
         let (commands, receiver) = sync_channel(32);
         let (ready_tx, ready_rx) = sync_channel::<anyhow::Result<Option<Arc<dyn Halter>>>>(1);

@@ -147,19 +147,8 @@ pub fn rows() -> Vec<Row> {
     rows
 }
 
-/// A command to run (arguments of `pfp`) and the file that marks it done.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Step {
-    pub args: Vec<String>,
-    pub done_when: PathBuf,
-}
-
-fn step(done_when: PathBuf, args: &[&str]) -> Step {
-    Step {
-        args: args.iter().map(|s| s.to_string()).collect(),
-        done_when,
-    }
-}
+pub use crate::steps::Step;
+use crate::steps::step;
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap_or_default()
@@ -188,16 +177,7 @@ const STAGE2_AUG: [&str; 8] = [
     "--hue-mix",
     "0.2",
 ];
-const STRONG_AUG: [&str; 8] = [
-    "--shift-px",
-    "6",
-    "--zoom",
-    "0.15",
-    "--color-jitter",
-    "0.4",
-    "--hue-mix",
-    "0.4",
-];
+use crate::cli::train::STRONG_AUG;
 
 /// The steps that make `row`'s evaluated model file, and that file.
 pub fn model_steps(row: &Row, work: &Path, repo: &Path) -> (Vec<Step>, PathBuf) {
@@ -318,22 +298,7 @@ pub fn model_steps(row: &Row, work: &Path, repo: &Path) -> (Vec<Step>, PathBuf) 
         dir.join(format!("{name}_fp32.onnx")),
         dir.join(format!("{name}_int8.onnx")),
     );
-    steps.push(step(
-        fp32.clone(),
-        &["export", "--model", s(&model), "--out", s(&fp32)],
-    ));
-    steps.push(step(
-        int8.clone(),
-        &[
-            "quantize",
-            "--model",
-            s(&fp32),
-            "--bits",
-            "8",
-            "--out",
-            s(&int8),
-        ],
-    ));
+    steps.extend(crate::steps::ship(&model, &fp32, &int8));
     (steps, int8)
 }
 

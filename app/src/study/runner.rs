@@ -5,13 +5,14 @@
 //! are committed, so a finished row is never run again, in any checkout.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::Instant;
 
 use anyhow::Context as _;
 use serde_json::{Value, json};
 
-use super::plan::{Row, Source, Step, eval_step, model_steps};
+use super::plan::{Row, Source, eval_step, model_steps};
+use crate::steps::{Ran, Step};
 
 /// Where the study works and records.
 #[derive(Debug, Clone)]
@@ -29,59 +30,12 @@ impl Paths {
     }
 }
 
-/// One command that ran, for the record.
-#[derive(Debug, Clone, serde::Serialize)]
-struct Ran {
-    command: String,
-    wall_s: f64,
-}
-
-fn pfp() -> anyhow::Result<PathBuf> {
-    std::env::current_exe().context("finding the pfp binary")
-}
-
-/// Runs `step` unless it is done; its output goes to a log file under the work folder.
+/// Runs `step` unless it is done, recording it in `ran`.
 fn run_step(step: &Step, paths: &Paths, ran: &mut Vec<Ran>) -> anyhow::Result<()> {
-    // Recorded relative to the repository, as a user would type it there.
-    let root = format!("{}/", paths.repo.display());
-    let command = format!("pfp {}", step.args.join(" ")).replace(&root, "");
-    if step.done_when.exists() {
-        tracing::debug!("done already: {command}");
-        return Ok(());
+    if let Some(r) = crate::steps::run(step, "study", &paths.work, &paths.repo)? {
+        ran.push(r);
     }
-    let logs = paths.work.join("logs");
-    std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
-    let log_path = logs.join(format!("{:04}.log", log_count(&logs)));
-    let log = std::fs::File::create(&log_path)
-        .with_context(|| format!("creating {}", log_path.display()))?;
-    println!("[study] {command}");
-    let started = Instant::now();
-    let status = Command::new(pfp()?)
-        .args(&step.args)
-        .env("PFP_ROOT", &paths.repo)
-        .stdin(Stdio::null())
-        .stdout(log.try_clone().context("log file")?)
-        .stderr(log)
-        .status()
-        .with_context(|| format!("starting {command}"))?;
-    let wall_s = started.elapsed().as_secs_f64();
-    anyhow::ensure!(
-        status.success(),
-        "{command} failed ({status}); its output is in {}",
-        log_path.display()
-    );
-    if !step.done_when.exists() {
-        // Commands that leave no single output file (collection) get a marker.
-        std::fs::write(&step.done_when, format!("{command}\n"))
-            .with_context(|| format!("writing {}", step.done_when.display()))?;
-    }
-    println!("[study]   done in {wall_s:.0} s");
-    ran.push(Ran { command, wall_s });
     Ok(())
-}
-
-fn log_count(dir: &Path) -> usize {
-    std::fs::read_dir(dir).map_or(0, |d| d.count())
 }
 
 fn git_revision(repo: &Path) -> String {

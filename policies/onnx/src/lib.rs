@@ -16,6 +16,7 @@ pub mod builder;
 mod error;
 mod export;
 pub mod graph;
+mod import;
 mod native;
 pub mod pb;
 mod quant;
@@ -28,5 +29,6 @@ pub use export::{
     CONTROLLER_INPUT, IMAGE, INFO_KEY, IR_VERSION, NORMALIZER_KEY, OPSET, PRODUCER, PROPRIO,
     STATE_RAW, export, export_proto, normalizer,
 };
+pub use import::import;
 pub use native::quant_net;
 pub use quant::{QuantReport, dequantized_weight, quantize};
