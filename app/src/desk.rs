@@ -358,11 +358,16 @@ mod tests {
     /// their nominal places, and the calibration from the known points' true pixels (as
     /// clicked by a perfect hand).
     fn desk(seed: u64) -> (Env, CameraPoseFile, Snapshot, PinholeCamera) {
-        desk_clicked(seed, 0.0)
+        desk_clicked(seed, 0.0, None)
     }
 
-    /// [`desk`] with each click `noise_px` off, in a fixed pattern of directions.
-    fn desk_clicked(seed: u64, noise_px: f64) -> (Env, CameraPoseFile, Snapshot, PinholeCamera) {
+    /// [`desk`] with each click `noise_px` off, in a fixed pattern of directions, and the
+    /// field of view given to the solver or not.
+    fn desk_clicked(
+        seed: u64,
+        noise_px: f64,
+        fovy_deg: Option<f64>,
+    ) -> (Env, CameraPoseFile, Snapshot, PinholeCamera) {
         let root = crate::paths::repo_root();
         let mut env = Env::new(&pfp_sim::SimPaths::under(&root)).unwrap();
         env.reset(seed, "target").unwrap();
@@ -383,7 +388,7 @@ mod tests {
                 }
             })
             .collect();
-        let fit = solve_camera(&pairs, SIDE, SIDE, None).unwrap();
+        let fit = solve_camera(&pairs, SIDE, SIDE, fovy_deg.map(f64::to_radians)).unwrap();
         let pose = CameraPoseFile::from_fit(&fit, SIDE, SIDE, &pairs);
         let snapshot = Snapshot {
             width: SIDE,
@@ -411,7 +416,7 @@ mod tests {
         let err = (Vector3::from(knobs.lookat_m) - hit).norm() * 1e3;
         assert!(err < 10.0, "look-at point off by {err:.1} mm");
         // Clicks 1 px off (at 480 px): the pose stays within a centimetre or so.
-        let (_, pose, _, truth) = desk_clicked(3, 1.0);
+        let (_, pose, _, truth) = desk_clicked(3, 1.0, None);
         let knobs = camera_knobs(&pose).unwrap();
         let true_pos = truth.world_from_camera.translation.vector;
         let noisy_mm = (Vector3::from(knobs.pos_m) - true_pos).norm() * 1e3;
@@ -470,5 +475,73 @@ mod tests {
         let file = dir.path().join("desk.toml");
         std::fs::write(&file, text).unwrap();
         assert_eq!(Domain::load_file(&file).unwrap(), desk.domain);
+    }
+
+    /// The target domain as the stand-in desk, over 8 episodes: the calibrated pose against
+    /// the true camera, with clicks 0, 0.5 and 1 px off (at 480 px) and with the field of view
+    /// solved or given (the domain's nominal 56°, as a datasheet would give it); then the
+    /// estimated colours against the true ones. Run with `--nocapture` for the table.
+    #[test]
+    fn measured_on_the_target_domain() {
+        let seeds = 0..8u64;
+        eprintln!("click noise | fovy  | position mm mean / max | rotation ° mean | fovy ° mean");
+        for noise in [0.0, 0.5, 1.0] {
+            for fovy in [None, Some(56.0)] {
+                let (mut pos, mut rot, mut fov, mut worst) = (0.0, 0.0, 0.0, 0.0f64);
+                for seed in seeds.clone() {
+                    let (_, pose, _, truth) = desk_clicked(seed, noise, fovy);
+                    let cam = pose.camera();
+                    let d = (cam.world_from_camera.translation.vector
+                        - truth.world_from_camera.translation.vector)
+                        .norm()
+                        * 1e3;
+                    pos += d;
+                    worst = worst.max(d);
+                    rot += cam
+                        .world_from_camera
+                        .rotation
+                        .angle_to(&truth.world_from_camera.rotation)
+                        .to_degrees();
+                    fov += (cam.fovy_rad - truth.fovy_rad).abs().to_degrees();
+                }
+                let n = seeds.clone().count() as f64;
+                let given = if fovy.is_some() { "given" } else { "solved" };
+                eprintln!(
+                    "{noise:>5.1} px    | {given:<6}| {:>8.2} / {worst:>6.2}          | {:>8.3}        | {:>6.3}",
+                    pos / n,
+                    rot / n,
+                    fov / n
+                );
+                if noise == 0.0 && fovy.is_none() {
+                    assert!(pos / n < 1.0, "exact clicks: {:.2} mm", pos / n);
+                }
+                assert!(pos / n < 30.0, "{noise} px, {given}: {:.1} mm", pos / n);
+            }
+        }
+        let root = crate::paths::repo_root();
+        let domains = pfp_sim::DomainSet::load(&root.join("assets/domains.toml")).unwrap();
+        let (base, target) = (
+            domains.get("train").unwrap().clone(),
+            domains.get("target").unwrap().clone(),
+        );
+        let truth = [target.table_rgb, target.cube_rgb, target.target_rgb];
+        eprintln!(
+            "light: estimate keeps train's ambient {:?} / diffuse {:?}; target's are {:?} / {:?}",
+            base.light_ambient, base.light_diffuse, target.light_ambient, target.light_diffuse
+        );
+        for seed in 0..4u64 {
+            let (env, pose, snapshot, _) = desk(seed);
+            let light = SceneLight::of(&env).unwrap();
+            let desk = from_camera(&pose, &snapshot, &base, env.task(), &light).unwrap();
+            for (s, e) in desk.surfaces.iter().enumerate() {
+                let err = (0..3)
+                    .map(|c| (e.rgb[c] - truth[s][c]).abs())
+                    .fold(0.0f64, f64::max);
+                eprintln!(
+                    "seed {seed} {:<6}: estimated {:.3?}, true {:.3?}, largest channel error {err:.3}",
+                    e.surface, e.rgb, truth[s]
+                );
+            }
+        }
     }
 }
