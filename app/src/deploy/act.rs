@@ -172,10 +172,15 @@ impl ActController {
 
     /// This step's action: toward ACT's goal, or holding where no chunk has come yet.
     pub fn act(&mut self, sample: &Sample) -> anyhow::Result<Action> {
-        let (images, state) = self.binding.inputs(sample);
+        // Frames are resized only for the steps that predict a chunk.
+        let binding = &self.binding;
         let goal = match &mut self.engine {
-            Engine::ControlThread(runner) => Some(runner.step(&input(&images, state.as_deref()))?),
-            Engine::Worker(w) => w.step(images, state)?,
+            Engine::ControlThread(runner) if runner.needs_chunk() => {
+                let (images, state) = binding.inputs(sample);
+                Some(runner.step(&input(&images, state.as_deref()))?)
+            }
+            Engine::ControlThread(runner) => Some(runner.step(&ActInput::default())?),
+            Engine::Worker(w) => w.step(|| binding.inputs(sample))?,
         };
         Ok(match goal {
             Some(g) => toward(&g, &sample.joints, self.binding.gripper),
@@ -379,8 +384,7 @@ impl Worker {
     /// step's goal, if a chunk covers it.
     fn step(
         &mut self,
-        images: Vec<Vec<u8>>,
-        state: Option<Vec<f32>>,
+        inputs: impl FnOnce() -> (Vec<Vec<u8>>, Option<Vec<f32>>),
     ) -> anyhow::Result<Option<Vec<f32>>> {
         loop {
             match self.replies.try_recv() {
@@ -399,6 +403,7 @@ impl Worker {
             }
         }
         if !self.pending && self.timeline.wants_chunk(self.step, self.lead()) {
+            let (images, state) = inputs();
             let request = Request {
                 episode: self.episode,
                 step: self.step,

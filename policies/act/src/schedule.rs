@@ -105,7 +105,17 @@ impl ActRunner {
         }
     }
 
-    /// This step's action (real units), predicting a chunk when the schedule needs one.
+    /// Whether the next [`Self::step`] predicts a chunk (and so reads its input): every step
+    /// when ensembling, else when the queue is empty.
+    pub fn needs_chunk(&self) -> bool {
+        match &self.schedule {
+            Schedule::Ensemble(_) => true,
+            Schedule::Queue(q) => q.is_empty(),
+        }
+    }
+
+    /// This step's action (real units), predicting a chunk when the schedule needs one (the
+    /// input is read only then, see [`Self::needs_chunk`]).
     pub fn step(&mut self, input: &ActInput<'_>) -> Result<Vec<f32>, ActError> {
         let n = self.net.config().n_action_steps;
         match &mut self.schedule {
