@@ -251,6 +251,44 @@ fn a_domain_made_from_a_calibrated_view_runs_like_a_named_one() {
         "2",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
+    // What each estimate contributes can be measured: keep the base's camera or colours.
+    let domains = pfp_sim::DomainSet::load(&repo().join("assets/domains.toml")).expect("domains");
+    let train = domains.get("train").expect("train").clone();
+    let estimated = pfp_sim::Domain::load_file(Path::new(&file)).expect("estimated domain");
+    for (flag, kept) in [
+        ("--keep-base-camera", "Camera kept from `train`"),
+        ("--keep-base-colours", "colours kept from `train`"),
+    ] {
+        let out = p(&format!("desk/{}.toml", &flag[2..]));
+        let o = pfp(&[
+            "domain",
+            "from-camera",
+            "--pose",
+            &p("camera.toml"),
+            "--snapshot",
+            &p("snap.png"),
+            "--out",
+            &out,
+            flag,
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(
+            std::fs::read_to_string(&out).expect("file").contains(kept),
+            "{flag}"
+        );
+        let d = pfp_sim::Domain::load_file(Path::new(&out)).expect("domain file");
+        let (camera, colours) = if flag == "--keep-base-camera" {
+            (&train, &estimated)
+        } else {
+            (&estimated, &train)
+        };
+        assert_eq!(d.camera, camera.camera, "{flag}");
+        assert_eq!(
+            [d.table_rgb, d.cube_rgb, d.target_rgb],
+            [colours.table_rgb, colours.cube_rgb, colours.target_rgb],
+            "{flag}"
+        );
+    }
     // A snapshot that is not a PNG is a clear error.
     let bad = pfp(&[
         "domain",

@@ -277,11 +277,22 @@ pub fn draw_masks(snapshot: &Snapshot, desk: &DeskDomain) -> Vec<u8> {
 /// `from-camera` end to end: the pose file, the scene's lights and the base domain (a name
 /// from assets/domains.toml or a domain file) loaded, the domain estimated and written to
 /// `out`, and read back once to be sure it loads.
+/// Parts of the base domain to keep instead of estimating them (to measure what each
+/// estimate contributes).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Keep {
+    /// The base's camera knobs, not the calibration's.
+    pub camera: bool,
+    /// The base's table, cube and target colours, not the snapshot's.
+    pub colours: bool,
+}
+
 pub fn make_domain(
     pose_path: &std::path::Path,
     snapshot: &Snapshot,
     base: &str,
     out: &std::path::Path,
+    keep: Keep,
 ) -> anyhow::Result<DeskDomain> {
     anyhow::ensure!(
         pfp_sim::is_domain_file(&out.display().to_string()),
@@ -295,21 +306,35 @@ pub fn make_domain(
     let base_domain = pfp_sim::DomainSet::load(&paths.domains)?
         .resolve(base)?
         .clone();
-    let desk = from_camera(
+    let mut desk = from_camera(
         &pose,
         snapshot,
         &base_domain,
         env.task(),
         &SceneLight::of(&env)?,
     )?;
-    let note = format!(
-        "Camera from {} (reprojection error {:.2} px); colours from a {}×{} snapshot; other \
-         knobs from `{base}`.",
-        pose_path.display(),
-        pose.rms_px,
-        snapshot.width,
-        snapshot.height
-    );
+    let camera = if keep.camera {
+        desk.domain.camera = base_domain.camera.clone();
+        format!("Camera kept from `{base}`")
+    } else {
+        format!(
+            "Camera from {} (reprojection error {:.2} px)",
+            pose_path.display(),
+            pose.rms_px
+        )
+    };
+    let colours = if keep.colours {
+        let b = &base_domain;
+        let d = &mut desk.domain;
+        (d.table_rgb, d.cube_rgb, d.target_rgb) = (b.table_rgb, b.cube_rgb, b.target_rgb);
+        format!("colours kept from `{base}` (the estimates below are not used)")
+    } else {
+        format!(
+            "colours from a {}×{} snapshot",
+            snapshot.width, snapshot.height
+        )
+    };
+    let note = format!("{camera}; {colours}; other knobs from `{base}`.");
     let text = domain_toml(&desk, &note)?;
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;

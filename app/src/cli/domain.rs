@@ -39,6 +39,14 @@ pub struct FromCameraArgs {
     /// Also write the snapshot with the masks the colours were read from drawn over it.
     #[arg(long)]
     pub masks: Option<PathBuf>,
+    /// Keep the base domain's camera instead of the calibration's (to measure what the
+    /// calibration contributes).
+    #[arg(long)]
+    pub keep_base_camera: bool,
+    /// Keep the base domain's colours instead of the snapshot's (to measure what the colour
+    /// estimates contribute).
+    #[arg(long)]
+    pub keep_base_colours: bool,
 }
 
 pub fn run(args: DomainArgs) -> anyhow::Result<()> {
@@ -49,7 +57,11 @@ pub fn run(args: DomainArgs) -> anyhow::Result<()> {
 
 fn from_camera(args: FromCameraArgs) -> anyhow::Result<()> {
     let snapshot = Snapshot::load_png(&args.snapshot)?;
-    let desk = desk::make_domain(&args.pose, &snapshot, &args.base, &args.out)?;
+    let keep = desk::Keep {
+        camera: args.keep_base_camera,
+        colours: args.keep_base_colours,
+    };
+    let desk = desk::make_domain(&args.pose, &snapshot, &args.base, &args.out, keep)?;
     let c = &desk.domain.camera;
     println!(
         "camera at [{:.3}, {:.3}, {:.3}] m looking at [{:.3}, {:.3}, 0] m, fovy {:.1}–{:.1}°, \

@@ -160,7 +160,7 @@ impl CalibrationTool {
             .clone()
             .ok_or_else(|| anyhow::anyhow!("save the pose first"))?;
         let file = domain_file_for(&pose);
-        let desk = crate::desk::make_domain(&pose, frame, base, &file)?;
+        let desk = crate::desk::make_domain(&pose, frame, base, &file, Default::default())?;
         self.message = Some(format!("wrote {}", file.display()));
         self.masks_texture = MasksTexture::default();
         self.made = Some(MadeDomain {
