@@ -215,20 +215,24 @@ fn a_domain_made_from_a_calibrated_view_runs_like_a_named_one() {
         &p("camera.toml"),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let o = pfp(&[
-        "domain",
-        "from-camera",
-        "--pose",
-        &p("camera.toml"),
-        "--snapshot",
-        &p("snap.png"),
-        "--base",
-        "train",
-        "--out",
-        &p("desk/mydesk.toml"),
-        "--masks",
-        &p("masks.png"),
-    ]);
+    let from_camera = |out: &str, extra: &[&str]| {
+        let (pose, snap) = (p("camera.toml"), p("snap.png"));
+        let mut args = vec![
+            "domain",
+            "from-camera",
+            "--pose",
+            &pose,
+            "--snapshot",
+            &snap,
+            "--base",
+            "train",
+            "--out",
+            out,
+        ];
+        args.extend_from_slice(extra);
+        pfp(&args)
+    };
+    let o = from_camera(&p("desk/mydesk.toml"), &["--masks", &p("masks.png")]);
     let said = String::from_utf8_lossy(&o.stdout).into_owned();
     assert!(o.status.success(), "{}", stderr(&o));
     for surface in ["table", "cube", "target"] {
@@ -260,17 +264,7 @@ fn a_domain_made_from_a_calibrated_view_runs_like_a_named_one() {
         ("--keep-base-colours", "colours kept from `train`"),
     ] {
         let out = p(&format!("desk/{}.toml", &flag[2..]));
-        let o = pfp(&[
-            "domain",
-            "from-camera",
-            "--pose",
-            &p("camera.toml"),
-            "--snapshot",
-            &p("snap.png"),
-            "--out",
-            &out,
-            flag,
-        ]);
+        let o = from_camera(&out, &[flag]);
         assert!(o.status.success(), "{}", stderr(&o));
         assert!(
             std::fs::read_to_string(&out).expect("file").contains(kept),
