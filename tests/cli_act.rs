@@ -63,6 +63,11 @@ fn a_lerobot_act_folder_runs_in_the_simulator() {
         text(&o)
     );
     assert!(text(&o).contains("0/1 episodes succeeded"), "{}", text(&o));
+    assert!(
+        text(&o).contains("on the pfp-act worker thread"),
+        "{}",
+        text(&o)
+    );
 }
 
 struct Arm {

@@ -172,6 +172,20 @@ fn print_summary(policy: &str, r: &RunReport) {
         r.watchdog_trips,
         r.held_ticks
     );
+    if let Some(a) = &r.act {
+        println!(
+            "ACT: {} chunks, {:.1} ms each on average, on the {}; {} steps held waiting for a \
+             chunk",
+            a.chunks,
+            a.chunk_ms_mean,
+            if a.on_worker {
+                "pfp-act worker thread"
+            } else {
+                "control thread"
+            },
+            a.held_steps
+        );
+    }
     print_recorded(r);
 }
 

@@ -73,7 +73,10 @@ pub(crate) struct ActController {
     binding: Binding,
     engine: Engine,
     /// Steps that had no chunk yet (the arm held).
-    pub held_steps: u64,
+    held_steps: u64,
+    /// Chunks predicted, and their summed time.
+    chunks: u64,
+    chunk_time: Duration,
 }
 
 impl std::fmt::Debug for ActController {
@@ -162,6 +165,8 @@ impl ActController {
             binding,
             engine,
             held_steps: 0,
+            chunks: 0,
+            chunk_time: Duration::ZERO,
         })
     }
 
@@ -177,10 +182,18 @@ impl ActController {
         let goal = match &mut self.engine {
             Engine::ControlThread(runner) if runner.needs_chunk() => {
                 let (images, state) = binding.inputs(sample);
-                Some(runner.step(&input(&images, state.as_deref()))?)
+                let t0 = Instant::now();
+                let goal = runner.step(&input(&images, state.as_deref()))?;
+                self.chunks += 1;
+                self.chunk_time += t0.elapsed();
+                Some(goal)
             }
             Engine::ControlThread(runner) => Some(runner.step(&ActInput::default())?),
-            Engine::Worker(w) => w.step(|| binding.inputs(sample))?,
+            Engine::Worker(w) => {
+                let goal = w.step(|| binding.inputs(sample))?;
+                (self.chunks, self.chunk_time) = (w.chunks, w.chunks_time);
+                goal
+            }
         };
         Ok(match goal {
             Some(g) => toward(&g, &sample.joints, self.binding.gripper),
@@ -189,6 +202,17 @@ impl ActController {
                 hold(&sample.joints)
             }
         })
+    }
+
+    /// What inference did so far.
+    pub fn stats(&self) -> super::snapshot::ActStats {
+        let ms = |d: Duration| d.as_secs_f64() * 1e3;
+        super::snapshot::ActStats {
+            on_worker: self.on_worker(),
+            chunks: self.chunks,
+            chunk_ms_mean: ms(self.chunk_time) / self.chunks.max(1) as f64,
+            held_steps: self.held_steps,
+        }
     }
 
     /// A new episode: queued and ensembled actions are dropped.
@@ -329,6 +353,9 @@ struct Worker {
     period: Duration,
     /// How long a chunk takes, smoothed.
     chunk_time: Duration,
+    /// Chunks that came back, and their summed time.
+    chunks: u64,
+    chunks_time: Duration,
 }
 
 impl Worker {
@@ -371,6 +398,8 @@ impl Worker {
             pending: false,
             period,
             chunk_time,
+            chunks: 0,
+            chunks_time: Duration::ZERO,
         })
     }
 
@@ -391,6 +420,8 @@ impl Worker {
                 Ok(r) => {
                     self.pending = false;
                     self.chunk_time = (self.chunk_time * 3 + r.elapsed) / 4;
+                    self.chunks += 1;
+                    self.chunks_time += r.elapsed;
                     let chunk = r
                         .chunk
                         .map_err(|e| anyhow::anyhow!("ACT inference failed: {e}"))?;

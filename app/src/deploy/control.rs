@@ -417,6 +417,7 @@ impl ControlLoop {
             dropped_frames: self.recording.as_ref().map_or(0, |r| r.dropped),
             recorded: self.recording.map(|r| r.summaries).unwrap_or_default(),
             error: self.snap.error,
+            act: self.controller.act_stats(),
         }
     }
 }

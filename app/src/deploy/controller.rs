@@ -69,6 +69,14 @@ impl Controller {
         }
     }
 
+    /// An ACT checkpoint's inference so far.
+    pub fn act_stats(&self) -> Option<super::snapshot::ActStats> {
+        match self {
+            Self::Act(a) => Some(a.stats()),
+            _ => None,
+        }
+    }
+
     pub fn reset(&mut self) {
         match self {
             Self::Learned(p) => p.reset(),

@@ -46,7 +46,7 @@ pub use pfp_feetech::HaltMode;
 pub use pinhole::PinholeCamera;
 pub use recording::{RecordConfig, RecordingStatus};
 pub use sim_source::{OVERVIEW_CAMERA, SimConfig, SimSource, overview_camera};
-pub use snapshot::{Command, EpisodeReport, RunReport, RunState, Snapshot};
+pub use snapshot::{ActStats, Command, EpisodeReport, RunReport, RunState, Snapshot};
 pub use source::{
     ConnectionStatus, Frame, Halter, JointState, Sample, Source, SourceStatus, TelemetryStatus,
 };

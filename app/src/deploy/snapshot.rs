@@ -149,6 +149,19 @@ pub(crate) fn distance_mm(a: [f32; 3], b: [f32; 3]) -> f64 {
     f64::from(d2.sqrt()) * 1000.0
 }
 
+/// What an ACT checkpoint's inference did over a run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct ActStats {
+    /// Chunks were predicted on the `pfp-act` worker thread (else on the control thread).
+    pub on_worker: bool,
+    pub chunks: u64,
+    /// Mean time of one chunk, milliseconds.
+    pub chunk_ms_mean: f64,
+    /// Steps the arm held because no chunk covered them yet (the worker's first chunk of each
+    /// episode, or chunks slower than the queue).
+    pub held_steps: u64,
+}
+
 /// Summary of a whole run, returned when the loop is shut down.
 #[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct RunReport {
@@ -176,4 +189,6 @@ pub struct RunReport {
     pub recorded: Vec<EpisodeSummary>,
     /// The error that stopped the loop, if any.
     pub error: Option<String>,
+    /// An ACT checkpoint's chunks, where the policy is one.
+    pub act: Option<ActStats>,
 }
