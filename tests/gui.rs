@@ -1,6 +1,7 @@
 //! The desktop app driven headless by egui_kittest: simulator source, a policy, the overlay
-//! moving, the emergency stop (button and Space) and that no action follows it, and the camera
-//! calibration tool driven by clicks on the live image.
+//! moving, the emergency stop (button and Space) and that no action follows it, a LeRobot ACT
+//! checkpoint folder as the policy, and the camera calibration tool driven by clicks on the live
+//! image.
 #![allow(clippy::unwrap_used)]
 
 use std::time::{Duration, Instant};
@@ -143,6 +144,34 @@ fn space_is_an_emergency_stop_for_a_learned_model() {
             .marks()
             .iter()
             .any(|m| m.kind == MarkKind::PredictedCube)
+    );
+    h.key_press(egui::Key::Space);
+    h.run_ok();
+    assert_no_action_after_estop(&mut h);
+}
+
+/// A LeRobot ACT checkpoint folder typed as the policy runs, shows no predicted state (it has
+/// none), and stops on Space like any policy.
+#[test]
+fn a_lerobot_act_folder_runs_without_a_state_overlay_and_stops_on_space() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut f = pfp_act::fixture::Fixture::tiny();
+    f.action_mean = vec![10.0, 0.0, 0.0, 0.0, 0.0, 100.0];
+    f.write(dir.path()).unwrap();
+    let mut h = harness(dir.path().to_str().unwrap());
+    h.get_by_label("Start").click();
+    h.run_ok();
+    assert_eq!(h.state().error(), None);
+    step_until(&mut h, "a few actions", |a| {
+        a.snapshot().actions_applied >= 5
+    });
+    assert!(h.state().snapshot().predicted.is_none());
+    assert!(
+        !h.state()
+            .marks()
+            .iter()
+            .any(|m| m.kind == MarkKind::PredictedCube),
+        "ACT predicts no cube"
     );
     h.key_press(egui::Key::Space);
     h.run_ok();
