@@ -9,6 +9,8 @@ step time after two warm-up steps. Checked with lerobot 0.4.4 on Python 3.11:
 
 `default` is LeRobot's ACTConfig (dim 512, 8 heads, ff 3200, 4 + 1 layers, chunk 100);
 `small` is dim 256, 8 heads, ff 1024, 4 + 1 layers, chunk 20. Both use ResNet-18.
+`--resnet-only` times torchvision's ResNet-18 alone (FrozenBatchNorm2d, a 6-output head, L1
+loss): the backbone that dominates ACT's cost, to compare frameworks on.
 """
 import argparse
 import time
@@ -25,10 +27,13 @@ def main():
     parser.add_argument("--size", choices=["small", "default"], default="small")
     parser.add_argument("--batch", type=int, default=8)
     parser.add_argument("--steps", type=int, default=8)
+    parser.add_argument("--resnet-only", action="store_true")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     side = 96
+    if args.resnet_only:
+        return resnet_only(args, side)
     if args.size == "default":
         sizes = dict(chunk_size=100, n_action_steps=100)
     else:
@@ -66,6 +71,26 @@ def main():
     print(f"torch {torch.__version__}, {args.threads} threads, ACT {args.size} "
           f"({params / 1e6:.1f} M parameters), batch {n}: {t * 1e3:.0f} ms per step, "
           f"{n / t:.1f} samples/s")
+
+
+def resnet_only(args, side):
+    import torchvision
+
+    net = torchvision.models.resnet18(num_classes=6, norm_layer=torchvision.ops.misc.FrozenBatchNorm2d)
+    opt = torch.optim.AdamW(net.parameters(), lr=1e-5)
+    x, y = torch.rand(args.batch, 3, side, side), torch.rand(args.batch, 6)
+    times = []
+    for _ in range(args.steps):
+        t0 = time.perf_counter()
+        loss = (net(x) - y).abs().mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        times.append(time.perf_counter() - t0)
+    timed = sorted(times[2:])
+    t = timed[len(timed) // 2]
+    print(f"torch {torch.__version__}, {args.threads} threads, ResNet-18 alone, batch {args.batch}: "
+          f"{t * 1e3:.0f} ms per step, {args.batch / t:.1f} samples/s")
 
 
 if __name__ == "__main__":
