@@ -204,3 +204,37 @@ fn bad_act_input_stops_the_run_before_the_arm_moves() {
         );
     }
 }
+
+#[test]
+fn pfp_eval_runs_a_lerobot_act_folder_in_the_benchmark_alike_on_any_number_of_workers() {
+    let dir = tempfile::tempdir().unwrap();
+    let ck = dir.path().join("act");
+    checkpoint(&ck, &[(FRONT, [48, 48])]);
+    let mut steps = Vec::new();
+    for workers in ["1", "2"] {
+        let json = dir.path().join(format!("eval{workers}.json"));
+        let o = pfp(&[
+            "eval",
+            "--policy",
+            ck.to_str().unwrap(),
+            "--domain",
+            "target",
+            "--episodes",
+            "2",
+            "--workers",
+            workers,
+            "--json",
+            json.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+        assert_eq!(v["episodes"], 2);
+        // The fixed pose never picks the cube: every episode runs to the step limit.
+        assert_eq!(v["successes"], 0);
+        steps.push(v["results"].clone());
+    }
+    assert_eq!(
+        steps[0], steps[1],
+        "results depend on the number of workers"
+    );
+}

@@ -147,8 +147,8 @@ pub fn load_policy(choice: &PolicyChoice) -> anyhow::Result<Option<Box<dyn AnyPo
             "the leader arm drives only the hardware loop (`pfp run --follower … --leader …`)"
         ),
         PolicyChoice::Act(a) => anyhow::bail!(
-            "{} is an ACT checkpoint folder: it runs in the deployment loop (`pfp run`, \
-             `pfp gui`), which gives it the camera frame and joint goals it was trained on",
+            "{} is an ACT checkpoint folder: `pfp run`, `pfp gui` and `pfp eval` take one; \
+             this command takes PFP-family models",
             a.dir.display()
         ),
         PolicyChoice::Onnx(path) => {

@@ -8,8 +8,9 @@ use crate::stats::wilson95;
 #[derive(Debug, clap::Args)]
 pub struct EvalArgs {
     /// `oracle` (the privileged scripted teacher), `nominal` (the blind probe: the oracle's
-    /// script on the nominal cube and target positions) or a policy file (`native:FILE.onnx`
-    /// runs a quantized ONNX file on the native int8 engine instead of ONNX Runtime).
+    /// script on the nominal cube and target positions), a policy file (`native:FILE.onnx`
+    /// runs a quantized ONNX file on the native int8 engine instead of ONNX Runtime) or a
+    /// LeRobot ACT checkpoint folder (state and actions in degrees, the gripper in percent).
     #[arg(long)]
     policy: String,
     /// Domain name from assets/domains.toml (`train` or `target`), or a domain file (`.toml`).
@@ -33,6 +34,10 @@ pub struct EvalArgs {
     /// Also write the summary (and per-episode results) as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// For an ACT checkpoint (its inference always runs on the worker's own thread here, so
+    /// results are deterministic).
+    #[command(flatten)]
+    act: crate::act_options::ActArgs,
 }
 
 /// The evaluation summary written by `--json`.
@@ -98,9 +103,11 @@ fn perception(results: &[EpisodeResult]) -> Option<PerceptionSummary> {
 }
 
 pub fn run(args: EvalArgs) -> anyhow::Result<()> {
-    let policy = PolicyChoice::parse(&args.policy)?;
+    let policy = PolicyChoice::parse(&args.policy)?.with_act_options(args.act.options());
     // Load once here so a missing or broken model fails before any worker starts.
-    crate::rollout::load_policy(&policy)?;
+    if !matches!(policy, PolicyChoice::Act(_)) {
+        crate::rollout::load_policy(&policy)?;
+    }
     let paths = pfp_sim::SimPaths::under(&crate::paths::repo_root());
     // Fail fast (before any thread starts) on a missing set-up or an unknown domain.
     paths.check()?;
@@ -115,16 +122,23 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         results,
         wall_s,
         per_step_ms,
-    } = run_episodes(
-        &paths,
-        &policy,
-        &args.domain,
-        n,
-        args.seed,
-        workers,
-        args.batch as usize,
-        &|| bar.inc(1),
-    )?;
+    } = match &policy {
+        PolicyChoice::Act(act) => {
+            crate::act_eval::run_act_episodes(act, &args.domain, n, args.seed, workers, &|| {
+                bar.inc(1)
+            })?
+        }
+        _ => run_episodes(
+            &paths,
+            &policy,
+            &args.domain,
+            n,
+            args.seed,
+            workers,
+            args.batch as usize,
+            &|| bar.inc(1),
+        )?,
+    };
     bar.finish_and_clear();
 
     let successes = results.iter().filter(|r| r.success).count();

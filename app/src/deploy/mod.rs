@@ -37,6 +37,7 @@ mod hardware_tests;
 #[cfg(test)]
 mod tests;
 
+pub(crate) use act::ActController;
 pub use camera_config::{CameraPoseFile, KnownPoint, PairsFile, load_known_points};
 pub use camera_pose::{CameraFit, PointPair, PoseError, reproject, solve_camera};
 pub use config::LoopConfig;

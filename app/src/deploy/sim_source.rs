@@ -63,6 +63,14 @@ impl SimSource {
         })
     }
 
+    /// Resets to a new episode with this seed (evaluation workers take episodes out of order).
+    pub fn start_episode(&mut self, seed: u64) -> anyhow::Result<()> {
+        self.config.seed = seed;
+        self.episode = 0;
+        self.env.reset(seed, &self.config.domain)?;
+        Ok(())
+    }
+
     /// The environment (read-only), for tests and tools.
     pub fn env(&self) -> &Env {
         &self.env
