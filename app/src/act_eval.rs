@@ -15,7 +15,7 @@ use crate::rollout::{EpisodeResult, Evaluation, StepTimes};
 
 /// The side of the square simulator frame the checkpoint's camera takes (its height; the
 /// simulator's frames are square).
-fn frame_side(choice: &ActChoice) -> anyhow::Result<u32> {
+pub fn frame_side(choice: &ActChoice) -> anyhow::Result<u32> {
     let ck = pfp_act::Checkpoint::open(&choice.dir)
         .with_context(|| format!("opening the ACT checkpoint {}", choice.dir.display()))?;
     let camera = ck.config.images.first().with_context(|| {

@@ -39,10 +39,11 @@ pub struct RunArgs {
     /// Also write the run report as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
-    /// Side of the square simulator frame that is shown and recorded, pixels (96: the
-    /// policy's own image, no extra render).
-    #[arg(long, default_value_t = 96, value_parser = clap::value_parser!(u32).range(16..=1024))]
-    frame_side: u32,
+    /// Side of the square simulator frame that is shown, recorded and given to an ACT
+    /// checkpoint, pixels (default: the side a square ACT checkpoint's camera takes, else 96,
+    /// the policy's own image, which costs no extra render).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(16..=1024))]
+    frame_side: Option<u32>,
     #[command(flatten)]
     act: ActArgs,
     #[command(flatten)]
@@ -65,7 +66,14 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             "--policy leader teleoperates the real arm: give --follower and --leader"
         );
         let mut sim = SimConfig::new(&args.domain, args.seed);
-        sim.frame_side = args.frame_side;
+        let act_side = match &policy {
+            PolicyChoice::Act(a) => crate::act_eval::frame_side(a).ok(),
+            _ => None,
+        };
+        sim.frame_side = args
+            .frame_side
+            .or(act_side)
+            .unwrap_or(pfp_api::IMAGE_SIDE as u32);
         if let Some(r) = record.as_mut() {
             r.camera = crate::deploy::OVERVIEW_CAMERA.into();
         }
