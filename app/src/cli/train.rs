@@ -40,6 +40,9 @@ pub struct TrainArgs {
     pub init: Option<PathBuf>,
     #[command(flatten)]
     pub aug: AugArgs,
+    /// Learning-rate warm-up, optimizer steps (then cosine decay).
+    #[arg(long, default_value_t = TrainConfig::default().warmup_steps)]
+    pub warmup_steps: usize,
     /// Checkpoint and stop once the run has taken this many optimizer steps in all (as on
     /// Ctrl-C; rerun without it to continue).
     #[arg(long)]
@@ -168,6 +171,7 @@ pub fn config_from(args: &TrainArgs) -> TrainConfig {
     args.aug.apply(TrainConfig {
         epochs: args.epochs,
         lambda_priv: args.lambda_priv,
+        warmup_steps: args.warmup_steps,
         seed: args.seed,
         lr: args.lr,
         batch: args.batch,

@@ -26,6 +26,9 @@ pub struct Recipe {
     pub lambda: f32,
     pub blind: bool,
     pub dagger: bool,
+    /// DAgger's control: the fine-tuning of DAgger's rounds (one epoch each, its learning rate,
+    /// warm-up and augmentation) on the demonstrations alone, without relabelled data.
+    pub control: bool,
 }
 
 /// Where a row's model comes from.
@@ -64,6 +67,7 @@ fn recipe(arch: Arch, seed: u64) -> Recipe {
         lambda: 1.0,
         blind: false,
         dagger: false,
+        control: false,
     }
 }
 
@@ -111,6 +115,17 @@ pub fn rows() -> Vec<Row> {
             EPISODES,
         ));
     }
+    rows.push(trained(
+        1,
+        "pfp_s0_control",
+        "PFP, w/o DAgger, seed 0, + DAgger's fine-tuning epochs on the demonstrations alone \
+         (DAgger's control)",
+        Recipe {
+            control: true,
+            ..recipe(Arch::Pfp, 0)
+        },
+        EPISODES,
+    ));
     for (arch, name) in archs.iter().filter(|(a, _)| *a != Arch::Bypass) {
         for seed in [1, 2] {
             rows.push(trained(
@@ -179,6 +194,30 @@ const STAGE2_AUG: [&str; 8] = [
 ];
 use crate::cli::train::STRONG_AUG;
 
+/// A `pfp train` step into `out`; `common` is `[epochs, lr, seed, arch, lambda]`.
+fn train_step(data: &Path, out: &Path, common: [&str; 5], extra: &[&str]) -> Step {
+    let [epochs, lr, seed, arch, lambda] = common;
+    let mut args = vec![
+        "train",
+        "--data",
+        s(data),
+        "--out",
+        s(out),
+        "--epochs",
+        epochs,
+        "--lr",
+        lr,
+        "--seed",
+        seed,
+        "--arch",
+        arch,
+        "--lambda-priv",
+        lambda,
+    ];
+    args.extend_from_slice(extra);
+    step(out.join("model.safetensors"), &args)
+}
+
 /// The steps that make `row`'s evaluated model file, and that file.
 pub fn model_steps(row: &Row, work: &Path, repo: &Path) -> (Vec<Step>, PathBuf) {
     let shipped = repo.join("assets/models/pfp_fp32.onnx");
@@ -235,32 +274,17 @@ pub fn model_steps(row: &Row, work: &Path, repo: &Path) -> (Vec<Step>, PathBuf) 
     for (k, (name, epochs, lr, aug)) in stages.iter().enumerate() {
         let out = dir.join(name);
         let seed = (10 * recipe.seed + k as u64).to_string();
-        let mut args = vec![
-            "train",
-            "--data",
-            s(&data),
-            "--out",
-            s(&out),
-            "--epochs",
-            epochs,
-            "--lr",
-            lr,
-            "--seed",
-            &seed,
-            "--arch",
-            &arch,
-            "--lambda-priv",
-            &lambda,
-        ];
         let init = previous.as_ref().map(|p| p.join("model.safetensors"));
+        let mut extra: Vec<&str> = Vec::new();
         if let Some(init) = &init {
-            args.extend(["--init", s(init)]);
+            extra.extend(["--init", s(init)]);
         }
         if recipe.blind {
-            args.push("--blind");
+            extra.push("--blind");
         }
-        args.extend(aug.iter().copied());
-        steps.push(step(out.join("model.safetensors"), &args));
+        extra.extend(aug.iter().copied());
+        let common = [*epochs, *lr, seed.as_str(), arch.as_str(), lambda.as_str()];
+        steps.push(train_step(&data, &out, common, &extra));
         previous = Some(out);
     }
     let mut model = previous
@@ -293,6 +317,18 @@ pub fn model_steps(row: &Row, work: &Path, repo: &Path) -> (Vec<Step>, PathBuf) 
         });
         model = out.join("model.safetensors");
         name = "dagger".into();
+    }
+    if recipe.control {
+        for round in 1..=DAGGER_ROUNDS {
+            let out = dir.join(format!("control_round_{round}"));
+            let seed = (DAGGER_SEED + u64::from(round)).to_string();
+            let mut extra = vec!["--warmup-steps", "100", "--init", s(&model)];
+            extra.extend(STRONG_AUG);
+            let common = ["1", "1e-4", seed.as_str(), arch.as_str(), lambda.as_str()];
+            steps.push(train_step(&data, &out, common, &extra));
+            model = out.join("model.safetensors");
+        }
+        name = "control".into();
     }
     let (fp32, int8) = (
         dir.join(format!("{name}_fp32.onnx")),
@@ -330,7 +366,7 @@ mod tests {
     fn the_plan_has_every_row_and_dagger_rows_reuse_their_plain_network() {
         let rows = rows();
         let count = |t: u8| rows.iter().filter(|r| r.table == t).count();
-        assert_eq!((count(1), count(2), count(3)), (11, 5, 4));
+        assert_eq!((count(1), count(2), count(3)), (12, 5, 4));
         let ids: std::collections::HashSet<_> = rows.iter().map(|r| r.id.clone()).collect();
         assert_eq!(ids.len(), rows.len(), "ids are unique");
         let work = Path::new("w");
@@ -344,6 +380,17 @@ mod tests {
         let (dagger, file) = model_steps(&row("pfp_s0_dagger"), work, Path::new("."));
         assert_eq!(&dagger[..plain.len() - 2], &plain[..plain.len() - 2]);
         assert!(file.ends_with("runs/pfp_s0/dagger_int8.onnx"), "{file:?}");
+        let (control, file) = model_steps(&row("pfp_s0_control"), work, Path::new("."));
+        assert_eq!(&control[..plain.len() - 2], &plain[..plain.len() - 2]);
+        assert!(file.ends_with("runs/pfp_s0/control_int8.onnx"), "{file:?}");
+        let tune = &control[plain.len() - 2];
+        assert!(tune.args.windows(2).any(|w| w == ["--warmup-steps", "100"]));
+        assert!(
+            tune.args
+                .windows(2)
+                .any(|w| w[0] == "--init" && w[1].ends_with("stage3/model.safetensors"))
+        );
+        assert!(!tune.args.iter().any(|a| a.contains("dagger")));
         let (concat, _) = model_steps(&row("concat_s1"), work, Path::new("."));
         assert!(concat[1].args.windows(2).any(|w| w == ["--arch", "concat"]));
         assert!(concat[1].args.windows(2).any(|w| w == ["--seed", "10"]));
