@@ -21,6 +21,21 @@ from lerobot.policies.act.configuration_act import ACTConfig
 from lerobot.policies.act.modeling_act import ACTPolicy
 
 
+def median_step(steps, opt, loss_fn):
+    """Median seconds of `steps` training steps (loss, backward, optimizer), the first two
+    left out as warm-up."""
+    times = []
+    for _ in range(steps):
+        t0 = time.perf_counter()
+        loss = loss_fn()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        times.append(time.perf_counter() - t0)
+    timed = sorted(times[2:])
+    return timed[len(timed) // 2]
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--threads", type=int, default=2)
@@ -58,16 +73,7 @@ def main():
         "action": torch.randn(n, chunk, 6),
         "action_is_pad": torch.zeros(n, chunk, dtype=torch.bool),
     }
-    times = []
-    for _ in range(args.steps):
-        t0 = time.perf_counter()
-        loss = policy.forward(batch)[0]
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-        times.append(time.perf_counter() - t0)
-    timed = sorted(times[2:])
-    t = timed[len(timed) // 2]
+    t = median_step(args.steps, opt, lambda: policy.forward(batch)[0])
     print(f"torch {torch.__version__}, {args.threads} threads, ACT {args.size} "
           f"({params / 1e6:.1f} M parameters), batch {n}: {t * 1e3:.0f} ms per step, "
           f"{n / t:.1f} samples/s")
@@ -79,16 +85,7 @@ def resnet_only(args, side):
     net = torchvision.models.resnet18(num_classes=6, norm_layer=torchvision.ops.misc.FrozenBatchNorm2d)
     opt = torch.optim.AdamW(net.parameters(), lr=1e-5)
     x, y = torch.rand(args.batch, 3, side, side), torch.rand(args.batch, 6)
-    times = []
-    for _ in range(args.steps):
-        t0 = time.perf_counter()
-        loss = (net(x) - y).abs().mean()
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-        times.append(time.perf_counter() - t0)
-    timed = sorted(times[2:])
-    t = timed[len(timed) // 2]
+    t = median_step(args.steps, opt, lambda: (net(x) - y).abs().mean())
     print(f"torch {torch.__version__}, {args.threads} threads, ResNet-18 alone, batch {args.batch}: "
           f"{t * 1e3:.0f} ms per step, {args.batch / t:.1f} samples/s")
 
