@@ -16,9 +16,10 @@ use crate::rollout::{EpisodeResult, Evaluation, StepTimes};
 /// The side of the square simulator frame the checkpoint's camera takes (its height; the
 /// simulator's frames are square).
 pub fn frame_side(choice: &ActChoice) -> anyhow::Result<u32> {
-    let ck = pfp_act::Checkpoint::open(&choice.dir)
+    // The configuration alone: the controller opens and checks the whole checkpoint later.
+    let config = pfp_act::ActConfig::load(&choice.dir.join("config.json"))
         .with_context(|| format!("opening the ACT checkpoint {}", choice.dir.display()))?;
-    let camera = ck.config.images.first().with_context(|| {
+    let camera = config.images.first().with_context(|| {
         format!(
             "{}: this ACT takes no camera, so it cannot see the benchmark's scene",
             choice.dir.display()

@@ -73,7 +73,7 @@ pub(crate) struct ActController {
     engine: Engine,
     /// Steps that had no chunk yet (the arm held).
     held_steps: u64,
-    /// Chunks predicted, and their summed time.
+    /// Chunks predicted on the control thread, and their summed time (the worker counts its own).
     chunks: u64,
     chunk_time: Duration,
 }
@@ -188,11 +188,7 @@ impl ActController {
                 Some(goal)
             }
             Engine::ControlThread(runner) => Some(runner.step(&ActInput::default())?),
-            Engine::Worker(w) => {
-                let goal = w.step(|| binding.inputs(sample))?;
-                (self.chunks, self.chunk_time) = (w.chunks, w.chunks_time);
-                goal
-            }
+            Engine::Worker(w) => w.step(|| binding.inputs(sample))?,
         };
         Ok(match goal {
             Some(g) => toward(&g, &sample.joints, self.binding.gripper),
@@ -205,11 +201,14 @@ impl ActController {
 
     /// What inference did so far.
     pub fn stats(&self) -> super::snapshot::ActStats {
-        let ms = |d: Duration| d.as_secs_f64() * 1e3;
+        let (chunks, chunk_time) = match &self.engine {
+            Engine::Worker(w) => (w.chunks, w.chunks_time),
+            Engine::ControlThread(_) => (self.chunks, self.chunk_time),
+        };
         super::snapshot::ActStats {
             on_worker: self.on_worker(),
-            chunks: self.chunks,
-            chunk_ms_mean: ms(self.chunk_time) / self.chunks.max(1) as f64,
+            chunks,
+            chunk_ms_mean: chunk_time.as_secs_f64() * 1e3 / chunks.max(1) as f64,
             held_steps: self.held_steps,
         }
     }
