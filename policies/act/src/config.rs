@@ -175,12 +175,17 @@ pub struct ActConfig {
 impl ActConfig {
     /// Reads and checks `config.json`.
     pub fn load(path: &Path) -> Result<Self, ActError> {
-        let bytes = read(path)?;
+        Self::parse(&String::from_utf8_lossy(&read(path)?), path)
+    }
+
+    /// Checks the text of a `config.json` (`path` names it in errors).
+    pub fn parse(text: &str, path: &Path) -> Result<Self, ActError> {
+        let bytes = text.as_bytes();
         let json_error = |e: serde_json::Error| ActError::Json {
             path: path.to_path_buf(),
             message: e.to_string(),
         };
-        let value: serde_json::Value = serde_json::from_slice(&bytes).map_err(json_error)?;
+        let value: serde_json::Value = serde_json::from_slice(bytes).map_err(json_error)?;
         let kind = value["type"].as_str().unwrap_or("(none)").to_string();
         if kind != "act" {
             return Err(ActError::NotAct {
@@ -190,7 +195,7 @@ impl ActConfig {
         }
         // From the text, not the value: a value's map sorts its keys, and the cameras' order
         // matters.
-        let raw: Raw = serde_json::from_slice(&bytes).map_err(json_error)?;
+        let raw: Raw = serde_json::from_slice(bytes).map_err(json_error)?;
         Self::check(path, raw)
     }
 

@@ -1,6 +1,7 @@
-//! A small ACT checkpoint folder in LeRobot 0.4's layout with chosen weights, written by the
-//! tests of this crate and of the app (CI has no LeRobot). With [`Weights::Zero`] every chunk
-//! is the action statistics' mean, so a test knows where the policy sends the arm.
+//! An ACT checkpoint folder in LeRobot 0.4's layout: written with chosen weights by the tests
+//! of this crate and of the app (CI has no LeRobot), and with trained weights by the ACT
+//! trainer ([`Fixture::write_tensors`]). With [`Weights::Zero`] every chunk is the action
+//! statistics' mean, so a test knows where the policy sends the arm.
 
 use std::path::Path;
 
@@ -67,6 +68,17 @@ pub struct Fixture {
     pub n_action_steps: usize,
     pub temporal_ensemble_coeff: Option<f64>,
     pub weights: Weights,
+    /// `resnet18` or `resnet34`.
+    pub vision_backbone: String,
+    pub n_vae_encoder_layers: usize,
+    pub dropout: f64,
+    pub kl_weight: f64,
+    /// The state's mean and standard deviation (empty: 0 and 1).
+    pub state_mean: Vec<f32>,
+    pub state_std: Vec<f32>,
+    /// The cameras' per-channel mean and standard deviation of `[0, 1]` intensities.
+    pub image_mean: [f32; 3],
+    pub image_std: [f32; 3],
 }
 
 impl Fixture {
@@ -82,6 +94,14 @@ impl Fixture {
             n_action_steps: 5,
             temporal_ensemble_coeff: None,
             weights: Weights::Zero,
+            vision_backbone: "resnet18".into(),
+            n_vae_encoder_layers: 1,
+            dropout: 0.1,
+            kl_weight: 10.0,
+            state_mean: Vec::new(),
+            state_std: Vec::new(),
+            image_mean: [0.45; 3],
+            image_std: [0.25; 3],
         }
     }
 
@@ -96,7 +116,7 @@ impl Fixture {
             "chunk_size": self.chunk_size,
             "n_action_steps": self.n_action_steps,
             "normalization_mapping": {"VISUAL": "MEAN_STD", "STATE": "MEAN_STD", "ACTION": "MEAN_STD"},
-            "vision_backbone": "resnet18",
+            "vision_backbone": self.vision_backbone,
             "pretrained_backbone_weights": null,
             "replace_final_stride_with_dilation": false,
             "pre_norm": false,
@@ -108,22 +128,41 @@ impl Fixture {
             "n_decoder_layers": self.size.n_decoder_layers,
             "use_vae": true,
             "latent_dim": self.size.latent_dim,
-            "n_vae_encoder_layers": 1,
+            "n_vae_encoder_layers": self.n_vae_encoder_layers,
             "temporal_ensemble_coeff": self.temporal_ensemble_coeff,
-            "dropout": 0.1,
-            "kl_weight": 10.0
+            "dropout": self.dropout,
+            "kl_weight": self.kl_weight
         })
     }
 
     /// Writes the folder: `config.json`, both processors with their statistics, and
-    /// `model.safetensors` with every inference weight.
+    /// `model.safetensors` with every inference weight, filled as [`Self::weights`] says.
     pub fn write(&self, dir: &Path) -> Result<(), ActError> {
+        let parsed = ActConfig::parse(&self.config_text(), &dir.join("config.json"))?;
+        let mut rng = self.weights;
+        let tensors: Vec<(String, Vec<usize>, Vec<f32>)> = expected_weights(&parsed)
+            .into_iter()
+            .map(|(name, shape)| {
+                let len = shape.iter().product();
+                let values = (0..len).map(|_| next(&mut rng)).collect();
+                (name, shape, values)
+            })
+            .collect();
+        self.write_tensors(dir, &tensors)
+    }
+
+    /// Writes the folder with the given state dict (`model.` names, shapes, values).
+    pub fn write_tensors(
+        &self,
+        dir: &Path,
+        tensors: &[(String, Vec<usize>, Vec<f32>)],
+    ) -> Result<(), ActError> {
         std::fs::create_dir_all(dir).map_err(|source| io(dir, source))?;
         // serde_json's map sorts keys; the cameras' order is the text's, so build it by hand.
         let config = self.config_text();
         let config_path = dir.join("config.json");
         std::fs::write(&config_path, &config).map_err(|source| io(&config_path, source))?;
-        let parsed = ActConfig::load(&config_path)?;
+        ActConfig::load(&config_path)?;
         let n = self.action_mean.len();
         if self.action_std.len() != n {
             return Err(invalid(dir, "action mean and std differ in length"));
@@ -139,10 +178,20 @@ impl Fixture {
             }
         };
         if let Some(s) = self.state_dim {
-            add("observation.state", vec![s], vec![0.0; s], vec![1.0; s]);
+            let (mean, std) = if self.state_mean.is_empty() {
+                (vec![0.0; s], vec![1.0; s])
+            } else {
+                (self.state_mean.clone(), self.state_std.clone())
+            };
+            add("observation.state", vec![s], mean, std);
         }
         for (key, _) in &self.cameras {
-            add(key, vec![3, 1, 1], vec![0.45; 3], vec![0.25; 3]);
+            add(
+                key,
+                vec![3, 1, 1],
+                self.image_mean.to_vec(),
+                self.image_std.to_vec(),
+            );
         }
         add(
             "action",
@@ -163,16 +212,7 @@ impl Fixture {
             std::fs::write(&path, processor.to_string()).map_err(|source| io(&path, source))?;
             write_safetensors(&dir.join(&file), &stats)?;
         }
-        let mut rng = self.weights;
-        let tensors: Vec<(String, Vec<usize>, Vec<f32>)> = expected_weights(&parsed)
-            .into_iter()
-            .map(|(name, shape)| {
-                let len = shape.iter().product();
-                let values = (0..len).map(|_| next(&mut rng)).collect();
-                (name, shape, values)
-            })
-            .collect();
-        write_safetensors(&dir.join("model.safetensors"), &tensors)
+        write_safetensors(&dir.join("model.safetensors"), tensors)
     }
 
     /// `config.json`'s text, with the input features in this fixture's order.

@@ -689,7 +689,7 @@ fn max_pool(x: &[f32], c: usize, h: usize, w: usize) -> (Vec<f32>, usize, usize)
 /// ACT's 2-D sine position embedding of an `h × w` map, `d` channels, cell-major: the first
 /// `d/2` channels from the row index, the rest from the column index, each interleaving sine
 /// and cosine; indices run from 1, scaled so that the last is 2π.
-fn sine_2d(h: usize, w: usize, d: usize) -> Vec<f32> {
+pub fn sine_2d(h: usize, w: usize, d: usize) -> Vec<f32> {
     let half = d / 2;
     let two_pi = 2.0 * std::f32::consts::PI;
     let eps = 1e-6f32;

@@ -76,8 +76,9 @@ pub fn image_patches(
     }
 }
 
-/// The augmented, normalised image (`96·96·3` floats, channels last).
-fn warp(image: &[u8], aug: &ImageAug, lut: &[[f32; 256]; 3], out: &mut [f32]) {
+/// The augmented image of a `96×96×3` byte image, normalised through `lut` (`96·96·3`
+/// floats, channels last).
+pub fn warp(image: &[u8], aug: &ImageAug, lut: &[[f32; 256]; 3], out: &mut [f32]) {
     // lut is affine in v/255: lut[v] = l0 + (l1 − l0)·v/255, so it also normalises intensities.
     let l0: [f32; 3] = std::array::from_fn(|ch| lut[ch][0]);
     let span: [f32; 3] = std::array::from_fn(|ch| lut[ch][255] - lut[ch][0]);

@@ -8,7 +8,7 @@
 //! optimizer moments, position in the epoch) are written atomically every few minutes and on
 //! interruption; a run restarted on the same output folder continues from the last one.
 
-mod augment;
+pub mod augment;
 mod batch;
 mod checkpoint;
 mod config;

@@ -1,0 +1,122 @@
+//! ACT's samples from the project's recorded episodes: the state is the six joint positions
+//! and the action the six joint goals the oracle set, both as LeRobot's SO-101 uses them
+//! (arm joints in degrees, the gripper in percent of its range). The goals are rebuilt from
+//! the recorded deltas exactly as the simulator applies them.
+
+use pfp_api::{ARM_JOINTS, Action, GRIPPER_CLOSED_RAD, GRIPPER_OPEN_RAD, MAX_GOAL_LEAD_RAD};
+use pfp_dataset::Dataset;
+
+use crate::folder::Stats;
+
+/// Joints in the state and the action.
+pub const JOINTS: usize = 6;
+
+/// The state and the goal of every sample of a data set.
+#[derive(Debug, Clone)]
+pub struct ActData {
+    pub ds: Dataset,
+    /// Per sample: the joint positions (degrees, gripper percent).
+    pub state: Vec<f32>,
+    /// Per sample: the goals after its action (degrees, gripper percent).
+    pub goal: Vec<f32>,
+    /// Per sample: one past the last sample of its episode.
+    pub episode_end: Vec<usize>,
+}
+
+fn percent(rad: f64, (lo, hi): (f64, f64)) -> f32 {
+    ((rad - lo) / (hi - lo) * 100.0) as f32
+}
+
+impl ActData {
+    /// Rebuilds the goals of every episode of `ds`; `gripper_range_rad` is the gripper
+    /// joint's range, which LeRobot's percent spans.
+    pub fn new(ds: Dataset, gripper_range_rad: (f64, f64)) -> Self {
+        let n = ds.len();
+        let mut state = vec![0.0f32; n * JOINTS];
+        let mut goal = vec![0.0f32; n * JOINTS];
+        let mut episode_end = vec![0usize; n];
+        for ep in ds.episodes() {
+            let (first, steps) = (ep.first_sample, ep.header.steps);
+            // The simulator starts each episode with the goals at the arm's joint positions.
+            let mut g: [f64; ARM_JOINTS] = std::array::from_fn(|j| f64::from(ds.proprio(first)[j]));
+            for i in first..first + steps {
+                let p = ds.proprio(i);
+                let a = ds.action(i);
+                let action = Action {
+                    arm_delta_rad: std::array::from_fn(|j| a[j]),
+                    close_gripper: a[ARM_JOINTS] > 0.5,
+                }
+                .clipped();
+                for j in 0..ARM_JOINTS {
+                    let q = f64::from(p[j]);
+                    g[j] = (g[j] + f64::from(action.arm_delta_rad[j]))
+                        .clamp(q - MAX_GOAL_LEAD_RAD, q + MAX_GOAL_LEAD_RAD);
+                    state[i * JOINTS + j] = p[j].to_degrees();
+                    goal[i * JOINTS + j] = g[j].to_degrees() as f32;
+                }
+                state[i * JOINTS + 5] = percent(f64::from(p[10]), gripper_range_rad);
+                let grip = if action.close_gripper {
+                    GRIPPER_CLOSED_RAD
+                } else {
+                    GRIPPER_OPEN_RAD
+                };
+                goal[i * JOINTS + 5] = percent(grip, gripper_range_rad);
+                episode_end[i] = first + steps;
+            }
+        }
+        Self {
+            ds,
+            state,
+            goal,
+            episode_end,
+        }
+    }
+
+    /// Mean and standard deviation of the states and goals (deviations below 1e-3 raised to
+    /// it, so that a constant entry normalises to zero, not to infinity).
+    pub fn stats(&self) -> Stats {
+        let ms = |v: &[f32]| {
+            let n = (v.len() / JOINTS).max(1) as f64;
+            let mut mean = [0.0f64; JOINTS];
+            for row in v.chunks_exact(JOINTS) {
+                for j in 0..JOINTS {
+                    mean[j] += f64::from(row[j]) / n;
+                }
+            }
+            let mut var = [0.0f64; JOINTS];
+            for row in v.chunks_exact(JOINTS) {
+                for j in 0..JOINTS {
+                    var[j] += (f64::from(row[j]) - mean[j]).powi(2) / n;
+                }
+            }
+            (
+                mean.iter().map(|&m| m as f32).collect::<Vec<_>>(),
+                var.iter()
+                    .map(|&v| (v.sqrt() as f32).max(1e-3))
+                    .collect::<Vec<_>>(),
+            )
+        };
+        let (state_mean, state_std) = ms(&self.state);
+        let (action_mean, action_std) = ms(&self.goal);
+        Stats {
+            state_mean,
+            state_std,
+            action_mean,
+            action_std,
+        }
+    }
+
+    /// Sample `i`'s chunk of `k` goals (rows of [`JOINTS`]) and which are past the episode's
+    /// end (those repeat the last goal, as LeRobot pads).
+    pub fn chunk(&self, i: usize, k: usize) -> (Vec<f32>, Vec<bool>) {
+        let end = self.episode_end[i];
+        let mut goals = Vec::with_capacity(k * JOINTS);
+        let mut pad = Vec::with_capacity(k);
+        for t in 0..k {
+            let j = (i + t).min(end - 1);
+            goals.extend_from_slice(&self.goal[j * JOINTS..(j + 1) * JOINTS]);
+            pad.push(i + t >= end);
+        }
+        (goals, pad)
+    }
+}

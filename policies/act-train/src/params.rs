@@ -1,0 +1,198 @@
+//! Every tensor of ACT's state dict in one flat vector, by LeRobot's names: the trained
+//! parameters, and the buffers that stay fixed (frozen batch norm, the CVAE encoder's
+//! position table).
+
+use std::collections::HashMap;
+use std::ops::Range;
+
+use crate::tape::{Id, Tape};
+
+/// A named tensor of the flat vector.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Entry {
+    pub name: String,
+    pub shape: Vec<usize>,
+    pub range: Range<usize>,
+    /// Trained (`false`: a buffer).
+    pub trained: bool,
+}
+
+/// The flat vector and where each tensor lies in it.
+#[derive(Debug, Clone, Default)]
+pub struct ParamSet {
+    pub entries: Vec<Entry>,
+    pub data: Vec<f32>,
+    index: HashMap<String, usize>,
+}
+
+impl ParamSet {
+    /// Appends a zero tensor.
+    pub fn add(&mut self, name: impl Into<String>, shape: &[usize], trained: bool) {
+        let name = name.into();
+        let start = self.data.len();
+        let len: usize = shape.iter().product();
+        self.data.resize(start + len, 0.0);
+        self.index.insert(name.clone(), self.entries.len());
+        self.entries.push(Entry {
+            name,
+            shape: shape.to_vec(),
+            range: start..start + len,
+            trained,
+        });
+    }
+
+    pub fn entry(&self, name: &str) -> Option<&Entry> {
+        self.index.get(name).map(|&i| &self.entries[i])
+    }
+
+    /// The range of `name`.
+    ///
+    /// # Panics
+    /// If there is no such tensor: the model code asks only for names it added.
+    pub fn range(&self, name: &str) -> Range<usize> {
+        match self.entry(name) {
+            Some(e) => e.range.clone(),
+            None => panic!("no tensor `{name}`"),
+        }
+    }
+
+    pub fn get(&self, name: &str) -> &[f32] {
+        &self.data[self.range(name)]
+    }
+
+    pub fn get_mut(&mut self, name: &str) -> &mut [f32] {
+        let r = self.range(name);
+        &mut self.data[r]
+    }
+
+    /// Trained values in the set.
+    pub fn trained_count(&self) -> usize {
+        self.entries
+            .iter()
+            .filter(|e| e.trained)
+            .map(|e| e.range.len())
+            .sum()
+    }
+
+    /// A per-value flag: trained or not.
+    pub fn trained_mask(&self) -> Vec<bool> {
+        let mut mask = vec![false; self.data.len()];
+        for e in &self.entries {
+            mask[e.range.clone()].fill(e.trained);
+        }
+        mask
+    }
+
+    /// `name` on the tape: a parameter node for a trained tensor, a constant for a buffer.
+    pub fn node<'a>(&'a self, tape: &mut Tape<'a>, name: &str) -> Id {
+        self.node_part(tape, name, 0..self.range(name).len())
+    }
+
+    /// Values `part` of `name` on the tape (a packed projection's slice).
+    pub fn node_part<'a>(&'a self, tape: &mut Tape<'a>, name: &str, part: Range<usize>) -> Id {
+        let (start, trained) = match self.entry(name) {
+            Some(e) => (e.range.start, e.trained),
+            None => panic!("no tensor `{name}`"),
+        };
+        let r = start + part.start..start + part.end;
+        if trained {
+            tape.param(&self.data[r.clone()], r.start)
+        } else {
+            tape.constant_ref(&self.data[r])
+        }
+    }
+}
+
+/// AdamW over the trained values of the flat vector (PyTorch's update, weight decay on
+/// every trained value, as LeRobot's optimiser applies it).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AdamW {
+    pub beta1: f32,
+    pub beta2: f32,
+    pub eps: f32,
+    pub weight_decay: f32,
+    pub step: u64,
+    pub m: Vec<f32>,
+    pub v: Vec<f32>,
+}
+
+impl AdamW {
+    pub fn new(len: usize, weight_decay: f32) -> Self {
+        Self {
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+            weight_decay,
+            step: 0,
+            m: vec![0.0; len],
+            v: vec![0.0; len],
+        }
+    }
+
+    /// One update at learning rate `lr` where `trained` is set, with the gradient
+    /// `Σ weight·grad` over `grads`, scaled down to the global norm `clip_norm` where it is
+    /// larger. The vector is split into `threads` contiguous parts; each value is computed as
+    /// a single thread would, so the result does not depend on `threads`. Returns the
+    /// gradient's norm before clipping.
+    pub fn update(
+        &mut self,
+        p: &mut [f32],
+        grads: &[(&[f32], f32)],
+        clip_norm: f32,
+        trained: &[bool],
+        lr: f32,
+        threads: usize,
+    ) -> f64 {
+        let n = p.len();
+        let part = n.div_ceil(threads.max(1)).max(1);
+        let sum_at = |i: usize| grads.iter().map(|(g, w)| g[i] * w).sum::<f32>();
+        let norm = std::thread::scope(|s| {
+            let hs: Vec<_> = (0..n)
+                .step_by(part)
+                .map(|start| {
+                    s.spawn(move || {
+                        (start..(start + part).min(n))
+                            .map(|i| f64::from(sum_at(i)).powi(2))
+                            .sum::<f64>()
+                    })
+                })
+                .collect();
+            hs.into_iter()
+                .map(|h| h.join().unwrap_or(f64::NAN))
+                .sum::<f64>()
+        })
+        .sqrt();
+        let scale = if norm > f64::from(clip_norm) {
+            (f64::from(clip_norm) / norm) as f32
+        } else {
+            1.0
+        };
+        self.step += 1;
+        let t = self.step as i32;
+        let (b1, b2, eps, wd) = (self.beta1, self.beta2, self.eps, self.weight_decay);
+        let (c1, c2) = (1.0 - b1.powi(t), 1.0 - b2.powi(t));
+        std::thread::scope(|s| {
+            let parts = p
+                .chunks_mut(part)
+                .zip(self.m.chunks_mut(part))
+                .zip(self.v.chunks_mut(part))
+                .enumerate();
+            for (k, ((p, m), v)) in parts {
+                s.spawn(move || {
+                    let start = k * part;
+                    for j in 0..p.len() {
+                        if !trained[start + j] {
+                            continue;
+                        }
+                        let g = sum_at(start + j) * scale;
+                        m[j] = b1 * m[j] + (1.0 - b1) * g;
+                        v[j] = b2 * v[j] + (1.0 - b2) * g * g;
+                        p[j] *= 1.0 - lr * wd;
+                        p[j] -= lr * (m[j] / c1) / ((v[j] / c2).sqrt() + eps);
+                    }
+                });
+            }
+        });
+        norm
+    }
+}
