@@ -238,3 +238,87 @@ fn pfp_eval_runs_a_lerobot_act_folder_in_the_benchmark_alike_on_any_number_of_wo
         "results depend on the number of workers"
     );
 }
+
+#[test]
+fn pfp_train_arch_act_learns_the_simulators_goals_and_writes_a_folder_pfp_eval_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    let o = pfp(&[
+        "collect",
+        "--episodes",
+        "2",
+        "--seed",
+        "5",
+        "--action-noise",
+        "0",
+        "--out",
+        data.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    // Without noise the labels are executed, so the oracle's goal at each step is the goal
+    // the simulator holds at the next: recording and rebuilding agree with the physics.
+    let ds = pfp_dataset::Dataset::open(std::slice::from_ref(&data)).unwrap();
+    let act = pfp_act_train::ActData::new(ds, &pfp_feetech::MODEL_RANGES_RAD);
+    let mut checked = 0;
+    for ep in act.ds.episodes() {
+        assert!(ep.header.goals);
+        for i in ep.first_sample..ep.first_sample + ep.header.steps - 1 {
+            let held = act.ds.goal(i + 1).unwrap();
+            for j in 0..5 {
+                let want = held[j].to_degrees();
+                assert!(
+                    (act.goal[i * 6 + j] - want).abs() < 1e-3,
+                    "sample {i} joint {j}"
+                );
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked > 100, "{checked} steps");
+
+    let out = dir.path().join("act");
+    let train = |extra: &[&str]| {
+        let mut args = vec![
+            "train",
+            "--arch",
+            "act",
+            "--data",
+            data.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--batch",
+            "2",
+            "--chunk-size",
+            "5",
+        ];
+        args.extend_from_slice(extra);
+        pfp(&args)
+    };
+    let o = train(&["--steps", "2"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("ACT: 2 steps (2 this run)"),
+        "{}",
+        text(&o)
+    );
+    let json = dir.path().join("eval.json");
+    let o = pfp(&[
+        "eval",
+        "--policy",
+        out.to_str().unwrap(),
+        "--episodes",
+        "1",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(v["episodes"], 1);
+    // A file is not an ACT starting point.
+    let o = train(&["--steps", "3", "--init", "assets/models/pfp_int8.onnx"]);
+    assert!(
+        !o.status.success() && text(&o).contains("checkpoint folder"),
+        "{}",
+        text(&o)
+    );
+}

@@ -71,7 +71,7 @@ impl DaggerFilter {
         });
         if let Some(i) = off {
             c.off_distribution_steps = n - i;
-            episode.steps.truncate(i);
+            episode.truncate(i);
         }
         let n = episode.steps.len();
         let unstable = episode.steps.iter().position(|s| {
@@ -81,15 +81,15 @@ impl DaggerFilter {
         });
         if let Some(i) = unstable {
             c.unstable_steps = n - i;
-            episode.steps.truncate(i);
+            episode.truncate(i);
         }
         if !success && episode.steps.len() > self.max_failed_steps {
             c.stalled_steps = episode.steps.len() - self.max_failed_steps;
-            episode.steps.truncate(self.max_failed_steps);
+            episode.truncate(self.max_failed_steps);
         }
         if episode.steps.len() < self.min_steps {
             c.dropped_episodes = 1;
-            episode.steps.clear();
+            episode.truncate(0);
         }
         c.kept_steps = episode.steps.len();
         c
@@ -136,13 +136,16 @@ mod tests {
         let f = DaggerFilter::default();
         let mut ep = Episode {
             steps: (0..10).map(|_| step(0.22, 0.0, 0.015, 0.5)).collect(),
+            goals: vec![[0.0; 5]; 10],
         };
         ep.steps[6] = step(0.45, 0.0, 0.015, 0.5); // knocked out of the area
         let c = f.apply(&task(), &mut ep, false);
         assert_eq!((c.kept_steps, c.off_distribution_steps), (6, 4));
+        assert_eq!(ep.goals.len(), 6, "goals are cut with their steps");
 
         let mut ep = Episode {
             steps: (0..10).map(|_| step(0.22, 0.0, 0.015, 0.5)).collect(),
+            goals: vec![[0.0; 5]; 10],
         };
         ep.steps[8].proprio[7] = 40.0;
         let c = f.apply(&task(), &mut ep, true);
@@ -150,12 +153,14 @@ mod tests {
 
         let mut ep = Episode {
             steps: (0..300).map(|_| step(0.22, 0.0, 0.015, 0.5)).collect(),
+            goals: Vec::new(),
         };
         let c = f.apply(&task(), &mut ep, false);
         assert_eq!((c.kept_steps, c.stalled_steps), (150, 150));
 
         let mut ep = Episode {
             steps: (0..10).map(|_| step(0.22, 0.0, -0.03, 0.5)).collect(),
+            goals: Vec::new(),
         };
         let c = f.apply(&task(), &mut ep, false);
         assert_eq!((c.kept_steps, c.dropped_episodes), (0, 1));

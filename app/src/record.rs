@@ -28,6 +28,7 @@ pub fn record_episode(
             action: label.to_vec6(),
             state: state.0,
         })?;
+        episode.goals.push(env.goal_rad().map(|g| g as f32));
         status = env.step(action);
     }
     Ok((episode, status))

@@ -192,6 +192,12 @@ impl Env {
         self.status
     }
 
+    /// The arm's joint goals the controller is holding (rad): what the next action's deltas
+    /// add to.
+    pub fn goal_rad(&self) -> [f64; ARM_JOINTS] {
+        self.goal_rad
+    }
+
     /// The status of the current episode.
     pub fn status(&self) -> EpisodeStatus {
         self.status

@@ -25,6 +25,7 @@ mod source_args;
 mod study;
 mod teleop;
 pub(crate) mod train;
+mod train_act;
 
 use clap::{Parser, Subcommand};
 
@@ -42,7 +43,8 @@ pub enum Command {
     Eval(eval::EvalArgs),
     /// Records oracle demonstrations (image, proprioception, action, privileged state).
     Collect(collect::CollectArgs),
-    /// Trains the PFP network on recorded episodes (resumes from the output folder).
+    /// Trains a policy (the PFP family or ACT) on recorded episodes (resumes from the output
+    /// folder).
     Train(train::TrainArgs),
     /// Filtered DAgger: student rollouts relabelled by the oracle, filtered, aggregated, retrained.
     Dagger(dagger::DaggerArgs),

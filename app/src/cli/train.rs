@@ -1,5 +1,5 @@
-//! `pfp train`: trains the PFP network on recorded episodes, resuming from the last
-//! checkpoint in the output folder.
+//! `pfp train`: trains a policy on recorded episodes, resuming from the last checkpoint in
+//! the output folder: the PFP family here, ACT in [`super::train_act`].
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -27,15 +27,16 @@ pub struct TrainArgs {
     /// Seed of initialisation, shuffling, augmentation and the validation split.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Peak learning rate.
-    #[arg(long, default_value_t = TrainConfig::default().lr)]
-    pub lr: f32,
-    /// Samples per optimizer step.
-    #[arg(long, default_value_t = TrainConfig::default().batch)]
-    pub batch: usize,
+    /// Peak learning rate [default: 3e-4; ACT: 1e-4, constant].
+    #[arg(long)]
+    pub lr: Option<f32>,
+    /// Samples per optimizer step [default: 64; ACT: 8].
+    #[arg(long)]
+    pub batch: Option<usize>,
     /// Start from this model's weights and normalisation (fine-tuning): a `pfp train`
     /// model.safetensors, or an exported .onnx file such as assets/models/pfp_int8.onnx (its
-    /// 8-bit weights dequantized).
+    /// 8-bit weights dequantized). ACT: a checkpoint folder (`pfp train --arch act` output or
+    /// LeRobot's).
     #[arg(long)]
     pub init: Option<PathBuf>,
     #[command(flatten)]
@@ -52,14 +53,29 @@ pub struct TrainArgs {
     #[arg(long)]
     pub blind: bool,
     /// The network: `pfp` (the forced state bottleneck), `bypass` (the controller also sees the
-    /// image features) or `concat` (image and proprioception features to the action, no state
-    /// head). Recorded in the model file and its ONNX export.
+    /// image features), `concat` (image and proprioception features to the action, no state
+    /// head), all recorded in the model file and its ONNX export; or `act` (Action Chunking
+    /// with Transformers, written as a LeRobot checkpoint folder).
     #[arg(long, default_value = "pfp", value_parser = parse_arch)]
-    pub arch: pfp_net::Arch,
+    pub arch: TrainArch,
+    #[command(flatten)]
+    pub act: super::train_act::ActArgs,
 }
 
-fn parse_arch(s: &str) -> Result<pfp_net::Arch, String> {
-    pfp_net::Arch::parse(s).ok_or_else(|| format!("`{s}`: use pfp, bypass or concat"))
+/// What `--arch` trains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrainArch {
+    Net(pfp_net::Arch),
+    Act,
+}
+
+fn parse_arch(s: &str) -> Result<TrainArch, String> {
+    if s == "act" {
+        return Ok(TrainArch::Act);
+    }
+    pfp_net::Arch::parse(s)
+        .map(TrainArch::Net)
+        .ok_or_else(|| format!("`{s}`: use pfp, bypass, concat or act"))
 }
 
 /// Training-time image augmentation.
@@ -92,7 +108,7 @@ impl AugArgs {
     }
 }
 
-static STOP: AtomicBool = AtomicBool::new(false);
+pub(super) static STOP: AtomicBool = AtomicBool::new(false);
 
 /// A progress bar per epoch and one printed line per finished epoch.
 pub struct BarProgress {
@@ -167,22 +183,27 @@ pub(crate) const STRONG_AUG: [&str; 8] = [
     "0.4",
 ];
 
-pub fn config_from(args: &TrainArgs) -> TrainConfig {
+pub fn config_from(args: &TrainArgs, arch: pfp_net::Arch) -> TrainConfig {
+    let d = TrainConfig::default();
     args.aug.apply(TrainConfig {
         epochs: args.epochs,
         lambda_priv: args.lambda_priv,
         warmup_steps: args.warmup_steps,
         seed: args.seed,
-        lr: args.lr,
-        batch: args.batch,
+        lr: args.lr.unwrap_or(d.lr),
+        batch: args.batch.unwrap_or(d.batch),
         blind: args.blind,
-        arch: args.arch,
-        ..TrainConfig::default()
+        arch,
+        ..d
     })
 }
 
 pub fn run(args: TrainArgs) -> anyhow::Result<()> {
-    let cfg = config_from(&args);
+    let arch = match args.arch {
+        TrainArch::Act => return super::train_act::run(&args),
+        TrainArch::Net(a) => a,
+    };
+    let cfg = config_from(&args, arch);
     let init = args
         .init
         .as_deref()

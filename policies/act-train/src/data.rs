@@ -1,7 +1,10 @@
 //! ACT's samples from the project's recorded episodes: the state is the six joint positions
-//! and the action the six joint goals the oracle set, both as LeRobot's SO-101 uses them
-//! (arm joints in degrees, the gripper in percent of its range). The goals are rebuilt from
-//! the recorded deltas exactly as the simulator applies them.
+//! and the action the six joint goals the oracle sets, both as LeRobot's SO-101 uses them
+//! (arm joints in degrees, the gripper in percent of its range). The oracle's goal at a step
+//! is the goal the arm held when the step began plus the oracle's delta, limited as the
+//! simulator limits it. Episodes that recorded the held goals use them; for older ones the
+//! held goal is rebuilt from the labels, which is exact only where the labels were executed
+//! (no noise injection, not a DAgger rollout).
 
 use pfp_api::{ARM_JOINTS, Action, GRIPPER_CLOSED_RAD, GRIPPER_OPEN_RAD, MAX_GOAL_LEAD_RAD};
 use pfp_dataset::Dataset;
@@ -28,9 +31,11 @@ fn percent(rad: f64, (lo, hi): (f64, f64)) -> f32 {
 }
 
 impl ActData {
-    /// Rebuilds the goals of every episode of `ds`; `gripper_range_rad` is the gripper
-    /// joint's range, which LeRobot's percent spans.
-    pub fn new(ds: Dataset, gripper_range_rad: (f64, f64)) -> Self {
+    /// The oracle's goals of every sample of `ds`. `ranges_rad` are the joints' ranges in
+    /// motor order: the arm's goals stay within them, and LeRobot's gripper percent spans
+    /// the gripper's.
+    pub fn new(ds: Dataset, ranges_rad: &[[f64; 2]; JOINTS]) -> Self {
+        let gripper_range_rad = (ranges_rad[5][0], ranges_rad[5][1]);
         let n = ds.len();
         let mut state = vec![0.0f32; n * JOINTS];
         let mut goal = vec![0.0f32; n * JOINTS];
@@ -40,6 +45,9 @@ impl ActData {
             // The simulator starts each episode with the goals at the arm's joint positions.
             let mut g: [f64; ARM_JOINTS] = std::array::from_fn(|j| f64::from(ds.proprio(first)[j]));
             for i in first..first + steps {
+                if let Some(held) = ds.goal(i) {
+                    g = std::array::from_fn(|j| f64::from(held[j]));
+                }
                 let p = ds.proprio(i);
                 let a = ds.action(i);
                 let action = Action {
@@ -49,8 +57,10 @@ impl ActData {
                 .clipped();
                 for j in 0..ARM_JOINTS {
                     let q = f64::from(p[j]);
+                    let [lo, hi] = ranges_rad[j];
                     g[j] = (g[j] + f64::from(action.arm_delta_rad[j]))
-                        .clamp(q - MAX_GOAL_LEAD_RAD, q + MAX_GOAL_LEAD_RAD);
+                        .clamp(q - MAX_GOAL_LEAD_RAD, q + MAX_GOAL_LEAD_RAD)
+                        .clamp(lo, hi);
                     state[i * JOINTS + j] = p[j].to_degrees();
                     goal[i * JOINTS + j] = g[j].to_degrees() as f32;
                 }

@@ -12,6 +12,14 @@ use pfp_api::{GRIPPER_CLOSED_RAD, GRIPPER_OPEN_RAD, IMAGE_SIDE, MAX_ARM_DELTA_RA
 use pfp_dataset::{Dataset, Episode, Step};
 
 const GRIPPER: (f64, f64) = (-0.1745, 1.7453);
+const RANGES: [[f64; 2]; 6] = [
+    [-3.0, 3.0],
+    [-3.0, 3.0],
+    [-3.0, 3.0],
+    [-3.0, 3.0],
+    [-3.0, 3.0],
+    [GRIPPER.0, GRIPPER.1],
+];
 
 struct Quiet;
 impl ActProgress for Quiet {
@@ -73,7 +81,7 @@ fn spec() -> ActSpec {
 }
 
 fn data(dir: &Path) -> ActData {
-    ActData::new(Dataset::open(&[dir.to_path_buf()]).unwrap(), GRIPPER)
+    ActData::new(Dataset::open(&[dir.to_path_buf()]).unwrap(), &RANGES)
 }
 
 #[test]
@@ -94,6 +102,33 @@ fn goals_are_rebuilt_from_clipped_deltas_and_the_gripper_is_in_percent() {
     assert!((g[5] - pct(GRIPPER_OPEN_RAD)).abs() < 1e-3);
     assert!((d.goal[8 * 6 + 5] - pct(GRIPPER_CLOSED_RAD)).abs() < 1e-3);
     assert!((d.state[3 * 6] - 0.03f32.to_degrees()).abs() < 1e-3);
+    // Where the episode recorded the goals the arm held, the oracle's goal is the held goal
+    // plus its delta (here 0.3 rad held on joint 2, the labels' delta 0 there).
+    let held = tempfile::tempdir().unwrap();
+    let mut ep = Episode::default();
+    for _ in 0..3 {
+        let mut s = Step {
+            image: vec![0; IMAGE_SIDE * IMAGE_SIDE * 3],
+            proprio: [0.0; 11],
+            action: [0.0, 0.0, 0.0, 0.01, 0.0, 0.0],
+            state: [0.0; 15],
+        };
+        s.proprio[2] = 0.25;
+        ep.push(s).unwrap();
+        ep.goals.push([0.0, 0.0, 0.3, 0.1, 0.0]);
+    }
+    ep.write(held.path(), 0, true, false, 0, "train").unwrap();
+    let h = data(held.path());
+    assert!(
+        (h.goal[2] - 0.3f32.to_degrees()).abs() < 1e-3,
+        "{:?}",
+        &h.goal[..6]
+    );
+    assert!(
+        (h.goal[6 + 3] - 0.11f32.to_degrees()).abs() < 1e-3,
+        "{:?}",
+        &h.goal[6..12]
+    );
     // A chunk running past the episode's end repeats the last goal and is marked padded.
     let (goals, pad) = d.chunk(10, 3);
     assert_eq!(pad, [false, false, true]);

@@ -7,7 +7,9 @@ use std::sync::Arc;
 
 use pfp_api::{PROPRIO_DIM, SCENE_STATE_DIM};
 
-use crate::episode::{ACTION_DIM, EpisodeHeader, FLOATS_PER_STEP, HEADER_BYTES, IMAGE_BYTES};
+use crate::episode::{
+    ACTION_DIM, EpisodeHeader, FLOATS_PER_STEP, GOAL_DIM, HEADER_BYTES, IMAGE_BYTES,
+};
 use crate::error::DatasetError;
 
 /// One episode file of an open data set.
@@ -37,6 +39,8 @@ pub struct Dataset {
     proprio: Vec<f32>,
     action: Vec<f32>,
     state: Vec<f32>,
+    /// [`GOAL_DIM`] per sample, NaN for episodes recorded without goals.
+    goal: Vec<f32>,
 }
 
 /// The episode files in `dir`, sorted by name (temporary files of unfinished episodes are
@@ -84,6 +88,7 @@ impl Dataset {
             proprio: Vec::new(),
             action: Vec::new(),
             state: Vec::new(),
+            goal: Vec::new(),
         };
         for dir in dirs {
             for path in episode_files(dir)? {
@@ -114,14 +119,22 @@ impl Dataset {
             })?;
         let header = EpisodeHeader::parse(&head, len, &path)?;
         let t = header.steps;
-        let mut tail = vec![0u8; t * FLOATS_PER_STEP * 4];
+        let goals = if header.goals { GOAL_DIM } else { 0 };
+        let mut tail = vec![0u8; t * (FLOATS_PER_STEP + goals) * 4];
         file.read_exact_at(&mut tail, (HEADER_BYTES + t * IMAGE_BYTES) as u64)
             .map_err(DatasetError::io(&path))?;
         let (p, rest) = tail.split_at(t * PROPRIO_DIM * 4);
-        let (a, s) = rest.split_at(t * ACTION_DIM * 4);
+        let (a, rest) = rest.split_at(t * ACTION_DIM * 4);
+        let (s, g) = rest.split_at(t * SCENE_STATE_DIM * 4);
         self.proprio.extend(read_f32s(p));
         self.action.extend(read_f32s(a));
         self.state.extend(read_f32s(s));
+        if header.goals {
+            self.goal.extend(read_f32s(g));
+        } else {
+            self.goal
+                .extend(std::iter::repeat_n(f32::NAN, t * GOAL_DIM));
+        }
         let episode = self.episodes.len() as u32;
         self.files
             .push((self.episodes.len() < keep_open).then(|| Arc::new(file)));
@@ -158,6 +171,12 @@ impl Dataset {
 
     pub fn action(&self, i: usize) -> &[f32] {
         &self.action[i * ACTION_DIM..(i + 1) * ACTION_DIM]
+    }
+
+    /// The arm's joint goals (rad) when sample `i` began, where its episode recorded them.
+    pub fn goal(&self, i: usize) -> Option<&[f32]> {
+        let g = &self.goal[i * GOAL_DIM..(i + 1) * GOAL_DIM];
+        (!g[0].is_nan()).then_some(g)
     }
 
     pub fn state(&self, i: usize) -> &[f32] {

@@ -14,6 +14,9 @@ pub(crate) const IMAGE_BYTES: usize = IMAGE_SIDE * IMAGE_SIDE * 3;
 pub(crate) const FLOATS_PER_STEP: usize = PROPRIO_DIM + ACTION_DIM + SCENE_STATE_DIM;
 const FLAG_SUCCESS: u32 = 1;
 const FLAG_DAGGER: u32 = 2;
+const FLAG_GOALS: u32 = 4;
+/// Arm joints in a recorded goal.
+pub const GOAL_DIM: usize = 5;
 
 /// One recorded control step.
 #[derive(Debug, Clone, PartialEq)]
@@ -33,12 +36,16 @@ pub struct EpisodeHeader {
     pub dagger: bool,
     pub seed: u64,
     pub domain: String,
+    /// The file holds each step's arm goals.
+    pub goals: bool,
 }
 
 /// An episode being recorded (kept in memory until [`Episode::write`]).
 #[derive(Debug, Clone, Default)]
 pub struct Episode {
     pub steps: Vec<Step>,
+    /// The arm's joint goals (rad) when each step began: one per step, or none at all.
+    pub goals: Vec<[f32; GOAL_DIM]>,
 }
 
 /// File name of episode `index`.
@@ -58,13 +65,22 @@ impl Episode {
         Ok(())
     }
 
+    /// Keeps the first `n` steps (and their goals).
+    pub fn truncate(&mut self, n: usize) {
+        self.steps.truncate(n);
+        self.goals.truncate(n);
+    }
+
     /// Encodes the whole file.
     pub fn encode(&self, success: bool, dagger: bool, seed: u64, domain: &str) -> Vec<u8> {
         let t = self.steps.len();
+        let goals = !self.goals.is_empty() && self.goals.len() == t;
         let mut out = Vec::with_capacity(HEADER_BYTES + t * (IMAGE_BYTES + 4 * FLOATS_PER_STEP));
         out.extend_from_slice(MAGIC);
         out.extend_from_slice(&(t as u32).to_le_bytes());
-        let flags = if success { FLAG_SUCCESS } else { 0 } | if dagger { FLAG_DAGGER } else { 0 };
+        let flags = if success { FLAG_SUCCESS } else { 0 }
+            | if dagger { FLAG_DAGGER } else { 0 }
+            | if goals { FLAG_GOALS } else { 0 };
         out.extend_from_slice(&flags.to_le_bytes());
         out.extend_from_slice(&seed.to_le_bytes());
         let mut name = [0u8; 16];
@@ -90,6 +106,12 @@ impl Episode {
                 .iter()
                 .for_each(|v| out.extend_from_slice(&v.to_le_bytes()));
         }
+        if goals {
+            for g in &self.goals {
+                g.iter()
+                    .for_each(|v| out.extend_from_slice(&v.to_le_bytes()));
+            }
+        }
         out
     }
 
@@ -103,6 +125,12 @@ impl Episode {
         seed: u64,
         domain: &str,
     ) -> Result<PathBuf, DatasetError> {
+        if !self.goals.is_empty() && self.goals.len() != self.steps.len() {
+            return Err(DatasetError::GoalCount {
+                steps: self.steps.len(),
+                goals: self.goals.len(),
+            });
+        }
         let path = dir.join(file_name(index));
         let tmp = dir.join(format!("{}.tmp", file_name(index)));
         let bytes = self.encode(success, dagger, seed, domain);
@@ -135,7 +163,9 @@ impl EpisodeHeader {
             .copied()
             .take_while(|&b| b != 0)
             .collect();
-        let want = (HEADER_BYTES + steps * (IMAGE_BYTES + 4 * FLOATS_PER_STEP)) as u64;
+        let goals = flags & FLAG_GOALS != 0;
+        let per_step = IMAGE_BYTES + 4 * (FLOATS_PER_STEP + if goals { GOAL_DIM } else { 0 });
+        let want = (HEADER_BYTES + steps * per_step) as u64;
         if file_len != want {
             return Err(bad(format!(
                 "{file_len} bytes, but {steps} steps need {want} (truncated or damaged)"
@@ -147,6 +177,7 @@ impl EpisodeHeader {
             dagger: flags & FLAG_DAGGER != 0,
             seed: u64::from_le_bytes(seed),
             domain: String::from_utf8_lossy(&domain).into_owned(),
+            goals,
         })
     }
 }

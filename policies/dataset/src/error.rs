@@ -14,6 +14,8 @@ pub enum DatasetError {
     Empty { path: PathBuf },
     #[error("episode step has a {found}-byte image, expected {expected}")]
     ImageSize { found: usize, expected: usize },
+    #[error("an episode of {steps} steps has {goals} goals (one per step, or none)")]
+    GoalCount { steps: usize, goals: usize },
 }
 
 impl DatasetError {

@@ -11,13 +11,20 @@
 //! |---|---|
 //! | 8 | magic `PFPEPIS1` |
 //! | 4 | `steps` (u32, T) |
-//! | 4 | flags (u32; bit 0: the episode succeeded, bit 1: DAgger data) |
+//! | 4 | flags (u32; bit 0: the episode succeeded, bit 1: DAgger data, bit 2: goals follow) |
 //! | 8 | seed (u64) |
 //! | 16 | domain name (UTF-8, zero padded) |
 //! | T × 27 648 | images, `96 × 96 × 3` RGB bytes each, row-major, top row first |
 //! | T × 11 × 4 | proprioception (f32): 5 joint positions, 5 velocities, gripper |
 //! | T × 6 × 4 | oracle action (f32): 5 arm deltas (rad per step), gripper (1 closes) |
 //! | T × 15 × 4 | privileged scene state (f32), see `pfp_api::SceneState` |
+//! | T × 5 × 4 | only with flag bit 2: the arm's joint goals before the step (f32, rad) |
+//!
+//! The goals are what the simulator commanded when the step began. They are not needed by
+//! the PFP, whose actions are deltas, but an absolute-goal policy such as ACT learns
+//! `goal + oracle delta`, and where the executed action was not the oracle's (noise
+//! injection, DAgger rollouts) the goal cannot be rebuilt from the labels. Files without
+//! them (written before they were recorded) read as before.
 //!
 //! Images are read one sample at a time with positioned reads on the files kept open, so
 //! training streams the data set through the page cache instead of holding it in memory;
@@ -29,5 +36,7 @@ mod episode;
 mod error;
 
 pub use dataset::{Dataset, EpisodeInfo, Sample, episode_files, next_episode_index};
-pub use episode::{ACTION_DIM, Episode, EpisodeHeader, HEADER_BYTES, MAGIC, Step, file_name};
+pub use episode::{
+    ACTION_DIM, Episode, EpisodeHeader, GOAL_DIM, HEADER_BYTES, MAGIC, Step, file_name,
+};
 pub use error::DatasetError;

@@ -65,3 +65,38 @@ fn damaged_files_and_empty_folders_are_clear_errors() {
             .is_err()
     );
 }
+
+#[test]
+fn goals_round_trip_beside_episodes_without_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut with = Episode::default();
+    for k in 0..3 {
+        with.push(step(k)).unwrap();
+        with.goals.push([f32::from(k) * 0.2; 5]);
+    }
+    with.write(dir.path(), 0, true, false, 1, "train").unwrap();
+    let mut without = Episode::default();
+    without.push(step(5)).unwrap();
+    without
+        .write(dir.path(), 1, true, false, 2, "train")
+        .unwrap();
+    let ds = Dataset::open(&[dir.path().to_path_buf()]).unwrap();
+    assert!(ds.episodes()[0].header.goals && !ds.episodes()[1].header.goals);
+    assert_eq!(ds.goal(2), Some(&[0.4f32; 5][..]));
+    assert_eq!(ds.goal(3), None);
+    // The rest of the file reads as before.
+    assert_eq!(ds.proprio(2), &[2.0; 11]);
+    assert!((ds.state(2)[0] - 0.2).abs() < 1e-7);
+
+    let mut short = Episode::default();
+    short.push(step(1)).unwrap();
+    short.push(step(2)).unwrap();
+    short.goals.push([0.0; 5]);
+    let err = short
+        .write(dir.path(), 2, true, false, 3, "train")
+        .unwrap_err();
+    assert!(
+        matches!(err, DatasetError::GoalCount { steps: 2, goals: 1 }),
+        "{err}"
+    );
+}

@@ -1,0 +1,135 @@
+//! `pfp train --arch act`: trains ACT on recorded episodes into a LeRobot checkpoint folder
+//! (`pfp eval --policy DIR`, `pfp run --policy DIR` and LeRobot load it), resuming from the
+//! folder's last checkpoint.
+
+use std::sync::atomic::Ordering;
+
+use anyhow::Context as _;
+use clap::Args;
+use pfp_act_train::{ActData, ActProgress, ActSpec, ActTrainConfig, Start};
+use pfp_api::IMAGE_SIDE;
+
+use super::train::{STOP, TrainArgs};
+
+/// ACT's sizes and schedule (`--arch act` only).
+#[derive(Debug, Clone, Args)]
+pub struct ActArgs {
+    /// ACT's size: `small` (dim 256, 8 heads, feed-forward 1024, 4 + 1 layers, chunks of 20;
+    /// 18.7 M parameters with the ResNet-18) or `default` (LeRobot's: dim 512, feed-forward
+    /// 3200, chunks of 100; 51.6 M).
+    #[arg(long, default_value = "small", value_parser = ["small", "default"])]
+    pub act_size: String,
+    /// Actions per chunk [default: the size's].
+    #[arg(long)]
+    pub chunk_size: Option<usize>,
+    /// ACT: optimizer steps in all (may be raised when resuming).
+    #[arg(long, default_value_t = ActTrainConfig::default().steps)]
+    pub steps: usize,
+    /// ACT: the weight β of the KL term.
+    #[arg(long, default_value_t = 10.0)]
+    pub kl_weight: f32,
+}
+
+impl ActArgs {
+    pub fn spec(&self) -> ActSpec {
+        let mut s = ActSpec::lerobot_default([IMAGE_SIDE, IMAGE_SIDE], 6, 6, 100);
+        if self.act_size == "small" {
+            s.chunk_size = 20;
+            s.dim_model = 256;
+            s.dim_feedforward = 1024;
+        }
+        if let Some(k) = self.chunk_size {
+            s.chunk_size = k;
+        }
+        s.kl_weight = self.kl_weight;
+        s
+    }
+}
+
+struct Bar {
+    bar: indicatif::ProgressBar,
+    stop_after: Option<usize>,
+}
+
+impl ActProgress for Bar {
+    fn step(&self, step: usize, _steps: usize, loss: f64) {
+        self.bar.set_position(step as u64);
+        self.bar.set_message(format!("loss {loss:.4}"));
+        if self.stop_after.is_some_and(|n| step >= n) {
+            STOP.store(true, Ordering::Relaxed);
+        }
+    }
+}
+
+pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(!args.blind, "--blind is for the PFP family, not ACT");
+    anyhow::ensure!(
+        args.act.chunk_size != Some(0),
+        "--chunk-size must be at least 1"
+    );
+    let spec = args.act.spec();
+    let d = ActTrainConfig::default();
+    let cfg = ActTrainConfig {
+        steps: args.act.steps,
+        batch: args.batch.unwrap_or(d.batch),
+        lr: args.lr.unwrap_or(d.lr),
+        seed: args.seed,
+        shift_px: args.aug.shift_px,
+        zoom: args.aug.zoom,
+        color_jitter: args.aug.color_jitter,
+        hue_mix: args.aug.hue_mix,
+        ..d
+    };
+    let start = match &args.init {
+        Some(dir) if dir.is_dir() => Start::From(dir),
+        Some(path) => anyhow::bail!(
+            "--init {}: ACT starts from a checkpoint folder (config.json, model.safetensors, \
+             the processors), not a file",
+            path.display()
+        ),
+        None => Start::Scratch,
+    };
+    let ds = pfp_dataset::Dataset::open(&args.data)?;
+    // The simulator model's joint ranges: the goals stay within them, and LeRobot's gripper
+    // percent spans the gripper's (as the deployment loop converts it).
+    let data = ActData::new(ds, &pfp_feetech::MODEL_RANGES_RAD);
+    ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed))
+        .context("installing the Ctrl-C handler")?;
+    let bar = crate::progress::bar(cfg.steps as u64, "steps");
+    bar.set_prefix("ACT");
+    let progress = Bar {
+        bar,
+        stop_after: args.stop_after_steps,
+    };
+    let report = pfp_act_train::train(&data, &args.out, &spec, &cfg, start, &STOP, &progress)?;
+    progress.bar.finish_and_clear();
+    let path = args.out.join("train_report.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&report)?)
+        .with_context(|| format!("writing {}", path.display()))?;
+    println!(
+        "ACT: {} steps ({} this run) on {} samples from {} episodes; loss {:.4} (L1 {:.4}, KL {:.4}); \
+         {:.1} samples/s; {:.1} M parameters ({:.1} M trained)",
+        report.steps,
+        report.steps_this_run,
+        data.ds.len(),
+        data.ds.episodes().len(),
+        report.loss,
+        report.l1,
+        report.kl,
+        report.samples_per_s,
+        report.parameters as f64 / 1e6,
+        report.trained_parameters as f64 / 1e6,
+    );
+    if report.stopped_early {
+        anyhow::bail!(
+            "stopped at step {}; the checkpoint in {} is saved: run the same command again to resume",
+            report.steps,
+            args.out.display()
+        );
+    }
+    println!(
+        "checkpoint folder: {} (pfp eval --policy {0})",
+        args.out.display()
+    );
+    Ok(())
+}
