@@ -103,9 +103,6 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
     };
     let report = pfp_act_train::train(&data, &args.out, &spec, &cfg, start, &STOP, &progress)?;
     progress.bar.finish_and_clear();
-    let path = args.out.join("train_report.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&report)?)
-        .with_context(|| format!("writing {}", path.display()))?;
     println!(
         "ACT: {} steps ({} this run) on {} samples from {} episodes; loss {:.4} (L1 {:.4}, KL {:.4}); \
          {:.1} samples/s; {:.1} M parameters ({:.1} M trained)",
@@ -127,6 +124,10 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
             args.out.display()
         );
     }
+    // Written only when the run is complete: it marks the folder as finished.
+    let path = args.out.join("train_report.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&report)?)
+        .with_context(|| format!("writing {}", path.display()))?;
     println!(
         "checkpoint folder: {} (pfp eval --policy {0})",
         args.out.display()

@@ -21,7 +21,8 @@ pub struct ActTrainConfig {
     pub grad_clip_norm: f32,
     /// Seed of initialisation, sampling, dropout, the CVAE's draws and augmentation.
     pub seed: u64,
-    /// Augmentation as `pfp train`'s (default: off, as in LeRobot).
+    /// Augmentation as `pfp train`'s (default here: off, as in LeRobot; `pfp train --arch
+    /// act` passes its augmentation flags, whose defaults are the PFP's).
     pub shift_px: f32,
     pub zoom: f32,
     pub color_jitter: f32,

@@ -161,7 +161,7 @@ impl Fixture {
         // serde_json's map sorts keys; the cameras' order is the text's, so build it by hand.
         let config = self.config_text();
         let config_path = dir.join("config.json");
-        std::fs::write(&config_path, &config).map_err(|source| io(&config_path, source))?;
+        write_atomic(&config_path, config.as_bytes())?;
         ActConfig::load(&config_path)?;
         let n = self.action_mean.len();
         if self.action_std.len() != n {
@@ -209,7 +209,7 @@ impl Fixture {
                 {"registry_name": step, "config": {"eps": 1e-8}, "state_file": file}
             ]});
             let path = dir.join(format!("{name}.json"));
-            std::fs::write(&path, processor.to_string()).map_err(|source| io(&path, source))?;
+            write_atomic(&path, processor.to_string().as_bytes())?;
             write_safetensors(&dir.join(&file), &stats)?;
         }
         write_safetensors(&dir.join("model.safetensors"), tensors)
@@ -279,10 +279,19 @@ fn write_safetensors(
                 })?;
         views.push((name.clone(), view));
     }
-    safetensors::serialize_to_file(views, None, path).map_err(|e| ActError::Safetensors {
+    let bytes = safetensors::serialize(views, None).map_err(|e| ActError::Safetensors {
         path: path.to_path_buf(),
         message: e.to_string(),
-    })
+    })?;
+    write_atomic(path, &bytes)
+}
+
+/// Writes `path` through a temporary file renamed into place, so that a reader (an
+/// evaluation of a checkpoint still training) never sees half a file.
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ActError> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, bytes).map_err(|source| io(&tmp, source))?;
+    std::fs::rename(&tmp, path).map_err(|source| io(path, source))
 }
 
 #[cfg(test)]
