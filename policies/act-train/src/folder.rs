@@ -45,13 +45,18 @@ pub fn fixture(spec: &ActSpec, stats: &Stats) -> Fixture {
         weights: Weights::Zero,
         vision_backbone: spec.backbone_name().unwrap_or("resnet18").into(),
         n_vae_encoder_layers: spec.n_vae_encoder_layers,
-        dropout: f64::from(spec.dropout),
-        kl_weight: f64::from(spec.kl_weight),
+        // Through their decimal text, so that config.json says 0.1, not 0.10000000149.
+        dropout: short(spec.dropout),
+        kl_weight: short(spec.kl_weight),
         state_mean: stats.state_mean.clone(),
         state_std: stats.state_std.clone(),
         image_mean: IMAGENET_MEAN,
         image_std: IMAGENET_STD,
     }
+}
+
+fn short(v: f32) -> f64 {
+    v.to_string().parse().unwrap_or(f64::from(v))
 }
 
 /// Writes the checkpoint folder `dir`.

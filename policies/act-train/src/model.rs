@@ -36,6 +36,8 @@ pub struct Outputs {
     pub actions: Id,
     /// L1 + β·KL, the L1 and the KL (training only).
     pub loss: Option<(Id, Id, Id)>,
+    /// The CVAE encoder's `[μ, log σ²]` per sample (training only).
+    pub latent_params: Option<Id>,
 }
 
 /// A training (`rng` given: dropout and the CVAE's sample) or inference pass.
@@ -44,6 +46,8 @@ pub struct Graph<'a, 'r> {
     pub p: &'a ParamSet,
     pub tape: Tape<'a>,
     rng: Option<&'r mut ChaCha8Rng>,
+    /// In training, the CVAE's latent is drawn (`false`: its mean, for comparisons).
+    sample_latent: bool,
 }
 
 impl<'a, 'r> Graph<'a, 'r> {
@@ -53,7 +57,15 @@ impl<'a, 'r> Graph<'a, 'r> {
             p,
             tape: Tape::new(),
             rng,
+            sample_latent: true,
         }
+    }
+
+    /// The same pass with the CVAE's latent at its mean (ε = 0): deterministic where the
+    /// dropout is 0.
+    pub fn mean_latent(mut self) -> Self {
+        self.sample_latent = false;
+        self
     }
 
     fn w(&mut self, name: &str) -> Id {
@@ -351,12 +363,12 @@ impl<'a, 'r> Graph<'a, 'r> {
                 &format!("{m}.vae_encoder_latent_output_proj"),
                 2 * l,
             );
-            let rng = self
-                .rng
-                .as_deref_mut()
-                .map(|r| (0..n * l).map(|_| normal(r)).collect());
+            let eps = match self.rng.as_deref_mut() {
+                Some(r) if self.sample_latent => (0..n * l).map(|_| normal(r)).collect(),
+                _ => vec![0.0; n * l],
+            };
             vae = Some(params);
-            self.tape.reparam(params, l, rng.unwrap_or_default())
+            self.tape.reparam(params, l, eps)
         } else {
             self.tape.constant(vec![0.0; n * l])
         };
@@ -407,7 +419,11 @@ impl<'a, 'r> Graph<'a, 'r> {
             let scaled = self.tape.scale(kl, s.kl_weight);
             (self.tape.add(l1, scaled), l1, kl)
         });
-        Outputs { actions, loss }
+        Outputs {
+            actions,
+            loss,
+            latent_params: vae,
+        }
     }
 }
 

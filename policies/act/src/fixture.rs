@@ -199,18 +199,44 @@ impl Fixture {
             self.action_mean.clone(),
             self.action_std.clone(),
         );
-        for (name, step) in [
-            ("policy_preprocessor", "normalizer_processor"),
-            ("policy_postprocessor", "unnormalizer_processor"),
+        // The processors as LeRobot 0.4 writes them, so that LeRobot loads the folder too.
+        let mut features = serde_json::Map::new();
+        if let Some(s) = self.state_dim {
+            features.insert(
+                "observation.state".into(),
+                json!({"type": "STATE", "shape": [s]}),
+            );
+        }
+        for (key, [h, w]) in &self.cameras {
+            features.insert(key.clone(), json!({"type": "VISUAL", "shape": [3, h, w]}));
+        }
+        let action = json!({"type": "ACTION", "shape": [n]});
+        features.insert("action".into(), action.clone());
+        let norm_map = json!({"VISUAL": "MEAN_STD", "STATE": "MEAN_STD", "ACTION": "MEAN_STD"});
+        let device = json!({"registry_name": "device_processor", "config": {"device": "cpu", "float_dtype": null}});
+        let pre_file = "policy_preprocessor_step_3_normalizer_processor.safetensors";
+        let post_file = "policy_postprocessor_step_0_unnormalizer_processor.safetensors";
+        let pre = json!({"name": "policy_preprocessor", "steps": [
+            {"registry_name": "rename_observations_processor", "config": {"rename_map": {}}},
+            {"registry_name": "to_batch_processor", "config": {}},
+            device.clone(),
+            {"registry_name": "normalizer_processor",
+             "config": {"eps": 1e-8, "features": features, "norm_map": norm_map},
+             "state_file": pre_file}
+        ]});
+        let post = json!({"name": "policy_postprocessor", "steps": [
+            {"registry_name": "unnormalizer_processor",
+             "config": {"eps": 1e-8, "features": {"action": action}, "norm_map": norm_map},
+             "state_file": post_file},
+            device
+        ]});
+        for (name, processor, file) in [
+            ("policy_preprocessor", pre, pre_file),
+            ("policy_postprocessor", post, post_file),
         ] {
-            let file = format!("{name}_step_1_{step}.safetensors");
-            let processor = json!({"name": name, "steps": [
-                {"registry_name": "to_batch_processor", "config": {}},
-                {"registry_name": step, "config": {"eps": 1e-8}, "state_file": file}
-            ]});
             let path = dir.join(format!("{name}.json"));
             write_atomic(&path, processor.to_string().as_bytes())?;
-            write_safetensors(&dir.join(&file), &stats)?;
+            write_safetensors(&dir.join(file), &stats)?;
         }
         write_safetensors(&dir.join("model.safetensors"), tensors)
     }
