@@ -321,4 +321,41 @@ fn pfp_train_arch_act_learns_the_simulators_goals_and_writes_a_folder_pfp_eval_r
         "{}",
         text(&o)
     );
+
+    // One filtered-DAgger round with the ACT as the student: its rollouts relabelled (with
+    // the goals the arm held), then a fine-tuned folder that `pfp eval` runs.
+    let dagger = dir.path().join("dagger");
+    let o = pfp(&[
+        "dagger",
+        "--data",
+        data.to_str().unwrap(),
+        "--model",
+        out.to_str().unwrap(),
+        "--out",
+        dagger.to_str().unwrap(),
+        "--episodes",
+        "1",
+        "--act-steps",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("round 1: student succeeded in"),
+        "{}",
+        text(&o)
+    );
+    let round = pfp_dataset::Dataset::open(&[dagger.join("round_1/data")]).unwrap();
+    assert!(round.episodes()[0].header.dagger && round.episodes()[0].header.goals);
+    let tuned = dagger.join("round_1/train");
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(tuned.join("train_report.json")).unwrap()).unwrap();
+    assert_eq!(report["steps"], 2);
+    let o = pfp(&[
+        "eval",
+        "--policy",
+        tuned.to_str().unwrap(),
+        "--episodes",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
 }

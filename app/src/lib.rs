@@ -2,6 +2,7 @@
 //! desktop GUI.
 //! It is the only crate that knows about user interaction; the libraries below it never print.
 
+pub mod act_dagger;
 pub mod act_eval;
 pub mod act_options;
 pub mod adapt;

@@ -20,8 +20,9 @@ pub struct DaggerArgs {
     /// The data the model was trained on (repeatable); DAgger data is added to it.
     #[arg(long, required = true)]
     pub data: Vec<PathBuf>,
-    /// The starting model: a `pfp train` model.safetensors, or an exported .onnx file (such as
-    /// the shipped assets/models/pfp_int8.onnx).
+    /// The starting model: a `pfp train` model.safetensors, an exported .onnx file (such as
+    /// the shipped assets/models/pfp_int8.onnx), or an ACT checkpoint folder that `pfp train
+    /// --arch act` wrote.
     #[arg(long)]
     pub model: PathBuf,
     /// Output folder: round_N/data (relabelled episodes), round_N/train (the retrained
@@ -51,6 +52,9 @@ pub struct DaggerArgs {
     pub workers: Option<usize>,
     #[command(flatten)]
     pub aug: crate::cli::train::AugArgs,
+    /// ACT: fine-tuning steps per round (its augmentation is the starting folder's).
+    #[arg(long, default_value_t = 2000)]
+    pub act_steps: usize,
 }
 
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -74,6 +78,9 @@ pub fn run(args: DaggerArgs) -> anyhow::Result<()> {
     let workers = args
         .workers
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if args.model.is_dir() {
+        return run_act(&args, &filter, workers);
+    }
     let mut model_path = args.model.clone();
     let mut data = args.data.clone();
     let mut reports = Vec::new();
@@ -157,6 +164,70 @@ pub fn run(args: DaggerArgs) -> anyhow::Result<()> {
         .with_context(|| format!("writing {}", final_model.display()))?;
     write_report(&args.out, &filter, &reports)?;
     println!("DAgger done: {}", final_model.display());
+    Ok(())
+}
+
+/// The rounds with an ACT student (see [`crate::act_dagger`]).
+fn run_act(args: &DaggerArgs, filter: &DaggerFilter, workers: usize) -> anyhow::Result<()> {
+    let mut model = args.model.clone();
+    let mut data = args.data.clone();
+    let mut reports = Vec::new();
+    for round in 1..=args.rounds {
+        let dir = args.out.join(format!("round_{round}"));
+        let (data_dir, train_dir) = (dir.join("data"), dir.join("train"));
+        std::fs::create_dir_all(&data_dir)
+            .with_context(|| format!("creating {}", data_dir.display()))?;
+        let n = args.episodes as usize;
+        let bar = crate::progress::bar(n as u64, "rollouts");
+        bar.set_prefix(format!("dagger round {round}"));
+        let student = crate::act_options::ActChoice::new(model.clone());
+        let (successes, rollouts, counts) = crate::act_dagger::rollouts(
+            &student,
+            &crate::act_dagger::ActDaggerRound {
+                domain: &args.domain,
+                episodes: n,
+                seed: args.seed.wrapping_add(1_000_000 * u64::from(round)),
+                workers,
+                data_dir: &data_dir,
+                filter,
+                stop: &STOP,
+                progress: &|| bar.inc(1),
+            },
+        )?;
+        bar.finish_and_clear();
+        if STOP.load(Ordering::Relaxed) {
+            anyhow::bail!("interrupted; run the same command again to resume");
+        }
+        println!(
+            "round {round}: student succeeded in {successes}/{rollouts} rollouts; kept {} relabelled steps (cut: {} off-distribution, {} unstable, {} stalled; {} episodes dropped)",
+            counts.kept_steps,
+            counts.off_distribution_steps,
+            counts.unstable_steps,
+            counts.stalled_steps,
+            counts.dropped_episodes
+        );
+        data.push(data_dir);
+        let seed = args.seed.wrapping_add(u64::from(round));
+        crate::act_dagger::fine_tune(
+            &model,
+            &data,
+            &train_dir,
+            args.act_steps,
+            args.lr,
+            seed,
+            &STOP,
+        )?;
+        model = train_dir;
+        reports.push(RoundReport {
+            round,
+            rollouts,
+            student_successes: successes,
+            filter: counts,
+            model: model.clone(),
+        });
+    }
+    write_report(&args.out, filter, &reports)?;
+    println!("DAgger done: {} (pfp eval --policy {0})", model.display());
     Ok(())
 }
 

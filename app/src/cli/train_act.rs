@@ -124,10 +124,6 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
             args.out.display()
         );
     }
-    // Written only when the run is complete: it marks the folder as finished.
-    let path = args.out.join("train_report.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&report)?)
-        .with_context(|| format!("writing {}", path.display()))?;
     println!(
         "checkpoint folder: {} (pfp eval --policy {0})",
         args.out.display()

@@ -63,6 +63,12 @@ impl SimSource {
         })
     }
 
+    /// The environment, for recording what the oracle would do at the states the loop's
+    /// policy visits (DAgger).
+    pub fn env_mut(&mut self) -> &mut Env {
+        &mut self.env
+    }
+
     /// Resets to a new episode with this seed (evaluation workers take episodes out of order).
     pub fn start_episode(&mut self, seed: u64) -> anyhow::Result<()> {
         self.config.seed = seed;

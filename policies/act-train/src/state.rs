@@ -100,6 +100,16 @@ pub(crate) fn write_state(
     atomic_write(&out.join(STATE_JSON), text.as_bytes())
 }
 
+/// `train_report.json`: what a finished run did.
+pub(crate) fn write_report(
+    out: &Path,
+    report: &crate::ActTrainReport,
+) -> Result<(), ActTrainError> {
+    let text =
+        serde_json::to_string_pretty(report).map_err(|e| ActTrainError::Config(e.to_string()))?;
+    atomic_write(&out.join("train_report.json"), text.as_bytes())
+}
+
 /// The run's saved state, checked against `spec` and `cfg` (the step count may change).
 pub(crate) fn read(
     out: &Path,

@@ -3,7 +3,8 @@
 //! from generators seeded by `(seed, step, shard)`, so a resumed run continues exactly as
 //! an uninterrupted one would. The run's state (weights and optimizer moments) is written
 //! atomically every few minutes, on interruption and at the end, together with the
-//! LeRobot checkpoint folder, so the output folder is always a loadable policy.
+//! LeRobot checkpoint folder, so the output folder is always a loadable policy. A finished
+//! run also writes `train_report.json`, which marks the folder as complete.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -232,7 +233,7 @@ pub fn train(
     save(&p, &adam, step, &history, seconds)?;
     let m = mean(&recent[recent.len().saturating_sub(20)..]);
     let done = step - first_step;
-    Ok(ActTrainReport {
+    let report = ActTrainReport {
         steps: step,
         steps_this_run: done,
         loss: m.0,
@@ -243,7 +244,11 @@ pub fn train(
         trained_parameters: p.trained_count(),
         parameters: p.data.len(),
         stopped_early: step < cfg.steps,
-    })
+    };
+    if !report.stopped_early {
+        state::write_report(out, &report)?;
+    }
+    Ok(report)
 }
 
 fn draw(rng: &mut ChaCha8Rng, n: usize, k: usize) -> Vec<usize> {
