@@ -16,6 +16,9 @@ pub const EVAL_SEED: u64 = 0;
 pub const COLLECT_SEED: u64 = 1_000_000;
 pub const DAGGER_SEED: u64 = 5_000_000;
 pub const DEMO_EPISODES: u64 = 1000;
+/// ACT's training steps (batch 8) and its fine-tuning steps per DAgger round.
+pub const ACT_STEPS: usize = 20_000;
+pub const ACT_DAGGER_STEPS: usize = 4_000;
 
 /// How a trained row's network is made.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -38,6 +41,9 @@ pub enum Source {
     Trained(Recipe),
     /// The shipped PFP (`assets/models/pfp_fp32.onnx`), quantized to `bits` (32: fp32).
     Shipped { bits: u8 },
+    /// ACT (`pfp train --arch act`, its small size, seed 0), evaluated as the fp32 LeRobot
+    /// checkpoint folder it is deployed as; with filtered DAgger where asked.
+    Act { dagger: bool },
 }
 
 /// One row of a table.
@@ -147,6 +153,18 @@ pub fn rows() -> Vec<Row> {
         },
         BLIND_EPISODES,
     ));
+    for (dagger, id, label) in [
+        (false, "act_s0", "ACT, w/o DAgger, seed 0"),
+        (true, "act_s0_dagger", "ACT, w/ DAgger"),
+    ] {
+        rows.push(Row {
+            id: id.into(),
+            table: 1,
+            label: label.into(),
+            source: Source::Act { dagger },
+            episodes: EPISODES,
+        });
+    }
     for lambda in [0.0f32, 0.1, 0.5, 2.0, 5.0] {
         rows.push(trained(
             2,
@@ -240,25 +258,11 @@ pub fn model_steps(row: &Row, work: &Path, repo: &Path) -> (Vec<Step>, PathBuf) 
             );
             return (vec![q], out);
         }
+        Source::Act { dagger } => return act_steps(work, dagger),
         Source::Trained(r) => r,
     };
     let data = work.join("data/demo");
-    let mut steps = vec![step(
-        data.join("collect.done"),
-        &[
-            "collect",
-            "--domain",
-            "train",
-            "--episodes",
-            &DEMO_EPISODES.to_string(),
-            "--seed",
-            &COLLECT_SEED.to_string(),
-            "--action-noise",
-            "0.5",
-            "--out",
-            s(&data),
-        ],
-    )];
+    let mut steps = vec![collect_step(&data)];
     let dir = run_dir(work, &recipe);
     let (arch, lambda) = (recipe.arch.name().to_string(), recipe.lambda.to_string());
     let stages: &[(&str, &str, &str, &[&str])] = if recipe.blind {
@@ -338,6 +342,83 @@ pub fn model_steps(row: &Row, work: &Path, repo: &Path) -> (Vec<Step>, PathBuf) 
     (steps, int8)
 }
 
+/// The demonstrations: the oracle with noise injected, in the train domain.
+fn collect_step(data: &Path) -> Step {
+    step(
+        data.join("collect.done"),
+        &[
+            "collect",
+            "--domain",
+            "train",
+            "--episodes",
+            &DEMO_EPISODES.to_string(),
+            "--seed",
+            &COLLECT_SEED.to_string(),
+            "--action-noise",
+            "0.5",
+            "--out",
+            s(data),
+        ],
+    )
+}
+
+/// ACT's steps and its checkpoint folder. Its demonstrations are the same episodes
+/// collected again with the goals the arm held, which ACT's absolute targets need (the
+/// first set was recorded before episodes kept them).
+fn act_steps(work: &Path, dagger: bool) -> (Vec<Step>, PathBuf) {
+    let data = work.join("data/demo_act");
+    let dir = work.join("runs/act_s0");
+    let steps_arg = ACT_STEPS.to_string();
+    let mut args = vec![
+        "train",
+        "--arch",
+        "act",
+        "--data",
+        s(&data),
+        "--out",
+        s(&dir),
+        "--steps",
+        &steps_arg,
+        "--seed",
+        "0",
+    ];
+    args.extend_from_slice(&STAGE2_AUG);
+    let mut steps = vec![
+        collect_step(&data),
+        step(dir.join("train_report.json"), &args),
+    ];
+    if !dagger {
+        return (steps, dir);
+    }
+    let out = work.join("runs/act_s0_dagger");
+    let (rounds, tune, seed) = (
+        DAGGER_ROUNDS.to_string(),
+        ACT_DAGGER_STEPS.to_string(),
+        DAGGER_SEED.to_string(),
+    );
+    steps.push(step(
+        out.join("dagger.json"),
+        &[
+            "dagger",
+            "--data",
+            s(&data),
+            "--model",
+            s(&dir),
+            "--out",
+            s(&out),
+            "--rounds",
+            &rounds,
+            "--episodes",
+            "200",
+            "--act-steps",
+            &tune,
+            "--seed",
+            &seed,
+        ],
+    ));
+    (steps, out.join(format!("round_{DAGGER_ROUNDS}/train")))
+}
+
 /// The evaluation step of `model` on `domain` for `row`, writing `json`.
 pub fn eval_step(row: &Row, model: &Path, domain: &str, json: &Path) -> Step {
     step(
@@ -366,7 +447,7 @@ mod tests {
     fn the_plan_has_every_row_and_dagger_rows_reuse_their_plain_network() {
         let rows = rows();
         let count = |t: u8| rows.iter().filter(|r| r.table == t).count();
-        assert_eq!((count(1), count(2), count(3)), (12, 5, 4));
+        assert_eq!((count(1), count(2), count(3)), (14, 5, 4));
         let ids: std::collections::HashSet<_> = rows.iter().map(|r| r.id.clone()).collect();
         assert_eq!(ids.len(), rows.len(), "ids are unique");
         let work = Path::new("w");
@@ -394,6 +475,19 @@ mod tests {
         let (concat, _) = model_steps(&row("concat_s1"), work, Path::new("."));
         assert!(concat[1].args.windows(2).any(|w| w == ["--arch", "concat"]));
         assert!(concat[1].args.windows(2).any(|w| w == ["--seed", "10"]));
+        let (act, folder) = model_steps(&row("act_s0"), work, Path::new("."));
+        assert!(act[0].args.iter().any(|a| a.ends_with("data/demo_act")));
+        assert!(act[1].args.windows(2).any(|w| w == ["--arch", "act"]));
+        assert!(folder.ends_with("runs/act_s0"));
+        let (act_dagger, folder) = model_steps(&row("act_s0_dagger"), work, Path::new("."));
+        assert_eq!(act_dagger[..2], act[..]);
+        assert!(
+            act_dagger[2]
+                .args
+                .windows(2)
+                .any(|w| w[0] == "--model" && w[1].ends_with("runs/act_s0"))
+        );
+        assert!(folder.ends_with("runs/act_s0_dagger/round_2/train"));
         let (shipped, file) = model_steps(&row("quant_32"), work, Path::new("."));
         assert!(shipped.is_empty() && file.ends_with("assets/models/pfp_fp32.onnx"));
     }

@@ -121,20 +121,40 @@ pub fn run_row(row: &Row, paths: &Paths) -> anyhow::Result<()> {
     let bits = match row.source {
         Source::Shipped { bits } => bits,
         Source::Trained(_) => 8,
+        Source::Act { .. } => 32,
     };
-    let (file_bytes, packed_bytes) = sizes(&model, bits)?;
+    let (file_bytes, packed_bytes) = match row.source {
+        // A checkpoint folder: its weights file.
+        Source::Act { .. } => {
+            let b = std::fs::metadata(model.join("model.safetensors"))?.len();
+            (b, b)
+        }
+        _ => sizes(&model, bits)?,
+    };
     let (arch, params, recipe) = match row.source {
         Source::Trained(r) => (
-            r.arch,
+            json!(r.arch),
             r.arch.param_count(),
             json!({"arch": r.arch, "seed": r.seed, "lambda_priv": r.lambda, "blind": r.blind,
                    "dagger_rounds": if r.dagger { super::plan::DAGGER_ROUNDS } else { 0 }}),
         ),
         Source::Shipped { .. } => (
-            pfp_net::Arch::Pfp,
+            json!(pfp_net::Arch::Pfp),
             pfp_net::PARAM_COUNT,
             json!({"model": "assets/models/pfp_fp32.onnx"}),
         ),
+        Source::Act { dagger } => {
+            let ck = pfp_act::Checkpoint::open(&model)?;
+            let run: serde_json::Value =
+                serde_json::from_slice(&std::fs::read(model.join("act_run.json"))?)?;
+            (
+                json!("act"),
+                ck.parameters,
+                json!({"arch": "act", "seed": 0, "spec": run["spec"], "config": run["config"],
+                       "dagger_rounds": if dagger { super::plan::DAGGER_ROUNDS } else { 0 },
+                       "dagger_steps_per_round": super::plan::ACT_DAGGER_STEPS}),
+            )
+        }
     };
     let result = json!({
         "id": row.id,

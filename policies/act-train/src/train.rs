@@ -80,6 +80,16 @@ pub fn train(
         )));
     }
     std::fs::create_dir_all(out).map_err(io(out))?;
+    // One run per folder: a second one (a resumed command started twice) would interleave
+    // its checkpoints with the first's. The lock goes with the process.
+    let lock_path = out.join("act.lock");
+    let lock = std::fs::File::create(&lock_path).map_err(io(&lock_path))?;
+    if lock.try_lock().is_err() {
+        return Err(ActTrainError::Config(format!(
+            "{} is being trained by another run",
+            out.display()
+        )));
+    }
     let mut p = spec.param_set();
     let trained = p.trained_mask();
     let (stats, mut adam, mut step, mut history) = match state::read(out, spec, cfg)? {

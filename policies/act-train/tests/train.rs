@@ -200,6 +200,22 @@ fn the_loss_falls_and_a_resumed_run_equals_an_uninterrupted_one() {
         .unwrap();
     assert_eq!(chunk.len(), 3);
 
+    // A folder another run is training into is refused.
+    let held = std::fs::File::create(a.path().join("act.lock")).unwrap();
+    held.lock().unwrap();
+    let err = train(
+        &d,
+        a.path(),
+        &spec(),
+        &cfg(7),
+        Start::Scratch,
+        &stop,
+        &Quiet,
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("another run"), "{err}");
+    drop(held);
+
     // Other settings in the same folder are refused.
     let other = ActTrainConfig { lr: 5e-4, ..cfg(8) };
     let err = train(&d, a.path(), &spec(), &other, Start::Scratch, &stop, &Quiet).unwrap_err();
