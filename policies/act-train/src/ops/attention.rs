@@ -2,6 +2,7 @@
 //! head, with an optional key padding mask and dropout on the attention weights (as
 //! `nn.MultiheadAttention` applies them in training).
 
+use pfp_net::matmul::{MatRef, matmul};
 use rand::Rng;
 
 use crate::tape::{Backward, Grads, Id, Tape};
@@ -38,6 +39,26 @@ impl Attention {
     }
 }
 
+/// `[n][nq][heads·hd]` rows to head-major blocks `[n][heads][nq][hd]`, or back (`merge`).
+fn heads(x: &[f32], n: usize, rows: usize, heads: usize, hd: usize, merge: bool) -> Vec<f32> {
+    let d = heads * hd;
+    let mut out = vec![0.0f32; x.len()];
+    for b in 0..n {
+        for i in 0..rows {
+            for h in 0..heads {
+                let row = (b * rows + i) * d + h * hd;
+                let blk = ((b * heads + h) * rows + i) * hd;
+                if merge {
+                    out[row..row + hd].copy_from_slice(&x[blk..blk + hd]);
+                } else {
+                    out[blk..blk + hd].copy_from_slice(&x[row..row + hd]);
+                }
+            }
+        }
+    }
+    out
+}
+
 impl Backward for Attention {
     fn backward(&self, _out: Id, g: &[f32], cx: &mut Grads<'_, '_>) {
         let AttnShape {
@@ -45,57 +66,73 @@ impl Backward for Attention {
             nq,
             nk,
             d,
-            heads,
+            heads: nh,
         } = self.s;
-        let hd = d / heads;
+        let hd = d / nh;
         let scale = 1.0 / (hd as f32).sqrt();
-        let (q, k, v) = (cx.value(self.q), cx.value(self.k), cx.value(self.v));
-        let mut dq = vec![0.0f32; q.len()];
-        let mut dk = vec![0.0f32; k.len()];
-        let mut dv = vec![0.0f32; v.len()];
-        let mut ds = vec![0.0f32; nk];
-        for b in 0..n {
-            for h in 0..heads {
-                let o = h * hd;
-                for i in 0..nq {
-                    let base = ((b * heads + h) * nq + i) * nk;
-                    let gi = &g[(b * nq + i) * d + o..][..hd];
-                    // dP = dO·Vᵀ (through dropout), dV += Pᵀ·dO.
-                    let mut dot = 0.0f32;
-                    for j in 0..nk {
-                        let row = (b * nk + j) * d + o;
-                        let vj = &v[row..][..hd];
-                        let mut dp: f32 = gi.iter().zip(vj).map(|(a, b)| a * b).sum();
-                        if !self.drop.is_empty() {
-                            dp *= self.drop[base + j];
-                        }
-                        ds[j] = dp;
-                        dot += dp * self.p[base + j];
-                        let w = self.weight(base + j);
-                        for (d, g) in dv[row..][..hd].iter_mut().zip(gi) {
-                            *d += w * g;
-                        }
-                    }
-                    // dS = P ∘ (dP − Σ dP·P), then dQ += dS·K·scale, dK += dSᵀ·Q·scale.
-                    let qi = &q[(b * nq + i) * d + o..][..hd];
-                    let dqi_at = (b * nq + i) * d + o;
-                    for j in 0..nk {
-                        let s = self.p[base + j] * (ds[j] - dot) * scale;
-                        if s == 0.0 {
-                            continue;
-                        }
-                        let row = (b * nk + j) * d + o;
-                        for t in 0..hd {
-                            dq[dqi_at + t] += s * k[row + t];
-                            dk[row + t] += s * qi[t];
-                        }
+        let (q, k, v) = (
+            heads(cx.value(self.q), n, nq, nh, hd, false),
+            heads(cx.value(self.k), n, nk, nh, hd, false),
+            heads(cx.value(self.v), n, nk, nh, hd, false),
+        );
+        let go = heads(g, n, nq, nh, hd, false);
+        let (mut dq, mut dk, mut dv) = (
+            vec![0.0f32; q.len()],
+            vec![0.0f32; k.len()],
+            vec![0.0f32; v.len()],
+        );
+        let (mut dp, mut w) = (vec![0.0f32; nq * nk], vec![0.0f32; nq * nk]);
+        for bh in 0..n * nh {
+            let (qs, ks) = (bh * nq * hd, bh * nk * hd);
+            let ps = bh * nq * nk;
+            let p = &self.p[ps..ps + nq * nk];
+            for (i, wi) in w.iter_mut().enumerate() {
+                *wi = self.weight(ps + i);
+            }
+            let gob = &go[qs..qs + nq * hd];
+            // dW = dO·Vᵀ, dV = Wᵀ·dO (W the weights after dropout).
+            matmul(
+                &mut dp,
+                MatRef::rows(gob, nq, hd),
+                MatRef::rows(&v[ks..ks + nk * hd], nk, hd).t(),
+                false,
+            );
+            matmul(
+                &mut dv[ks..ks + nk * hd],
+                MatRef::rows(&w, nq, nk).t(),
+                MatRef::rows(gob, nq, hd),
+                false,
+            );
+            // Through dropout, then the softmax: dS = P ∘ (dP − Σ dP·P), scaled.
+            for i in 0..nq {
+                let row = &mut dp[i * nk..(i + 1) * nk];
+                if !self.drop.is_empty() {
+                    for (j, r) in row.iter_mut().enumerate() {
+                        *r *= self.drop[ps + i * nk + j];
                     }
                 }
+                let pi = &p[i * nk..(i + 1) * nk];
+                let dot: f32 = row.iter().zip(pi).map(|(a, b)| a * b).sum();
+                for (r, pj) in row.iter_mut().zip(pi) {
+                    *r = pj * (*r - dot) * scale;
+                }
             }
+            matmul(
+                &mut dq[qs..qs + nq * hd],
+                MatRef::rows(&dp, nq, nk),
+                MatRef::rows(&k[ks..ks + nk * hd], nk, hd),
+                false,
+            );
+            matmul(
+                &mut dk[ks..ks + nk * hd],
+                MatRef::rows(&dp, nq, nk).t(),
+                MatRef::rows(&q[qs..qs + nq * hd], nq, hd),
+                false,
+            );
         }
-        cx.add(self.q, &dq);
-        cx.add(self.k, &dk);
-        cx.add(self.v, &dv);
+        cx.add(self.q, &heads(&dq, n, nq, nh, hd, true));
+        cx.add(self.k, &heads(&dk, n, nk, nh, hd, true));
+        cx.add(self.v, &heads(&dv, n, nk, nh, hd, true));
     }
 }
 
@@ -115,12 +152,16 @@ impl Tape<'_> {
             nq,
             nk,
             d,
-            heads,
+            heads: nh,
         } = s;
-        let hd = d / heads;
+        let hd = d / nh;
         let scale = 1.0 / (hd as f32).sqrt();
-        let (qv, kv, vv) = (self.value(q), self.value(k), self.value(v));
-        let mut p = vec![0.0f32; n * heads * nq * nk];
+        let (qh, kh, vh) = (
+            heads(self.value(q), n, nq, nh, hd, false),
+            heads(self.value(k), n, nk, nh, hd, false),
+            heads(self.value(v), n, nk, nh, hd, false),
+        );
+        let mut p = vec![0.0f32; n * nh * nq * nk];
         let mut drop = Vec::new();
         if dropout > 0.0 {
             let keep = 1.0 / (1.0 - dropout);
@@ -134,54 +175,55 @@ impl Tape<'_> {
                 })
                 .collect();
         }
-        let mut y = vec![0.0f32; n * nq * d];
-        for b in 0..n {
-            for h in 0..heads {
-                let o = h * hd;
-                for i in 0..nq {
-                    let base = ((b * heads + h) * nq + i) * nk;
-                    let qi = &qv[(b * nq + i) * d + o..][..hd];
-                    let row = &mut p[base..base + nk];
-                    let mut max = f32::NEG_INFINITY;
-                    for (j, s) in row.iter_mut().enumerate() {
-                        if key_pad.is_some_and(|m| m[b * nk + j]) {
-                            *s = f32::NEG_INFINITY;
-                            continue;
-                        }
-                        let kj = &kv[(b * nk + j) * d + o..][..hd];
-                        *s = qi.iter().zip(kj).map(|(a, b)| a * b).sum::<f32>() * scale;
+        let mut out = vec![0.0f32; n * nq * d];
+        let mut w = vec![0.0f32; nq * nk];
+        for bh in 0..n * nh {
+            let (b, qs, ks, ps) = (bh / nh, bh * nq * hd, bh * nk * hd, bh * nq * nk);
+            let scores = &mut p[ps..ps + nq * nk];
+            matmul(
+                scores,
+                MatRef::rows(&qh[qs..qs + nq * hd], nq, hd),
+                MatRef::rows(&kh[ks..ks + nk * hd], nk, hd).t(),
+                false,
+            );
+            for row in scores.chunks_exact_mut(nk) {
+                let mut max = f32::NEG_INFINITY;
+                for (j, s) in row.iter_mut().enumerate() {
+                    if key_pad.is_some_and(|m| m[b * nk + j]) {
+                        *s = f32::NEG_INFINITY;
+                    } else {
+                        *s *= scale;
                         max = max.max(*s);
                     }
-                    let mut total = 0.0f32;
-                    for s in row.iter_mut() {
-                        *s = if *s == f32::NEG_INFINITY {
-                            0.0
-                        } else {
-                            (*s - max).exp()
-                        };
-                        total += *s;
-                    }
-                    for s in row.iter_mut() {
-                        *s /= total;
-                    }
-                    let out = &mut y[(b * nq + i) * d + o..][..hd];
-                    for j in 0..nk {
-                        let w = if drop.is_empty() {
-                            row[j]
-                        } else {
-                            row[j] * drop[base + j]
-                        };
-                        if w == 0.0 {
-                            continue;
-                        }
-                        let vj = &vv[(b * nk + j) * d + o..][..hd];
-                        for (r, v) in out.iter_mut().zip(vj) {
-                            *r += w * v;
-                        }
-                    }
+                }
+                let mut total = 0.0f32;
+                for s in row.iter_mut() {
+                    *s = if *s == f32::NEG_INFINITY {
+                        0.0
+                    } else {
+                        (*s - max).exp()
+                    };
+                    total += *s;
+                }
+                for s in row.iter_mut() {
+                    *s /= total;
                 }
             }
+            for (i, wi) in w.iter_mut().enumerate() {
+                *wi = if drop.is_empty() {
+                    scores[i]
+                } else {
+                    scores[i] * drop[ps + i]
+                };
+            }
+            matmul(
+                &mut out[qs..qs + nq * hd],
+                MatRef::rows(&w, nq, nk),
+                MatRef::rows(&vh[ks..ks + nk * hd], nk, hd),
+                false,
+            );
         }
+        let y = heads(&out, n, nq, nh, hd, true);
         self.push(
             y,
             &[q, k, v],
