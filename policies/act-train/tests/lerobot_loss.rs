@@ -18,6 +18,10 @@ fn the_training_loss_matches_lerobots_when_given() {
     let read = |name: &str| -> serde_json::Value {
         serde_json::from_slice(&std::fs::read(dir.join(name)).unwrap()).unwrap()
     };
+    if !dir.join("act_run.json").exists() {
+        eprintln!("{}: not a folder `pfp train --arch act` wrote; skipped", dir.display());
+        return;
+    }
     let (reference, run) = (read("reference.json"), read("act_run.json"));
     let run: RunFile = serde_json::from_value(run).unwrap();
     let spec = pfp_act_train::ActSpec {
