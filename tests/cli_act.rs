@@ -314,6 +314,21 @@ fn pfp_train_arch_act_learns_the_simulators_goals_and_writes_a_folder_pfp_eval_r
     assert!(o.status.success(), "{}", text(&o));
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     assert_eq!(v["episodes"], 1);
+    // The folder exports to ONNX.
+    let onnx = dir.path().join("act.onnx");
+    let o = pfp(&[
+        "export",
+        "--model",
+        out.to_str().unwrap(),
+        "--out",
+        onnx.to_str().unwrap(),
+    ]);
+    assert!(
+        o.status.success() && text(&o).contains("exported the ACT"),
+        "{}",
+        text(&o)
+    );
+    assert!(std::fs::metadata(&onnx).unwrap().len() > 1_000_000);
     // A file is not an ACT starting point.
     let o = train(&["--steps", "3", "--init", "assets/models/pfp_int8.onnx"]);
     assert!(

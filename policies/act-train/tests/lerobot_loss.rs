@@ -19,7 +19,10 @@ fn the_training_loss_matches_lerobots_when_given() {
         serde_json::from_slice(&std::fs::read(dir.join(name)).unwrap()).unwrap()
     };
     if !dir.join("act_run.json").exists() {
-        eprintln!("{}: not a folder `pfp train --arch act` wrote; skipped", dir.display());
+        eprintln!(
+            "{}: not a folder `pfp train --arch act` wrote; skipped",
+            dir.display()
+        );
         return;
     }
     let (reference, run) = (read("reference.json"), read("act_run.json"));

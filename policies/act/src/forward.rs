@@ -140,6 +140,24 @@ impl ActNet {
         &self.config
     }
 
+    /// A weight by LeRobot's name (those the inference pass reads).
+    pub fn weight(&self, name: &str) -> Option<&[f32]> {
+        self.w.get(name).map(Vec::as_slice)
+    }
+
+    /// An input feature's normalisation, `(scale, shift)`: `normalised = x · scale + shift`
+    /// (per channel for a camera, on `[0, 1]` intensities).
+    pub fn input_norm(&self, key: &str) -> Option<(&[f32], &[f32])> {
+        self.input_norm
+            .get(key)
+            .map(|(a, b)| (a.as_slice(), b.as_slice()))
+    }
+
+    /// The action's way back to real units, `(scale, shift)`: `a = n · scale + shift`.
+    pub fn action_norm(&self) -> (&[f32], &[f32]) {
+        (&self.action_norm.0, &self.action_norm.1)
+    }
+
     fn t(&self, name: &str) -> &[f32] {
         // Every name asked for is in `expected_weights`, which `load` read in full.
         self.w.get(name).map_or(&[], Vec::as_slice)

@@ -22,4 +22,7 @@ pub enum OnnxError {
     /// A path from the image to the action avoids the scene-state bottleneck.
     #[error("visual bypass: {0}")]
     Bypass(String),
+    /// The network to export lacks something the graph needs.
+    #[error("cannot export: {0}")]
+    Invalid(String),
 }

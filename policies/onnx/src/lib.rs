@@ -6,12 +6,14 @@
 //!
 //! * [`export`] writes the fp32 graph of a [`pfp_net::Model`] (inputs `image`, `proprio`;
 //!   outputs `action`, `state`; the head's raw output is the tensor `state_raw`).
+//! * [`export_act`] writes the fp32 graph of an ACT checkpoint ([`pfp_act::ActNet`]).
 //! * [`quantize`] turns it into a weight-only int8 model (8, 6 or 4 bits of precision).
 //! * [`quant_net`] reads a quantized file into `pfp-net`'s integer network (the native int8
 //!   engine).
 //! * [`graph::Dependencies`] answers which tensors a tensor depends on, which is how the
 //!   tests prove there is no visual bypass around the scene-state bottleneck.
 
+mod act;
 pub mod builder;
 mod error;
 mod export;
@@ -21,6 +23,7 @@ mod native;
 pub mod pb;
 mod quant;
 
+pub use act::{ACT_ACTIONS, ACT_KEY, export_act};
 pub use builder::{decode, encode, metadata, tensor_f32_values, tensor_i8_values};
 pub use error::OnnxError;
 pub use export::{ACTION, FEATURE, STATE};

@@ -6,7 +6,7 @@
 //! deployment runs one engine, whose weights then stay as near the core as they fit).
 //!
 //! Last, ACT at LeRobot's default size (random weights, written in LeRobot's checkpoint
-//! layout): per chunk, and per step with LeRobot's default of 100 actions per chunk and with
+//! layout), natively and exported to ONNX Runtime: per chunk, and per step with LeRobot's default of 100 actions per chunk and with
 //! temporal ensembling (a chunk every step), for a 96×96 and a 640×480 camera.
 //!
 //! Models come from `assets/models/pfp_fp32.onnx` and `pfp_int8.onnx` when they exist, else
@@ -139,7 +139,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         "alone, native int8 is {:.2}x faster than ort fp32 (median)",
         ort_alone / native_alone
     );
-    act_latency(medians[2])?;
+    act_latency(medians[2], &config)?;
     // Remove only the files this bench wrote itself, never a shipped model (a checkout may
     // itself lie under the temp directory).
     for (p, src) in [(&fp32_path, fp32_src), (&int8_path, int8_src)] {
@@ -172,14 +172,14 @@ fn alone(
 }
 
 /// ACT at LeRobot's default size, per chunk and per step, beside the native PFP's median.
-fn act_latency(pfp_ms: f64) -> Result<(), Box<dyn Error>> {
+fn act_latency(pfp_ms: f64, config: &RuntimeConfig) -> Result<(), Box<dyn Error>> {
     use pfp_act::fixture::{Fixture, Size, Weights};
     println!(
         "ACT at LeRobot's default size (resnet18, dim 512, 4+1 layers, chunk 100), one thread"
     );
     println!(
-        "{:<22} {:>10} {:>10} {:>16} {:>18}",
-        "camera", "weights M", "chunk ms", "per step, n=100", "per step, ensemble"
+        "{:<22} {:>10} {:>10} {:>16} {:>18} {:>14}",
+        "camera", "weights M", "chunk ms", "per step, n=100", "per step, ensemble", "ORT chunk ms"
     );
     for (h, w, calls) in [(96usize, 96usize, 20usize), (480, 640, 5)] {
         let dir = tempfile::tempdir()?;
@@ -211,8 +211,21 @@ fn act_latency(pfp_ms: f64) -> Result<(), Box<dyn Error>> {
             }
         }
         let (median, _, _) = stats(t);
+        // The same checkpoint exported to ONNX and run by ONNX Runtime, one thread.
+        let onnx = dir.path().join("act.onnx");
+        std::fs::write(&onnx, pfp_onnx::encode(&pfp_onnx::export_act(&net)?))?;
+        let mut ort = pfp_runtime::OrtAct::load(&onnx, config)?;
+        let mut t = Vec::with_capacity(calls);
+        for i in 0..calls + 1 {
+            let t0 = Instant::now();
+            std::hint::black_box(ort.predict_chunk(&[&image], &[&state])?);
+            if i > 0 {
+                t.push(t0.elapsed());
+            }
+        }
+        let (ort_median, _, _) = stats(t);
         println!(
-            "{:<22} {:>10.1} {median:>10.1} {:>16.3} {median:>18.1}",
+            "{:<22} {:>10.1} {median:>10.1} {:>16.3} {median:>18.1} {ort_median:>14.1}",
             format!("{w}x{h}"),
             ck.parameters as f64 / 1e6,
             median / 100.0

@@ -59,7 +59,7 @@ impl std::fmt::Debug for OrtPolicy {
     }
 }
 
-fn builder(config: &RuntimeConfig, path: &Path) -> Result<SessionBuilder, RuntimeError> {
+pub(crate) fn builder(config: &RuntimeConfig, path: &Path) -> Result<SessionBuilder, RuntimeError> {
     let fail = |reason: String| RuntimeError::Session {
         path: path.to_path_buf(),
         reason,
