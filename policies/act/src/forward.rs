@@ -8,6 +8,7 @@
 use std::collections::HashMap;
 
 use pfp_net::matmul::{MatRef, matmul};
+use pfp_net::patches::{PatchGeom, im2col};
 
 use crate::checkpoint::Checkpoint;
 use crate::config::{ActConfig, FeatureKind, NormMode};
@@ -646,36 +647,24 @@ fn conv(
     stride: usize,
     pad: usize,
 ) -> (Vec<f32>, usize, usize) {
-    let ho = (h + 2 * pad - k) / stride + 1;
-    let wo = (w + 2 * pad - k) / stride + 1;
-    let patch = c_in * k * k;
-    // Patch rows (position-major), in the weight's (c, ky, kx) order.
-    let mut cols = vec![0.0f32; ho * wo * patch];
-    for oy in 0..ho {
-        for ox in 0..wo {
-            let row = &mut cols[(oy * wo + ox) * patch..][..patch];
-            for c in 0..c_in {
-                for ky in 0..k {
-                    let iy = (oy * stride + ky) as isize - pad as isize;
-                    if iy < 0 || iy >= h as isize {
-                        continue;
-                    }
-                    for kx in 0..k {
-                        let ix = (ox * stride + kx) as isize - pad as isize;
-                        if ix >= 0 && ix < w as isize {
-                            row[(c * k + ky) * k + kx] = x[(c * h + iy as usize) * w + ix as usize];
-                        }
-                    }
-                }
-            }
-        }
-    }
-    // y (c_out × positions) = W (c_out × patch) · colsᵀ.
+    let g = PatchGeom {
+        c: c_in,
+        n: 1,
+        h,
+        w,
+        k,
+        stride,
+        pad,
+    };
+    let (ho, wo) = g.out();
+    let mut cols = vec![0.0f32; g.patch() * g.positions()];
+    im2col(x, &mut cols, &g);
+    // y (c_out × positions) = W (c_out × patch) · cols (patch × positions).
     let mut y = vec![0.0f32; c_out * ho * wo];
     matmul(
         &mut y,
-        MatRef::rows(weight, c_out, patch),
-        MatRef::rows(&cols, ho * wo, patch).t(),
+        MatRef::rows(weight, c_out, g.patch()),
+        MatRef::rows(&cols, g.patch(), g.positions()),
         false,
     );
     (y, ho, wo)

@@ -20,6 +20,7 @@ pub mod matmul;
 mod model;
 pub mod norm;
 mod params;
+pub mod patches;
 mod policy;
 mod qgemm;
 pub mod spec;

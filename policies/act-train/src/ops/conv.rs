@@ -4,6 +4,7 @@
 //! ResNet's 3×3 / 2 max pool, and the feature map to token rows.
 
 use pfp_net::matmul::{MatRef, matmul};
+use pfp_net::patches::{PatchGeom, col2im, im2col};
 
 use crate::tape::{Backward, Grads, Id, Tape};
 
@@ -38,71 +39,16 @@ fn out_side(side: usize, k: Kernel) -> usize {
     (side + 2 * k.pad - k.k) / k.stride + 1
 }
 
-/// The patch matrix's layout, patch-major: row `(c, ky, kx)`, column `(n, oy, ox)`, zero
-/// in the padding. Calls `f(at, src, count)` for each run of `count` columns from `at` in
-/// the matrix that read the input from `src` on, `stride` apart.
-fn for_each_run(m: Map, k: Kernel, mut f: impl FnMut(usize, usize, usize)) {
-    let (ho, wo) = (out_side(m.h, k), out_side(m.w, k));
-    let positions = m.n * ho * wo;
-    let (pad, stride) = (k.pad as isize, k.stride);
-    // The output columns whose input column ox·stride + kx − pad lies inside.
-    let span = |kx: usize| {
-        let inside = |ox: usize| {
-            let ix = (ox * stride + kx) as isize - pad;
-            ix >= 0 && ix < m.w as isize
-        };
-        let first = (0..wo).find(|&ox| inside(ox)).unwrap_or(wo);
-        let last = (first..wo)
-            .take_while(|&ox| inside(ox))
-            .last()
-            .map_or(first, |o| o + 1);
-        (first, last)
-    };
-    let spans: Vec<(usize, usize)> = (0..k.k).map(span).collect();
-    for c in 0..m.c {
-        for ky in 0..k.k {
-            for (kx, &(first, last)) in spans.iter().enumerate() {
-                let row = (c * k.k + ky) * k.k + kx;
-                for b in 0..m.n {
-                    let plane = (c * m.n + b) * m.h * m.w;
-                    for oy in 0..ho {
-                        let iy = (oy * stride + ky) as isize - pad;
-                        if iy < 0 || iy as usize >= m.h || first == last {
-                            continue;
-                        }
-                        let x0 = ((first * stride + kx) as isize - pad) as usize;
-                        let at = row * positions + (b * ho + oy) * wo + first;
-                        f(at, plane + iy as usize * m.w + x0, last - first);
-                    }
-                }
-            }
-        }
+fn geom(m: Map, k: Kernel) -> PatchGeom {
+    PatchGeom {
+        c: m.c,
+        n: m.n,
+        h: m.h,
+        w: m.w,
+        k: k.k,
+        stride: k.stride,
+        pad: k.pad,
     }
-}
-
-/// im2col: the patch matrix of `x` into `cols` (zero where it is padding).
-fn im2col(x: &[f32], cols: &mut [f32], m: Map, k: Kernel) {
-    let s = k.stride;
-    for_each_run(m, k, |at, src, count| {
-        let dst = &mut cols[at..at + count];
-        if s == 1 {
-            dst.copy_from_slice(&x[src..src + count]);
-        } else {
-            for (j, d) in dst.iter_mut().enumerate() {
-                *d = x[src + j * s];
-            }
-        }
-    });
-}
-
-/// col2im: adds each entry of the patch matrix back into `x`.
-fn col2im(cols: &[f32], x: &mut [f32], m: Map, k: Kernel) {
-    let s = k.stride;
-    for_each_run(m, k, |at, src, count| {
-        for (j, v) in cols[at..at + count].iter().enumerate() {
-            x[src + j * s] += v;
-        }
-    });
 }
 
 struct Conv {
@@ -137,7 +83,7 @@ impl Backward for Conv {
                 MatRef::rows(g, self.c_out, positions),
                 false,
             );
-            col2im(&dcols, dx, self.m, self.k);
+            col2im(&dcols, dx, &geom(self.m, self.k));
         }
     }
 }
@@ -209,7 +155,7 @@ impl Tape<'_> {
         let patch = m.c * k.k * k.k;
         let positions = m.n * ho * wo;
         let mut cols = vec![0.0f32; positions * patch];
-        im2col(self.value(x), &mut cols, m, k);
+        im2col(self.value(x), &mut cols, &geom(m, k));
         let mut y = vec![0.0f32; c_out * positions];
         matmul(
             &mut y,

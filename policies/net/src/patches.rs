@@ -1,0 +1,103 @@
+//! Patch matrices of `(C, N, H, W)` activations (channel-major, samples inside; `N = 1` is a
+//! plain `CHW` image) for square, padded, strided convolutions as one matrix product per
+//! layer: row `(c, ky, kx)`, column `(n, oy, ox)`, zero in the padding. ACT's inference pass
+//! and its trainer share them.
+
+/// A convolution's input sizes and kernel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PatchGeom {
+    pub c: usize,
+    pub n: usize,
+    pub h: usize,
+    pub w: usize,
+    pub k: usize,
+    pub stride: usize,
+    pub pad: usize,
+}
+
+impl PatchGeom {
+    /// The output's `(height, width)`.
+    pub fn out(&self) -> (usize, usize) {
+        let side = |s: usize| (s + 2 * self.pad - self.k) / self.stride + 1;
+        (side(self.h), side(self.w))
+    }
+
+    /// Rows of the patch matrix.
+    pub fn patch(&self) -> usize {
+        self.c * self.k * self.k
+    }
+
+    /// Columns of the patch matrix.
+    pub fn positions(&self) -> usize {
+        let (ho, wo) = self.out();
+        self.n * ho * wo
+    }
+
+    /// Calls `f(at, src, count)` for each run of `count` columns from `at` in the matrix that
+    /// read the input from `src` on, `stride` apart (the padding is skipped).
+    fn for_each_run(&self, mut f: impl FnMut(usize, usize, usize)) {
+        let (ho, wo) = self.out();
+        let positions = self.positions();
+        let (pad, stride) = (self.pad as isize, self.stride);
+        let inside = |ox: usize, kx: usize| {
+            let ix = (ox * stride + kx) as isize - pad;
+            ix >= 0 && ix < self.w as isize
+        };
+        // The output columns whose input column lies inside, per kx.
+        let spans: Vec<(usize, usize)> = (0..self.k)
+            .map(|kx| {
+                let first = (0..wo).find(|&ox| inside(ox, kx)).unwrap_or(wo);
+                let last = (first..wo)
+                    .take_while(|&ox| inside(ox, kx))
+                    .last()
+                    .map_or(first, |o| o + 1);
+                (first, last)
+            })
+            .collect();
+        for c in 0..self.c {
+            for ky in 0..self.k {
+                for (kx, &(first, last)) in spans.iter().enumerate() {
+                    let row = (c * self.k + ky) * self.k + kx;
+                    for b in 0..self.n {
+                        let plane = (c * self.n + b) * self.h * self.w;
+                        for oy in 0..ho {
+                            let iy = (oy * stride + ky) as isize - pad;
+                            if iy < 0 || iy as usize >= self.h || first == last {
+                                continue;
+                            }
+                            let x0 = ((first * stride + kx) as isize - pad) as usize;
+                            let at = row * positions + (b * ho + oy) * wo + first;
+                            f(at, plane + iy as usize * self.w + x0, last - first);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// im2col: the patch matrix of `x` into `cols` (`patch × positions`; it must start zeroed,
+/// the padding is left as it is).
+pub fn im2col(x: &[f32], cols: &mut [f32], g: &PatchGeom) {
+    let s = g.stride;
+    g.for_each_run(|at, src, count| {
+        let dst = &mut cols[at..at + count];
+        if s == 1 {
+            dst.copy_from_slice(&x[src..src + count]);
+        } else {
+            for (j, d) in dst.iter_mut().enumerate() {
+                *d = x[src + j * s];
+            }
+        }
+    });
+}
+
+/// col2im: adds each entry of the patch matrix back into `x`.
+pub fn col2im(cols: &[f32], x: &mut [f32], g: &PatchGeom) {
+    let s = g.stride;
+    g.for_each_run(|at, src, count| {
+        for (j, v) in cols[at..at + count].iter().enumerate() {
+            x[src + j * s] += v;
+        }
+    });
+}
