@@ -169,7 +169,7 @@ fn bad_act_input_stops_the_run_before_the_arm_moves() {
     let no_stats = dir.path().join("no_stats");
     checkpoint(&no_stats, &[(FRONT, [24, 32])]);
     std::fs::remove_file(
-        no_stats.join("policy_postprocessor_step_1_unnormalizer_processor.safetensors"),
+        no_stats.join("policy_postprocessor_step_0_unnormalizer_processor.safetensors"),
     )
     .unwrap();
     let cases: [(&Path, &[&str], &str); 5] = [
