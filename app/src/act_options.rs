@@ -15,6 +15,17 @@ pub enum ActInference {
     Worker,
 }
 
+/// What computes ACT's chunks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum ActEngine {
+    /// This project's own pass (pfp-act).
+    #[default]
+    Native,
+    /// The checkpoint exported to ONNX at load and run by ONNX Runtime (one thread); its
+    /// convolutions are faster on large camera images.
+    Onnx,
+}
+
 /// The units of the gripper entry of ACT's state and action.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum GripperUnits {
@@ -35,6 +46,7 @@ pub struct ActOptions {
     pub camera_map: Vec<(String, String)>,
     pub inference: ActInference,
     pub gripper: GripperUnits,
+    pub engine: ActEngine,
 }
 
 /// A LeRobot ACT checkpoint folder and how to run it.
@@ -69,6 +81,10 @@ pub struct ActArgs {
     /// SO-101 recordings) or `degrees` (data sets recorded by this app).
     #[arg(long, value_enum, default_value = "percent")]
     pub act_gripper: GripperUnits,
+    /// ACT: what computes the chunks: `native` (this project's pass) or `onnx` (exported at
+    /// load and run by ONNX Runtime).
+    #[arg(long, value_enum, default_value = "native")]
+    pub act_engine: ActEngine,
 }
 
 impl ActArgs {
@@ -77,6 +93,7 @@ impl ActArgs {
             camera_map: self.camera_map.clone(),
             inference: self.act_inference,
             gripper: self.act_gripper,
+            engine: self.act_engine,
         }
     }
 }

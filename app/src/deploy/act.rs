@@ -13,13 +13,13 @@
 use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
-use pfp_act::{ActInput, ActNet, ActRunner, Checkpoint};
+use pfp_act::{ActInput, ActNet, ActRunner, Checkpoint, ChunkModel};
 use pfp_api::{ARM_JOINTS, Action, GRIPPER_CLOSED_RAD, GRIPPER_OPEN_RAD};
 use pfp_feetech::MODEL_RANGES_RAD;
 
 use super::act_worker::{Worker, input};
 use super::source::{JointState, Sample, Source};
-use crate::act_options::{ActChoice, ActInference, GripperUnits};
+use crate::act_options::{ActChoice, ActEngine, ActInference, GripperUnits};
 
 /// The joints ACT's state and action hold, in order.
 const JOINTS: usize = 6;
@@ -135,7 +135,11 @@ impl ActController {
             );
             cameras.push(CameraInput { height, width });
         }
-        let net = ActNet::load(&ck)?;
+        let native = ActNet::load(&ck)?;
+        let mut net: Box<dyn ChunkModel> = match choice.options.engine {
+            ActEngine::Native => Box::new(native),
+            ActEngine::Onnx => Box::new(super::act_ort::OrtChunks::new(native)?),
+        };
         let binding = Binding {
             cameras,
             takes_state: c.state.is_some(),

@@ -1,13 +1,14 @@
 //! A LeRobot-format ACT checkpoint (written by the test, zero weights: every chunk is the
 //! action mean) drives the simulator through the deployment loop, on the control thread and
-//! on the worker thread, and each of its goals reaches the simulator's joint goals.
+//! on the worker thread, natively and in ONNX Runtime, and each of its goals reaches the
+//! simulator's joint goals.
 #![allow(clippy::unwrap_used)]
 
 use pfp_act::fixture::Fixture;
 
 use super::tests::wait_for;
 use super::*;
-use crate::act_options::{ActChoice, ActInference, ActOptions, GripperUnits};
+use crate::act_options::{ActChoice, ActEngine, ActInference, ActOptions, GripperUnits};
 use crate::rollout::PolicyChoice;
 
 /// Arm goals the fixture's actions hold, degrees.
@@ -23,13 +24,18 @@ fn checkpoint(dir: &std::path::Path, ensemble: bool) {
     f.write(dir).unwrap();
 }
 
-fn run(dir: &std::path::Path, inference: ActInference) -> std::sync::Arc<Snapshot> {
+fn run(
+    dir: &std::path::Path,
+    inference: ActInference,
+    engine: ActEngine,
+) -> std::sync::Arc<Snapshot> {
     let policy = PolicyChoice::Act(ActChoice {
         dir: dir.to_path_buf(),
         options: ActOptions {
             camera_map: vec![("observation.images.front".into(), OVERVIEW_CAMERA.into())],
             inference,
             gripper: GripperUnits::Percent,
+            engine,
         },
     });
     let config = LoopConfig {
@@ -51,14 +57,16 @@ fn run(dir: &std::path::Path, inference: ActInference) -> std::sync::Arc<Snapsho
 
 #[test]
 fn an_act_checkpoint_moves_the_simulators_goals_to_its_actions() {
-    for (ensemble, inference) in [
-        (false, ActInference::ControlThread),
-        (false, ActInference::Worker),
-        (true, ActInference::Worker),
+    for (ensemble, inference, engine) in [
+        (false, ActInference::ControlThread, ActEngine::Native),
+        (false, ActInference::Worker, ActEngine::Native),
+        (true, ActInference::Worker, ActEngine::Native),
+        // The same checkpoint exported at load and run by ONNX Runtime.
+        (false, ActInference::ControlThread, ActEngine::Onnx),
     ] {
         let dir = tempfile::tempdir().unwrap();
         checkpoint(dir.path(), ensemble);
-        let s = run(dir.path(), inference);
+        let s = run(dir.path(), inference, engine);
         assert_eq!(s.error, None, "{inference:?}");
         for (j, want) in GOAL_DEG.iter().enumerate() {
             let got = s.joints.goal_rad[j].to_degrees();

@@ -7,7 +7,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
-use pfp_act::{ActInput, ActNet, Blend, ChunkTimeline};
+use pfp_act::{ActInput, Blend, ChunkModel, ChunkTimeline};
 
 /// ACT's input for one observation: the cameras' images and the state.
 pub(super) fn input<'a>(images: &'a [Vec<u8>], state: Option<&'a [f32]>) -> ActInput<'a> {
@@ -53,7 +53,7 @@ pub(super) struct Worker {
 
 impl Worker {
     pub(super) fn spawn(
-        net: ActNet,
+        mut net: Box<dyn ChunkModel>,
         chunk_time: Duration,
         period: Duration,
     ) -> anyhow::Result<Self> {

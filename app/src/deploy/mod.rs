@@ -11,6 +11,7 @@
 //! * Frames older than [`LoopConfig::max_frame_age`] are never fed to the policy.
 
 mod act;
+mod act_ort;
 mod act_worker;
 mod camera_config;
 mod camera_pose;

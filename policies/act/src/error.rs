@@ -26,6 +26,8 @@ pub enum ActError {
         found: Vec<usize>,
         expected: Vec<usize>,
     },
+    #[error("ACT inference failed: {0}")]
+    Engine(String),
     #[error("{path}: no `{stat}` statistics for `{feature}`, which is normalised with {mode}")]
     MissingStats {
         path: PathBuf,

@@ -27,6 +27,24 @@ pub struct ActInput<'a> {
     pub env_state: Option<&'a [f32]>,
 }
 
+/// What predicts ACT's chunks: the native pass ([`ActNet`]) or another engine (the app runs
+/// an ONNX export in ONNX Runtime).
+pub trait ChunkModel: Send {
+    fn config(&self) -> &ActConfig;
+    /// The action chunk for one observation, in the action's real units.
+    fn predict_chunk(&mut self, input: &ActInput<'_>) -> Result<Vec<Vec<f32>>, ActError>;
+}
+
+impl ChunkModel for ActNet {
+    fn config(&self) -> &ActConfig {
+        &self.config
+    }
+
+    fn predict_chunk(&mut self, input: &ActInput<'_>) -> Result<Vec<Vec<f32>>, ActError> {
+        ActNet::predict_chunk(self, input)
+    }
+}
+
 /// The weights, by LeRobot's name.
 #[derive(Debug, Clone)]
 pub struct ActNet {

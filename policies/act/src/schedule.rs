@@ -6,7 +6,7 @@
 use std::collections::VecDeque;
 
 use crate::error::ActError;
-use crate::forward::{ActInput, ActNet};
+use crate::forward::{ActInput, ChunkModel};
 
 /// Temporal ensembling, computed online (Algorithm 2 of the ACT paper).
 #[derive(Debug, Clone)]
@@ -71,16 +71,23 @@ enum Schedule {
 }
 
 /// ACT stepped one action at a time, with the checkpoint's chunking.
-#[derive(Debug, Clone)]
 pub struct ActRunner {
-    net: ActNet,
+    net: Box<dyn ChunkModel>,
     schedule: Schedule,
     /// Chunks predicted since the last reset.
     pub chunks: u64,
 }
 
+impl std::fmt::Debug for ActRunner {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ActRunner")
+            .field("chunks", &self.chunks)
+            .finish_non_exhaustive()
+    }
+}
+
 impl ActRunner {
-    pub fn new(net: ActNet) -> Self {
+    pub fn new(net: Box<dyn ChunkModel>) -> Self {
         let c = net.config();
         let schedule = match c.temporal_ensemble_coeff {
             Some(coeff) => Schedule::Ensemble(TemporalEnsembler::new(coeff, c.chunk_size)),
@@ -91,10 +98,6 @@ impl ActRunner {
             schedule,
             chunks: 0,
         }
-    }
-
-    pub fn net(&self) -> &ActNet {
-        &self.net
     }
 
     /// A new episode: queued or ensembled actions are dropped.

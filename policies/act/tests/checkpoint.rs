@@ -232,7 +232,7 @@ fn the_inference_pass_runs_from_inputs_to_unnormalised_actions() {
         }
     }
     // Stepped with the checkpoint's chunking: n_action_steps (5) actions per chunk.
-    let mut runner = pfp_act::ActRunner::new(net.clone());
+    let mut runner = pfp_act::ActRunner::new(Box::new(net.clone()));
     for _ in 0..6 {
         assert!((runner.step(&input).unwrap()[0] - 1.5).abs() < 1e-5);
     }

@@ -33,6 +33,22 @@ impl OrtAct {
                 reason: e.to_string(),
             }
         })?;
+        Ok(Self::with_session(session, path))
+    }
+
+    /// The graph from its bytes (an export made in memory).
+    pub fn from_bytes(bytes: &[u8], config: &RuntimeConfig) -> Result<Self, RuntimeError> {
+        let path = Path::new("(in memory)");
+        let session = builder(config, path)?
+            .commit_from_memory(bytes)
+            .map_err(|e| RuntimeError::ModelInvalid {
+                path: path.to_path_buf(),
+                reason: e.to_string(),
+            })?;
+        Ok(Self::with_session(session, path))
+    }
+
+    fn with_session(session: Session, path: &Path) -> Self {
         let inputs = session
             .inputs()
             .iter()
@@ -45,11 +61,11 @@ impl OrtAct {
                 (i.name().to_string(), shape)
             })
             .collect();
-        Ok(Self {
+        Self {
             session,
             path: path.to_path_buf(),
             inputs,
-        })
+        }
     }
 
     pub fn path(&self) -> &Path {
