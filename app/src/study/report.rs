@@ -186,6 +186,7 @@ pub fn write(dir: &Path, repo: &Path, rows: &[Row], results: &[Value]) -> anyhow
          scale, holding only 2^bits levels); the packed column is the size with the weights \
          packed at the bit width, computed from the weight count.\n",
     );
+    perception_table(&mut md, results);
     let mut figures = super::figures::write(dir, results)?;
     figures.extend(super::overlay_grid::write(dir, repo, results)?);
     if !figures.is_empty() {
@@ -196,6 +197,43 @@ pub fn write(dir: &Path, repo: &Path, rows: &[Row], results: &[Value]) -> anyhow
             }
         }
     }
+    // The discussion is prose, written by hand once the rows it cites are in.
+    let discussion = dir.join("discussion.md");
+    if let Ok(text) = std::fs::read_to_string(&discussion) {
+        md.push_str("\n## Discussion\n\n");
+        md.push_str(text.trim_end());
+        md.push('\n');
+    }
     std::fs::write(dir.join("README.md"), md).context("writing the report")?;
     Ok(())
+}
+
+/// The seed's Figure 5a as a table: the deployed (8-bit) shipped PFP's perception error over
+/// its successful and its failed episodes, per domain.
+fn perception_table(md: &mut String, results: &[Value]) {
+    let Some(r) = find(results, "quant_8") else {
+        return;
+    };
+    md.push_str(
+        "\n## Perception error, successful against failed episodes (the shipped PFP, 8-bit)\n\n\
+         | domain | successful / failed episodes | cube error, successful / failed (mm) | target error, successful / failed (mm) |\n|---|---|---|---|\n",
+    );
+    for domain in ["train", "target"] {
+        let e = &r["evals"][domain];
+        let (ok, n) = (e["successes"].as_u64(), e["episodes"].as_u64());
+        let (Some(ok), Some(n)) = (ok, n) else {
+            continue;
+        };
+        let p = &e["perception"];
+        let get = |what: &str, k: &str| mm(p[what][k].as_f64());
+        let _ = writeln!(
+            md,
+            "| {domain} | {ok} / {} | {} / {} | {} / {} |",
+            n - ok,
+            get("cube_error_mm", "successful"),
+            get("cube_error_mm", "failed"),
+            get("target_error_mm", "successful"),
+            get("target_error_mm", "failed")
+        );
+    }
 }
