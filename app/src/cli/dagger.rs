@@ -85,10 +85,7 @@ pub fn run(args: DaggerArgs) -> anyhow::Result<()> {
     let mut data = args.data.clone();
     let mut reports = Vec::new();
     for round in 1..=args.rounds {
-        let dir = args.out.join(format!("round_{round}"));
-        let (data_dir, train_dir) = (dir.join("data"), dir.join("train"));
-        std::fs::create_dir_all(&data_dir)
-            .with_context(|| format!("creating {}", data_dir.display()))?;
+        let (data_dir, train_dir) = round_dirs(&args.out, round)?;
         let model = crate::rollout::load_model(&model_path)?;
         let n = args.episodes as usize;
         let base = args.seed.wrapping_add(1_000_000 * u64::from(round));
@@ -122,15 +119,7 @@ pub fn run(args: DaggerArgs) -> anyhow::Result<()> {
         let mut counts = FilterCounts::default();
         done.iter().for_each(|(_, c)| counts.add(c));
         let successes = done.iter().filter(|(s, _)| *s).count();
-        println!(
-            "round {round}: student succeeded in {successes}/{} rollouts; kept {} relabelled steps (cut: {} off-distribution, {} unstable, {} stalled; {} episodes dropped)",
-            done.len(),
-            counts.kept_steps,
-            counts.off_distribution_steps,
-            counts.unstable_steps,
-            counts.stalled_steps,
-            counts.dropped_episodes
-        );
+        print_round(round, successes, done.len(), &counts);
         data.push(data_dir);
         let cfg = args.aug.apply(TrainConfig {
             epochs: args.epochs,
@@ -167,16 +156,33 @@ pub fn run(args: DaggerArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Round `round`'s folders under `out` (`round_N/data`, made, and `round_N/train`).
+fn round_dirs(out: &Path, round: u32) -> anyhow::Result<(PathBuf, PathBuf)> {
+    let dir = out.join(format!("round_{round}"));
+    let (data_dir, train_dir) = (dir.join("data"), dir.join("train"));
+    std::fs::create_dir_all(&data_dir)
+        .with_context(|| format!("creating {}", data_dir.display()))?;
+    Ok((data_dir, train_dir))
+}
+
+fn print_round(round: u32, successes: usize, rollouts: usize, c: &FilterCounts) {
+    println!(
+        "round {round}: student succeeded in {successes}/{rollouts} rollouts; kept {} relabelled steps (cut: {} off-distribution, {} unstable, {} stalled; {} episodes dropped)",
+        c.kept_steps,
+        c.off_distribution_steps,
+        c.unstable_steps,
+        c.stalled_steps,
+        c.dropped_episodes
+    );
+}
+
 /// The rounds with an ACT student (see [`crate::act_dagger`]).
 fn run_act(args: &DaggerArgs, filter: &DaggerFilter, workers: usize) -> anyhow::Result<()> {
     let mut model = args.model.clone();
     let mut data = args.data.clone();
     let mut reports = Vec::new();
     for round in 1..=args.rounds {
-        let dir = args.out.join(format!("round_{round}"));
-        let (data_dir, train_dir) = (dir.join("data"), dir.join("train"));
-        std::fs::create_dir_all(&data_dir)
-            .with_context(|| format!("creating {}", data_dir.display()))?;
+        let (data_dir, train_dir) = round_dirs(&args.out, round)?;
         let n = args.episodes as usize;
         let bar = crate::progress::bar(n as u64, "rollouts");
         bar.set_prefix(format!("dagger round {round}"));
@@ -198,14 +204,7 @@ fn run_act(args: &DaggerArgs, filter: &DaggerFilter, workers: usize) -> anyhow::
         if STOP.load(Ordering::Relaxed) {
             anyhow::bail!("interrupted; run the same command again to resume");
         }
-        println!(
-            "round {round}: student succeeded in {successes}/{rollouts} rollouts; kept {} relabelled steps (cut: {} off-distribution, {} unstable, {} stalled; {} episodes dropped)",
-            counts.kept_steps,
-            counts.off_distribution_steps,
-            counts.unstable_steps,
-            counts.stalled_steps,
-            counts.dropped_episodes
-        );
+        print_round(round, successes, rollouts, &counts);
         data.push(data_dir);
         let seed = args.seed.wrapping_add(u64::from(round));
         crate::act_dagger::fine_tune(

@@ -50,7 +50,7 @@ fn main() {
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let shards: Vec<Batch> = (0..2).map(|_| batch(&spec, n / 2, &mut rng)).collect();
     calibrate_batch_norms(&spec, &mut p, &shards[0]);
-    let trained = p.trained_mask();
+    let trained = p.trained_ranges();
     let mut adam = AdamW::new(p.data.len(), 1e-4);
     let mut grads: Vec<Vec<f32>> = vec![vec![0.0; p.data.len()]; 2];
     let (mut fwd, mut bwd, mut opt, mut total) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());

@@ -5,6 +5,8 @@
 use std::collections::HashMap;
 use std::ops::Range;
 
+use pfp_net::adamw::{Coefficients, update_flat};
+
 use crate::tape::{Id, Tape};
 
 /// A named tensor of the flat vector.
@@ -74,13 +76,13 @@ impl ParamSet {
             .sum()
     }
 
-    /// A per-value flag: trained or not.
-    pub fn trained_mask(&self) -> Vec<bool> {
-        let mut mask = vec![false; self.data.len()];
-        for e in &self.entries {
-            mask[e.range.clone()].fill(e.trained);
-        }
-        mask
+    /// The ranges of the trained tensors, in order.
+    pub fn trained_ranges(&self) -> Vec<Range<usize>> {
+        self.entries
+            .iter()
+            .filter(|e| e.trained)
+            .map(|e| e.range.clone())
+            .collect()
     }
 
     /// `name` on the tape: a parameter node for a trained tensor, a constant for a buffer.
@@ -103,8 +105,9 @@ impl ParamSet {
     }
 }
 
-/// AdamW over the trained values of the flat vector (PyTorch's update, weight decay on
-/// every trained value, as LeRobot's optimiser applies it).
+/// AdamW over the trained values of the flat vector (pfp-net's update, with weight decay on
+/// every trained value, as LeRobot's optimiser applies it), after clipping the gradient's
+/// global norm.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AdamW {
     pub beta1: f32,
@@ -129,17 +132,16 @@ impl AdamW {
         }
     }
 
-    /// One update at learning rate `lr` where `trained` is set, with the gradient
+    /// One update at learning rate `lr` of the values in `trained`, with the gradient
     /// `Σ weight·grad` over `grads`, scaled down to the global norm `clip_norm` where it is
-    /// larger. The vector is split into `threads` contiguous parts; each value is computed as
-    /// a single thread would, so the result does not depend on `threads`. Returns the
+    /// larger; `threads` parts, the result independent of their number. Returns the
     /// gradient's norm before clipping.
     pub fn update(
         &mut self,
         p: &mut [f32],
         grads: &[(&[f32], f32)],
         clip_norm: f32,
-        trained: &[bool],
+        trained: &[Range<usize>],
         lr: f32,
         threads: usize,
     ) -> f64 {
@@ -168,31 +170,12 @@ impl AdamW {
             1.0
         };
         self.step += 1;
-        let t = self.step as i32;
-        let (b1, b2, eps, wd) = (self.beta1, self.beta2, self.eps, self.weight_decay);
-        let (c1, c2) = (1.0 - b1.powi(t), 1.0 - b2.powi(t));
-        std::thread::scope(|s| {
-            let parts = p
-                .chunks_mut(part)
-                .zip(self.m.chunks_mut(part))
-                .zip(self.v.chunks_mut(part))
-                .enumerate();
-            for (k, ((p, m), v)) in parts {
-                s.spawn(move || {
-                    let start = k * part;
-                    for j in 0..p.len() {
-                        if !trained[start + j] {
-                            continue;
-                        }
-                        let g = sum_at(start + j) * scale;
-                        m[j] = b1 * m[j] + (1.0 - b1) * g;
-                        v[j] = b2 * v[j] + (1.0 - b2) * g * g;
-                        p[j] *= 1.0 - lr * wd;
-                        p[j] -= lr * (m[j] / c1) / ((v[j] / c2).sqrt() + eps);
-                    }
-                });
-            }
-        });
+        let k = Coefficients::new(self.beta1, self.beta2, self.eps, lr, self.step);
+        let shrink = 1.0 - lr * self.weight_decay;
+        let segments: Vec<(Range<usize>, f32)> =
+            trained.iter().map(|r| (r.clone(), shrink)).collect();
+        let moments = (self.m.as_mut_slice(), self.v.as_mut_slice());
+        update_flat(&k, p, moments, &segments, grads, scale, threads);
         norm
     }
 }

@@ -91,7 +91,7 @@ pub fn train(
         )));
     }
     let mut p = spec.param_set();
-    let trained = p.trained_mask();
+    let trained = p.trained_ranges();
     let (stats, mut adam, mut step, mut history) = match state::read(out, spec, cfg)? {
         Some((run, st)) => {
             p.data.copy_from_slice(&st.params);

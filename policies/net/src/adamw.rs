@@ -40,15 +40,7 @@ impl AdamW {
     /// `threads`.
     pub fn update_summed(&mut self, p: &mut Params, grads: &[&Params], lr: f32, threads: usize) {
         self.step += 1;
-        let t = self.step as i32;
-        let k = Coefficients {
-            c1: 1.0 / (1.0 - self.beta1.powi(t)),
-            c2: 1.0 / (1.0 - self.beta2.powi(t)),
-            b1: self.beta1,
-            b2: self.beta2,
-            eps: self.eps,
-            lr,
-        };
+        let k = Coefficients::new(self.beta1, self.beta2, self.eps, lr, self.step);
         // (range, shrink) of every weight and bias block, in order.
         let arch = p.arch;
         let mut segments = Vec::with_capacity(2 * arch.layers().len());
@@ -57,41 +49,75 @@ impl AdamW {
             segments.push((off..off + spec.weights(), 1.0 - lr * self.weight_decay));
             segments.push((off + spec.weights()..off + spec.params(), 1.0));
         }
-        let chunk = p.data.len().div_ceil(threads.max(1)).max(1);
-        let parts = p
-            .data
-            .chunks_mut(chunk)
-            .zip(self.m.data.chunks_mut(chunk))
-            .zip(self.v.data.chunks_mut(chunk))
-            .enumerate()
-            .map(|(n, ((p, m), v))| Part {
-                start: n * chunk,
-                p,
-                m,
-                v,
-            });
-        if threads <= 1 {
-            for part in parts {
-                part.update(&segments, grads, &k);
-            }
-        } else {
-            std::thread::scope(|s| {
-                for part in parts {
-                    let (segments, k) = (&segments, &k);
-                    s.spawn(move || part.update(segments, grads, k));
-                }
-            });
-        }
+        let weighted: Vec<(&[f32], f32)> = grads.iter().map(|g| (g.data.as_slice(), 1.0)).collect();
+        let moments = (self.m.data.as_mut_slice(), self.v.data.as_mut_slice());
+        update_flat(&k, &mut p.data, moments, &segments, &weighted, 1.0, threads);
     }
 }
 
-struct Coefficients {
+/// AdamW's constants for one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Coefficients {
     c1: f32,
     c2: f32,
     b1: f32,
     b2: f32,
     eps: f32,
     lr: f32,
+}
+
+impl Coefficients {
+    /// For update number `step` (from 1) at learning rate `lr`.
+    pub fn new(beta1: f32, beta2: f32, eps: f32, lr: f32, step: u64) -> Self {
+        let t = step.min(i32::MAX as u64) as i32;
+        Self {
+            c1: 1.0 / (1.0 - beta1.powi(t)),
+            c2: 1.0 / (1.0 - beta2.powi(t)),
+            b1: beta1,
+            b2: beta2,
+            eps,
+            lr,
+        }
+    }
+}
+
+/// One AdamW update of the flat vector `p` and its moments `(m, v)` with the gradient
+/// `scale · Σ weight·g` over `grads` (summed in that order). Each `(range, shrink)` segment
+/// decays by `shrink` (`1 − lr·weight_decay`, or 1 for none); values outside every segment are
+/// left alone (frozen). The vector is split into `threads` contiguous parts; each value is
+/// computed as one thread would, so the result does not depend on `threads`.
+pub fn update_flat(
+    k: &Coefficients,
+    p: &mut [f32],
+    (m, v): (&mut [f32], &mut [f32]),
+    segments: &[(std::ops::Range<usize>, f32)],
+    grads: &[(&[f32], f32)],
+    scale: f32,
+    threads: usize,
+) {
+    let chunk = p.len().div_ceil(threads.max(1)).max(1);
+    let parts = p
+        .chunks_mut(chunk)
+        .zip(m.chunks_mut(chunk))
+        .zip(v.chunks_mut(chunk))
+        .enumerate()
+        .map(|(n, ((p, m), v))| Part {
+            start: n * chunk,
+            p,
+            m,
+            v,
+        });
+    if threads <= 1 {
+        for part in parts {
+            part.update(segments, grads, scale, k);
+        }
+    } else {
+        std::thread::scope(|s| {
+            for part in parts {
+                s.spawn(move || part.update(segments, grads, scale, k));
+            }
+        });
+    }
 }
 
 /// A contiguous part of the flat parameter, first- and second-moment vectors.
@@ -106,17 +132,20 @@ impl Part<'_> {
     fn update(
         self,
         segments: &[(std::ops::Range<usize>, f32)],
-        grads: &[&Params],
+        grads: &[(&[f32], f32)],
+        scale: f32,
         k: &Coefficients,
     ) {
         let end = self.start + self.p.len();
         for (range, shrink) in segments {
             let (a, b) = (range.start.max(self.start), range.end.min(end));
             for i in a..b {
-                let mut gi = grads[0].data[i];
-                for g in &grads[1..] {
-                    gi += g.data[i];
+                let (g0, w0) = grads[0];
+                let mut gi = g0[i] * w0;
+                for (g, w) in &grads[1..] {
+                    gi += g[i] * w;
                 }
+                let gi = gi * scale;
                 let j = i - self.start;
                 self.m[j] = k.b1 * self.m[j] + (1.0 - k.b1) * gi;
                 self.v[j] = k.b2 * self.v[j] + (1.0 - k.b2) * gi * gi;
