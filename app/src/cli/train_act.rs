@@ -90,6 +90,13 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         None => Start::Scratch,
     };
     let ds = pfp_dataset::Dataset::open(&args.data)?;
+    let without = ds.episodes().iter().filter(|e| !e.header.goals).count();
+    if without > 0 {
+        eprintln!(
+            "warning: {without} of {} episodes were recorded without the arm's held goals;              their goals are rebuilt from the labels, which is exact only where the labels              were executed (no --action-noise, no DAgger rollouts): collect them again for ACT",
+            ds.episodes().len()
+        );
+    }
     // The simulator model's joint ranges: the goals stay within them, and LeRobot's gripper
     // percent spans the gripper's (as the deployment loop converts it).
     let data = ActData::new(ds, &pfp_feetech::MODEL_RANGES_RAD);
