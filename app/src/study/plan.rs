@@ -153,18 +153,6 @@ pub fn rows() -> Vec<Row> {
         },
         BLIND_EPISODES,
     ));
-    for (dagger, id, label) in [
-        (false, "act_s0", "ACT, w/o DAgger, seed 0"),
-        (true, "act_s0_dagger", "ACT, w/ DAgger"),
-    ] {
-        rows.push(Row {
-            id: id.into(),
-            table: 1,
-            label: label.into(),
-            source: Source::Act { dagger },
-            episodes: EPISODES,
-        });
-    }
     for lambda in [0.0f32, 0.1, 0.5, 2.0, 5.0] {
         rows.push(trained(
             2,
@@ -176,6 +164,20 @@ pub fn rows() -> Vec<Row> {
             },
             EPISODES,
         ));
+    }
+    // ACT last: its training is the study's longest, and it may run in a study of its own
+    // (`--only act_s0,act_s0_dagger`) beside this one.
+    for (dagger, id, label) in [
+        (false, "act_s0", "ACT, w/o DAgger, seed 0"),
+        (true, "act_s0_dagger", "ACT, w/ DAgger"),
+    ] {
+        rows.push(Row {
+            id: id.into(),
+            table: 1,
+            label: label.into(),
+            source: Source::Act { dagger },
+            episodes: EPISODES,
+        });
     }
     rows
 }
