@@ -50,6 +50,10 @@ impl ChunkModel for ActNet {
 pub struct ActNet {
     config: ActConfig,
     w: HashMap<String, Vec<f32>>,
+    /// The linear layers' weights transposed to `k × n_out` row-major (the layout the matrix
+    /// kernels run fastest on, most of all for the encoder's few tokens), by LeRobot's name;
+    /// a packed attention projection as `<name>.q`, `.k` and `.v`.
+    wt: HashMap<String, Vec<f32>>,
     /// Per input feature key: `(scale, shift)` so that `normalised = x · scale + shift`.
     input_norm: HashMap<String, (Vec<f32>, Vec<f32>)>,
     /// The action's `(scale, shift)` back to real units: `a = n · scale + shift`.
@@ -119,7 +123,7 @@ impl ActNet {
                     format!("`{name}` is not float32"),
                 ));
             }
-            let values = view
+            let values: Vec<f32> = view
                 .data()
                 .chunks_exact(4)
                 .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
@@ -147,9 +151,28 @@ impl ActNet {
             c.action.channels(),
             ck.outputs.eps,
         );
+        let mut wt = HashMap::new();
+        for (name, shape) in &ck.weights {
+            let Some(v) = w.get(name) else { continue };
+            if name.ends_with("in_proj_weight") {
+                let d = shape[1];
+                for (i, part) in ["q", "k", "v"].iter().enumerate() {
+                    wt.insert(
+                        format!("{name}.{part}"),
+                        transpose(&v[i * d * d..(i + 1) * d * d], d, d),
+                    );
+                }
+            } else if name.ends_with(".weight")
+                && !name.contains("pos_embed")
+                && (shape.len() == 2 || name == "model.encoder_img_feat_input_proj.weight")
+            {
+                wt.insert(name.clone(), transpose(v, shape[0], shape[1]));
+            }
+        }
         Ok(Self {
             config: c.clone(),
             w,
+            wt,
             input_norm,
             action_norm: invert(to_norm),
         })
@@ -175,6 +198,15 @@ impl ActNet {
     /// The action's way back to real units, `(scale, shift)`: `a = n · scale + shift`.
     pub fn action_norm(&self) -> (&[f32], &[f32]) {
         (&self.action_norm.0, &self.action_norm.1)
+    }
+
+    /// A linear layer `<prefix>.weight` / `.bias` on `n` rows of `x`.
+    fn lin(&self, x: &[f32], n: usize, prefix: &str, n_out: usize) -> Vec<f32> {
+        let wt = self
+            .wt
+            .get(&format!("{prefix}.weight"))
+            .map_or(&[][..], Vec::as_slice);
+        linear(x, n, wt, self.t(&format!("{prefix}.bias")), n_out)
     }
 
     fn t(&self, name: &str) -> &[f32] {
@@ -232,13 +264,7 @@ impl ActNet {
                 .zip(shift)
                 .map(|((v, s), b)| v * s + b)
                 .collect();
-            tokens.extend(linear(
-                &xn,
-                1,
-                self.t(&format!("{proj}.weight")),
-                self.t(&format!("{proj}.bias")),
-                d,
-            ));
+            tokens.extend(self.lin(&xn, 1, proj, d));
             k1 += 1;
         }
         pos.extend_from_slice(&pos_1d[..k1 * d]);
@@ -268,13 +294,7 @@ impl ActNet {
                     cell_major[p * fc + ch] = feat[ch * cells + p];
                 }
             }
-            tokens.extend(linear(
-                &cell_major,
-                cells,
-                self.t("model.encoder_img_feat_input_proj.weight"),
-                self.t("model.encoder_img_feat_input_proj.bias"),
-                d,
-            ));
+            tokens.extend(self.lin(&cell_major, cells, "model.encoder_img_feat_input_proj", d));
             pos.extend(sine_2d(fh, fw, d));
         }
         let n = tokens.len() / d;
@@ -311,13 +331,7 @@ impl ActNet {
             d,
         );
         let a_dim = c.action.channels();
-        let out = linear(
-            &y,
-            q,
-            self.t("model.action_head.weight"),
-            self.t("model.action_head.bias"),
-            a_dim,
-        );
+        let out = self.lin(&y, q, "model.action_head", a_dim);
         let (scale, shift) = &self.action_norm;
         Ok(out
             .chunks_exact(a_dim)
@@ -426,24 +440,12 @@ impl ActNet {
 
     fn feed_forward(&self, p: &str, x: &[f32], n: usize) -> Vec<f32> {
         let (d, ff) = (self.config.dim_model, self.config.dim_feedforward);
-        let mut h = linear(
-            x,
-            n,
-            self.t(&format!("{p}.linear1.weight")),
-            self.t(&format!("{p}.linear1.bias")),
-            ff,
-        );
+        let mut h = self.lin(x, n, &format!("{p}.linear1"), ff);
         let gelu = self.config.feedforward_activation == "gelu";
         for v in &mut h {
             *v = if gelu { gelu_erf(*v) } else { v.max(0.0) };
         }
-        linear(
-            &h,
-            n,
-            self.t(&format!("{p}.linear2.weight")),
-            self.t(&format!("{p}.linear2.bias")),
-            d,
-        )
+        self.lin(&h, n, &format!("{p}.linear2"), d)
     }
 
     fn norm(&self, x: &mut [f32], name: &str) {
@@ -544,47 +546,49 @@ impl ActNet {
         let d = self.config.dim_model;
         let heads = self.config.n_heads;
         let hd = d / heads;
-        let (w, b) = (
-            self.t(&format!("{p}.in_proj_weight")),
-            self.t(&format!("{p}.in_proj_bias")),
-        );
-        let qp = linear(query, nq, &w[..d * d], &b[..d], d);
-        let kp = linear(key, nk, &w[d * d..2 * d * d], &b[d..2 * d], d);
-        let vp = linear(value, nk, &w[2 * d * d..], &b[2 * d..], d);
+        let b = self.t(&format!("{p}.in_proj_bias"));
+        let part = |x: &str| {
+            let key = format!("{p}.in_proj_weight.{x}");
+            self.wt.get(&key).map_or(&[][..], Vec::as_slice)
+        };
+        let qp = linear(query, nq, part("q"), &b[..d], d);
+        let kp = linear(key, nk, part("k"), &b[d..2 * d], d);
+        let vp = linear(value, nk, part("v"), &b[2 * d..], d);
         let scale = 1.0 / (hd as f32).sqrt();
-        let mut out = vec![0.0f32; nq * d];
-        let mut scores = vec![0.0f32; nk];
-        for hh in 0..heads {
-            let o = hh * hd;
-            for i in 0..nq {
-                let qi = &qp[i * d + o..][..hd];
-                let mut max = f32::NEG_INFINITY;
-                for (j, s) in scores.iter_mut().enumerate() {
-                    let kj = &kp[j * d + o..][..hd];
-                    *s = qi.iter().zip(kj).map(|(a, b)| a * b).sum::<f32>() * scale;
-                    max = max.max(*s);
-                }
+        // Per head, on contiguous blocks: S = Q·Kᵀ, softmax, O = S·V.
+        let (qh, kh, vh) = (
+            split_heads(&qp, nq, heads, hd, false),
+            split_heads(&kp, nk, heads, hd, false),
+            split_heads(&vp, nk, heads, hd, false),
+        );
+        let mut oh = vec![0.0f32; nq * d];
+        let mut scores = vec![0.0f32; nq * nk];
+        for h in 0..heads {
+            let (qs, ks) = (h * nq * hd, h * nk * hd);
+            matmul(
+                &mut scores,
+                MatRef::rows(&qh[qs..qs + nq * hd], nq, hd),
+                MatRef::rows(&kh[ks..ks + nk * hd], nk, hd).t(),
+                false,
+            );
+            for row in scores.chunks_exact_mut(nk) {
+                let max = row.iter().fold(f32::NEG_INFINITY, |m, v| m.max(*v * scale));
                 let mut total = 0.0;
-                for s in &mut scores {
-                    *s = (*s - max).exp();
-                    total += *s;
+                for v in row.iter_mut() {
+                    *v = (*v * scale - max).exp();
+                    total += *v;
                 }
-                let row = &mut out[i * d + o..][..hd];
-                for (j, s) in scores.iter().enumerate() {
-                    let vj = &vp[j * d + o..][..hd];
-                    for (r, v) in row.iter_mut().zip(vj) {
-                        *r += s / total * v;
-                    }
-                }
+                row.iter_mut().for_each(|v| *v /= total);
             }
+            matmul(
+                &mut oh[qs..qs + nq * hd],
+                MatRef::rows(&scores, nq, nk),
+                MatRef::rows(&vh[ks..ks + nk * hd], nk, hd),
+                false,
+            );
         }
-        linear(
-            &out,
-            nq,
-            self.t(&format!("{p}.out_proj.weight")),
-            self.t(&format!("{p}.out_proj.bias")),
-            d,
-        )
+        let out = split_heads(&oh, nq, heads, hd, true);
+        self.lin(&out, nq, &format!("{p}.out_proj"), d)
     }
 }
 
@@ -592,17 +596,45 @@ fn add(a: &[f32], b: &[f32]) -> Vec<f32> {
     a.iter().zip(b).map(|(x, y)| x + y).collect()
 }
 
-/// `x (n × k) · wᵀ + b` for `w` row-major `n_out × k`.
-fn linear(x: &[f32], n: usize, w: &[f32], b: &[f32], n_out: usize) -> Vec<f32> {
+/// `x (n × k) · wt + b` for `wt` row-major `k × n_out` (a PyTorch weight transposed).
+fn linear(x: &[f32], n: usize, wt: &[f32], b: &[f32], n_out: usize) -> Vec<f32> {
     let k = x.len() / n.max(1);
     let mut y: Vec<f32> = b.iter().copied().cycle().take(n * n_out).collect();
     matmul(
         &mut y,
         MatRef::rows(x, n, k),
-        MatRef::rows(w, n_out, k).t(),
+        MatRef::rows(wt, k, n_out),
         true,
     );
     y
+}
+
+/// `rows × (heads·hd)` rows to head-major blocks `[heads][rows][hd]`, or back (`merge`).
+fn split_heads(x: &[f32], rows: usize, heads: usize, hd: usize, merge: bool) -> Vec<f32> {
+    let d = heads * hd;
+    let mut out = vec![0.0f32; x.len()];
+    for i in 0..rows {
+        for h in 0..heads {
+            let (row, blk) = (i * d + h * hd, (h * rows + i) * hd);
+            if merge {
+                out[row..row + hd].copy_from_slice(&x[blk..blk + hd]);
+            } else {
+                out[blk..blk + hd].copy_from_slice(&x[row..row + hd]);
+            }
+        }
+    }
+    out
+}
+
+/// A row-major `rows × cols` matrix transposed.
+fn transpose(m: &[f32], rows: usize, cols: usize) -> Vec<f32> {
+    let mut t = vec![0.0f32; m.len()];
+    for r in 0..rows {
+        for c in 0..cols {
+            t[c * rows + r] = m[r * cols + c];
+        }
+    }
+    t
 }
 
 /// Row-wise LayerNorm over the last `d` values.
