@@ -314,6 +314,28 @@ fn pfp_train_arch_act_learns_the_simulators_goals_and_writes_a_folder_pfp_eval_r
     assert!(o.status.success(), "{}", text(&o));
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     assert_eq!(v["episodes"], 1);
+    // Flags of the other family are refused, not ignored.
+    let o = train(&["--epochs", "2"]);
+    assert!(
+        !o.status.success()
+            && text(&o).contains("--epochs (ACT counts --steps) is for the PFP family"),
+        "{}",
+        text(&o)
+    );
+    let o = pfp(&[
+        "train",
+        "--data",
+        data.to_str().unwrap(),
+        "--out",
+        dir.path().join("pfp").to_str().unwrap(),
+        "--steps",
+        "5",
+    ]);
+    assert!(
+        !o.status.success() && text(&o).contains("--steps is for --arch act"),
+        "{}",
+        text(&o)
+    );
     // The folder exports to ONNX.
     let onnx = dir.path().join("act.onnx");
     let o = pfp(&[

@@ -18,12 +18,13 @@ pub struct TrainArgs {
     /// command again resumes from its last checkpoint.
     #[arg(long)]
     pub out: PathBuf,
-    /// λ_priv, the weight of the privileged-state loss.
-    #[arg(long, default_value_t = TrainConfig::default().lambda_priv)]
-    pub lambda_priv: f32,
-    /// Passes over the training split (may be raised when resuming).
-    #[arg(long, default_value_t = TrainConfig::default().epochs)]
-    pub epochs: usize,
+    /// λ_priv, the weight of the privileged-state loss [default: 1] (the PFP family).
+    #[arg(long)]
+    pub lambda_priv: Option<f32>,
+    /// Passes over the training split (may be raised when resuming) [default: 20] (the PFP
+    /// family; ACT counts `--steps`).
+    #[arg(long)]
+    pub epochs: Option<usize>,
     /// Seed of initialisation, shuffling, augmentation and the validation split.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -41,9 +42,10 @@ pub struct TrainArgs {
     pub init: Option<PathBuf>,
     #[command(flatten)]
     pub aug: AugArgs,
-    /// Learning-rate warm-up, optimizer steps (then cosine decay).
-    #[arg(long, default_value_t = TrainConfig::default().warmup_steps)]
-    pub warmup_steps: usize,
+    /// Learning-rate warm-up, optimizer steps, then cosine decay [default: 300] (the PFP
+    /// family).
+    #[arg(long)]
+    pub warmup_steps: Option<usize>,
     /// Checkpoint and stop once the run has taken this many optimizer steps in all (as on
     /// Ctrl-C; rerun without it to continue).
     #[arg(long)]
@@ -186,9 +188,9 @@ pub(crate) const STRONG_AUG: [&str; 8] = [
 pub fn config_from(args: &TrainArgs, arch: pfp_net::Arch) -> TrainConfig {
     let d = TrainConfig::default();
     args.aug.apply(TrainConfig {
-        epochs: args.epochs,
-        lambda_priv: args.lambda_priv,
-        warmup_steps: args.warmup_steps,
+        epochs: args.epochs.unwrap_or(d.epochs),
+        lambda_priv: args.lambda_priv.unwrap_or(d.lambda_priv),
+        warmup_steps: args.warmup_steps.unwrap_or(d.warmup_steps),
         seed: args.seed,
         lr: args.lr.unwrap_or(d.lr),
         batch: args.batch.unwrap_or(d.batch),
@@ -203,6 +205,9 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         TrainArch::Act => return super::train_act::run(&args),
         TrainArch::Net(a) => a,
     };
+    if let Some(flag) = args.act.given() {
+        anyhow::bail!("{flag} is for --arch act");
+    }
     let cfg = config_from(&args, arch);
     let init = args
         .init

@@ -17,23 +17,35 @@ pub struct ActArgs {
     /// ACT's size: `small` (dim 256, 8 heads, feed-forward 1024, 4 + 1 layers, chunks of 20;
     /// 18.7 M parameters with the ResNet-18) or `default` (LeRobot's: dim 512, feed-forward
     /// 3200, chunks of 100; 51.6 M).
-    #[arg(long, default_value = "small", value_parser = ["small", "default"])]
-    pub act_size: String,
+    #[arg(long, value_parser = ["small", "default"])]
+    pub act_size: Option<String>,
     /// Actions per chunk [default: the size's].
     #[arg(long)]
     pub chunk_size: Option<usize>,
-    /// ACT: optimizer steps in all (may be raised when resuming).
-    #[arg(long, default_value_t = ActTrainConfig::default().steps)]
-    pub steps: usize,
-    /// ACT: the weight β of the KL term.
-    #[arg(long, default_value_t = 10.0)]
-    pub kl_weight: f32,
+    /// ACT: optimizer steps in all (may be raised when resuming) [default: 20000].
+    #[arg(long)]
+    pub steps: Option<usize>,
+    /// ACT: the weight β of the KL term [default: 10].
+    #[arg(long)]
+    pub kl_weight: Option<f32>,
 }
 
 impl ActArgs {
+    /// The first ACT flag given, for the PFP family to refuse.
+    pub fn given(&self) -> Option<&'static str> {
+        [
+            (self.act_size.is_some(), "--act-size"),
+            (self.chunk_size.is_some(), "--chunk-size"),
+            (self.steps.is_some(), "--steps"),
+            (self.kl_weight.is_some(), "--kl-weight"),
+        ]
+        .into_iter()
+        .find_map(|(given, flag)| given.then_some(flag))
+    }
+
     pub fn spec(&self) -> ActSpec {
         let mut s = ActSpec::lerobot_default([IMAGE_SIDE, IMAGE_SIDE], 6, 6, 100);
-        if self.act_size == "small" {
+        if self.act_size.as_deref() != Some("default") {
             s.chunk_size = 20;
             s.dim_model = 256;
             s.dim_feedforward = 1024;
@@ -41,7 +53,9 @@ impl ActArgs {
         if let Some(k) = self.chunk_size {
             s.chunk_size = k;
         }
-        s.kl_weight = self.kl_weight;
+        if let Some(beta) = self.kl_weight {
+            s.kl_weight = beta;
+        }
         s
     }
 }
@@ -63,6 +77,13 @@ impl ActProgress for Bar {
 
 pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
     anyhow::ensure!(!args.blind, "--blind is for the PFP family, not ACT");
+    for (given, flag) in [
+        (args.epochs.is_some(), "--epochs (ACT counts --steps)"),
+        (args.lambda_priv.is_some(), "--lambda-priv"),
+        (args.warmup_steps.is_some(), "--warmup-steps"),
+    ] {
+        anyhow::ensure!(!given, "{flag} is for the PFP family, not ACT");
+    }
     anyhow::ensure!(
         args.act.chunk_size != Some(0),
         "--chunk-size must be at least 1"
@@ -70,7 +91,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
     let spec = args.act.spec();
     let d = ActTrainConfig::default();
     let cfg = ActTrainConfig {
-        steps: args.act.steps,
+        steps: args.act.steps.unwrap_or(d.steps),
         batch: args.batch.unwrap_or(d.batch),
         lr: args.lr.unwrap_or(d.lr),
         seed: args.seed,
