@@ -326,6 +326,47 @@ mod tests {
     use super::*;
     use crate::{ActInput, ActNet, Checkpoint};
 
+    /// The processor files carry what LeRobot 0.4's `NormalizerProcessorStep` needs to be
+    /// built from them (its features and normalisation map), as LeRobot writes them.
+    #[test]
+    fn the_processor_files_are_lerobots() {
+        let dir = tempfile::tempdir().unwrap();
+        Fixture::tiny().write(dir.path()).unwrap();
+        let read = |name: &str| -> serde_json::Value {
+            serde_json::from_slice(&std::fs::read(dir.path().join(name)).unwrap()).unwrap()
+        };
+        let pre = read("policy_preprocessor.json");
+        let steps: Vec<&str> = pre["steps"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["registry_name"].as_str().unwrap())
+            .collect();
+        assert_eq!(
+            steps,
+            [
+                "rename_observations_processor",
+                "to_batch_processor",
+                "device_processor",
+                "normalizer_processor"
+            ]
+        );
+        let norm = &pre["steps"][3];
+        let features = norm["config"]["features"].as_object().unwrap();
+        for key in ["observation.state", "observation.images.front", "action"] {
+            assert!(features.contains_key(key), "{key}");
+        }
+        assert_eq!(norm["config"]["norm_map"]["VISUAL"], "MEAN_STD");
+        let file = norm["state_file"].as_str().unwrap();
+        assert!(dir.path().join(file).exists(), "{file}");
+        let post = read("policy_postprocessor.json");
+        assert_eq!(post["steps"][0]["registry_name"], "unnormalizer_processor");
+        assert!(
+            post["steps"][0]["config"]["features"]["action"].is_object(),
+            "{post}"
+        );
+    }
+
     #[test]
     fn a_zero_fixture_predicts_the_action_mean_and_keeps_the_camera_order() {
         let dir = tempfile::tempdir().unwrap();
