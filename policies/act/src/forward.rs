@@ -8,7 +8,7 @@
 use std::collections::HashMap;
 
 use pfp_net::matmul::{MatRef, matmul};
-use pfp_net::patches::{PatchGeom, im2col};
+use pfp_net::patches::{PatchGeom, im2col_rows};
 
 use crate::checkpoint::Checkpoint;
 use crate::config::{ActConfig, FeatureKind, NormMode};
@@ -707,16 +707,27 @@ fn conv(
         pad,
     };
     let (ho, wo) = g.out();
-    let mut cols = vec![0.0f32; g.patch() * g.positions()];
-    im2col(x, &mut cols, &g);
-    // y (c_out × positions) = W (c_out × patch) · cols (patch × positions).
+    let patch = g.patch();
+    // Output rows in blocks whose patch matrix stays small (about 1 MB), each block's
+    // product copied into its columns of y (c_out × positions).
+    let block = (256 * 1024 / (patch * wo).max(1)).clamp(1, ho.max(1));
+    let mut cols = vec![0.0f32; patch * block * wo];
+    let mut part = vec![0.0f32; c_out * block * wo];
     let mut y = vec![0.0f32; c_out * ho * wo];
-    matmul(
-        &mut y,
-        MatRef::rows(weight, c_out, g.patch()),
-        MatRef::rows(&cols, g.patch(), g.positions()),
-        false,
-    );
+    for oy in (0..ho).step_by(block) {
+        let rows = oy..(oy + block).min(ho);
+        let cells = rows.len() * wo;
+        im2col_rows(x, &mut cols[..patch * cells], &g, rows);
+        matmul(
+            &mut part[..c_out * cells],
+            MatRef::rows(weight, c_out, patch),
+            MatRef::rows(&cols[..patch * cells], patch, cells),
+            false,
+        );
+        for ch in 0..c_out {
+            y[ch * ho * wo + oy * wo..][..cells].copy_from_slice(&part[ch * cells..][..cells]);
+        }
+    }
     (y, ho, wo)
 }
 

@@ -33,11 +33,13 @@ impl PatchGeom {
         self.n * ho * wo
     }
 
-    /// Calls `f(at, src, count)` for each run of `count` columns from `at` in the matrix that
-    /// read the input from `src` on, `stride` apart (the padding is skipped).
-    fn for_each_run(&self, mut f: impl FnMut(usize, usize, usize)) {
-        let (ho, wo) = self.out();
-        let positions = self.positions();
+    /// Calls `f(at, src, count)` for each run of `count` columns from `at` in the matrix of
+    /// output rows `rows` that read the input from `src` on, `stride` apart (the padding is
+    /// skipped).
+    fn for_each_run(&self, rows: std::ops::Range<usize>, mut f: impl FnMut(usize, usize, usize)) {
+        let (_, wo) = self.out();
+        let r = rows.len();
+        let positions = self.n * r * wo;
         let (pad, stride) = (self.pad as isize, self.stride);
         let inside = |ox: usize, kx: usize| {
             let ix = (ox * stride + kx) as isize - pad;
@@ -60,13 +62,13 @@ impl PatchGeom {
                     let row = (c * self.k + ky) * self.k + kx;
                     for b in 0..self.n {
                         let plane = (c * self.n + b) * self.h * self.w;
-                        for oy in 0..ho {
+                        for oy in rows.clone() {
                             let iy = (oy * stride + ky) as isize - pad;
                             if iy < 0 || iy as usize >= self.h || first == last {
                                 continue;
                             }
                             let x0 = ((first * stride + kx) as isize - pad) as usize;
-                            let at = row * positions + (b * ho + oy) * wo + first;
+                            let at = row * positions + (b * r + oy - rows.start) * wo + first;
                             f(at, plane + iy as usize * self.w + x0, last - first);
                         }
                     }
@@ -79,8 +81,15 @@ impl PatchGeom {
 /// im2col: the patch matrix of `x` into `cols` (`patch × positions`; it must start zeroed,
 /// the padding is left as it is).
 pub fn im2col(x: &[f32], cols: &mut [f32], g: &PatchGeom) {
+    im2col_rows(x, cols, g, 0..g.out().0);
+}
+
+/// im2col of the output rows `rows` only: `cols` is `patch × (n · rows · w_out)`, columns
+/// `(n, oy − rows.start, ox)`; zeroed first.
+pub fn im2col_rows(x: &[f32], cols: &mut [f32], g: &PatchGeom, rows: std::ops::Range<usize>) {
+    cols.fill(0.0);
     let s = g.stride;
-    g.for_each_run(|at, src, count| {
+    g.for_each_run(rows, |at, src, count| {
         let dst = &mut cols[at..at + count];
         if s == 1 {
             dst.copy_from_slice(&x[src..src + count]);
@@ -95,7 +104,7 @@ pub fn im2col(x: &[f32], cols: &mut [f32], g: &PatchGeom) {
 /// col2im: adds each entry of the patch matrix back into `x`.
 pub fn col2im(cols: &[f32], x: &mut [f32], g: &PatchGeom) {
     let s = g.stride;
-    g.for_each_run(|at, src, count| {
+    g.for_each_run(0..g.out().0, |at, src, count| {
         for (j, v) in cols[at..at + count].iter().enumerate() {
             x[src + j * s] += v;
         }
