@@ -81,13 +81,17 @@ impl PatchGeom {
 /// im2col: the patch matrix of `x` into `cols` (`patch × positions`; it must start zeroed,
 /// the padding is left as it is).
 pub fn im2col(x: &[f32], cols: &mut [f32], g: &PatchGeom) {
-    im2col_rows(x, cols, g, 0..g.out().0);
+    fill(x, cols, g, 0..g.out().0);
 }
 
 /// im2col of the output rows `rows` only: `cols` is `patch × (n · rows · w_out)`, columns
-/// `(n, oy − rows.start, ox)`; zeroed first.
+/// `(n, oy − rows.start, ox)`; it is zeroed first.
 pub fn im2col_rows(x: &[f32], cols: &mut [f32], g: &PatchGeom, rows: std::ops::Range<usize>) {
     cols.fill(0.0);
+    fill(x, cols, g, rows);
+}
+
+fn fill(x: &[f32], cols: &mut [f32], g: &PatchGeom, rows: std::ops::Range<usize>) {
     let s = g.stride;
     g.for_each_run(rows, |at, src, count| {
         let dst = &mut cols[at..at + count];
@@ -109,4 +113,67 @@ pub fn col2im(cols: &[f32], x: &mut [f32], g: &PatchGeom) {
             x[src + j * s] += v;
         }
     });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Blocks of output rows give the full matrix's columns, and col2im adds back what a
+    /// naive per-entry loop adds.
+    #[test]
+    fn row_blocks_and_col2im_agree_with_the_full_matrix() {
+        let g = PatchGeom {
+            c: 2,
+            n: 1,
+            h: 9,
+            w: 7,
+            k: 3,
+            stride: 2,
+            pad: 1,
+        };
+        let x: Vec<f32> = (0..g.c * g.h * g.w)
+            .map(|i| (i * 7 % 13) as f32 - 6.0)
+            .collect();
+        let (ho, wo) = g.out();
+        let mut full = vec![0.0f32; g.patch() * g.positions()];
+        im2col(&x, &mut full, &g);
+        for start in (0..ho).step_by(2) {
+            let rows = start..(start + 2).min(ho);
+            let cells = rows.len() * wo;
+            let mut part = vec![7.0f32; g.patch() * cells];
+            im2col_rows(&x, &mut part, &g, rows);
+            for p in 0..g.patch() {
+                let want = &full[p * g.positions() + start * wo..][..cells];
+                assert_eq!(
+                    &part[p * cells..][..cells],
+                    want,
+                    "patch row {p}, block {start}"
+                );
+            }
+        }
+        // A naive reference: entry (c, ky, kx) × (oy, ox) reads x[c][oy·s + ky − p][ox·s + kx − p].
+        let mut naive = vec![0.0f32; x.len()];
+        for c in 0..g.c {
+            for ky in 0..g.k {
+                for kx in 0..g.k {
+                    for oy in 0..ho {
+                        for ox in 0..wo {
+                            let (iy, ix) = ((oy * 2 + ky) as isize - 1, (ox * 2 + kx) as isize - 1);
+                            if iy < 0 || ix < 0 || iy as usize >= g.h || ix as usize >= g.w {
+                                continue;
+                            }
+                            let row = (c * g.k + ky) * g.k + kx;
+                            let v = full[row * g.positions() + oy * wo + ox];
+                            assert_eq!(v, x[(c * g.h + iy as usize) * g.w + ix as usize]);
+                            naive[(c * g.h + iy as usize) * g.w + ix as usize] += v;
+                        }
+                    }
+                }
+            }
+        }
+        let mut back = vec![0.0f32; x.len()];
+        col2im(&full, &mut back, &g);
+        assert_eq!(back, naive);
+    }
 }
