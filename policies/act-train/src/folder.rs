@@ -109,9 +109,13 @@ pub fn load_weights(path: &Path, p: &mut ParamSet) -> Result<(), String> {
     Ok(())
 }
 
-/// The state's and the action's statistics of a checkpoint folder.
+/// The state's and the action's statistics of a checkpoint folder (its processor files
+/// only; [`load_weights`] reads the weights).
 pub fn read_stats(dir: &Path) -> Result<Stats, crate::ActTrainError> {
-    let ck = pfp_act::Checkpoint::open(dir)?;
+    let inputs =
+        pfp_act::Normalizer::load(dir, "policy_preprocessor.json", "normalizer_processor")?;
+    let outputs =
+        pfp_act::Normalizer::load(dir, "policy_postprocessor.json", "unnormalizer_processor")?;
     let get = |n: &pfp_act::Normalizer, key: &str, s: &str| {
         n.features
             .get(key)
@@ -123,9 +127,9 @@ pub fn read_stats(dir: &Path) -> Result<Stats, crate::ActTrainError> {
             })
     };
     Ok(Stats {
-        state_mean: get(&ck.inputs, "observation.state", "mean")?,
-        state_std: get(&ck.inputs, "observation.state", "std")?,
-        action_mean: get(&ck.outputs, "action", "mean")?,
-        action_std: get(&ck.outputs, "action", "std")?,
+        state_mean: get(&inputs, "observation.state", "mean")?,
+        state_std: get(&inputs, "observation.state", "std")?,
+        action_mean: get(&outputs, "action", "mean")?,
+        action_std: get(&outputs, "action", "std")?,
     })
 }

@@ -110,11 +110,13 @@ pub(crate) fn write_report(
     atomic_write(&out.join("train_report.json"), text.as_bytes())
 }
 
-/// The run's saved state, checked against `spec` and `cfg` (the step count may change).
+/// The run's saved state, checked against `spec` and `cfg` (the step count may change) and
+/// against the network's `values` (the flat vector's length).
 pub(crate) fn read(
     out: &Path,
     spec: &ActSpec,
     cfg: &ActTrainConfig,
+    values: usize,
 ) -> Result<Option<(RunFile, State)>, ActTrainError> {
     let run_path = out.join(RUN);
     let (state_path, json_path) = (out.join(STATE), out.join(STATE_JSON));
@@ -147,7 +149,7 @@ pub(crate) fn read(
     let bytes = std::fs::read(&state_path).map_err(io(&state_path))?;
     let st = safetensors::SafeTensors::deserialize(&bytes)
         .map_err(|e| bad(&state_path, e.to_string()))?;
-    let n = spec.param_set().data.len();
+    let n = values;
     let get = |name: &str| -> Result<Vec<f32>, ActTrainError> {
         let view = st
             .tensor(name)

@@ -92,7 +92,8 @@ pub fn train(
     }
     let mut p = spec.param_set();
     let trained = p.trained_ranges();
-    let (stats, mut adam, mut step, mut history) = match state::read(out, spec, cfg)? {
+    let (stats, mut adam, mut step, mut history) = match state::read(out, spec, cfg, p.data.len())?
+    {
         Some((run, st)) => {
             p.data.copy_from_slice(&st.params);
             let mut adam = AdamW::new(p.data.len(), cfg.weight_decay);

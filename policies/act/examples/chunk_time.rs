@@ -3,7 +3,7 @@
 //!
 //! `cargo run -p pfp-act --example chunk_time --profile dev -- [SIDE] [CALLS]`
 
-use pfp_act::fixture::{Fixture, Size, Weights};
+use pfp_act::fixture::Fixture;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<usize> = std::env::args()
@@ -13,16 +13,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let side = args.first().copied().unwrap_or(96);
     let calls = args.get(1).copied().unwrap_or(20);
     let dir = std::env::temp_dir().join(format!("pfp-act-chunk-time-{}", std::process::id()));
-    let mut f = Fixture::tiny();
-    f.size = Size::LEROBOT_DEFAULT;
-    f.cameras = vec![("observation.images.front".into(), [side, side])];
-    f.chunk_size = 100;
-    f.n_action_steps = 100;
-    f.weights = Weights::Random {
-        seed: 1,
-        scale: 0.02,
-    };
-    f.write(&dir)?;
+    Fixture::lerobot_default(side, side).write(&dir)?;
     let net = pfp_act::ActNet::load(&pfp_act::Checkpoint::open(&dir)?)?;
     let image: Vec<u8> = (0..side * side * 3).map(|i| (i * 31 % 251) as u8).collect();
     let state = [1.0f32, -2.0, 3.0, 0.5, 10.0, 40.0];

@@ -105,6 +105,22 @@ impl Fixture {
         }
     }
 
+    /// LeRobot's default size (chunks of 100) with one `h × w` camera
+    /// `observation.images.front` and small random weights: what the latency measurements run.
+    pub fn lerobot_default(h: usize, w: usize) -> Self {
+        Self {
+            size: Size::LEROBOT_DEFAULT,
+            cameras: vec![("observation.images.front".into(), [h, w])],
+            chunk_size: 100,
+            n_action_steps: 100,
+            weights: Weights::Random {
+                seed: 1,
+                scale: 0.02,
+            },
+            ..Self::tiny()
+        }
+    }
+
     /// `config.json`'s fields (those this crate reads, and a few it ignores), input features
     /// aside: [`Self::config_text`] puts them in in order.
     fn config(&self) -> serde_json::Value {

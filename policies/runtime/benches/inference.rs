@@ -173,7 +173,7 @@ fn alone(
 
 /// ACT at LeRobot's default size, per chunk and per step, beside the native PFP's median.
 fn act_latency(pfp_ms: f64, config: &RuntimeConfig) -> Result<(), Box<dyn Error>> {
-    use pfp_act::fixture::{Fixture, Size, Weights};
+    use pfp_act::fixture::Fixture;
     println!(
         "ACT at LeRobot's default size (resnet18, dim 512, 4+1 layers, chunk 100), one thread"
     );
@@ -183,16 +183,7 @@ fn act_latency(pfp_ms: f64, config: &RuntimeConfig) -> Result<(), Box<dyn Error>
     );
     for (h, w, calls) in [(96usize, 96usize, 20usize), (480, 640, 5)] {
         let dir = tempfile::tempdir()?;
-        let mut f = Fixture::tiny();
-        f.size = Size::LEROBOT_DEFAULT;
-        f.cameras = vec![("observation.images.front".into(), [h, w])];
-        f.chunk_size = 100;
-        f.n_action_steps = 100;
-        f.weights = Weights::Random {
-            seed: 1,
-            scale: 0.02,
-        };
-        f.write(dir.path())?;
+        Fixture::lerobot_default(h, w).write(dir.path())?;
         let ck = pfp_act::Checkpoint::open(dir.path())?;
         let net = pfp_act::ActNet::load(&ck)?;
         let image: Vec<u8> = (0..h * w * 3).map(|i| (i * 31 % 251) as u8).collect();
