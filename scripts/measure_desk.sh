@@ -2,7 +2,8 @@
 # The desk workflow measured on the target domain as the stand-in desk (README, "A training
 # domain from your desk"): one target snapshot calibrated from clicks 0.5 px off, three training
 # domains made from it (calibrated camera and estimated colours; the camera only; the colours
-# only), `pfp adapt` of the shipped PFP to each, and each adapted model and the shipped one
+# only), each with the base's cube and with the cube as measured, `pfp adapt` of the shipped
+# PFP to each, and each adapted model and the shipped one
 # evaluated on the true target domain (600 episodes, seeds 0..599, native int8 engine).
 # Resumable: adapt skips its finished steps, and an evaluation with its JSON is not rerun.
 # Usage: scripts/measure_desk.sh OUT_DIR [PFP_BINARY]
@@ -20,7 +21,14 @@ from_camera() { "$pfp" domain from-camera --pose camera.toml --snapshot snap.png
 [ -f full.toml ] || from_camera --out full.toml --masks masks.png
 [ -f nocolour.toml ] || from_camera --out nocolour.toml --keep-base-colours
 [ -f nocamera.toml ] || from_camera --out nocamera.toml --keep-base-camera
-for d in full nocolour nocamera; do
+# The same three with the cube as a ruler and a scale would give it: the target domain's cubes
+# are 34–36 mm and 80–100 g, so 35 mm and 90 g.
+cube=(--cube-edge-mm 35 --cube-mass-g 90)
+[ -f full_cube.toml ] || from_camera --out full_cube.toml "${cube[@]}"
+[ -f nocolour_cube.toml ] || from_camera --out nocolour_cube.toml --keep-base-colours "${cube[@]}"
+[ -f nocamera_cube.toml ] || from_camera --out nocamera_cube.toml --keep-base-camera "${cube[@]}"
+domains=(full nocolour nocamera full_cube nocolour_cube nocamera_cube)
+for d in "${domains[@]}"; do
   "$pfp" adapt --domain "$d.toml" --out "adapt_$d"
 done
 evaluate() {
@@ -28,6 +36,6 @@ evaluate() {
     --seed 0 --json "eval_$1.json"
 }
 evaluate unadapted "$root/assets/models/pfp_int8.onnx"
-for d in full nocolour nocamera; do
+for d in "${domains[@]}"; do
   evaluate "$d" "adapt_$d/model_int8.onnx"
 done

@@ -283,6 +283,23 @@ fn a_domain_made_from_a_calibrated_view_runs_like_a_named_one() {
             "{flag}"
         );
     }
+    // The cube as measured: its size and mass from the flags, friction still the base's.
+    let out = p("desk/cube.toml");
+    let o = from_camera(&out, &["--cube-edge-mm", "35", "--cube-mass-g", "90"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let d = pfp_sim::Domain::load_file(Path::new(&out)).expect("domain file");
+    let near = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).abs().max((a[1] - b[1]).abs()) < 1e-9;
+    assert!(near(d.cube_half_size_m, [0.017, 0.018]), "{:?}", d);
+    assert!(near(d.cube_mass_kg, [0.081, 0.099]), "{:?}", d);
+    assert_eq!(d.cube_friction, train.cube_friction);
+    assert_eq!(d.camera, estimated.camera);
+    let bad = from_camera(&p("desk/bad.toml"), &["--cube-edge-mm", "-4"]);
+    assert!(
+        !bad.status.success() && stderr(&bad).contains("--cube-edge-mm"),
+        "{}",
+        stderr(&bad)
+    );
+    assert!(!dir.join("desk/bad.toml").exists());
     // A snapshot that is not a PNG is a clear error.
     let bad = pfp(&[
         "domain",

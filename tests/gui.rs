@@ -10,7 +10,7 @@ use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable as _;
 use pfp_app::deploy::RunState;
-use pfp_app::gui::calibration::{CALIBRATE_LABEL, MAKE_DOMAIN_LABEL};
+use pfp_app::gui::calibration::{CALIBRATE_LABEL, CUBE_EDGE_LABEL, MAKE_DOMAIN_LABEL};
 use pfp_app::gui::overlay::{Mark, MarkKind};
 use pfp_app::gui::view::CAMERA_IMAGE_LABEL;
 use pfp_app::gui::{ESTOP_LABEL, POLICY_LABEL, PfpApp, Settings};
@@ -246,7 +246,10 @@ fn the_camera_is_calibrated_by_clicking_known_points_on_the_live_image() {
     let saved = pfp_app::deploy::CameraPoseFile::load(&pose).unwrap();
     assert_eq!(saved.points.len(), points.len());
 
-    // Saved: the tool offers a training domain from this view, written beside the pose.
+    // Saved: the tool offers a training domain from this view, written beside the pose,
+    // with the cube's edge as measured (the check box starts at 30 mm, so 29–31 mm).
+    h.get_by_label(CUBE_EDGE_LABEL).click();
+    h.run_ok();
     h.get_by_label(MAKE_DOMAIN_LABEL).click();
     h.run_ok();
     let tool = h.state().calibration.clone().unwrap();
@@ -258,6 +261,11 @@ fn the_camera_is_calibrated_by_clicking_known_points_on_the_live_image() {
         (domain.camera.pos_m[2] - 0.46).abs() < 0.05,
         "{:?}",
         domain.camera
+    );
+    let half = domain.cube_half_size_m;
+    assert!(
+        (half[0] - 0.0145).abs() < 1e-9 && (half[1] - 0.0155).abs() < 1e-9,
+        "{half:?}"
     );
     assert_eq!(made.desk.surfaces.len(), 3);
     assert_eq!(

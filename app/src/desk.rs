@@ -12,6 +12,7 @@
 //!   knobs stay the base domain's and the colours are those that give the snapshot's pixels
 //!   under the base domain's mean light. A channel at 255 is saturated: its colour is only a
 //!   lower bound.
+//! * The cube's size and mass: as measured, if the operator gives them ([`MeasuredCube`]).
 //! * Every other knob comes from the base domain.
 
 use anyhow::Context as _;
@@ -19,6 +20,7 @@ use nalgebra::{Point3, Vector3};
 use pfp_sim::{Domain, Env};
 
 use crate::deploy::{CameraPoseFile, PinholeCamera};
+pub use crate::desk_cube::MeasuredCube;
 
 /// The surfaces whose colours are estimated.
 pub const SURFACES: [&str; 3] = ["table", "cube", "target"];
@@ -274,25 +276,28 @@ pub fn draw_masks(snapshot: &Snapshot, desk: &DeskDomain) -> Vec<u8> {
     rgb
 }
 
-/// `from-camera` end to end: the pose file, the scene's lights and the base domain (a name
-/// from assets/domains.toml or a domain file) loaded, the domain estimated and written to
-/// `out`, and read back once to be sure it loads.
-/// Parts of the base domain to keep instead of estimating them (to measure what each
-/// estimate contributes).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct Keep {
+/// What `from-camera` takes besides the pose and the snapshot. The two `keep_*` flags keep
+/// parts of the base domain instead of estimating them (to measure what each estimate
+/// contributes).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Options {
     /// The base's camera knobs, not the calibration's.
-    pub camera: bool,
+    pub keep_camera: bool,
     /// The base's table, cube and target colours, not the snapshot's.
-    pub colours: bool,
+    pub keep_colours: bool,
+    /// The cube's size and mass as the operator measured them.
+    pub cube: MeasuredCube,
 }
 
+/// `from-camera` end to end: the pose file, the scene's lights and the base domain (a name
+/// from assets/domains.toml or a domain file) loaded, the measured cube applied to it, the
+/// domain estimated and written to `out`, and read back once to be sure it loads.
 pub fn make_domain(
     pose_path: &std::path::Path,
     snapshot: &Snapshot,
     base: &str,
     out: &std::path::Path,
-    keep: Keep,
+    options: Options,
 ) -> anyhow::Result<DeskDomain> {
     anyhow::ensure!(
         pfp_sim::is_domain_file(&out.display().to_string()),
@@ -303,9 +308,11 @@ pub fn make_domain(
     let paths = pfp_sim::SimPaths::under(&crate::paths::repo_root());
     paths.check()?;
     let env = Env::new(&paths)?;
-    let base_domain = pfp_sim::DomainSet::load(&paths.domains)?
+    let mut base_domain = pfp_sim::DomainSet::load(&paths.domains)?
         .resolve(base)?
         .clone();
+    // Before the estimates: the cube's mask is drawn at the measured cube's height.
+    options.cube.apply(&mut base_domain)?;
     let mut desk = from_camera(
         &pose,
         snapshot,
@@ -313,7 +320,7 @@ pub fn make_domain(
         env.task(),
         &SceneLight::of(&env)?,
     )?;
-    let camera = if keep.camera {
+    let camera = if options.keep_camera {
         desk.domain.camera = base_domain.camera.clone();
         format!("Camera kept from `{base}`")
     } else {
@@ -323,7 +330,7 @@ pub fn make_domain(
             pose.rms_px
         )
     };
-    let colours = if keep.colours {
+    let colours = if options.keep_colours {
         let b = &base_domain;
         let d = &mut desk.domain;
         (d.table_rgb, d.cube_rgb, d.target_rgb) = (b.table_rgb, b.cube_rgb, b.target_rgb);
@@ -334,7 +341,8 @@ pub fn make_domain(
             snapshot.width, snapshot.height
         )
     };
-    let note = format!("{camera}; {colours}; other knobs from `{base}`.");
+    let cube = options.cube.note(base);
+    let note = format!("{camera}; {colours}; {cube}; other knobs from `{base}`.");
     let text = domain_toml(&desk, &note)?;
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;

@@ -12,6 +12,7 @@ pub mod cli;
 pub mod dagger;
 pub mod deploy;
 pub mod desk;
+pub mod desk_cube;
 pub mod gui;
 pub mod image;
 pub mod parallel;

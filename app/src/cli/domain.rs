@@ -16,8 +16,8 @@ pub struct DomainArgs {
 pub enum DomainCommand {
     /// A training domain from one calibrated camera view: the camera pose and field of view
     /// from the calibration (jitter sized from its error), the table, cube and target colours
-    /// from a snapshot with the cube and the target at their nominal places; the rest from
-    /// `--base`.
+    /// from a snapshot with the cube and the target at their nominal places, the cube's size
+    /// and mass as measured (`--cube-edge-mm`, `--cube-mass-g`); the rest from `--base`.
     FromCamera(FromCameraArgs),
 }
 
@@ -47,6 +47,14 @@ pub struct FromCameraArgs {
     /// estimates contribute).
     #[arg(long)]
     pub keep_base_colours: bool,
+    /// The cube's edge length as measured with a ruler, in millimetres (randomised by ±1 mm).
+    /// Without it the cube's size is the base domain's.
+    #[arg(long, value_name = "MM", allow_negative_numbers = true)]
+    pub cube_edge_mm: Option<f64>,
+    /// The cube's mass as weighed, in grams (randomised by ±10 %). Without it the mass is the
+    /// base domain's.
+    #[arg(long, value_name = "G", allow_negative_numbers = true)]
+    pub cube_mass_g: Option<f64>,
 }
 
 pub fn run(args: DomainArgs) -> anyhow::Result<()> {
@@ -57,11 +65,15 @@ pub fn run(args: DomainArgs) -> anyhow::Result<()> {
 
 fn from_camera(args: FromCameraArgs) -> anyhow::Result<()> {
     let snapshot = Snapshot::load_png(&args.snapshot)?;
-    let keep = desk::Keep {
-        camera: args.keep_base_camera,
-        colours: args.keep_base_colours,
+    let options = desk::Options {
+        keep_camera: args.keep_base_camera,
+        keep_colours: args.keep_base_colours,
+        cube: desk::MeasuredCube {
+            edge_mm: args.cube_edge_mm,
+            mass_g: args.cube_mass_g,
+        },
     };
-    let desk = desk::make_domain(&args.pose, &snapshot, &args.base, &args.out, keep)?;
+    let desk = desk::make_domain(&args.pose, &snapshot, &args.base, &args.out, options)?;
     let c = &desk.domain.camera;
     println!(
         "camera at [{:.3}, {:.3}, {:.3}] m looking at [{:.3}, {:.3}, 0] m, fovy {:.1}–{:.1}°, \
@@ -74,6 +86,14 @@ fn from_camera(args: FromCameraArgs) -> anyhow::Result<()> {
         c.fovy_deg[0],
         c.fovy_deg[1],
         c.pos_jitter_m * 1e3
+    );
+    let d = &desk.domain;
+    println!(
+        "cube edge {:.1}–{:.1} mm, mass {:.0}–{:.0} g",
+        d.cube_half_size_m[0] * 2e3,
+        d.cube_half_size_m[1] * 2e3,
+        d.cube_mass_kg[0] * 1e3,
+        d.cube_mass_kg[1] * 1e3
     );
     for s in &desk.surfaces {
         println!("{s}");

@@ -18,6 +18,13 @@ pub const CALIBRATE_LABEL: &str = "Calibrate camera";
 /// Label of the button, shown once a pose is saved, that makes a domain from the view.
 pub const MAKE_DOMAIN_LABEL: &str = "Make a training domain from this view";
 
+/// Label of the check box that gives the made domain a measured cube edge.
+pub const CUBE_EDGE_LABEL: &str = "Cube edge measured (mm)";
+/// Label of the check box that gives the made domain a measured cube mass.
+pub const CUBE_MASS_LABEL: &str = "Cube mass weighed (g)";
+/// The values the two check boxes start from: a 30 mm, 50 g cube.
+const CUBE_START: (f64, f64) = (30.0, 50.0);
+
 /// The domain made from the calibrated view: where it was written, what it estimated, the
 /// frame with the masks drawn over it.
 #[derive(Debug, Clone)]
@@ -52,6 +59,8 @@ pub struct CalibrationTool {
     pub saved: Option<PathBuf>,
     /// The domain made from the view, once asked for.
     pub made: Option<MadeDomain>,
+    /// The cube as measured, for the made domain (none: the base domain's cube).
+    pub cube: crate::desk::MeasuredCube,
     masks_texture: MasksTexture,
 }
 
@@ -76,6 +85,7 @@ impl CalibrationTool {
             message: None,
             saved: None,
             made: None,
+            cube: Default::default(),
             masks_texture: MasksTexture::default(),
         }
     }
@@ -160,7 +170,11 @@ impl CalibrationTool {
             .clone()
             .ok_or_else(|| anyhow::anyhow!("save the pose first"))?;
         let file = domain_file_for(&pose);
-        let desk = crate::desk::make_domain(&pose, frame, base, &file, Default::default())?;
+        let options = crate::desk::Options {
+            cube: self.cube,
+            ..Default::default()
+        };
+        let desk = crate::desk::make_domain(&pose, frame, base, &file, options)?;
         self.message = Some(format!("wrote {}", file.display()));
         self.masks_texture = MasksTexture::default();
         self.made = Some(MadeDomain {
@@ -222,6 +236,24 @@ impl CalibrationTool {
                 }
             }
         });
+        if self.saved.is_some() {
+            ui.horizontal(|ui| {
+                measured(
+                    ui,
+                    CUBE_EDGE_LABEL,
+                    &mut self.cube.edge_mm,
+                    CUBE_START.0,
+                    0.5,
+                );
+                measured(
+                    ui,
+                    CUBE_MASS_LABEL,
+                    &mut self.cube.mass_g,
+                    CUBE_START.1,
+                    1.0,
+                );
+            });
+        }
         if self.saved.is_some() && ui.button(MAKE_DOMAIN_LABEL).clicked() {
             let made = match frame {
                 Some(f) => self.make_domain(
@@ -263,6 +295,19 @@ impl CalibrationTool {
         let sized = egui::load::SizedTexture::new(texture.id(), egui::vec2(width, height));
         ui.add(egui::Image::from_texture(sized))
             .on_hover_text("Table (yellow), cube (magenta) and target (cyan) masks");
+    }
+}
+
+/// A check box that turns a measured value on (starting from `start`) with its drag field.
+fn measured(ui: &mut egui::Ui, label: &str, value: &mut Option<f64>, start: f64, speed: f64) {
+    let mut on = value.is_some();
+    let check = ui.checkbox(&mut on, label);
+    if check.changed() {
+        *value = on.then_some(start);
+    }
+    if let Some(v) = value {
+        ui.add(egui::DragValue::new(v).speed(speed).range(1.0..=1000.0))
+            .labelled_by(check.id);
     }
 }
 
