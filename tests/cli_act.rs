@@ -38,23 +38,29 @@ fn checkpoint(dir: &Path, cameras: &[(&str, [usize; 2])]) {
 
 const FRONT: &str = "observation.images.front";
 
+/// `pfp run --sim` of the checkpoint `ck` for one episode at 300 Hz, with `extra` flags.
+fn run_sim(ck: &Path, extra: &[&str]) -> Output {
+    let ck = ck.to_str().unwrap();
+    let mut args = vec![
+        "run",
+        "--sim",
+        "--policy",
+        ck,
+        "--episodes",
+        "1",
+        "--hz",
+        "300",
+    ];
+    args.extend_from_slice(extra);
+    pfp(&args)
+}
+
 #[test]
 fn a_lerobot_act_folder_runs_in_the_simulator() {
     let dir = tempfile::tempdir().unwrap();
     let ck = dir.path().join("act");
     checkpoint(&ck, &[(FRONT, [32, 32])]);
-    let o = pfp(&[
-        "run",
-        "--sim",
-        "--policy",
-        ck.to_str().unwrap(),
-        "--episodes",
-        "1",
-        "--hz",
-        "300",
-        "--act-inference",
-        "worker",
-    ]);
+    let o = run_sim(&ck, &["--act-inference", "worker"]);
     assert!(o.status.success(), "{}", text(&o));
     // The arm goes to a fixed pose and never grasps: the episode runs to its step limit.
     assert!(
@@ -65,6 +71,44 @@ fn a_lerobot_act_folder_runs_in_the_simulator() {
     assert!(text(&o).contains("0/1 episodes succeeded"), "{}", text(&o));
     assert!(
         text(&o).contains("on the pfp-act worker thread"),
+        "{}",
+        text(&o)
+    );
+}
+
+/// `--act-temporal-ensemble` makes a queueing checkpoint (chunks of 5, all 5 executed)
+/// predict a chunk every step.
+#[test]
+fn the_temporal_ensembling_override_predicts_a_chunk_every_step() {
+    let dir = tempfile::tempdir().unwrap();
+    let ck = dir.path().join("act");
+    checkpoint(&ck, &[(FRONT, [32, 32])]);
+    let chunks_per_action = |extra: &[&str]| {
+        let json = dir.path().join("run.json");
+        let mut args = vec!["--act-inference", "control-thread", "--json"];
+        args.push(json.to_str().unwrap());
+        args.extend_from_slice(extra);
+        let o = run_sim(&ck, &args);
+        assert!(o.status.success(), "{}", text(&o));
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        let chunks = r["act"]["chunks"].as_u64().unwrap() as f64;
+        chunks / r["actions_applied"].as_u64().unwrap() as f64
+    };
+    let queued = chunks_per_action(&[]);
+    assert!((queued - 0.2).abs() < 0.02, "{queued}");
+    let ensembled = chunks_per_action(&["--act-temporal-ensemble", "0.01"]);
+    assert!((ensembled - 1.0).abs() < 0.02, "{ensembled}");
+    let o = pfp(&[
+        "run",
+        "--sim",
+        "--policy",
+        ck.to_str().unwrap(),
+        "--act-temporal-ensemble",
+        "inf",
+    ]);
+    assert!(
+        !o.status.success() && text(&o).contains("finite"),
         "{}",
         text(&o)
     );

@@ -38,7 +38,7 @@ pub enum GripperUnits {
 }
 
 /// How to run an ACT checkpoint (the flags `--camera-map`, `--act-inference`,
-/// `--act-gripper`).
+/// `--act-gripper`, `--act-engine`, `--act-temporal-ensemble`).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct ActOptions {
     /// `(checkpoint camera key, source camera name)`; empty: a checkpoint with one camera
@@ -47,6 +47,9 @@ pub struct ActOptions {
     pub inference: ActInference,
     pub gripper: GripperUnits,
     pub engine: ActEngine,
+    /// Temporal ensembling at this coefficient whatever the checkpoint's `config.json` says
+    /// (`None`: as it says).
+    pub temporal_ensemble: Option<f64>,
 }
 
 /// A LeRobot ACT checkpoint folder and how to run it.
@@ -85,6 +88,11 @@ pub struct ActArgs {
     /// load and run by ONNX Runtime).
     #[arg(long, value_enum, default_value = "native")]
     pub act_engine: ActEngine,
+    /// ACT: run with temporal ensembling at this coefficient (a chunk every step, each step
+    /// the mean of every chunk's prediction for it, weight exp(−COEFF·i), oldest first; the
+    /// ACT paper's 0.01), whatever the checkpoint's `config.json` says.
+    #[arg(long, value_name = "COEFF", allow_negative_numbers = true)]
+    pub act_temporal_ensemble: Option<f64>,
 }
 
 impl ActArgs {
@@ -94,6 +102,7 @@ impl ActArgs {
             inference: self.act_inference,
             gripper: self.act_gripper,
             engine: self.act_engine,
+            temporal_ensemble: self.act_temporal_ensemble,
         }
     }
 }

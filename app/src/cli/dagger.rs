@@ -55,6 +55,10 @@ pub struct DaggerArgs {
     /// ACT: fine-tuning steps per round (its augmentation is the starting folder's).
     #[arg(long, default_value_t = 2000)]
     pub act_steps: usize,
+    /// ACT: roll the student out with temporal ensembling at this coefficient (as `pfp eval
+    /// --act-temporal-ensemble`), whatever its `config.json` says.
+    #[arg(long, value_name = "COEFF", allow_negative_numbers = true)]
+    pub act_temporal_ensemble: Option<f64>,
 }
 
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -81,6 +85,11 @@ pub fn run(args: DaggerArgs) -> anyhow::Result<()> {
     if args.model.is_dir() {
         return run_act(&args, &filter, workers);
     }
+    anyhow::ensure!(
+        args.act_temporal_ensemble.is_none(),
+        "--act-temporal-ensemble is for an ACT student (a checkpoint folder), not {}",
+        args.model.display()
+    );
     let mut model_path = args.model.clone();
     let mut data = args.data.clone();
     let mut reports = Vec::new();
@@ -186,7 +195,8 @@ fn run_act(args: &DaggerArgs, filter: &DaggerFilter, workers: usize) -> anyhow::
         let n = args.episodes as usize;
         let bar = crate::progress::bar(n as u64, "rollouts");
         bar.set_prefix(format!("dagger round {round}"));
-        let student = crate::act_options::ActChoice::new(model.clone());
+        let mut student = crate::act_options::ActChoice::new(model.clone());
+        student.options.temporal_ensemble = args.act_temporal_ensemble;
         let (successes, rollouts, counts) = crate::act_dagger::rollouts(
             &student,
             &crate::act_dagger::ActDaggerRound {

@@ -13,7 +13,7 @@
 use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
-use pfp_act::{ActInput, ActNet, ActRunner, Checkpoint, ChunkModel};
+use pfp_act::{ActInput, ActNet, ActRunner, Checkpoint, ChunkModel, Ensembled};
 use pfp_api::{ARM_JOINTS, Action, GRIPPER_CLOSED_RAD, GRIPPER_OPEN_RAD};
 use pfp_feetech::MODEL_RANGES_RAD;
 
@@ -140,6 +140,9 @@ impl ActController {
             ActEngine::Native => Box::new(native),
             ActEngine::Onnx => Box::new(super::act_ort::OrtChunks::new(native)?),
         };
+        if let Some(coeff) = choice.options.temporal_ensemble {
+            net = Box::new(Ensembled::new(net, coeff)?);
+        }
         let binding = Binding {
             cameras,
             takes_state: c.state.is_some(),

@@ -36,6 +36,7 @@ fn run(
             inference,
             gripper: GripperUnits::Percent,
             engine,
+            temporal_ensemble: None,
         },
     });
     let config = LoopConfig {

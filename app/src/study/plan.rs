@@ -19,6 +19,9 @@ pub const DEMO_EPISODES: u64 = 1000;
 /// ACT's training steps (batch 8) and its fine-tuning steps per DAgger round.
 pub const ACT_STEPS: usize = 20_000;
 pub const ACT_DAGGER_STEPS: usize = 4_000;
+/// ACT's inference in its rollouts and evaluations: temporal ensembling at the ACT paper's
+/// coefficient, a chunk every step.
+pub const ACT_ENSEMBLE: &str = "0.01";
 
 /// How a trained row's network is made.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -414,6 +417,8 @@ fn act_steps(work: &Path, dagger: bool) -> (Vec<Step>, PathBuf) {
             "200",
             "--act-steps",
             &tune,
+            "--act-temporal-ensemble",
+            ACT_ENSEMBLE,
             "--seed",
             &seed,
         ],
@@ -423,22 +428,25 @@ fn act_steps(work: &Path, dagger: bool) -> (Vec<Step>, PathBuf) {
 
 /// The evaluation step of `model` on `domain` for `row`, writing `json`.
 pub fn eval_step(row: &Row, model: &Path, domain: &str, json: &Path) -> Step {
-    step(
-        json.to_path_buf(),
-        &[
-            "eval",
-            "--policy",
-            s(model),
-            "--domain",
-            domain,
-            "--episodes",
-            &row.episodes.to_string(),
-            "--seed",
-            &EVAL_SEED.to_string(),
-            "--json",
-            s(json),
-        ],
-    )
+    let episodes = row.episodes.to_string();
+    let seed = EVAL_SEED.to_string();
+    let mut args = vec![
+        "eval",
+        "--policy",
+        s(model),
+        "--domain",
+        domain,
+        "--episodes",
+        &episodes,
+        "--seed",
+        &seed,
+        "--json",
+        s(json),
+    ];
+    if matches!(row.source, Source::Act { .. }) {
+        args.extend_from_slice(&["--act-temporal-ensemble", ACT_ENSEMBLE]);
+    }
+    step(json.to_path_buf(), &args)
 }
 
 #[cfg(test)]
@@ -490,6 +498,15 @@ mod tests {
                 .any(|w| w[0] == "--model" && w[1].ends_with("runs/act_s0"))
         );
         assert!(folder.ends_with("runs/act_s0_dagger/round_2/train"));
+        // ACT rolls out and is evaluated with temporal ensembling; the PFP family without.
+        let ensembled = |args: &[String]| {
+            args.windows(2)
+                .any(|w| w == ["--act-temporal-ensemble", ACT_ENSEMBLE])
+        };
+        assert!(ensembled(&act_dagger[2].args));
+        let eval = |id: &str| eval_step(&row(id), Path::new("m"), "train", Path::new("e.json"));
+        assert!(ensembled(&eval("act_s0").args) && ensembled(&eval("act_s0_dagger").args));
+        assert!(!ensembled(&eval("pfp_s0").args) && !ensembled(&eval("concat_s1").args));
         let (shipped, file) = model_steps(&row("quant_32"), work, Path::new("."));
         assert!(shipped.is_empty() && file.ends_with("assets/models/pfp_fp32.onnx"));
     }

@@ -28,6 +28,8 @@ pub enum ActError {
     },
     #[error("ACT inference failed: {0}")]
     Engine(String),
+    #[error("{0}")]
+    Setting(String),
     #[error("{path}: no `{stat}` statistics for `{feature}`, which is normalised with {mode}")]
     MissingStats {
         path: PathBuf,

@@ -31,6 +31,6 @@ pub use checkpoint::{Checkpoint, expected_weights};
 pub use config::{ActConfig, Feature, FeatureKind, NormMode};
 pub use error::ActError;
 pub use forward::{ActInput, ActNet, ChunkModel, sine_2d};
-pub use schedule::{ActRunner, TemporalEnsembler};
+pub use schedule::{ActRunner, Ensembled, TemporalEnsembler};
 pub use stats::{FeatureStats, Normalizer};
 pub use timeline::{Blend, ChunkTimeline};

@@ -139,6 +139,40 @@ impl ActRunner {
     }
 }
 
+/// A model run with temporal ensembling whatever its `config.json` says (`n_action_steps`
+/// 1, weight `exp(−coeff · i)`), as LeRobot's `--policy.temporal_ensemble_coeff` override
+/// does. The chunks are the model's own.
+pub struct Ensembled {
+    net: Box<dyn ChunkModel>,
+    config: crate::ActConfig,
+}
+
+impl Ensembled {
+    /// `net` with ensembling at `coeff`; a coefficient that is not a finite number is an
+    /// error.
+    pub fn new(net: Box<dyn ChunkModel>, coeff: f64) -> Result<Self, ActError> {
+        if !coeff.is_finite() {
+            return Err(ActError::Setting(format!(
+                "the temporal ensembling coefficient must be a finite number, not {coeff}"
+            )));
+        }
+        let mut config = net.config().clone();
+        config.temporal_ensemble_coeff = Some(coeff);
+        config.n_action_steps = 1;
+        Ok(Self { net, config })
+    }
+}
+
+impl ChunkModel for Ensembled {
+    fn config(&self) -> &crate::ActConfig {
+        &self.config
+    }
+
+    fn predict_chunk(&mut self, input: &ActInput<'_>) -> Result<Vec<Vec<f32>>, ActError> {
+        self.net.predict_chunk(input)
+    }
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {
@@ -178,5 +212,32 @@ mod tests {
         }
         e.reset();
         assert_eq!(e.update(&chunks[5]), chunks[5][0]);
+    }
+
+    /// The override turns a queueing checkpoint into an ensembling one: a chunk every step.
+    #[test]
+    fn the_ensembling_override_predicts_a_chunk_every_step() {
+        let f = crate::fixture::Fixture::tiny();
+        assert!(f.temporal_ensemble_coeff.is_none() && f.n_action_steps > 1);
+        let dir = tempfile::tempdir().unwrap();
+        f.write(dir.path()).unwrap();
+        let ck = crate::Checkpoint::open(dir.path()).unwrap();
+        let net = crate::ActNet::load(&ck).unwrap();
+        let mut runner = ActRunner::new(Box::new(Ensembled::new(Box::new(net), 0.01).unwrap()));
+        let image = vec![128u8; 3 * 32 * 32];
+        let state = [0.0f32; 6];
+        for _ in 0..3 {
+            assert!(runner.needs_chunk());
+            let input = ActInput {
+                images: vec![&image[..]],
+                state: Some(&state[..]),
+                env_state: None,
+            };
+            runner.step(&input).unwrap();
+        }
+        assert_eq!(runner.chunks, 3);
+        let net = crate::ActNet::load(&ck).unwrap();
+        let e = Ensembled::new(Box::new(net), f64::NAN).err().unwrap();
+        assert!(e.to_string().contains("finite"), "{e}");
     }
 }
