@@ -3,8 +3,9 @@
 # domain from your desk"): one target snapshot calibrated from clicks 0.5 px off, three training
 # domains made from it (calibrated camera and estimated colours; the camera only; the colours
 # only), each with the base's cube and with the cube as measured, `pfp adapt` of the shipped
-# PFP to each, and each adapted model and the shipped one
-# evaluated on the true target domain (600 episodes, seeds 0..599, native int8 engine).
+# PFP to each (the two calibrated measured-cube ones twice, with two seeds), and each adapted
+# model and the shipped one evaluated on the true target domain (600 episodes, seeds 0..599,
+# native int8 engine).
 # Resumable: adapt skips its finished steps, and an evaluation with its JSON is not rerun.
 # Usage: scripts/measure_desk.sh OUT_DIR [PFP_BINARY]
 set -euo pipefail
@@ -39,3 +40,11 @@ evaluate unadapted "$root/assets/models/pfp_int8.onnx"
 for d in "${domains[@]}"; do
   evaluate "$d" "adapt_$d/model_int8.onnx"
 done
+# Second adaptations (other demonstrations and DAgger rollouts) of the two measured-cube domains
+# with the calibrated camera, and the full workflow's model on train.
+for d in full_cube nocolour_cube; do
+  "$pfp" adapt --domain "$d.toml" --out "adapt_${d}_b" --seed 8100000
+  evaluate "${d}_b" "adapt_${d}_b/model_int8.onnx"
+done
+[ -f eval_full_cube_train.json ] || "$pfp" eval --policy native:adapt_full_cube/model_int8.onnx \
+  --domain train --episodes 600 --seed 0 --json eval_full_cube_train.json
