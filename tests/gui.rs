@@ -273,4 +273,5 @@ fn the_camera_is_calibrated_by_clicking_known_points_on_the_live_image() {
         (made.width * made.height * 3) as usize
     );
     h.get_by_label_contains("table:");
+    h.get_by_label("cube edge 29.0–31.0 mm, mass 40–60 g");
 }

@@ -68,6 +68,17 @@ impl MeasuredCube {
     }
 }
 
+/// The domain's cube knobs in the operator's units: `cube edge 34.0–36.0 mm, mass 81–99 g`.
+pub fn summary(domain: &Domain) -> String {
+    format!(
+        "cube edge {:.1}–{:.1} mm, mass {:.0}–{:.0} g",
+        domain.cube_half_size_m[0] * 2e3,
+        domain.cube_half_size_m[1] * 2e3,
+        domain.cube_mass_kg[0] * 1e3,
+        domain.cube_mass_kg[1] * 1e3
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -109,6 +120,7 @@ mod tests {
             ..d.clone()
         };
         assert_eq!(restored, base);
+        assert_eq!(summary(&d), "cube edge 34.0–36.0 mm, mass 81–99 g");
         // Nothing measured: the base unchanged.
         let mut same = base.clone();
         MeasuredCube::default().apply(&mut same).expect("apply");

@@ -87,14 +87,7 @@ fn from_camera(args: FromCameraArgs) -> anyhow::Result<()> {
         c.fovy_deg[1],
         c.pos_jitter_m * 1e3
     );
-    let d = &desk.domain;
-    println!(
-        "cube edge {:.1}–{:.1} mm, mass {:.0}–{:.0} g",
-        d.cube_half_size_m[0] * 2e3,
-        d.cube_half_size_m[1] * 2e3,
-        d.cube_mass_kg[0] * 1e3,
-        d.cube_mass_kg[1] * 1e3
-    );
+    println!("{}", crate::desk_cube::summary(&desk.domain));
     for s in &desk.surfaces {
         println!("{s}");
     }

@@ -284,6 +284,7 @@ impl CalibrationTool {
         for s in &made.desk.surfaces {
             ui.label(s.to_string());
         }
+        ui.label(crate::desk_cube::summary(&made.desk.domain));
         let texture = self.masks_texture.0.get_or_insert_with(|| {
             let size = [made.width as usize, made.height as usize];
             let image = egui::ColorImage::from_rgb(size, &made.masks_rgb);
