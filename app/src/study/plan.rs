@@ -19,6 +19,10 @@ pub const DEMO_EPISODES: u64 = 1000;
 /// ACT's training steps (batch 8) and its fine-tuning steps per DAgger round.
 pub const ACT_STEPS: usize = 20_000;
 pub const ACT_DAGGER_STEPS: usize = 4_000;
+/// ACT's second stage: this many more steps from the first stage's folder at `ACT_DECAY_LR`
+/// (LeRobot's learning rate, a tenth of the first stage's; the PFP's stages also lower it).
+pub const ACT_DECAY_STEPS: usize = 4_000;
+pub const ACT_DECAY_LR: &str = "1e-5";
 /// ACT's inference in its rollouts and evaluations: temporal ensembling at the ACT paper's
 /// coefficient, a chunk every step.
 pub const ACT_ENSEMBLE: &str = "0.01";
@@ -44,8 +48,9 @@ pub enum Source {
     Trained(Recipe),
     /// The shipped PFP (`assets/models/pfp_fp32.onnx`), quantized to `bits` (32: fp32).
     Shipped { bits: u8 },
-    /// ACT (`pfp train --arch act`, its small size, seed 0), evaluated as the fp32 LeRobot
-    /// checkpoint folder it is deployed as; with filtered DAgger where asked.
+    /// ACT (`pfp train --arch act`, its small size, seed 0, two stages), evaluated as the fp32
+    /// LeRobot checkpoint folder it is deployed as, with temporal ensembling; with filtered
+    /// DAgger (fine-tuning at the second stage's learning rate) where asked.
     Act { dagger: bool },
 }
 
@@ -367,30 +372,36 @@ fn collect_step(data: &Path) -> Step {
     )
 }
 
-/// ACT's steps and its checkpoint folder. Its demonstrations are the same episodes
-/// collected again with the goals the arm held, which ACT's absolute targets need (the
-/// first set was recorded before episodes kept them).
+/// ACT's steps and its checkpoint folder: [`ACT_STEPS`] at the trainer's learning rate, then
+/// [`ACT_DECAY_STEPS`] at [`ACT_DECAY_LR`] from there. Its demonstrations are the same
+/// episodes collected again with the goals the arm held, which ACT's absolute targets need
+/// (the first set was recorded before episodes kept them).
 fn act_steps(work: &Path, dagger: bool) -> (Vec<Step>, PathBuf) {
     let data = work.join("data/demo_act");
-    let dir = work.join("runs/act_s0");
-    let steps_arg = ACT_STEPS.to_string();
-    let mut args = vec![
-        "train",
-        "--arch",
-        "act",
-        "--data",
-        s(&data),
-        "--out",
-        s(&dir),
-        "--steps",
-        &steps_arg,
-        "--seed",
-        "0",
-    ];
-    args.extend_from_slice(&STAGE2_AUG);
+    let first = work.join("runs/act_s0");
+    let dir = work.join("runs/act_s0_decay");
+    let (steps_arg, decay_arg) = (ACT_STEPS.to_string(), ACT_DECAY_STEPS.to_string());
+    let stage = |out: &Path, steps: &str, from: Option<&Path>| {
+        let mut args = vec![
+            "train",
+            "--arch",
+            "act",
+            "--data",
+            s(&data),
+            "--out",
+            s(out),
+        ];
+        if let Some(from) = from {
+            args.extend_from_slice(&["--init", s(from), "--lr", ACT_DECAY_LR]);
+        }
+        args.extend_from_slice(&["--steps", steps, "--seed", "0"]);
+        args.extend_from_slice(&STAGE2_AUG);
+        step(out.join("train_report.json"), &args)
+    };
     let mut steps = vec![
         collect_step(&data),
-        step(dir.join("train_report.json"), &args),
+        stage(&first, &steps_arg, None),
+        stage(&dir, &decay_arg, Some(&first)),
     ];
     if !dagger {
         return (steps, dir);
@@ -417,6 +428,8 @@ fn act_steps(work: &Path, dagger: bool) -> (Vec<Step>, PathBuf) {
             "200",
             "--act-steps",
             &tune,
+            "--lr",
+            ACT_DECAY_LR,
             "--act-temporal-ensemble",
             ACT_ENSEMBLE,
             "--seed",
@@ -488,14 +501,28 @@ mod tests {
         let (act, folder) = model_steps(&row("act_s0"), work, Path::new("."));
         assert!(act[0].args.iter().any(|a| a.ends_with("data/demo_act")));
         assert!(act[1].args.windows(2).any(|w| w == ["--arch", "act"]));
-        assert!(folder.ends_with("runs/act_s0"));
-        let (act_dagger, folder) = model_steps(&row("act_s0_dagger"), work, Path::new("."));
-        assert_eq!(act_dagger[..2], act[..]);
+        // The second stage goes on from the first at the lower learning rate.
         assert!(
-            act_dagger[2]
+            act[1]
                 .args
                 .windows(2)
-                .any(|w| w[0] == "--model" && w[1].ends_with("runs/act_s0"))
+                .all(|w| w[0] != "--lr" && w[0] != "--init")
+        );
+        assert!(act[2].args.windows(2).any(|w| w == ["--lr", ACT_DECAY_LR]));
+        assert!(
+            act[2]
+                .args
+                .windows(2)
+                .any(|w| w[0] == "--init" && w[1].ends_with("runs/act_s0"))
+        );
+        assert!(folder.ends_with("runs/act_s0_decay"));
+        let (act_dagger, folder) = model_steps(&row("act_s0_dagger"), work, Path::new("."));
+        assert_eq!(act_dagger[..3], act[..]);
+        assert!(
+            act_dagger[3]
+                .args
+                .windows(2)
+                .any(|w| w[0] == "--model" && w[1].ends_with("runs/act_s0_decay"))
         );
         assert!(folder.ends_with("runs/act_s0_dagger/round_2/train"));
         // ACT rolls out and is evaluated with temporal ensembling; the PFP family without.
@@ -503,7 +530,13 @@ mod tests {
             args.windows(2)
                 .any(|w| w == ["--act-temporal-ensemble", ACT_ENSEMBLE])
         };
-        assert!(ensembled(&act_dagger[2].args));
+        assert!(ensembled(&act_dagger[3].args));
+        assert!(
+            act_dagger[3]
+                .args
+                .windows(2)
+                .any(|w| w == ["--lr", ACT_DECAY_LR])
+        );
         let eval = |id: &str| eval_step(&row(id), Path::new("m"), "train", Path::new("e.json"));
         assert!(ensembled(&eval("act_s0").args) && ensembled(&eval("act_s0_dagger").args));
         assert!(!ensembled(&eval("pfp_s0").args) && !ensembled(&eval("concat_s1").args));

@@ -151,6 +151,9 @@ pub fn run_row(row: &Row, paths: &Paths) -> anyhow::Result<()> {
                 json!("act"),
                 ck.parameters,
                 json!({"arch": "act", "seed": 0, "spec": run["spec"], "config": run["config"],
+                       "steps": super::plan::ACT_STEPS,
+                       "decay_steps": super::plan::ACT_DECAY_STEPS,
+                       "decay_lr": super::plan::ACT_DECAY_LR,
                        "dagger_rounds": if dagger { super::plan::DAGGER_ROUNDS } else { 0 },
                        "dagger_steps_per_round": super::plan::ACT_DAGGER_STEPS}),
             )
