@@ -158,3 +158,29 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
     );
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The latency bench's small fixture is the size `pfp train --arch act` trains.
+    #[test]
+    fn the_small_size_is_the_fixtures() {
+        let args = ActArgs {
+            act_size: None,
+            chunk_size: None,
+            steps: None,
+            kl_weight: None,
+        };
+        let (s, f) = (args.spec(), pfp_act::fixture::Fixture::small(96, 96));
+        let z = f.size;
+        assert_eq!(
+            (s.dim_model, s.n_heads, s.dim_feedforward, s.chunk_size),
+            (z.dim_model, z.n_heads, z.dim_feedforward, f.chunk_size)
+        );
+        assert_eq!(
+            (s.n_encoder_layers, s.n_decoder_layers, s.latent_dim),
+            (z.n_encoder_layers, z.n_decoder_layers, z.latent_dim)
+        );
+    }
+}

@@ -51,6 +51,13 @@ impl Size {
         n_decoder_layers: 1,
         latent_dim: 32,
     };
+    /// The size `pfp train --arch act` trains by default (`--act-size small`, the study's):
+    /// dim 256, 8 heads, feed-forward 1024, 4 encoder layers and 1 decoder layer, latent 32.
+    pub const SMALL: Self = Self {
+        dim_model: 256,
+        dim_feedforward: 1024,
+        ..Self::LEROBOT_DEFAULT
+    };
 }
 
 /// What the folder holds.
@@ -118,6 +125,17 @@ impl Fixture {
                 scale: 0.02,
             },
             ..Self::tiny()
+        }
+    }
+
+    /// [`Size::SMALL`] with chunks of 20, all executed, one `h × w` camera and small random
+    /// weights: the size the study's ACT rows train.
+    pub fn small(h: usize, w: usize) -> Self {
+        Self {
+            size: Size::SMALL,
+            chunk_size: 20,
+            n_action_steps: 20,
+            ..Self::lerobot_default(h, w)
         }
     }
 

@@ -5,9 +5,10 @@
 //! native engine alone, 3000 calls back to back, and ONNX Runtime fp32 alone likewise (a
 //! deployment runs one engine, whose weights then stay as near the core as they fit).
 //!
-//! Last, ACT at LeRobot's default size (random weights, written in LeRobot's checkpoint
-//! layout), natively and exported to ONNX Runtime: per chunk, and per step with LeRobot's default of 100 actions per chunk and with
-//! temporal ensembling (a chunk every step), for a 96×96 and a 640×480 camera.
+//! Last, ACT (random weights, written in LeRobot's checkpoint layout), natively and exported
+//! to ONNX Runtime: per chunk, and per step with the whole chunk queued and with temporal
+//! ensembling (a chunk every step). At LeRobot's default size (100 actions per chunk) for a
+//! 96×96 and a 640×480 camera, and at the study's small size (20) for a 96×96 camera.
 //!
 //! Models come from `assets/models/pfp_fp32.onnx` and `pfp_int8.onnx` when they exist, else
 //! from a random-weight model exported (and quantized) on the fly. The Rust reference always
@@ -171,19 +172,32 @@ fn alone(
     Ok(median)
 }
 
-/// ACT at LeRobot's default size, per chunk and per step, beside the native PFP's median.
+/// ACT at LeRobot's default size and at the study's small size, per chunk and per step,
+/// beside the native PFP's median.
 fn act_latency(pfp_ms: f64, config: &RuntimeConfig) -> Result<(), Box<dyn Error>> {
     use pfp_act::fixture::Fixture;
     println!(
-        "ACT at LeRobot's default size (resnet18, dim 512, 4+1 layers, chunk 100), one thread"
+        "ACT, one thread: LeRobot's default size (resnet18, dim 512, 4+1 layers, chunk 100) \
+         and the study's small size (dim 256, feed-forward 1024, chunk 20)"
     );
     println!(
         "{:<22} {:>10} {:>10} {:>16} {:>18} {:>14}",
-        "camera", "weights M", "chunk ms", "per step, n=100", "per step, ensemble", "ORT chunk ms"
+        "size, camera",
+        "weights M",
+        "chunk ms",
+        "per step, queue",
+        "per step, ensemble",
+        "ORT chunk ms"
     );
-    for (h, w, calls) in [(96usize, 96usize, 20usize), (480, 640, 5)] {
+    let sizes = [
+        ("default", Fixture::lerobot_default(96, 96), 20usize),
+        ("default", Fixture::lerobot_default(480, 640), 5),
+        ("small", Fixture::small(96, 96), 40),
+    ];
+    for (name, fixture, calls) in sizes {
+        let [h, w] = fixture.cameras[0].1;
         let dir = tempfile::tempdir()?;
-        Fixture::lerobot_default(h, w).write(dir.path())?;
+        fixture.write(dir.path())?;
         let ck = pfp_act::Checkpoint::open(dir.path())?;
         let net = pfp_act::ActNet::load(&ck)?;
         let image: Vec<u8> = (0..h * w * 3).map(|i| (i * 31 % 251) as u8).collect();
@@ -217,9 +231,9 @@ fn act_latency(pfp_ms: f64, config: &RuntimeConfig) -> Result<(), Box<dyn Error>
         let (ort_median, _, _) = stats(t);
         println!(
             "{:<22} {:>10.1} {median:>10.1} {:>16.3} {median:>18.1} {ort_median:>14.1}",
-            format!("{w}x{h}"),
+            format!("{name}, {w}x{h}"),
             ck.parameters as f64 / 1e6,
-            median / 100.0
+            median / fixture.n_action_steps as f64
         );
     }
     println!("native int8 PFP, same run: {pfp_ms:.3} ms per step");
