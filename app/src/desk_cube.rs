@@ -31,8 +31,7 @@ impl MeasuredCube {
         if let Some(edge) = self.edge_mm {
             anyhow::ensure!(
                 edge.is_finite() && edge > 2.0 * EDGE_TOLERANCE_MM,
-                "--cube-edge-mm {edge}: the cube's edge must be more than \
-                 {} mm",
+                "a cube edge of {edge} mm (--cube-edge-mm): it must be more than {} mm",
                 2.0 * EDGE_TOLERANCE_MM
             );
             let half = |mm: f64| mm / 2.0 * 1e-3;
@@ -44,7 +43,7 @@ impl MeasuredCube {
         if let Some(mass) = self.mass_g {
             anyhow::ensure!(
                 mass.is_finite() && mass > 0.0,
-                "--cube-mass-g {mass}: the cube's mass must be a positive number of grams"
+                "a cube mass of {mass} g (--cube-mass-g): it must be a positive number of grams"
             );
             let kg = mass * 1e-3;
             domain.cube_mass_kg = [kg * (1.0 - MASS_TOLERANCE), kg * (1.0 + MASS_TOLERANCE)];
