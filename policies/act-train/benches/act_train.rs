@@ -38,6 +38,8 @@ fn batch(spec: &ActSpec, n: usize, rng: &mut ChaCha8Rng) -> Batch {
 }
 
 fn main() {
+    // As `pfp train --arch act` runs.
+    pfp_act_train::alloc::keep_large_buffers();
     let args: Vec<String> = std::env::args()
         .skip(1)
         .filter(|a| !a.starts_with("--"))

@@ -7,6 +7,7 @@
 //! follows LeRobot's `ACT` module, so the trained weights are a LeRobot checkpoint folder
 //! that `pfp_act` (and LeRobot) load unchanged.
 
+pub mod alloc;
 mod batch;
 mod config;
 pub mod data;

@@ -59,7 +59,8 @@ fn seeded(seed: u64, step: usize, shard: usize) -> ChaCha8Rng {
     )
 }
 
-/// Trains ACT on `data` into the folder `out`, resuming from its state if there is one.
+/// Trains ACT on `data` into the folder `out`, resuming from its state if there is one. Sets
+/// the process's malloc thresholds ([`crate::alloc`]).
 #[allow(clippy::too_many_arguments)]
 pub fn train(
     data: &ActData,
@@ -79,6 +80,7 @@ pub fn train(
             cfg.batch, cfg.shards
         )));
     }
+    crate::alloc::keep_large_buffers();
     std::fs::create_dir_all(out).map_err(io(out))?;
     // One run per folder: a second one (a resumed command started twice) would interleave
     // its checkpoints with the first's. The lock goes with the process.
