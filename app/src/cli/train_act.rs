@@ -114,7 +114,9 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
     let without = ds.episodes().iter().filter(|e| !e.header.goals).count();
     if without > 0 {
         eprintln!(
-            "warning: {without} of {} episodes were recorded without the arm's held goals;              their goals are rebuilt from the labels, which is exact only where the labels              were executed (no --action-noise, no DAgger rollouts): collect them again for ACT",
+            "warning: {without} of {} episodes were recorded without the arm's held goals; \
+             their goals are rebuilt from the labels, which is exact only where the labels \
+             were executed (no --action-noise, no DAgger rollouts): collect them again for ACT",
             ds.episodes().len()
         );
     }
