@@ -1,6 +1,8 @@
 //! How far a checkpoint folder's chunks are from the oracle's goals on recorded episodes,
 //! per position in the chunk, against two policies that ignore the image: holding the
-//! current joint positions, and holding the goal the arm held.
+//! current joint positions, and holding the goal the arm held. The last column gives the
+//! model another recorded frame's image with the right state: if it is no worse than the
+//! model's own column, the model does not use the image.
 //!
 //! `cargo run -p pfp-act-train --example chunk_error --profile dev -- CHECKPOINT DATA [SAMPLES]`
 
@@ -33,15 +35,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let d = ActData::new(pfp_dataset::Dataset::open(&[PathBuf::from(data)])?, &RANGES);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     // Mean |error| in degrees (arm joints) per chunk position: model, hold state, hold goal.
-    let mut err = vec![[0.0f64; 3]; k];
+    let mut err = vec![[0.0f64; 4]; k];
     let mut counts = vec![0usize; k];
     let mut image = vec![0u8; 96 * 96 * 3];
+    let mut other = vec![0u8; 96 * 96 * 3];
     for _ in 0..samples {
         let i = rng.random_range(0..d.ds.len());
         d.ds.read_image(i, &mut image)?;
+        d.ds.read_image(rng.random_range(0..d.ds.len()), &mut other)?;
         let state = &d.state[i * JOINTS..(i + 1) * JOINTS];
         let chunk = net.predict_chunk(&ActInput {
             images: vec![&image],
+            state: Some(state),
+            env_state: None,
+        })?;
+        let blind = net.predict_chunk(&ActInput {
+            images: vec![&other],
             state: Some(state),
             env_state: None,
         })?;
@@ -60,17 +69,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 err[t][0] += (f64::from(chunk[t][j]) - want).abs() / 5.0;
                 err[t][1] += (f64::from(state[j]) - want).abs() / 5.0;
                 err[t][2] += (f64::from(held[j]) - want).abs() / 5.0;
+                err[t][3] += (f64::from(blind[t][j]) - want).abs() / 5.0;
             }
         }
     }
-    println!("chunk step | model (deg) | hold position | hold goal");
+    println!("chunk step | model (deg) | hold position | hold goal | model, other image");
     for t in 0..k {
         let n = counts[t].max(1) as f64;
         println!(
-            "{t:>10} | {:>11.2} | {:>13.2} | {:>9.2}",
+            "{t:>10} | {:>11.2} | {:>13.2} | {:>9.2} | {:>18.2}",
             err[t][0] / n,
             err[t][1] / n,
-            err[t][2] / n
+            err[t][2] / n,
+            err[t][3] / n
         );
     }
     Ok(())

@@ -139,26 +139,107 @@ impl Part<'_> {
         let end = self.start + self.p.len();
         for (range, shrink) in segments {
             let (a, b) = (range.start.max(self.start), range.end.min(end));
-            for i in a..b {
-                let (g0, w0) = grads[0];
-                let mut gi = g0[i] * w0;
-                for (g, w) in &grads[1..] {
-                    gi += g[i] * w;
+            if a >= b {
+                continue;
+            }
+            let local = a - self.start..b - self.start;
+            let values = self.p[local.clone()]
+                .iter_mut()
+                .zip(&mut self.m[local.clone()])
+                .zip(&mut self.v[local]);
+            // The usual one or two gradients get loops the compiler can vectorise.
+            match grads {
+                [(g0, w0)] => {
+                    for (((p, m), v), g0) in values.zip(&g0[a..b]) {
+                        k.apply(p, m, v, g0 * w0 * scale, *shrink);
+                    }
                 }
-                let gi = gi * scale;
-                let j = i - self.start;
-                self.m[j] = k.b1 * self.m[j] + (1.0 - k.b1) * gi;
-                self.v[j] = k.b2 * self.v[j] + (1.0 - k.b2) * gi * gi;
-                let step = (self.m[j] * k.c1) / ((self.v[j] * k.c2).sqrt() + k.eps);
-                self.p[j] = self.p[j] * shrink - k.lr * step;
+                [(g0, w0), (g1, w1)] => {
+                    for (((p, m), v), (g0, g1)) in values.zip(g0[a..b].iter().zip(&g1[a..b])) {
+                        k.apply(p, m, v, (g0 * w0 + g1 * w1) * scale, *shrink);
+                    }
+                }
+                _ => {
+                    for (i, ((p, m), v)) in (a..b).zip(values) {
+                        let (g0, w0) = grads[0];
+                        let mut gi = g0[i] * w0;
+                        for (g, w) in &grads[1..] {
+                            gi += g[i] * w;
+                        }
+                        k.apply(p, m, v, gi * scale, *shrink);
+                    }
+                }
             }
         }
+    }
+}
+
+/// Below these magnitudes a gradient, a first moment and a second moment count as zero. Their
+/// contribution to a step is below 1e-21 of the learning rate (the second moment's root is far
+/// below ε = 1e-8), invisible in any weight above 1e-13, and it keeps every intermediate out of
+/// the subnormal range, which x86 computes several times slower: a long run's idle weights
+/// would otherwise make AdamW several times slower (`benches/adamw.rs`).
+const GRAD_FLOOR: f32 = 1e-17;
+const M_FLOOR: f32 = 1e-30;
+const V_FLOOR: f32 = 1e-36;
+
+impl Coefficients {
+    /// One value's update with its gradient `g` and weight-decay factor `shrink`.
+    #[inline(always)]
+    fn apply(&self, p: &mut f32, m: &mut f32, v: &mut f32, g: f32, shrink: f32) {
+        let g = if g.abs() < GRAD_FLOOR { 0.0 } else { g };
+        let m1 = self.b1 * *m + (1.0 - self.b1) * g;
+        let v1 = self.b2 * *v + (1.0 - self.b2) * g * g;
+        *m = if m1.abs() < M_FLOOR { 0.0 } else { m1 };
+        *v = if v1 < V_FLOOR { 0.0 } else { v1 };
+        let step = (*m * self.c1) / ((*v * self.c2).sqrt() + self.eps);
+        *p = *p * shrink - self.lr * step;
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn idle_moments_reach_zero_without_passing_through_subnormals() {
+        // One value with a gradient, then none for 1 000 steps; one value whose gradient is
+        // always tiny; one with an ordinary gradient, checked against the textbook update.
+        let (mut p, mut m, mut v) = ([0.5f32, 0.5, 0.5], [0.0f32; 3], [0.0f32; 3]);
+        let segments = [(0..3, 1.0)];
+        let mut expect = (0.5f32, 0.0f32, 0.0f32);
+        for step in 1..=1000u64 {
+            let g = [if step == 1 { 1e-3 } else { 0.0 }, 1e-20, 2e-3];
+            let k = Coefficients::new(0.9, 0.999, 1e-8, 1e-3, step);
+            update_flat(
+                &k,
+                &mut p,
+                (&mut m, &mut v),
+                &segments,
+                &[(&g, 1.0)],
+                1.0,
+                1,
+            );
+            assert!(m.iter().chain(&v).chain(&p).all(|x| !x.is_subnormal()));
+            let (ep, em, ev) = &mut expect;
+            *em = 0.9 * *em + (1.0 - 0.9) * g[2];
+            *ev = 0.999 * *ev + (1.0 - 0.999) * g[2] * g[2];
+            let step = (*em * k.c1) / ((*ev * k.c2).sqrt() + k.eps);
+            *ep -= 1e-3 * step;
+        }
+        assert_eq!(m[0], 0.0, "the idle first moment decayed to zero");
+        assert!(
+            v[0] > 0.0,
+            "the second moment remembers the gradient longer"
+        );
+        assert_eq!((m[1], v[1]), (0.0, 0.0), "a 1e-20 gradient counts as none");
+        assert_eq!(p[1], 0.5);
+        assert_eq!(
+            (p[2], m[2], v[2]),
+            expect,
+            "ordinary values: the textbook update"
+        );
+    }
 
     #[test]
     fn a_threaded_update_of_summed_gradients_equals_the_serial_one_bit_for_bit() {
