@@ -16,8 +16,10 @@ pub const EVAL_SEED: u64 = 0;
 pub const COLLECT_SEED: u64 = 1_000_000;
 pub const DAGGER_SEED: u64 = 5_000_000;
 pub const DEMO_EPISODES: u64 = 1000;
-/// ACT's training steps (batch 8) and its fine-tuning steps per DAgger round.
-pub const ACT_STEPS: usize = 20_000;
+/// ACT's training steps (batch 8) and its fine-tuning steps per DAgger round. 50 000 steps
+/// are 400 000 samples, about 2.8 passes over the demonstrations (the PFP's stages make 8); at
+/// 19 000 steps, a little over one pass, the model still stopped short of every grasp (0/20).
+pub const ACT_STEPS: usize = 50_000;
 pub const ACT_DAGGER_STEPS: usize = 4_000;
 /// ACT's second stage: this many more steps from the first stage's folder at `ACT_DECAY_LR`
 /// (LeRobot's learning rate, a tenth of the first stage's; the PFP's stages also lower it).
