@@ -105,6 +105,39 @@ impl ParamSet {
     }
 }
 
+/// Values per block of the gradient's norm.
+const NORM_BLOCK: usize = 4096;
+
+/// `Σ (Σ weight·grad)²` over `range`, in 16 f32 lanes (so the loop vectorises), the lanes
+/// and the tail added in f64.
+fn squares(grads: &[(&[f32], f32)], range: Range<usize>) -> f64 {
+    const LANES: usize = 16;
+    let mut lanes = [0.0f32; LANES];
+    let whole = range.start + (range.len() / LANES) * LANES;
+    let at = |i: usize| grads.iter().map(|(g, w)| g[i] * w).sum::<f32>();
+    match grads {
+        [(g0, w0), (g1, w1)] => {
+            let (g0, g1) = (&g0[range.start..whole], &g1[range.start..whole]);
+            for (a, b) in g0.chunks_exact(LANES).zip(g1.chunks_exact(LANES)) {
+                for l in 0..LANES {
+                    let g = a[l] * w0 + b[l] * w1;
+                    lanes[l] += g * g;
+                }
+            }
+        }
+        _ => {
+            for start in (range.start..whole).step_by(LANES) {
+                for (l, lane) in lanes.iter_mut().enumerate() {
+                    let g = at(start + l);
+                    *lane += g * g;
+                }
+            }
+        }
+    }
+    let tail: f64 = (whole..range.end).map(|i| f64::from(at(i)).powi(2)).sum();
+    lanes.iter().map(|&x| f64::from(x)).sum::<f64>() + tail
+}
+
 /// AdamW over the trained values of the flat vector (pfp-net's update, with weight decay on
 /// every trained value, as LeRobot's optimiser applies it), after clipping the gradient's
 /// global norm.
@@ -146,21 +179,23 @@ impl AdamW {
         threads: usize,
     ) -> f64 {
         let n = p.len();
-        let part = n.div_ceil(threads.max(1)).max(1);
-        let sum_at = |i: usize| grads.iter().map(|(g, w)| g[i] * w).sum::<f32>();
+        let blocks = n.div_ceil(NORM_BLOCK);
+        let per_thread = blocks.div_ceil(threads.max(1)).max(1);
+        // Fixed blocks, each summed in f32 lanes and added in f64 in order: the norm does not
+        // depend on the number of threads.
         let norm = std::thread::scope(|s| {
-            let hs: Vec<_> = (0..n)
-                .step_by(part)
-                .map(|start| {
+            let hs: Vec<_> = (0..blocks)
+                .step_by(per_thread)
+                .map(|first| {
                     s.spawn(move || {
-                        (start..(start + part).min(n))
-                            .map(|i| f64::from(sum_at(i)).powi(2))
-                            .sum::<f64>()
+                        (first..(first + per_thread).min(blocks))
+                            .map(|b| squares(grads, b * NORM_BLOCK..((b + 1) * NORM_BLOCK).min(n)))
+                            .collect::<Vec<f64>>()
                     })
                 })
                 .collect();
             hs.into_iter()
-                .map(|h| h.join().unwrap_or(f64::NAN))
+                .flat_map(|h| h.join().unwrap_or_else(|_| vec![f64::NAN]))
                 .sum::<f64>()
         })
         .sqrt();
@@ -177,5 +212,51 @@ impl AdamW {
         let moments = (self.m.as_mut_slice(), self.v.as_mut_slice());
         update_flat(&k, p, moments, &segments, grads, scale, threads);
         norm
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_gradient_norm_matches_f64_and_not_the_thread_count() {
+        let n = 3 * NORM_BLOCK + 37;
+        let g0: Vec<f32> = (0..n)
+            .map(|i| ((i * 7919) % 1000) as f32 * 1e-3 - 0.5)
+            .collect();
+        let g1: Vec<f32> = (0..n)
+            .map(|i| ((i * 104_729) % 997) as f32 * 2e-3 - 1.0)
+            .collect();
+        let grads: [(&[f32], f32); 2] = [(&g0, 0.5), (&g1, 0.5)];
+        let exact = (0..n)
+            .map(|i| (f64::from(g0[i]) * 0.5 + f64::from(g1[i]) * 0.5).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let all: Vec<Range<usize>> = std::iter::once(0..n).collect();
+        let mut norms = Vec::new();
+        for threads in [1, 2, 3] {
+            let mut adam = AdamW::new(n, 0.0);
+            let mut p = vec![0.0f32; n];
+            norms.push(adam.update(&mut p, &grads, 1e9, &all, 1e-3, threads));
+        }
+        assert!(
+            (norms[0] - exact).abs() < 1e-5 * exact,
+            "{} against {exact}",
+            norms[0]
+        );
+        assert!(
+            norms.iter().all(|x| x.to_bits() == norms[0].to_bits()),
+            "{norms:?}"
+        );
+        // Three gradients take the general path, to the same norm.
+        let half: Vec<f32> = g1.iter().map(|x| x * 0.5).collect();
+        let three: [(&[f32], f32); 3] = [(&g0, 0.5), (&half, 0.5), (&half, 0.5)];
+        let mut adam = AdamW::new(n, 0.0);
+        let norm = adam.update(&mut vec![0.0; n], &three, 1e9, &all, 1e-3, 2);
+        assert!(
+            (norm - exact).abs() < 1e-5 * exact,
+            "{norm} against {exact}"
+        );
     }
 }
