@@ -20,8 +20,8 @@ fn run(label: &str, idle_every: usize) {
     let mut g0 = vec![1e-3f32; LEN];
     let mut g1 = vec![-5e-4f32; LEN];
     if idle_every > 0 {
-        // No gradient, and a first moment already on its way down: 1e-30 reaches the
-        // subnormal range within the timed steps at β₁ = 0.9.
+        // No gradient, and a first moment already on its way down, a few steps above the
+        // subnormal range at β₁ = 0.9 (its step, lr · m / √v, is subnormal already).
         for i in (0..LEN).step_by(idle_every) {
             g0[i] = 0.0;
             g1[i] = 0.0;
