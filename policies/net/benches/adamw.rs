@@ -37,11 +37,9 @@ fn run(label: &str, idle_every: usize) {
         update_flat(&k, &mut p, (&mut m, &mut v), &segments, &grads, 1.0, 2);
         times.push(t.elapsed().as_secs_f64() * 1e3);
     }
-    let subnormal = m.iter().filter(|x| x.is_subnormal()).count();
     times.sort_by(f64::total_cmp);
     println!(
-        "{label}: {:.1} ms per update (median of {STEPS}, fastest {:.1}); {subnormal} subnormal \
-         first moments after the run",
+        "{label}: {:.1} ms per update (median of {STEPS}, fastest {:.1})",
         times[STEPS / 2],
         times[0]
     );
