@@ -10,7 +10,10 @@ use plotters::prelude::*;
 use serde_json::Value;
 
 const WIDTH: u32 = 1100;
-const HEIGHT: u32 = 520;
+const HEIGHT: u32 = 580;
+/// Room under per-row charts for the longest row id (`concat_s0_dagger`, `pfp_lambda_0.1`)
+/// written upright at 14 px.
+const ROW_LABELS_PX: u32 = 140;
 const TRAIN: RGBColor = RGBColor(52, 101, 164);
 const TARGET: RGBColor = RGBColor(204, 102, 0);
 
@@ -38,7 +41,7 @@ fn categorical<'a, 'b>(
     let mut chart = ChartBuilder::on(root)
         .caption(caption, ("sans-serif", 22))
         .margin(12)
-        .x_label_area_size(90)
+        .x_label_area_size(ROW_LABELS_PX)
         .y_label_area_size(50)
         .build_cartesian_2d(0f64..labels.len() as f64, 0f64..top)
         .map_err(err)?;
@@ -218,7 +221,7 @@ fn block_boxes(path: &Path, rows: &[&Value]) -> anyhow::Result<()> {
             ("sans-serif", 22),
         )
         .margin(12)
-        .x_label_area_size(90)
+        .x_label_area_size(ROW_LABELS_PX)
         .y_label_area_size(50)
         .build_cartesian_2d(0f32..labels.len() as f32, 0f32..1f32)
         .map_err(err)?;
