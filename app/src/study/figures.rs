@@ -139,7 +139,7 @@ pub fn write(dir: &Path, results: &[Value]) -> anyhow::Result<Vec<PathBuf>> {
         let path = dir.join("lambda.png");
         curve(&path, &lambda, "λ_priv", "λ_priv", |r| {
             let l = r["recipe"]["lambda_priv"].as_f64().unwrap_or(0.0);
-            (l, format!("{l}"))
+            (l, super::report::weight_text(l))
         })?;
         written.push(path);
     }

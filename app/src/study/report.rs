@@ -65,6 +65,12 @@ fn seed_summary(results: &[Value], prefix: &str) -> Option<String> {
     ))
 }
 
+/// A λ_priv as the study set it: the recipe stores the trainer's f32, which JSON reads back
+/// as the nearest f64 (0.1 as 0.10000000149011612).
+pub(crate) fn weight_text(lambda: f64) -> String {
+    format!("{}", lambda as f32)
+}
+
 fn find<'a>(results: &'a [Value], id: &str) -> Option<&'a Value> {
     results.iter().find(|r| r["id"] == id)
 }
@@ -145,7 +151,8 @@ pub fn write(dir: &Path, repo: &Path, rows: &[Row], results: &[Value]) -> anyhow
         let e = &r["evals"];
         let _ = writeln!(
             md,
-            "| {lambda} | {} | {} | {} / {} |",
+            "| {} | {} | {} | {} / {} |",
+            weight_text(lambda),
             rate(&e["train"]),
             rate(&e["target"]),
             mm(cube_mm(&e["train"])),
@@ -235,5 +242,18 @@ fn perception_table(md: &mut String, results: &[Value]) {
             get("target_error_mm", "successful"),
             get("target_error_mm", "failed")
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn weights_read_back_from_f32_print_as_set() {
+        assert_eq!(weight_text(f64::from(0.1f32)), "0.1");
+        assert_eq!(weight_text(f64::from(0.5f32)), "0.5");
+        assert_eq!(weight_text(0.0), "0");
+        assert_eq!(weight_text(5.0), "5");
     }
 }
