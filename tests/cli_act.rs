@@ -418,6 +418,8 @@ fn pfp_train_arch_act_learns_the_simulators_goals_and_writes_a_folder_pfp_eval_r
         "1",
         "--act-steps",
         "2",
+        "--act-engine",
+        "onnx",
     ]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(
@@ -439,4 +441,21 @@ fn pfp_train_arch_act_learns_the_simulators_goals_and_writes_a_folder_pfp_eval_r
         "1",
     ]);
     assert!(o.status.success(), "{}", text(&o));
+    // The engine flag is the ACT student's only.
+    let o = pfp(&[
+        "dagger",
+        "--data",
+        data.to_str().unwrap(),
+        "--model",
+        "assets/models/pfp_int8.onnx",
+        "--out",
+        dir.path().join("dagger_pfp").to_str().unwrap(),
+        "--act-engine",
+        "onnx",
+    ]);
+    assert!(
+        !o.status.success() && text(&o).contains("is for an ACT student"),
+        "{}",
+        text(&o)
+    );
 }

@@ -59,6 +59,9 @@ pub struct DaggerArgs {
     /// --act-temporal-ensemble`), whatever its `config.json` says.
     #[arg(long, value_name = "COEFF", allow_negative_numbers = true)]
     pub act_temporal_ensemble: Option<f64>,
+    /// ACT: what computes the student's chunks in the rollouts (as `pfp eval --act-engine`).
+    #[arg(long, value_enum, default_value = "native")]
+    pub act_engine: crate::act_options::ActEngine,
 }
 
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -88,6 +91,11 @@ pub fn run(args: DaggerArgs) -> anyhow::Result<()> {
     anyhow::ensure!(
         args.act_temporal_ensemble.is_none(),
         "--act-temporal-ensemble is for an ACT student (a checkpoint folder), not {}",
+        args.model.display()
+    );
+    anyhow::ensure!(
+        args.act_engine == crate::act_options::ActEngine::Native,
+        "--act-engine is for an ACT student (a checkpoint folder), not {}",
         args.model.display()
     );
     let mut model_path = args.model.clone();
@@ -197,6 +205,7 @@ fn run_act(args: &DaggerArgs, filter: &DaggerFilter, workers: usize) -> anyhow::
         bar.set_prefix(format!("dagger round {round}"));
         let mut student = crate::act_options::ActChoice::new(model.clone());
         student.options.temporal_ensemble = args.act_temporal_ensemble;
+        student.options.engine = args.act_engine;
         let (successes, rollouts, counts) = crate::act_dagger::rollouts(
             &student,
             &crate::act_dagger::ActDaggerRound {

@@ -28,6 +28,10 @@ pub const ACT_DECAY_LR: &str = "1e-5";
 /// ACT's inference in its rollouts and evaluations: temporal ensembling at the ACT paper's
 /// coefficient, a chunk every step.
 pub const ACT_ENSEMBLE: &str = "0.01";
+/// What computes ACT's chunks in its rollouts and evaluations: ONNX Runtime, whose policy
+/// time per step at the study's size was 18.5–19.5 ms against the native pass's 29–30 ms in
+/// one run (`pfp eval --act-engine`, both trainers running).
+pub const ACT_ENGINE: &str = "onnx";
 
 /// How a trained row's network is made.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -434,6 +438,8 @@ fn act_steps(work: &Path, dagger: bool) -> (Vec<Step>, PathBuf) {
             ACT_DECAY_LR,
             "--act-temporal-ensemble",
             ACT_ENSEMBLE,
+            "--act-engine",
+            ACT_ENGINE,
             "--seed",
             &seed,
         ],
@@ -459,7 +465,12 @@ pub fn eval_step(row: &Row, model: &Path, domain: &str, json: &Path) -> Step {
         s(json),
     ];
     if matches!(row.source, Source::Act { .. }) {
-        args.extend_from_slice(&["--act-temporal-ensemble", ACT_ENSEMBLE]);
+        args.extend_from_slice(&[
+            "--act-temporal-ensemble",
+            ACT_ENSEMBLE,
+            "--act-engine",
+            ACT_ENGINE,
+        ]);
     }
     step(json.to_path_buf(), &args)
 }
@@ -542,6 +553,10 @@ mod tests {
         let eval = |id: &str| eval_step(&row(id), Path::new("m"), "train", Path::new("e.json"));
         assert!(ensembled(&eval("act_s0").args) && ensembled(&eval("act_s0_dagger").args));
         assert!(!ensembled(&eval("pfp_s0").args) && !ensembled(&eval("concat_s1").args));
+        // ... and its chunks come from ONNX Runtime there.
+        let onnx = |args: &[String]| args.windows(2).any(|w| w == ["--act-engine", ACT_ENGINE]);
+        assert!(onnx(&act_dagger[3].args) && onnx(&eval("act_s0").args));
+        assert!(!onnx(&eval("pfp_s0").args));
         let (shipped, file) = model_steps(&row("quant_32"), work, Path::new("."));
         assert!(shipped.is_empty() && file.ends_with("assets/models/pfp_fp32.onnx"));
     }
