@@ -30,7 +30,7 @@ pub const ACT_DECAY_LR: &str = "1e-5";
 pub const ACT_ENSEMBLE: &str = "0.01";
 /// What computes ACT's chunks in its rollouts and evaluations: ONNX Runtime, whose policy
 /// time per step at the study's size was 18.5–19.5 ms against the native pass's 29–30 ms in
-/// one run (`pfp eval --act-engine`, both trainers running).
+/// one run (`pfp eval --act-engine`, each engine twice in turn, beside the PFP trainer).
 pub const ACT_ENGINE: &str = "onnx";
 
 /// How a trained row's network is made.
