@@ -302,7 +302,11 @@ fn pfp_train_arch_act_learns_the_simulators_goals_and_writes_a_folder_pfp_eval_r
     // Without noise the labels are executed, so the oracle's goal at each step is the goal
     // the simulator holds at the next: recording and rebuilding agree with the physics.
     let ds = pfp_dataset::Dataset::open(std::slice::from_ref(&data)).unwrap();
-    let act = pfp_act_train::ActData::new(ds, &pfp_feetech::MODEL_RANGES_RAD);
+    let act = pfp_act_train::ActData::new(
+        ds,
+        &pfp_feetech::MODEL_RANGES_RAD,
+        pfp_act_train::StateLayout::Joints,
+    );
     let mut checked = 0;
     for ep in act.ds.episodes() {
         assert!(ep.header.goals);
@@ -321,7 +325,7 @@ fn pfp_train_arch_act_learns_the_simulators_goals_and_writes_a_folder_pfp_eval_r
     assert!(checked > 100, "{checked} steps");
 
     let out = dir.path().join("act");
-    let train = |extra: &[&str]| {
+    let train_into = |out: &Path, extra: &[&str]| {
         let mut args = vec![
             "train",
             "--arch",
@@ -338,6 +342,7 @@ fn pfp_train_arch_act_learns_the_simulators_goals_and_writes_a_folder_pfp_eval_r
         args.extend_from_slice(extra);
         pfp(&args)
     };
+    let train = |extra: &[&str]| train_into(&out, extra);
     let o = train(&["--steps", "2"]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(
@@ -455,6 +460,47 @@ fn pfp_train_arch_act_learns_the_simulators_goals_and_writes_a_folder_pfp_eval_r
     ]);
     assert!(
         !o.status.success() && text(&o).contains("is for an ACT student"),
+        "{}",
+        text(&o)
+    );
+
+    // With the 11-D proprioception as its state (`--act-state proprio`): the folder's state
+    // has 11 entries, `pfp eval` runs it on either engine, and a stage from it keeps them.
+    let wide = dir.path().join("act_proprio");
+    let wide_train = |out: &Path, extra: &[&str]| {
+        let mut args = vec!["--steps", "2"];
+        args.extend_from_slice(extra);
+        train_into(out, &args)
+    };
+    let o = wide_train(&wide, &["--act-state", "proprio"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let config: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(wide.join("config.json")).unwrap()).unwrap();
+    assert_eq!(
+        config["input_features"]["observation.state"]["shape"],
+        serde_json::json!([11])
+    );
+    for engine in ["native", "onnx"] {
+        let o = pfp(&[
+            "eval",
+            "--policy",
+            wide.to_str().unwrap(),
+            "--episodes",
+            "1",
+            "--act-engine",
+            engine,
+        ]);
+        assert!(o.status.success(), "{engine}: {}", text(&o));
+    }
+    let init = ["--init", wide.to_str().unwrap()];
+    let o = wide_train(&dir.path().join("act_proprio_2"), &init);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = wide_train(
+        &dir.path().join("act_proprio_3"),
+        &[init[0], init[1], "--act-state", "joints"],
+    );
+    assert!(
+        !o.status.success() && text(&o).contains("the --init folder's has 11"),
         "{}",
         text(&o)
     );

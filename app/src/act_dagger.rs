@@ -128,7 +128,14 @@ pub fn fine_tune(
         ..run.config
     };
     let ds = pfp_dataset::Dataset::open(data)?;
-    let act = ActData::new(ds, &pfp_feetech::MODEL_RANGES_RAD);
+    let layout = pfp_act_train::StateLayout::from_dim(run.spec.state_dim).with_context(|| {
+        format!(
+            "{}: a state of {} entries is neither ACT layout (6 or 11)",
+            run_path.display(),
+            run.spec.state_dim
+        )
+    })?;
+    let act = ActData::new(ds, &pfp_feetech::MODEL_RANGES_RAD, layout);
     let bar = crate::progress::bar(steps as u64, "steps");
     bar.set_prefix("ACT fine-tuning");
     struct Bar(indicatif::ProgressBar);

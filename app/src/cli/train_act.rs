@@ -6,7 +6,7 @@ use std::sync::atomic::Ordering;
 
 use anyhow::Context as _;
 use clap::Args;
-use pfp_act_train::{ActData, ActProgress, ActSpec, ActTrainConfig, Start};
+use pfp_act_train::{ActData, ActProgress, ActSpec, ActTrainConfig, Start, StateLayout};
 use pfp_api::IMAGE_SIDE;
 
 use super::train::{STOP, TrainArgs};
@@ -28,6 +28,27 @@ pub struct ActArgs {
     /// ACT: the weight β of the KL term [default: 10].
     #[arg(long)]
     pub kl_weight: Option<f32>,
+    /// ACT: what `observation.state` holds: `joints` (the six joint positions, LeRobot's
+    /// SO-101 layout) or `proprio` (those and the arm's five joint velocities, the 11-D
+    /// proprioception the PFP family sees) [default: joints; from `--init`, the folder's].
+    #[arg(long, value_enum)]
+    pub act_state: Option<ActState>,
+}
+
+/// `--act-state`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ActState {
+    Joints,
+    Proprio,
+}
+
+impl ActState {
+    pub fn layout(self) -> StateLayout {
+        match self {
+            Self::Joints => StateLayout::Joints,
+            Self::Proprio => StateLayout::Proprio,
+        }
+    }
 }
 
 impl ActArgs {
@@ -38,13 +59,15 @@ impl ActArgs {
             (self.chunk_size.is_some(), "--chunk-size"),
             (self.steps.is_some(), "--steps"),
             (self.kl_weight.is_some(), "--kl-weight"),
+            (self.act_state.is_some(), "--act-state"),
         ]
         .into_iter()
         .find_map(|(given, flag)| given.then_some(flag))
     }
 
-    pub fn spec(&self) -> ActSpec {
-        let mut s = ActSpec::lerobot_default([IMAGE_SIDE, IMAGE_SIDE], 6, 6, 100);
+    /// The network to train, its state in `layout`.
+    pub fn spec(&self, layout: StateLayout) -> ActSpec {
+        let mut s = ActSpec::lerobot_default([IMAGE_SIDE, IMAGE_SIDE], layout.dim(), 6, 100);
         if self.act_size.as_deref() != Some("default") {
             s.chunk_size = 20;
             s.dim_model = 256;
@@ -75,6 +98,33 @@ impl ActProgress for Bar {
     }
 }
 
+/// The state's layout: `--act-state`, else the `--init` folder's, else the six joints.
+fn state_layout(args: &TrainArgs) -> anyhow::Result<StateLayout> {
+    let from_init = match &args.init {
+        Some(dir) if dir.is_dir() => {
+            let ck = pfp_act::Checkpoint::open(dir)?;
+            let dim = ck.config.state.as_ref().map_or(0, |s| s.channels());
+            Some(StateLayout::from_dim(dim).with_context(|| {
+                format!(
+                    "{}: a state of {dim} entries is neither ACT layout (6 or 11 entries)",
+                    dir.display()
+                )
+            })?)
+        }
+        _ => None,
+    };
+    let given = args.act.act_state.map(ActState::layout);
+    if let (Some(given), Some(init)) = (given, from_init) {
+        anyhow::ensure!(
+            given == init,
+            "--act-state gives a state of {} entries, but the --init folder's has {}",
+            given.dim(),
+            init.dim()
+        );
+    }
+    Ok(given.or(from_init).unwrap_or_default())
+}
+
 pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
     anyhow::ensure!(!args.blind, "--blind is for the PFP family, not ACT");
     for (given, flag) in [
@@ -88,7 +138,8 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         args.act.chunk_size != Some(0),
         "--chunk-size must be at least 1"
     );
-    let spec = args.act.spec();
+    let layout = state_layout(args)?;
+    let spec = args.act.spec(layout);
     let d = ActTrainConfig::default();
     let cfg = ActTrainConfig {
         steps: args.act.steps.unwrap_or(d.steps),
@@ -122,7 +173,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
     }
     // The simulator model's joint ranges: the goals stay within them, and LeRobot's gripper
     // percent spans the gripper's (as the deployment loop converts it).
-    let data = ActData::new(ds, &pfp_feetech::MODEL_RANGES_RAD);
+    let data = ActData::new(ds, &pfp_feetech::MODEL_RANGES_RAD, layout);
     ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed))
         .context("installing the Ctrl-C handler")?;
     let bar = crate::progress::bar(cfg.steps as u64, "steps");
@@ -173,8 +224,12 @@ mod tests {
             chunk_size: None,
             steps: None,
             kl_weight: None,
+            act_state: None,
         };
-        let (s, f) = (args.spec(), pfp_act::fixture::Fixture::small(96, 96));
+        let (s, f) = (
+            args.spec(StateLayout::Joints),
+            pfp_act::fixture::Fixture::small(96, 96),
+        );
         let z = f.size;
         assert_eq!(
             (s.dim_model, s.n_heads, s.dim_feedforward, s.chunk_size),

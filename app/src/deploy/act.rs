@@ -1,7 +1,9 @@
 //! A LeRobot ACT checkpoint driving the deployment loop.
 //!
 //! ACT sees the source's full camera frame (resized to the checkpoint's image size when the
-//! aspect ratio matches) and the six joint positions in degrees, and predicts absolute joint
+//! aspect ratio matches) and the six joint positions in degrees (with a state of 11 entries,
+//! then the arm's five joint velocities in deg/s, as `pfp train --arch act --act-state proprio`
+//! trains it), and predicts absolute joint
 //! goals in degrees, in chunks. Each goal becomes a delta from the goal last sent, so the
 //! source's own limits (step and range on the arm, goal lead in the simulator) still apply.
 //!
@@ -21,8 +23,10 @@ use super::act_worker::{Worker, input};
 use super::source::{JointState, Sample, Source};
 use crate::act_options::{ActChoice, ActEngine, ActInference, GripperUnits};
 
-/// The joints ACT's state and action hold, in order.
+/// The joints ACT's action (and its six-entry state) hold, in order.
 const JOINTS: usize = 6;
+/// A state of the six joint positions and the arm's joint velocities.
+const WITH_VELOCITIES: usize = JOINTS + ARM_JOINTS;
 
 /// A camera of the checkpoint, fed from the source's frame.
 #[derive(Debug, Clone)]
@@ -41,7 +45,8 @@ enum Engine {
 #[derive(Debug, Clone)]
 struct Binding {
     cameras: Vec<CameraInput>,
-    takes_state: bool,
+    /// Entries of the state (0: none, [`JOINTS`] or [`WITH_VELOCITIES`]).
+    state_dim: usize,
     gripper: GripperUnits,
 }
 
@@ -60,9 +65,19 @@ impl Binding {
                 }
             })
             .collect();
-        let state = self
-            .takes_state
-            .then(|| state_deg(&sample.joints, self.gripper).to_vec());
+        let state = (self.state_dim > 0).then(|| {
+            let mut s = state_deg(&sample.joints, self.gripper).to_vec();
+            if self.state_dim == WITH_VELOCITIES {
+                s.extend(
+                    sample
+                        .observation
+                        .joint_vel_rad_s()
+                        .iter()
+                        .map(|v| v.to_degrees()),
+                );
+            }
+            s
+        });
         (images, state)
     }
 }
@@ -105,8 +120,9 @@ impl ActController {
         );
         if let Some(s) = &c.state {
             anyhow::ensure!(
-                s.channels() == JOINTS,
-                "{}: `{}` has {} entries; the SO-101 gives {JOINTS} joint positions",
+                [JOINTS, WITH_VELOCITIES].contains(&s.channels()),
+                "{}: `{}` has {} entries; the SO-101 gives {JOINTS} joint positions, or \
+                 {WITH_VELOCITIES} with the arm's joint velocities",
                 choice.dir.display(),
                 s.key,
                 s.channels()
@@ -145,7 +161,7 @@ impl ActController {
         }
         let binding = Binding {
             cameras,
-            takes_state: c.state.is_some(),
+            state_dim: c.state.as_ref().map_or(0, |s| s.channels()),
             gripper: choice.options.gripper,
         };
         let (images, state) = binding.inputs(&sample);

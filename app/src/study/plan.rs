@@ -32,6 +32,11 @@ pub const ACT_ENSEMBLE: &str = "0.01";
 /// time per step at the study's size was 18.5–19.5 ms against the native pass's 29–30 ms in
 /// one run (`pfp eval --act-engine`, each engine twice in turn, beside the PFP trainer).
 pub const ACT_ENGINE: &str = "onnx";
+/// ACT's state: the 11-D proprioception every other student sees (the six joint positions
+/// and the arm's joint velocities), not LeRobot's six positions. Least-squares fits without
+/// the image put the next goal 2.02° off from the six positions and 1.34° off with the
+/// velocities (`state_probe` example, on the study's demonstrations).
+pub const ACT_STATE: &str = "proprio";
 
 /// How a trained row's network is made.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -54,7 +59,8 @@ pub enum Source {
     Trained(Recipe),
     /// The shipped PFP (`assets/models/pfp_fp32.onnx`), quantized to `bits` (32: fp32).
     Shipped { bits: u8 },
-    /// ACT (`pfp train --arch act`, its small size, seed 0, two stages), evaluated as the fp32
+    /// ACT (`pfp train --arch act`, its small size, its state the 11-D proprioception, seed
+    /// 0, two stages), evaluated as the fp32
     /// LeRobot checkpoint folder it is deployed as, with temporal ensembling; with filtered
     /// DAgger (fine-tuning at the second stage's learning rate) where asked.
     Act { dagger: bool },
@@ -400,7 +406,7 @@ fn act_steps(work: &Path, dagger: bool) -> (Vec<Step>, PathBuf) {
         if let Some(from) = from {
             args.extend_from_slice(&["--init", s(from), "--lr", ACT_DECAY_LR]);
         }
-        args.extend_from_slice(&["--steps", steps, "--seed", "0"]);
+        args.extend_from_slice(&["--act-state", ACT_STATE, "--steps", steps, "--seed", "0"]);
         args.extend_from_slice(&STAGE2_AUG);
         step(out.join("train_report.json"), &args)
     };
@@ -529,6 +535,11 @@ mod tests {
                 .any(|w| w[0] == "--init" && w[1].ends_with("runs/act_s0"))
         );
         assert!(folder.ends_with("runs/act_s0_decay"));
+        assert!(
+            act[1..]
+                .iter()
+                .all(|s| s.args.windows(2).any(|w| w == ["--act-state", ACT_STATE]))
+        );
         let (act_dagger, folder) = model_steps(&row("act_s0_dagger"), work, Path::new("."));
         assert_eq!(act_dagger[..3], act[..]);
         assert!(

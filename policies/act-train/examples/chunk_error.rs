@@ -32,7 +32,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let ck = Checkpoint::open(std::path::Path::new(ck))?;
     let net = ActNet::load(&ck)?;
     let k = ck.config.chunk_size;
-    let d = ActData::new(pfp_dataset::Dataset::open(&[PathBuf::from(data)])?, &RANGES);
+    let state_dim = ck.config.state.as_ref().map_or(JOINTS, |s| s.channels());
+    let layout = pfp_act_train::StateLayout::from_dim(state_dim)
+        .ok_or_else(|| format!("a state of {state_dim} entries is neither layout"))?;
+    let d = ActData::new(
+        pfp_dataset::Dataset::open(&[PathBuf::from(data)])?,
+        &RANGES,
+        layout,
+    );
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     // Mean |error| in degrees (arm joints) per chunk position: model, hold state, hold goal.
     let mut err = vec![[0.0f64; 4]; k];
@@ -43,7 +50,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let i = rng.random_range(0..d.ds.len());
         d.ds.read_image(i, &mut image)?;
         d.ds.read_image(rng.random_range(0..d.ds.len()), &mut other)?;
-        let state = &d.state[i * JOINTS..(i + 1) * JOINTS];
+        let state = &d.state[i * d.state_dim..(i + 1) * d.state_dim];
         let chunk = net.predict_chunk(&ActInput {
             images: vec![&image],
             state: Some(state),

@@ -162,7 +162,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let Some(data) = std::env::args().nth(1) else {
         return Err("usage: state_probe DATA".into());
     };
-    let d = ActData::new(pfp_dataset::Dataset::open(&[PathBuf::from(data)])?, &RANGES);
+    let d = ActData::new(
+        pfp_dataset::Dataset::open(&[PathBuf::from(data)])?,
+        &RANGES,
+        pfp_act_train::StateLayout::Joints,
+    );
     println!(
         "chunk step | hold position | hold goal | fit: six joints | fit: proprio | fit: six joints + held goal"
     );

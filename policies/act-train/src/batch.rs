@@ -62,7 +62,7 @@ pub(crate) fn load(
             }
         }
         b.state.extend(norm(
-            &data.state[i * JOINTS..(i + 1) * JOINTS],
+            &data.state[i * data.state_dim..(i + 1) * data.state_dim],
             &stats.state_mean,
             &stats.state_std,
         ));

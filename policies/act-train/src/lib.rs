@@ -24,7 +24,7 @@ mod tape;
 mod train;
 
 pub use config::ActTrainConfig;
-pub use data::ActData;
+pub use data::{ActData, StateLayout};
 pub use error::ActTrainError;
 pub use model::{Batch, Graph, Outputs, calibrate_batch_norms};
 pub use params::{AdamW, ParamSet};

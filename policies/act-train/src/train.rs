@@ -80,6 +80,12 @@ pub fn train(
             cfg.batch, cfg.shards
         )));
     }
+    if data.state_dim != spec.state_dim {
+        return Err(ActTrainError::Config(format!(
+            "the data's state has {} entries, the network's {}",
+            data.state_dim, spec.state_dim
+        )));
+    }
     crate::alloc::keep_large_buffers();
     std::fs::create_dir_all(out).map_err(io(out))?;
     // One run per folder: a second one (a resumed command started twice) would interleave

@@ -39,6 +39,7 @@ fn write_set(dir: &Path) {
             }
             let mut proprio = [0.0f32; 11];
             proprio[0] = 0.01 * t as f32;
+            proprio[6] = 0.1 * t as f32;
             proprio[10] = 0.7;
             let dir = if e == 0 { 1.0 } else { -1.0 };
             let action = [
@@ -81,7 +82,67 @@ fn spec() -> ActSpec {
 }
 
 fn data(dir: &Path) -> ActData {
-    ActData::new(Dataset::open(&[dir.to_path_buf()]).unwrap(), &RANGES)
+    ActData::new(
+        Dataset::open(&[dir.to_path_buf()]).unwrap(),
+        &RANGES,
+        pfp_act_train::StateLayout::Joints,
+    )
+}
+
+#[test]
+fn the_proprio_layout_adds_the_arm_velocities_to_the_six_joints() {
+    let dir = tempfile::tempdir().unwrap();
+    write_set(dir.path());
+    let joints = data(dir.path());
+    let ds = Dataset::open(&[dir.path().to_path_buf()]).unwrap();
+    let proprio = ActData::new(ds, &RANGES, pfp_act_train::StateLayout::Proprio);
+    assert_eq!((joints.state_dim, proprio.state_dim), (6, 11));
+    assert_eq!(proprio.goal, joints.goal);
+    for i in 0..joints.ds.len() {
+        let (j, p) = (&joints.state[i * 6..][..6], &proprio.state[i * 11..][..11]);
+        assert_eq!(&p[..6], j);
+        // Entry 6 + k is arm joint k's velocity in deg/s (joint 1 moves at 0.1·t rad/s).
+        let t = (i % 12) as f32;
+        assert!((p[7] - (0.1 * t).to_degrees()).abs() < 1e-3, "{p:?}");
+        assert_eq!([p[6], p[8], p[9], p[10]], [0.0; 4]);
+    }
+    let stats = proprio.stats();
+    assert_eq!((stats.state_mean.len(), stats.action_mean.len()), (11, 6));
+    // A network whose state is the six joints does not train on it.
+    let out = tempfile::tempdir().unwrap();
+    let cfg = ActTrainConfig {
+        steps: 1,
+        batch: 2,
+        shards: 1,
+        ..ActTrainConfig::default()
+    };
+    let stop = AtomicBool::new(false);
+    let e = train(
+        &proprio,
+        out.path(),
+        &spec(),
+        &cfg,
+        Start::Scratch,
+        &stop,
+        &Quiet,
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("11 entries"), "{e}");
+    let wide = ActSpec {
+        state_dim: 11,
+        ..spec()
+    };
+    let report = train(
+        &proprio,
+        out.path(),
+        &wide,
+        &cfg,
+        Start::Scratch,
+        &stop,
+        &Quiet,
+    )
+    .unwrap();
+    assert_eq!(report.steps, 1);
 }
 
 #[test]
