@@ -3,9 +3,9 @@
 //! ACT sees the source's full camera frame (resized to the checkpoint's image size when the
 //! aspect ratio matches) and the six joint positions in degrees (with a state of 11 entries,
 //! then the arm's five joint velocities in deg/s, as `pfp train --arch act --act-state proprio`
-//! trains it), and predicts absolute joint
-//! goals in degrees, in chunks. Each goal becomes a delta from the goal last sent, so the
-//! source's own limits (step and range on the arm, goal lead in the simulator) still apply.
+//! trains it), and predicts absolute joint goals in degrees, in chunks. Each goal becomes a
+//! delta from the goal last sent, so the source's own limits (step and range on the arm, goal
+//! lead in the simulator) still apply.
 //!
 //! Everything that can be wrong is checked in [`ActController::load`], on the first
 //! observation, before any action is sent: the checkpoint, its features, the camera map and

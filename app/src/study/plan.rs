@@ -60,9 +60,9 @@ pub enum Source {
     /// The shipped PFP (`assets/models/pfp_fp32.onnx`), quantized to `bits` (32: fp32).
     Shipped { bits: u8 },
     /// ACT (`pfp train --arch act`, its small size, its state the 11-D proprioception, seed
-    /// 0, two stages), evaluated as the fp32
-    /// LeRobot checkpoint folder it is deployed as, with temporal ensembling; with filtered
-    /// DAgger (fine-tuning at the second stage's learning rate) where asked.
+    /// 0, two stages), evaluated as the fp32 LeRobot checkpoint folder it is deployed as, with
+    /// temporal ensembling; with filtered DAgger (fine-tuning at the second stage's learning
+    /// rate) where asked.
     Act { dagger: bool },
 }
 
