@@ -493,8 +493,15 @@ fn pfp_train_arch_act_learns_the_simulators_goals_and_writes_a_folder_pfp_eval_r
         assert!(o.status.success(), "{engine}: {}", text(&o));
     }
     let init = ["--init", wide.to_str().unwrap()];
-    let o = wide_train(&dir.path().join("act_proprio_2"), &init);
+    let second = dir.path().join("act_proprio_2");
+    let o = wide_train(&second, &init);
     assert!(o.status.success(), "{}", text(&o));
+    let config: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(second.join("config.json")).unwrap()).unwrap();
+    assert_eq!(
+        config["input_features"]["observation.state"]["shape"],
+        serde_json::json!([11])
+    );
     let o = wide_train(
         &dir.path().join("act_proprio_3"),
         &[init[0], init[1], "--act-state", "joints"],
