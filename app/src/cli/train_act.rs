@@ -102,8 +102,9 @@ impl ActProgress for Bar {
 fn state_layout(args: &TrainArgs) -> anyhow::Result<StateLayout> {
     let from_init = match &args.init {
         Some(dir) if dir.is_dir() => {
-            let ck = pfp_act::Checkpoint::open(dir)?;
-            let dim = ck.config.state.as_ref().map_or(0, |s| s.channels());
+            // Only the configuration: the weights are read once, by the trainer.
+            let config = pfp_act::ActConfig::load(&dir.join("config.json"))?;
+            let dim = config.state.as_ref().map_or(0, |s| s.channels());
             Some(StateLayout::from_dim(dim).with_context(|| {
                 format!(
                     "{}: a state of {dim} entries is neither ACT layout (6 or 11 entries)",

@@ -13,15 +13,8 @@ use std::path::PathBuf;
 use pfp_act_train::ActData;
 use pfp_act_train::data::JOINTS;
 
-/// The simulator model's joint ranges (the app's `pfp_feetech::MODEL_RANGES_RAD`).
-const RANGES: [[f64; 2]; 6] = [
-    [-1.919_862, 1.919_862],
-    [-1.745_329, 1.745_329],
-    [-1.69, 1.69],
-    [-1.658_063, 1.658_063],
-    [-2.743_847, 2.841_206],
-    [-0.174_533, 1.745_329],
-];
+/// The simulator model's joint ranges.
+const RANGES: [[f64; 2]; 6] = pfp_feetech::MODEL_RANGES_RAD;
 const ARM: usize = 5;
 const STEPS: [usize; 3] = [0, 10, 19];
 
