@@ -65,6 +65,11 @@ fn eval_writes_the_summary_and_does_not_depend_on_workers() {
     };
     let one = run("1", "one.json");
     let two = run("2", "two.json");
+    assert!(
+        !dir.join("one.json.partial").exists(),
+        "a finished evaluation leaves no journal"
+    );
+    assert_eq!(one["measured"], 6);
     for key in [
         "policy",
         "domain",
@@ -85,6 +90,84 @@ fn eval_writes_the_summary_and_does_not_depend_on_workers() {
     assert_eq!(
         one["results"], two["results"],
         "per-episode results are independent of the workers"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// An evaluation killed after its first episodes resumes from its journal and ends with the
+/// results of an uninterrupted run.
+#[test]
+fn a_killed_evaluation_resumes_from_its_journal() {
+    let dir = temp("eval-resume");
+    let json = |name: &str| dir.join(name).to_str().expect("utf-8").to_string();
+    let args = |file: &str| {
+        [
+            "eval",
+            "--policy",
+            "oracle",
+            "--domain",
+            "target",
+            "--episodes",
+            "5",
+            "--seed",
+            "70",
+            "--workers",
+            "1",
+            "--json",
+        ]
+        .map(String::from)
+        .into_iter()
+        .chain([json(file)])
+        .collect::<Vec<_>>()
+    };
+    let whole = pfp(&args("whole.json")
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>());
+    assert!(whole.status.success(), "{}", stderr(&whole));
+
+    let journal = dir.join("cut.json.partial");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_pfp"))
+        .args(args("cut.json"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("run pfp");
+    // Kill it once the journal holds its header and one finished episode.
+    let lines = || std::fs::read_to_string(&journal).map_or(0, |t| t.lines().count());
+    while lines() < 2 {
+        assert!(
+            child.try_wait().expect("wait").is_none(),
+            "the evaluation ended before it could be killed"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    child.kill().expect("kill");
+    child.wait().expect("wait");
+    let held = lines() - 1;
+    assert!((1..5).contains(&held), "{held} episodes in the journal");
+    assert!(!dir.join("cut.json").exists());
+
+    let resumed = pfp(&args("cut.json")
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>());
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    let out = String::from_utf8_lossy(&resumed.stdout).into_owned();
+    assert!(
+        out.contains(&format!("resuming: {held} of 5 episodes")),
+        "{out}"
+    );
+    let read = |name: &str| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(dir.join(name)).expect("json")).expect("valid json")
+    };
+    let (whole, cut) = (read("whole.json"), read("cut.json"));
+    assert_eq!(cut["results"], whole["results"]);
+    assert_eq!(cut["successes"], whole["successes"]);
+    assert_eq!(cut["measured"], 5 - held);
+    assert!(
+        !journal.exists(),
+        "the journal is removed once the summary is written"
     );
     std::fs::remove_dir_all(&dir).ok();
 }

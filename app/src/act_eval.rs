@@ -35,15 +35,14 @@ pub fn frame_side(choice: &ActChoice) -> anyhow::Result<u32> {
     u32::try_from(h).context("image size")
 }
 
-/// Runs `episodes` episodes of `domain` from `seed` on `workers` threads; `progress` is called
-/// once per finished episode.
+/// Runs an episode of `domain` for each of `seeds` on `workers` threads; `progress` is called
+/// with each finished episode's result (an error stops the evaluation).
 pub fn run_act_episodes(
     choice: &ActChoice,
     domain: &str,
-    episodes: usize,
-    seed: u64,
+    seeds: &[u64],
     workers: usize,
-    progress: &(dyn Fn() + Sync),
+    progress: &(dyn Fn(&EpisodeResult) -> anyhow::Result<()> + Sync),
 ) -> anyhow::Result<Evaluation> {
     let start = Instant::now();
     let mut choice = choice.clone();
@@ -51,20 +50,20 @@ pub fn run_act_episodes(
     let side = frame_side(&choice)?;
     let times = StepTimes::default();
     let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<EpisodeResult>>> = Mutex::new(vec![None; episodes]);
-    crate::parallel::on_workers(workers.clamp(1, episodes.max(1)), &|_| {
+    let results: Mutex<Vec<Option<EpisodeResult>>> = Mutex::new(vec![None; seeds.len()]);
+    crate::parallel::on_workers(workers.clamp(1, seeds.len().max(1)), &|_| {
         let mut source = SimSource::new(SimConfig {
             frame_side: side,
-            ..SimConfig::new(domain, seed)
+            ..SimConfig::new(domain, seeds.first().copied().unwrap_or(0))
         })?;
         let mut act = ActController::load(&choice, &mut source, Duration::from_secs(1))?;
         loop {
             let i = next.fetch_add(1, Ordering::Relaxed);
-            if i >= episodes {
+            let Some(&seed) = seeds.get(i) else {
                 return Ok(());
-            }
-            let r = run_one(&mut source, &mut act, seed.wrapping_add(i as u64), &times)?;
-            progress();
+            };
+            let r = run_one(&mut source, &mut act, seed, &times)?;
+            progress(&r)?;
             results
                 .lock()
                 .map_err(|_| anyhow::anyhow!("a worker panicked"))?[i] = Some(r);

@@ -26,10 +26,11 @@ struct Slot {
 pub struct Batch<'a> {
     pub paths: &'a SimPaths,
     pub domain: &'a str,
-    pub seed: u64,
-    pub episodes: usize,
+    /// Each episode's seed, in episode order.
+    pub seeds: &'a [u64],
     pub batch: usize,
-    pub progress: &'a (dyn Fn() + Sync),
+    /// Called with each finished episode's result; an error stops the evaluation.
+    pub progress: &'a (dyn Fn(&EpisodeResult) -> anyhow::Result<()> + Sync),
     /// Where the steps' time goes (summed over workers).
     pub times: &'a StepTimes,
 }
@@ -43,8 +44,8 @@ impl Batch<'_> {
         load: &(dyn Fn() -> anyhow::Result<Box<dyn AnyPolicy>> + Sync),
     ) -> anyhow::Result<Vec<Option<EpisodeResult>>> {
         let next = AtomicUsize::new(0);
-        let results: Mutex<Vec<Option<EpisodeResult>>> = Mutex::new(vec![None; self.episodes]);
-        crate::parallel::on_workers(workers.clamp(1, self.episodes.max(1)), &|_| {
+        let results: Mutex<Vec<Option<EpisodeResult>>> = Mutex::new(vec![None; self.seeds.len()]);
+        crate::parallel::on_workers(workers.clamp(1, self.seeds.len().max(1)), &|_| {
             self.worker(&next, &results, load()?)
         })?;
         results
@@ -67,14 +68,13 @@ impl Batch<'_> {
                     continue;
                 }
                 let index = next.fetch_add(1, Ordering::Relaxed);
-                if index >= self.episodes {
+                let Some(&seed) = self.seeds.get(index) else {
                     break;
-                }
+                };
                 if envs.len() <= k {
                     envs.push(Env::new(self.paths)?);
                     slots.push(None);
                 }
-                let seed = self.seed.wrapping_add(index as u64);
                 let status = envs[k].reset(seed, self.domain)?;
                 policy.reset();
                 slots[k] = Some(Slot {
@@ -141,10 +141,10 @@ impl Batch<'_> {
             return Ok(());
         };
         let result = slot.tally.result(slot.seed, &slot.status);
+        (self.progress)(&result)?;
         results
             .lock()
             .map_err(|_| anyhow::anyhow!("a worker panicked"))?[slot.index] = Some(result);
-        (self.progress)();
         Ok(())
     }
 }

@@ -13,6 +13,7 @@ pub mod dagger;
 pub mod deploy;
 pub mod desk;
 pub mod desk_cube;
+pub mod eval_journal;
 pub mod gui;
 pub mod image;
 pub mod parallel;

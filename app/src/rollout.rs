@@ -13,7 +13,7 @@ use pfp_sim::{Env, NominalProbe, Oracle, SimPaths};
 use crate::parallel::for_each_episode;
 
 /// Outcome of one episode.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EpisodeResult {
     pub seed: u64,
     pub success: bool,
@@ -217,7 +217,7 @@ pub struct StepTimes {
 }
 
 /// [`StepTimes`] per step, in milliseconds of one worker's time.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 pub struct StepTimesMs {
     pub render: f64,
     pub policy: f64,
@@ -263,11 +263,10 @@ pub fn run_episodes(
     paths: &SimPaths,
     policy: &PolicyChoice,
     domain: &str,
-    episodes: usize,
-    seed: u64,
+    seeds: &[u64],
     workers: usize,
     batch: usize,
-    progress: &(dyn Fn() + Sync),
+    progress: &(dyn Fn(&EpisodeResult) -> anyhow::Result<()> + Sync),
 ) -> anyhow::Result<Evaluation> {
     let start = Instant::now();
     let times = StepTimes::default();
@@ -280,8 +279,7 @@ pub fn run_episodes(
         let results = crate::batched::Batch {
             paths,
             domain,
-            seed,
-            episodes,
+            seeds,
             batch,
             progress,
             times: &times,
@@ -300,7 +298,7 @@ pub fn run_episodes(
     let never = AtomicBool::new(false);
     let results = for_each_episode(
         paths,
-        episodes,
+        seeds.len(),
         workers,
         &never,
         &|| load_policy(policy),
@@ -310,9 +308,11 @@ pub fn run_episodes(
                 (PolicyChoice::Nominal, None) => Driver::Nominal,
                 (_, None) => Driver::Oracle,
             };
-            run_one(env, driver, domain, seed.wrapping_add(i as u64), &times)
+            let r = run_one(env, driver, domain, seeds[i], &times)?;
+            progress(&r)?;
+            Ok(r)
         },
-        &|_| progress(),
+        &|_| (),
     )?;
     let wall_s = start.elapsed().as_secs_f64();
     let results = results

@@ -1,7 +1,9 @@
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use anyhow::Context as _;
 
+use crate::eval_journal::Journal;
 use crate::rollout::{EpisodeResult, Evaluation, PolicyChoice, StepTimesMs, run_episodes};
 use crate::stats::wilson95;
 
@@ -31,7 +33,9 @@ pub struct EvalArgs {
     /// most of a step), so the default is 1.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=64))]
     batch: u64,
-    /// Also write the summary (and per-episode results) as JSON.
+    /// Also write the summary (and per-episode results) as JSON. The evaluation is then
+    /// resumable: finished episodes go to `FILE.partial` as they end, and the same command run
+    /// again runs only the episodes it lacks (the journal is removed once FILE is written).
     #[arg(long)]
     json: Option<PathBuf>,
     /// For an ACT checkpoint (its inference always runs on the worker's own thread here, so
@@ -51,8 +55,12 @@ pub struct EvalSummary {
     pub success_rate: f64,
     pub wilson95: [f64; 2],
     pub mean_steps: f64,
+    /// Throughput and step times below are over the episodes this run ran (`measured`), not
+    /// those a resumed run took from its journal.
     pub steps_per_s: f64,
     pub episodes_per_min: f64,
+    /// Episodes this run ran; the others came from the journal of an interrupted run.
+    pub measured: usize,
     pub workers: usize,
     /// Episodes per worker in lockstep (1 for the scripted drivers).
     pub batch: usize,
@@ -116,33 +124,71 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         .workers
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let n = args.episodes as usize;
+    let seeds: Vec<u64> = (0..args.episodes)
+        .map(|i| args.seed.wrapping_add(i))
+        .collect();
+    let (journal, held) = match &args.json {
+        Some(json) => {
+            let (journal, held) = Journal::open(json, &evaluation_key(&args))?;
+            (Some(journal), held)
+        }
+        None => (None, BTreeMap::new()),
+    };
+    let todo: Vec<u64> = seeds
+        .iter()
+        .copied()
+        .filter(|s| !held.contains_key(s))
+        .collect();
+    if todo.len() < n {
+        println!(
+            "resuming: {} of {n} episodes are in the journal of an interrupted run",
+            n - todo.len()
+        );
+    }
     let bar = crate::progress::bar(n as u64, "episodes");
     bar.set_prefix(format!("eval {} on {}", args.policy, args.domain));
+    bar.set_position((n - todo.len()) as u64);
+    let finished = |r: &EpisodeResult| -> anyhow::Result<()> {
+        bar.inc(1);
+        journal.as_ref().map_or(Ok(()), |j| j.record(r))
+    };
     let Evaluation {
-        results,
+        results: ran,
         wall_s,
         per_step_ms,
     } = match &policy {
+        _ if todo.is_empty() => Evaluation {
+            results: Vec::new(),
+            wall_s: 0.0,
+            per_step_ms: StepTimesMs::default(),
+        },
         PolicyChoice::Act(act) => {
-            crate::act_eval::run_act_episodes(act, &args.domain, n, args.seed, workers, &|| {
-                bar.inc(1)
-            })?
+            crate::act_eval::run_act_episodes(act, &args.domain, &todo, workers, &finished)?
         }
         _ => run_episodes(
             &paths,
             &policy,
             &args.domain,
-            n,
-            args.seed,
+            &todo,
             workers,
             args.batch as usize,
-            &|| bar.inc(1),
+            &finished,
         )?,
     };
     bar.finish_and_clear();
 
+    let measured = ran.len();
+    let ran_steps: u64 = ran.iter().map(|r| u64::from(r.steps)).sum();
+    let mut by_seed = held;
+    by_seed.extend(ran.into_iter().map(|r| (r.seed, r)));
+    let results: Vec<EpisodeResult> = seeds
+        .iter()
+        .map(|s| by_seed.get(s).copied())
+        .collect::<Option<_>>()
+        .context("an episode did not finish")?;
     let successes = results.iter().filter(|r| r.success).count();
     let steps: u64 = results.iter().map(|r| u64::from(r.steps)).sum();
+    let rate = |x: f64| if wall_s > 0.0 { x / wall_s } else { 0.0 };
     let summary = EvalSummary {
         policy: args.policy.clone(),
         domain: args.domain.clone(),
@@ -152,8 +198,9 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         success_rate: successes as f64 / n as f64,
         wilson95: wilson95(successes, n),
         mean_steps: steps as f64 / n as f64,
-        steps_per_s: steps as f64 / wall_s,
-        episodes_per_min: n as f64 * 60.0 / wall_s,
+        steps_per_s: rate(ran_steps as f64),
+        episodes_per_min: rate(measured as f64 * 60.0),
+        measured,
         workers,
         batch: if policy.model_file().is_some() {
             args.batch as usize
@@ -196,5 +243,31 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         let text = serde_json::to_string_pretty(&summary)?;
         std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
     }
-    Ok(())
+    journal.map_or(Ok(()), Journal::finish)
+}
+
+/// What makes two evaluations the same for the journal: the policy, its file's size and time
+/// (a retrained model is another policy), the domain and the ACT options.
+fn evaluation_key(args: &EvalArgs) -> String {
+    let file = std::path::Path::new(args.policy.strip_prefix("native:").unwrap_or(&args.policy));
+    let file = if file.is_dir() {
+        file.join("model.safetensors")
+    } else {
+        file.to_path_buf()
+    };
+    let stamp = std::fs::metadata(&file).ok().map(|m| {
+        let modified = m
+            .modified()
+            .ok()
+            .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
+            .unwrap_or_default();
+        format!("{} bytes, modified {}", m.len(), modified.as_nanos())
+    });
+    format!(
+        "{} ({}) on {}; {:?}",
+        args.policy,
+        stamp.unwrap_or_else(|| "no file".into()),
+        args.domain,
+        args.act.options()
+    )
 }
