@@ -472,14 +472,14 @@ fn pfp_train_arch_act_learns_the_simulators_goals_and_writes_a_folder_pfp_eval_r
         args.extend_from_slice(extra);
         train_into(out, &args)
     };
+    let state_shape = |folder: &Path| {
+        let config: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(folder.join("config.json")).unwrap()).unwrap();
+        config["input_features"]["observation.state"]["shape"].clone()
+    };
     let o = wide_train(&wide, &["--act-state", "proprio"]);
     assert!(o.status.success(), "{}", text(&o));
-    let config: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(wide.join("config.json")).unwrap()).unwrap();
-    assert_eq!(
-        config["input_features"]["observation.state"]["shape"],
-        serde_json::json!([11])
-    );
+    assert_eq!(state_shape(&wide), serde_json::json!([11]));
     for engine in ["native", "onnx"] {
         let o = pfp(&[
             "eval",
@@ -496,12 +496,7 @@ fn pfp_train_arch_act_learns_the_simulators_goals_and_writes_a_folder_pfp_eval_r
     let second = dir.path().join("act_proprio_2");
     let o = wide_train(&second, &init);
     assert!(o.status.success(), "{}", text(&o));
-    let config: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(second.join("config.json")).unwrap()).unwrap();
-    assert_eq!(
-        config["input_features"]["observation.state"]["shape"],
-        serde_json::json!([11])
-    );
+    assert_eq!(state_shape(&second), serde_json::json!([11]));
     let o = wide_train(
         &dir.path().join("act_proprio_3"),
         &[init[0], init[1], "--act-state", "joints"],
