@@ -187,7 +187,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
     progress.bar.finish_and_clear();
     println!(
         "ACT: {} steps ({} this run) on {} samples from {} episodes; loss {:.4} (L1 {:.4}, KL {:.4}); \
-         {:.1} samples/s; {:.1} M parameters ({:.1} M trained)",
+         {:.1} samples/s; {:.0} s this run, {:.0} s in all; {:.1} M parameters ({:.1} M trained)",
         report.steps,
         report.steps_this_run,
         data.ds.len(),
@@ -196,6 +196,8 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         report.l1,
         report.kl,
         report.samples_per_s,
+        report.seconds,
+        report.total_seconds,
         report.parameters as f64 / 1e6,
         report.trained_parameters as f64 / 1e6,
     );

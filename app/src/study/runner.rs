@@ -147,6 +147,19 @@ pub fn run_row(row: &Row, paths: &Paths) -> anyhow::Result<()> {
             let ck = pfp_act::Checkpoint::open(&model)?;
             let run: serde_json::Value =
                 serde_json::from_slice(&std::fs::read(model.join("act_run.json"))?)?;
+            // Each training stage's own time over all its invocations: a resumed row's
+            // `wall_s` holds only its last invocation.
+            let mut stages = Vec::new();
+            for step in steps
+                .iter()
+                .filter(|s| s.done_when.ends_with("train_report.json"))
+            {
+                let path = &step.done_when;
+                let text =
+                    std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+                let report: Value = serde_json::from_slice(&text)?;
+                stages.push(json!({"steps": report["steps"], "seconds": report["total_seconds"]}));
+            }
             (
                 json!("act"),
                 ck.parameters,
@@ -155,7 +168,8 @@ pub fn run_row(row: &Row, paths: &Paths) -> anyhow::Result<()> {
                        "decay_steps": super::plan::ACT_DECAY_STEPS,
                        "decay_lr": super::plan::ACT_DECAY_LR,
                        "dagger_rounds": if dagger { super::plan::DAGGER_ROUNDS } else { 0 },
-                       "dagger_steps_per_round": super::plan::ACT_DAGGER_STEPS}),
+                       "dagger_steps_per_round": super::plan::ACT_DAGGER_STEPS,
+                       "training_stages": stages}),
             )
         }
     };

@@ -36,6 +36,7 @@ pub struct Point {
 pub struct StateFile {
     pub step: usize,
     pub adam_step: u64,
+    /// Training time up to this save, over every invocation of the run.
     pub seconds: f64,
     pub history: Vec<Point>,
 }

@@ -38,8 +38,14 @@ pub struct ActTrainReport {
     pub loss: f64,
     pub l1: f64,
     pub kl: f64,
+    /// Samples per second over this invocation.
     pub samples_per_s: f64,
+    /// This invocation's training time.
     pub seconds: f64,
+    /// Training time over every invocation of the run, resumes included (a run killed
+    /// between two saves loses the time since the last one).
+    #[serde(default)]
+    pub total_seconds: f64,
     pub trained_parameters: usize,
     pub parameters: usize,
     pub stopped_early: bool,
@@ -100,61 +106,68 @@ pub fn train(
     }
     let mut p = spec.param_set();
     let trained = p.trained_ranges();
-    let (stats, mut adam, mut step, mut history) = match state::read(out, spec, cfg, p.data.len())?
-    {
-        Some((run, st)) => {
-            p.data.copy_from_slice(&st.params);
-            let mut adam = AdamW::new(p.data.len(), cfg.weight_decay);
-            adam.m = st.m;
-            adam.v = st.v;
-            adam.step = st.file.adam_step;
-            tracing::info!(step = st.file.step, "resuming ACT training");
-            (run.stats, adam, st.file.step, st.file.history)
-        }
-        None => {
-            let stats = match start {
-                Start::Scratch => {
-                    init(&mut p, cfg.seed);
-                    let stats = data.stats();
-                    let mut rng = seeded(cfg.seed, usize::MAX, 0);
-                    let idx = draw(&mut rng, data.ds.len(), cfg.batch.max(16));
-                    let b = batch::load(
-                        data,
-                        &stats,
-                        &idx,
-                        spec.chunk_size,
-                        &ActTrainConfig::default(),
-                        &mut rng,
-                    )?;
-                    calibrate_batch_norms(spec, &mut p, &b);
-                    stats
-                }
-                Start::From(dir) => {
-                    folder::load_weights(&dir.join("model.safetensors"), &mut p).map_err(
-                        |what| ActTrainError::Invalid {
-                            path: dir.to_path_buf(),
-                            what,
-                        },
-                    )?;
-                    folder::read_stats(dir)?
-                }
-            };
-            state::write_run(
-                out,
-                &RunFile {
-                    spec: spec.clone(),
-                    config: cfg.clone(),
-                    stats: stats.clone(),
-                },
-            )?;
-            (
-                stats,
-                AdamW::new(p.data.len(), cfg.weight_decay),
-                0,
-                Vec::new(),
-            )
-        }
-    };
+    let (stats, mut adam, mut step, mut history, earlier_seconds) =
+        match state::read(out, spec, cfg, p.data.len())? {
+            Some((run, st)) => {
+                p.data.copy_from_slice(&st.params);
+                let mut adam = AdamW::new(p.data.len(), cfg.weight_decay);
+                adam.m = st.m;
+                adam.v = st.v;
+                adam.step = st.file.adam_step;
+                tracing::info!(step = st.file.step, "resuming ACT training");
+                (
+                    run.stats,
+                    adam,
+                    st.file.step,
+                    st.file.history,
+                    st.file.seconds,
+                )
+            }
+            None => {
+                let stats = match start {
+                    Start::Scratch => {
+                        init(&mut p, cfg.seed);
+                        let stats = data.stats();
+                        let mut rng = seeded(cfg.seed, usize::MAX, 0);
+                        let idx = draw(&mut rng, data.ds.len(), cfg.batch.max(16));
+                        let b = batch::load(
+                            data,
+                            &stats,
+                            &idx,
+                            spec.chunk_size,
+                            &ActTrainConfig::default(),
+                            &mut rng,
+                        )?;
+                        calibrate_batch_norms(spec, &mut p, &b);
+                        stats
+                    }
+                    Start::From(dir) => {
+                        folder::load_weights(&dir.join("model.safetensors"), &mut p).map_err(
+                            |what| ActTrainError::Invalid {
+                                path: dir.to_path_buf(),
+                                what,
+                            },
+                        )?;
+                        folder::read_stats(dir)?
+                    }
+                };
+                state::write_run(
+                    out,
+                    &RunFile {
+                        spec: spec.clone(),
+                        config: cfg.clone(),
+                        stats: stats.clone(),
+                    },
+                )?;
+                (
+                    stats,
+                    AdamW::new(p.data.len(), cfg.weight_decay),
+                    0,
+                    Vec::new(),
+                    0.0,
+                )
+            }
+        };
     let first_step = step;
     let t0 = Instant::now();
     let mut last_checkpoint = Instant::now();
@@ -244,12 +257,18 @@ pub fn train(
         }
         progress.step(step, cfg.steps, loss);
         if last_checkpoint.elapsed().as_secs_f32() >= cfg.checkpoint_minutes * 60.0 {
-            save(&p, &adam, step, &history, t0.elapsed().as_secs_f64())?;
+            save(
+                &p,
+                &adam,
+                step,
+                &history,
+                earlier_seconds + t0.elapsed().as_secs_f64(),
+            )?;
             last_checkpoint = Instant::now();
         }
     }
     let seconds = t0.elapsed().as_secs_f64();
-    save(&p, &adam, step, &history, seconds)?;
+    save(&p, &adam, step, &history, earlier_seconds + seconds)?;
     let m = mean(&recent[recent.len().saturating_sub(20)..]);
     let done = step - first_step;
     let report = ActTrainReport {
@@ -260,6 +279,7 @@ pub fn train(
         kl: m.2,
         samples_per_s: (done * cfg.batch) as f64 / seconds.max(1e-9),
         seconds,
+        total_seconds: earlier_seconds + seconds,
         trained_parameters: p.trained_count(),
         parameters: p.data.len(),
         stopped_early: step < cfg.steps,

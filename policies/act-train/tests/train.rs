@@ -231,6 +231,12 @@ fn the_loss_falls_and_a_resumed_run_equals_an_uninterrupted_one() {
     )
     .unwrap();
     assert_eq!((resumed.steps, resumed.steps_this_run), (6, 3));
+    // The run's time adds up over its invocations.
+    assert_eq!(first.total_seconds, first.seconds);
+    assert!(
+        (resumed.total_seconds - (first.seconds + resumed.seconds)).abs() < 1e-9,
+        "{resumed:?} after {first:?}"
+    );
     let straight = train(
         &d,
         b.path(),
