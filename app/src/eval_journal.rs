@@ -83,9 +83,7 @@ impl Journal {
             kept.push_str(&serde_json::to_string(r)?);
             kept.push('\n');
         }
-        let tmp = path.with_extension("partial.tmp");
-        std::fs::write(&tmp, kept).with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, &path).with_context(|| format!("writing {}", path.display()))?;
+        crate::files::write_whole(&path, kept)?;
         let file = std::fs::OpenOptions::new()
             .append(true)
             .open(&path)

@@ -14,6 +14,7 @@ pub mod deploy;
 pub mod desk;
 pub mod desk_cube;
 pub mod eval_journal;
+pub mod files;
 pub mod gui;
 pub mod image;
 pub mod parallel;

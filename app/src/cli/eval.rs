@@ -242,9 +242,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&summary)?;
         // Whole or not at all: the study takes the file's existence as the step done.
-        let tmp = crate::eval_journal::path_for(path).with_extension("tmp");
-        std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
+        crate::files::write_whole(path, text)?;
     }
     journal.map_or(Ok(()), Journal::finish)
 }

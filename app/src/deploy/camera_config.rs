@@ -72,10 +72,7 @@ impl CameraPoseFile {
             "# PFP Studio camera pose (written by the calibration tool)\n{}",
             toml::to_string_pretty(self)?
         );
-        let tmp = path.with_extension("toml.partial");
-        std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
-        Ok(())
+        crate::files::write_whole(path, text)
     }
 }
 

@@ -3,6 +3,7 @@
 //! binary's own subcommands ([`runner`]), and the record, report ([`report`]) and figures
 //! ([`figures`]).
 
+pub mod carry;
 pub mod figures;
 pub mod overlay_grid;
 pub mod plan;

@@ -16,14 +16,21 @@ pub const EVAL_SEED: u64 = 0;
 pub const COLLECT_SEED: u64 = 1_000_000;
 pub const DAGGER_SEED: u64 = 5_000_000;
 pub const DEMO_EPISODES: u64 = 1000;
-/// ACT's training steps (batch 8) and its fine-tuning steps per DAgger round. 50 000 steps
-/// are 400 000 samples, about 2.8 passes over the demonstrations (the PFP's stages make 8); at
-/// 19 000 steps, a little over one pass, the model still stopped short of every grasp (0/20).
-pub const ACT_STEPS: usize = 50_000;
+/// ACT's training (batch 8): stages of `(steps, learning rate)`, each from the last one's
+/// folder (`--init`: its weights, fresh AdamW moments, its own seed). 50 000 steps at 1e-4
+/// are 400 000 samples, about 2.8 passes over the demonstrations (the PFP's stages make 8);
+/// at 19 000 steps, a little over one pass, the model still stopped short of every grasp
+/// (0/20). They run as three stages of at most 18 000 steps, 80–110 minutes each on two
+/// cores (at the 2.8–3.7 steps/s seen), so that each stage ends, and is kept ([`super::carry`]), within one sitting; then
+/// 4 000 steps at LeRobot's learning rate, a tenth (the PFP's stages also lower it).
+pub const ACT_STAGES: [(usize, &str); 4] = [
+    (18_000, "1e-4"),
+    (18_000, "1e-4"),
+    (14_000, "1e-4"),
+    (4_000, ACT_DECAY_LR),
+];
+/// ACT's fine-tuning steps per DAgger round, at the last stage's learning rate.
 pub const ACT_DAGGER_STEPS: usize = 4_000;
-/// ACT's second stage: this many more steps from the first stage's folder at `ACT_DECAY_LR`
-/// (LeRobot's learning rate, a tenth of the first stage's; the PFP's stages also lower it).
-pub const ACT_DECAY_STEPS: usize = 4_000;
 pub const ACT_DECAY_LR: &str = "1e-5";
 /// ACT's inference in its rollouts and evaluations: temporal ensembling at the ACT paper's
 /// coefficient, a chunk every step.
@@ -59,10 +66,10 @@ pub enum Source {
     Trained(Recipe),
     /// The shipped PFP (`assets/models/pfp_fp32.onnx`), quantized to `bits` (32: fp32).
     Shipped { bits: u8 },
-    /// ACT (`pfp train --arch act`, its small size, its state the 11-D proprioception, seed
-    /// 0, two stages), evaluated as the fp32 LeRobot checkpoint folder it is deployed as, with
-    /// temporal ensembling; with filtered DAgger (fine-tuning at the second stage's learning
-    /// rate) where asked.
+    /// ACT (`pfp train --arch act`, its small size, its state the 11-D proprioception, the
+    /// four stages of [`ACT_STAGES`]), evaluated as the fp32 LeRobot checkpoint folder it is
+    /// deployed as, with temporal ensembling; with filtered DAgger (fine-tuning at the last
+    /// stage's learning rate) where asked.
     Act { dagger: bool },
 }
 
@@ -384,16 +391,17 @@ fn collect_step(data: &Path) -> Step {
     )
 }
 
-/// ACT's steps and its checkpoint folder: [`ACT_STEPS`] at the trainer's learning rate, then
-/// [`ACT_DECAY_STEPS`] at [`ACT_DECAY_LR`] from there. Its demonstrations are the same
-/// episodes collected again with the goals the arm held, which ACT's absolute targets need
-/// (the first set was recorded before episodes kept them).
+/// ACT's steps and its checkpoint folder: the stages of [`ACT_STAGES`], in
+/// `runs/act_s0/stage<k>`. Its demonstrations are the same episodes collected again with the
+/// goals the arm held, which ACT's absolute targets need (the first set was recorded before
+/// episodes kept them).
 fn act_steps(work: &Path, dagger: bool) -> (Vec<Step>, PathBuf) {
     let data = work.join("data/demo_act");
-    let first = work.join("runs/act_s0");
-    let dir = work.join("runs/act_s0_decay");
-    let (steps_arg, decay_arg) = (ACT_STEPS.to_string(), ACT_DECAY_STEPS.to_string());
-    let stage = |out: &Path, steps: &str, from: Option<&Path>| {
+    let mut steps = vec![collect_step(&data)];
+    let mut previous: Option<PathBuf> = None;
+    for (k, (n, lr)) in ACT_STAGES.iter().enumerate() {
+        let out = work.join(format!("runs/act_s0/stage{}", k + 1));
+        let (n, seed) = (n.to_string(), k.to_string());
         let mut args = vec![
             "train",
             "--arch",
@@ -401,20 +409,18 @@ fn act_steps(work: &Path, dagger: bool) -> (Vec<Step>, PathBuf) {
             "--data",
             s(&data),
             "--out",
-            s(out),
+            s(&out),
         ];
-        if let Some(from) = from {
-            args.extend_from_slice(&["--init", s(from), "--lr", ACT_DECAY_LR]);
+        if let Some(from) = &previous {
+            args.extend_from_slice(&["--init", s(from)]);
         }
-        args.extend_from_slice(&["--act-state", ACT_STATE, "--steps", steps, "--seed", "0"]);
+        args.extend_from_slice(&["--lr", lr, "--act-state", ACT_STATE, "--steps", &n]);
+        args.extend_from_slice(&["--seed", &seed]);
         args.extend_from_slice(&STAGE2_AUG);
-        step(out.join("train_report.json"), &args)
-    };
-    let mut steps = vec![
-        collect_step(&data),
-        stage(&first, &steps_arg, None),
-        stage(&dir, &decay_arg, Some(&first)),
-    ];
+        steps.push(step(out.join("train_report.json"), &args));
+        previous = Some(out);
+    }
+    let dir = previous.unwrap_or_default();
     if !dagger {
         return (steps, dir);
     }
@@ -520,33 +526,38 @@ mod tests {
         let (act, folder) = model_steps(&row("act_s0"), work, Path::new("."));
         assert!(act[0].args.iter().any(|a| a.ends_with("data/demo_act")));
         assert!(act[1].args.windows(2).any(|w| w == ["--arch", "act"]));
-        // The second stage goes on from the first at the lower learning rate.
-        assert!(
-            act[1]
-                .args
-                .windows(2)
-                .all(|w| w[0] != "--lr" && w[0] != "--init")
-        );
-        assert!(act[2].args.windows(2).any(|w| w == ["--lr", ACT_DECAY_LR]));
-        assert!(
-            act[2]
-                .args
-                .windows(2)
-                .any(|w| w[0] == "--init" && w[1].ends_with("runs/act_s0"))
-        );
-        assert!(folder.ends_with("runs/act_s0_decay"));
-        assert!(
-            act[1..]
-                .iter()
-                .all(|s| s.args.windows(2).any(|w| w == ["--act-state", ACT_STATE]))
-        );
+        assert_eq!(act.len(), 1 + ACT_STAGES.len());
+        // Each stage goes on from the last one's folder, with a seed of its own.
+        assert!(act[1].args.iter().all(|a| a != "--init"));
+        for (k, (n, lr)) in ACT_STAGES.iter().enumerate() {
+            let args = &act[k + 1].args;
+            let has = |flag: &str, value: &str| args.windows(2).any(|w| w == [flag, value]);
+            assert!(
+                has("--steps", &n.to_string()) && has("--lr", lr),
+                "{args:?}"
+            );
+            assert!(has("--seed", &k.to_string()) && has("--act-state", ACT_STATE));
+            assert!(
+                args.iter()
+                    .any(|a| a.ends_with(&format!("runs/act_s0/stage{}", k + 1)))
+            );
+            if k > 0 {
+                assert!(has(
+                    "--init",
+                    s(&work.join(format!("runs/act_s0/stage{k}")))
+                ));
+            }
+        }
+        assert_eq!(ACT_STAGES[ACT_STAGES.len() - 1].1, ACT_DECAY_LR);
+        assert!(folder.ends_with("runs/act_s0/stage4"));
         let (act_dagger, folder) = model_steps(&row("act_s0_dagger"), work, Path::new("."));
-        assert_eq!(act_dagger[..3], act[..]);
+        assert_eq!(act_dagger[..act.len()], act[..]);
+        let dagger = &act_dagger[act.len()];
         assert!(
-            act_dagger[3]
+            dagger
                 .args
                 .windows(2)
-                .any(|w| w[0] == "--model" && w[1].ends_with("runs/act_s0_decay"))
+                .any(|w| w[0] == "--model" && w[1].ends_with("runs/act_s0/stage4"))
         );
         assert!(folder.ends_with("runs/act_s0_dagger/round_2/train"));
         // ACT rolls out and is evaluated with temporal ensembling; the PFP family without.
@@ -554,19 +565,14 @@ mod tests {
             args.windows(2)
                 .any(|w| w == ["--act-temporal-ensemble", ACT_ENSEMBLE])
         };
-        assert!(ensembled(&act_dagger[3].args));
-        assert!(
-            act_dagger[3]
-                .args
-                .windows(2)
-                .any(|w| w == ["--lr", ACT_DECAY_LR])
-        );
+        assert!(ensembled(&dagger.args));
+        assert!(dagger.args.windows(2).any(|w| w == ["--lr", ACT_DECAY_LR]));
         let eval = |id: &str| eval_step(&row(id), Path::new("m"), "train", Path::new("e.json"));
         assert!(ensembled(&eval("act_s0").args) && ensembled(&eval("act_s0_dagger").args));
         assert!(!ensembled(&eval("pfp_s0").args) && !ensembled(&eval("concat_s1").args));
         // ... and its chunks come from ONNX Runtime there.
         let onnx = |args: &[String]| args.windows(2).any(|w| w == ["--act-engine", ACT_ENGINE]);
-        assert!(onnx(&act_dagger[3].args) && onnx(&eval("act_s0").args));
+        assert!(onnx(&dagger.args) && onnx(&eval("act_s0").args));
         assert!(!onnx(&eval("pfp_s0").args));
         let (shipped, file) = model_steps(&row("quant_32"), work, Path::new("."));
         assert!(shipped.is_empty() && file.ends_with("assets/models/pfp_fp32.onnx"));

@@ -11,6 +11,7 @@ use std::time::Instant;
 use anyhow::Context as _;
 use serde_json::{Value, json};
 
+use super::carry;
 use super::plan::{Row, Source, eval_step, model_steps};
 use crate::steps::{Ran, Step};
 
@@ -85,6 +86,13 @@ fn sizes(model: &Path, bits: u8) -> anyhow::Result<(u64, u64)> {
     Ok((file, file - weights * u64::from(8 - bits) / 8))
 }
 
+/// Whether a long row's finished `step` is kept ([`carry`]): all but the collection of
+/// demonstrations, which is large and collects again in minutes (its marker alone, restored,
+/// would stand for data that is not there).
+fn kept_step(step: &Step) -> bool {
+    step.args.first().is_some_and(|a| a != "collect")
+}
+
 /// Runs `row` to its recorded result (a no-op when it is recorded).
 pub fn run_row(row: &Row, paths: &Paths) -> anyhow::Result<()> {
     let record = paths.row_file(&row.id);
@@ -96,20 +104,60 @@ pub fn run_row(row: &Row, paths: &Paths) -> anyhow::Result<()> {
     let started = Instant::now();
     let mut ran = Vec::new();
     let (steps, model) = model_steps(row, &paths.work, &paths.repo);
-    for step in &steps {
+    let evals_dir = paths.work.join("evals");
+    let eval_files = ["train", "target"].map(|d| evals_dir.join(format!("{}_{d}.json", row.id)));
+    // The long rows' finished steps are kept with the results ([`carry`]).
+    let long = matches!(row.source, Source::Act { .. });
+    let store = carry::Store::new(&paths.work, &paths.results);
+    // What marks the model made: an ACT folder is whole once its training report is in it.
+    let model_done = if long {
+        model.join("train_report.json")
+    } else {
+        model.clone()
+    };
+    // Outputs made in an earlier checkout, kept with the results: their commands ran there.
+    let mut restored = Vec::new();
+    if long {
+        let outputs = steps.iter().filter(|s| kept_step(s)).map(|s| &s.done_when);
+        for output in outputs.chain([&model_done]).chain(&eval_files) {
+            if carry::restore(&store, output)? {
+                let rel = output.strip_prefix(&paths.work).unwrap_or(output);
+                restored.push(rel.display().to_string());
+            }
+        }
+    }
+    // With the model there, the steps that make it have nothing to add (the demonstrations,
+    // which are not kept, would be collected again for nothing).
+    let model_steps_due = !model_done.exists();
+    let mut stages_done: Vec<&Path> = Vec::new();
+    for step in steps.iter().filter(|_| model_steps_due) {
         if let Some(parent) = step.done_when.parent() {
             std::fs::create_dir_all(parent)
                 .with_context(|| format!("creating {}", parent.display()))?;
         }
         run_step(step, paths, &mut ran)?;
+        if long && kept_step(step) {
+            carry::keep(&store, &step.done_when)?;
+            // A kept training stage supersedes the ones before it.
+            if step.done_when.ends_with("train_report.json") {
+                for earlier in stages_done.drain(..) {
+                    carry::drop_weights(&store, earlier)?;
+                }
+                stages_done.push(&step.done_when);
+            }
+        }
     }
-    let evals_dir = paths.work.join("evals");
+    if long {
+        carry::keep(&store, &model_done)?;
+    }
     std::fs::create_dir_all(&evals_dir)?;
     let mut evals = serde_json::Map::new();
-    for domain in ["train", "target"] {
-        let json_path = evals_dir.join(format!("{}_{domain}.json", row.id));
-        run_step(&eval_step(row, &model, domain, &json_path), paths, &mut ran)?;
-        let text = std::fs::read_to_string(&json_path)
+    for (domain, json_path) in ["train", "target"].into_iter().zip(&eval_files) {
+        run_step(&eval_step(row, &model, domain, json_path), paths, &mut ran)?;
+        if long {
+            carry::keep(&store, json_path)?;
+        }
+        let text = std::fs::read_to_string(json_path)
             .with_context(|| format!("reading {}", json_path.display()))?;
         let mut eval: Value = serde_json::from_str(&text)?;
         if let Some(obj) = eval.as_object_mut() {
@@ -164,9 +212,9 @@ pub fn run_row(row: &Row, paths: &Paths) -> anyhow::Result<()> {
                 json!("act"),
                 ck.parameters,
                 json!({"arch": "act", "seed": 0, "spec": run["spec"], "config": run["config"],
-                       "steps": super::plan::ACT_STEPS,
-                       "decay_steps": super::plan::ACT_DECAY_STEPS,
-                       "decay_lr": super::plan::ACT_DECAY_LR,
+                       "stages": super::plan::ACT_STAGES.iter().enumerate()
+                           .map(|(k, (steps, lr))| json!({"steps": steps, "lr": lr, "seed": k}))
+                           .collect::<Vec<_>>(),
                        "dagger_rounds": if dagger { super::plan::DAGGER_ROUNDS } else { 0 },
                        "dagger_steps_per_round": super::plan::ACT_DAGGER_STEPS,
                        "training_stages": stages}),
@@ -187,17 +235,19 @@ pub fn run_row(row: &Row, paths: &Paths) -> anyhow::Result<()> {
         "eval_seed": super::plan::EVAL_SEED,
         "evals": evals,
         "commands": ran,
+        "restored": restored,
         "wall_s": started.elapsed().as_secs_f64(),
         "git_revision": git_revision(&paths.repo),
         "machine": machine(),
     });
     let dir = paths.results.join("runs");
     std::fs::create_dir_all(&dir)?;
-    let tmp = record.with_extension("json.tmp");
     // One line: the per-episode results are long, and a row is written once.
-    std::fs::write(&tmp, serde_json::to_string(&result)? + "\n")
-        .with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, &record).with_context(|| format!("writing {}", record.display()))?;
+    crate::files::write_whole(&record, serde_json::to_string(&result)? + "\n")?;
+    if long {
+        let done: Vec<_> = steps.iter().map(|s| s.done_when.clone()).collect();
+        carry::forget_outputs(&store, &[&done[..], &eval_files].concat())?;
+    }
     println!("[study] {}: recorded in {}", row.id, record.display());
     Ok(())
 }
@@ -213,4 +263,79 @@ pub fn recorded(rows: &[Row], paths: &Paths) -> anyhow::Result<Vec<Value>> {
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(path: &Path, text: &str) {
+        std::fs::create_dir_all(path.parent().expect("parent")).expect("mkdir");
+        std::fs::write(path, text).expect("write");
+    }
+
+    #[test]
+    fn an_act_row_with_every_step_kept_is_recorded_in_a_fresh_work_folder_without_running_one() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let paths = Paths {
+            work: dir.path().join("work"),
+            results: dir.path().join("results"),
+            repo: dir.path().to_path_buf(),
+        };
+        let row = super::super::plan::rows()
+            .into_iter()
+            .find(|r| r.id == "act_s0")
+            .expect("act_s0");
+        let (steps, model) = model_steps(&row, &paths.work, &paths.repo);
+        let store = carry::Store::new(&paths.work, &paths.results);
+        let kept = |p: &Path| {
+            store
+                .dir
+                .join(p.strip_prefix(&paths.work).expect("in the work folder"))
+        };
+        // As an earlier checkout left them: every stage's report, the last stage's folder
+        // whole, both evaluations; no demonstrations.
+        let stages: Vec<_> = steps
+            .iter()
+            .filter(|s| s.done_when.ends_with("train_report.json"))
+            .collect();
+        assert_eq!(stages.len(), 4);
+        assert!(!kept_step(&steps[0]) && steps[0].args[0] == "collect");
+        assert!(steps[1..].iter().all(kept_step));
+        for s in &stages {
+            write(&kept(&s.done_when), r#"{"steps": 5, "total_seconds": 7.5}"#);
+        }
+        pfp_act::fixture::Fixture::tiny()
+            .write(&kept(&model))
+            .expect("checkpoint");
+        write(
+            &kept(&model.join("act_run.json")),
+            r#"{"spec": {}, "config": {}}"#,
+        );
+        for d in ["train", "target"] {
+            let eval = paths.work.join(format!("evals/act_s0_{d}.json"));
+            write(&kept(&eval), r#"{"successes": 3, "policy": "elsewhere"}"#);
+        }
+
+        run_row(&row, &paths).expect("recorded");
+
+        let text = std::fs::read_to_string(paths.row_file("act_s0")).expect("record");
+        let record: Value = serde_json::from_str(&text).expect("json");
+        assert_eq!(
+            record["commands"].as_array().map(Vec::len),
+            Some(0),
+            "nothing ran"
+        );
+        assert_eq!(record["restored"].as_array().map(Vec::len), Some(4 + 2));
+        assert_eq!(record["evals"]["target"]["successes"], 3);
+        assert!(record["evals"]["train"].get("policy").is_none());
+        let times = &record["recipe"]["training_stages"];
+        assert_eq!(times.as_array().map(Vec::len), Some(4));
+        assert_eq!(times[3]["seconds"], 7.5);
+        // The demonstrations were not collected again for nothing.
+        assert!(!paths.work.join("data").exists());
+        // Recorded: the evaluations' copies go; the model stays.
+        assert!(!kept(&paths.work.join("evals/act_s0_train.json")).exists());
+        assert!(kept(&model).join("model.safetensors").is_file());
+    }
 }

@@ -1,0 +1,215 @@
+//! Finished steps of the rows that take longer than one sitting (ACT's: about eight hours on
+//! two cores), kept beside the results so that a fresh checkout goes on from the last
+//! finished step instead of from the start. The work folder is not committed; this copy is.
+//!
+//! What is kept, under `<results>/steps/` at the output's path within the work folder:
+//! - a training stage (a step marked done by `train_report.json`): its folder, less the
+//!   trainer's resumable state (AdamW's moments, three times the weights) and its lock. The
+//!   next stage starts from the weights alone, so a restored stage is as good as one that
+//!   never left the work folder. Once a later stage is kept, an earlier one keeps only its
+//!   small files (its report and configuration): its weights would serve nothing;
+//! - any other finished output of such a row (an evaluation's JSON, DAgger's record), and
+//!   the row's final model folder.
+//!
+//! A step that was interrupted is not kept: the trainer's and the evaluator's own resume
+//! cover an interruption within one sitting.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context as _;
+
+/// Where the work folder is and where its kept copies go (`<results>/steps`).
+#[derive(Debug, Clone)]
+pub struct Store {
+    pub work: PathBuf,
+    pub dir: PathBuf,
+}
+
+impl Store {
+    pub fn new(work: &Path, results: &Path) -> Self {
+        Self {
+            work: work.to_path_buf(),
+            dir: results.join("steps"),
+        }
+    }
+}
+
+/// The trainer's files that are not kept: its resumable state and its lock.
+const NOT_KEPT: [&str; 3] = ["act_state.safetensors", "act_state.json", "act.lock"];
+/// The file that marks a training stage's folder finished.
+const STAGE_DONE: &str = "train_report.json";
+
+fn kept_path(store: &Store, output: &Path) -> Option<PathBuf> {
+    let rel = output.strip_prefix(&store.work).ok()?;
+    Some(store.dir.join(rel))
+}
+
+/// What `output` (a step's done-marker or a model folder) stands for: a training stage's
+/// folder, or the file itself.
+fn unit(output: &Path) -> &Path {
+    match output.parent() {
+        Some(dir) if output.file_name().is_some_and(|n| n == STAGE_DONE) => dir,
+        _ => output,
+    }
+}
+
+/// Copies a file through a temporary name, so that a copy cut short is never taken for whole.
+fn copy_file(from: &Path, to: &Path) -> anyhow::Result<()> {
+    if let Some(dir) = to.parent() {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let tmp = crate::files::tmp_path(to);
+    std::fs::copy(from, &tmp)
+        .with_context(|| format!("copying {} to {}", from.display(), tmp.display()))?;
+    std::fs::rename(&tmp, to).with_context(|| format!("writing {}", to.display()))?;
+    Ok(())
+}
+
+/// Copies the folder `from` to `to`, file by file (one level, as checkpoint folders are),
+/// skipping [`NOT_KEPT`] and writing [`STAGE_DONE`] last: a copy cut short has no marker.
+fn copy_folder(from: &Path, to: &Path) -> anyhow::Result<()> {
+    let mut names = Vec::new();
+    for entry in std::fs::read_dir(from).with_context(|| format!("reading {}", from.display()))? {
+        let entry = entry?;
+        let name = entry.file_name();
+        if entry.file_type()?.is_file() && !NOT_KEPT.iter().any(|n| name == *n) {
+            names.push(name);
+        }
+    }
+    names.sort_by_key(|n| n == STAGE_DONE);
+    for name in names {
+        copy_file(&from.join(&name), &to.join(&name))?;
+    }
+    Ok(())
+}
+
+fn copy_unit(from: &Path, to: &Path) -> anyhow::Result<()> {
+    if from.is_dir() {
+        copy_folder(from, to)
+    } else {
+        copy_file(from, to)
+    }
+}
+
+/// Keeps a copy of `output` (a finished step's done-marker, or a model folder) unless one
+/// is kept already.
+pub fn keep(store: &Store, output: &Path) -> anyhow::Result<()> {
+    let Some(kept) = kept_path(store, output) else {
+        return Ok(());
+    };
+    if kept.exists() || !output.exists() {
+        return Ok(());
+    }
+    copy_unit(unit(output), unit(&kept))?;
+    tracing::info!("kept {} in {}", output.display(), kept.display());
+    Ok(())
+}
+
+/// Puts the kept copy of `output` back into the work folder when the work folder lacks it;
+/// true when it did.
+pub fn restore(store: &Store, output: &Path) -> anyhow::Result<bool> {
+    let Some(kept) = kept_path(store, output) else {
+        return Ok(false);
+    };
+    if output.exists() || !kept.exists() {
+        return Ok(false);
+    }
+    copy_unit(unit(&kept), unit(output))?;
+    println!(
+        "[study] restored {} from {}",
+        output.display(),
+        kept.display()
+    );
+    Ok(true)
+}
+
+/// Drops the weights from the kept copy of the training stage marked by `output`, once a
+/// later stage is kept: the later one starts from its own weights, and only the stage's
+/// small files (its report, which the row records, and its configuration) stay.
+pub fn drop_weights(store: &Store, output: &Path) -> anyhow::Result<()> {
+    let Some(kept) = kept_path(store, output) else {
+        return Ok(());
+    };
+    let weights = unit(&kept).join("model.safetensors");
+    if output.file_name().is_some_and(|n| n == STAGE_DONE) && weights.is_file() {
+        std::fs::remove_file(&weights)
+            .with_context(|| format!("removing {}", weights.display()))?;
+    }
+    Ok(())
+}
+
+/// Removes what is kept for a row once the row is recorded: its result holds the
+/// evaluations. Model folders stay.
+pub fn forget_outputs(store: &Store, outputs: &[PathBuf]) -> anyhow::Result<()> {
+    for output in outputs {
+        if let Some(kept) = kept_path(store, output)
+            && kept.is_file()
+            && output.file_name().is_some_and(|n| n != STAGE_DONE)
+        {
+            std::fs::remove_file(&kept).with_context(|| format!("removing {}", kept.display()))?;
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn paths(root: &Path) -> Store {
+        Store::new(&root.join("work"), &root.join("results"))
+    }
+
+    fn write(path: &Path, text: &str) {
+        std::fs::create_dir_all(path.parent().expect("parent")).expect("mkdir");
+        std::fs::write(path, text).expect("write");
+    }
+
+    #[test]
+    fn a_finished_stage_is_kept_without_its_state_and_restored_into_an_empty_work_folder() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let p = paths(dir.path());
+        let stage = p.work.join("runs/act_s0/stage1");
+        write(&stage.join("model.safetensors"), "weights");
+        write(&stage.join("config.json"), "{}");
+        write(&stage.join("act_state.safetensors"), "moments");
+        write(&stage.join("act.lock"), "");
+        let done = stage.join(STAGE_DONE);
+        // Not finished: nothing is kept.
+        keep(&p, &done).expect("keep");
+        assert!(!p.dir.exists());
+        write(&done, "{\"steps\": 1}");
+        keep(&p, &done).expect("keep");
+        let kept = p.dir.join("runs/act_s0/stage1");
+        assert!(kept.join("model.safetensors").is_file() && kept.join(STAGE_DONE).is_file());
+        assert!(!kept.join("act_state.safetensors").exists() && !kept.join("act.lock").exists());
+
+        let eval = p.work.join("evals/act_s0_train.json");
+        write(&eval, "{\"success\": 1}");
+        keep(&p, &eval).expect("keep");
+
+        // A fresh work folder: both come back, the stage whole, the state absent.
+        std::fs::remove_dir_all(&p.work).expect("rm");
+        assert!(restore(&p, &done).expect("restore"));
+        assert!(restore(&p, &eval).expect("restore"));
+        assert_eq!(
+            std::fs::read_to_string(stage.join("model.safetensors")).expect("read"),
+            "weights"
+        );
+        assert!(done.is_file() && !stage.join("act_state.safetensors").exists());
+        assert_eq!(
+            std::fs::read_to_string(&eval).expect("read"),
+            "{\"success\": 1}"
+        );
+        // Present already: nothing to restore.
+        assert!(!restore(&p, &done).expect("restore"));
+
+        // A later stage kept: the earlier one's weights go, its report stays.
+        drop_weights(&p, &done).expect("drop");
+        assert!(!kept.join("model.safetensors").exists() && kept.join(STAGE_DONE).is_file());
+        // Once the row is recorded the evaluation's copy goes; the stage stays.
+        forget_outputs(&p, &[eval, done]).expect("forget");
+        assert!(!p.dir.join("evals/act_s0_train.json").exists());
+        assert!(kept.join(STAGE_DONE).is_file());
+    }
+}
