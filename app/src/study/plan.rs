@@ -20,13 +20,14 @@ pub const DEMO_EPISODES: u64 = 1000;
 /// folder (`--init`: its weights, fresh AdamW moments, its own seed). 50 000 steps at 1e-4
 /// are 400 000 samples, about 2.8 passes over the demonstrations (the PFP's stages make 8);
 /// at 19 000 steps, a little over one pass, the model still stopped short of every grasp
-/// (0/20). They run as three stages of at most 18 000 steps, 80–110 minutes each on two
-/// cores (at the 2.8–3.7 steps/s seen), so that each stage ends, and is kept ([`super::carry`]), within one sitting; then
-/// 4 000 steps at LeRobot's learning rate, a tenth (the PFP's stages also lower it).
+/// (0/20). They run as three stages of at most 20 000 steps, under two hours each on two
+/// cores at the 2.8–3.7 steps/s seen, so that each stage ends, and is kept
+/// ([`super::carry`]), within one sitting; then 4 000 steps at LeRobot's learning rate, a
+/// tenth (the PFP's stages also lower it).
 pub const ACT_STAGES: [(usize, &str); 4] = [
     (18_000, "1e-4"),
-    (18_000, "1e-4"),
-    (14_000, "1e-4"),
+    (12_000, "1e-4"),
+    (20_000, "1e-4"),
     (4_000, ACT_DECAY_LR),
 ];
 /// ACT's fine-tuning steps per DAgger round, at the last stage's learning rate.
