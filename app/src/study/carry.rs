@@ -1,4 +1,4 @@
-//! Finished steps of the rows that take longer than one sitting (ACT's: about eight hours on
+//! Finished steps of the rows that take longer than one sitting (ACT's: six to eight hours on
 //! two cores), kept beside the results so that a fresh checkout goes on from the last
 //! finished step instead of from the start. The work folder is not committed; this copy is.
 //!
