@@ -28,7 +28,7 @@ pub struct Journal {
 }
 
 /// The journal of the summary file `json`: `FILE.partial` beside it.
-pub fn path_for(json: &Path) -> PathBuf {
+fn path_for(json: &Path) -> PathBuf {
     let mut name = json.file_name().unwrap_or_default().to_os_string();
     name.push(".partial");
     json.with_file_name(name)
