@@ -20,6 +20,14 @@ pub fn write_whole(path: &Path, bytes: impl AsRef<[u8]>) -> anyhow::Result<()> {
     std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))
 }
 
+/// Copies `from` to `to` whole or not at all.
+pub fn copy_whole(from: &Path, to: &Path) -> anyhow::Result<()> {
+    let tmp = tmp_path(to);
+    std::fs::copy(from, &tmp)
+        .with_context(|| format!("copying {} to {}", from.display(), tmp.display()))?;
+    std::fs::rename(&tmp, to).with_context(|| format!("writing {}", to.display()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -58,11 +58,7 @@ fn copy_file(from: &Path, to: &Path) -> anyhow::Result<()> {
     if let Some(dir) = to.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let tmp = crate::files::tmp_path(to);
-    std::fs::copy(from, &tmp)
-        .with_context(|| format!("copying {} to {}", from.display(), tmp.display()))?;
-    std::fs::rename(&tmp, to).with_context(|| format!("writing {}", to.display()))?;
-    Ok(())
+    crate::files::copy_whole(from, to)
 }
 
 /// Copies the folder `from` to `to`, file by file (one level, as checkpoint folders are),
