@@ -11,6 +11,9 @@
 //! - any other finished output of such a row (an evaluation's JSON, DAgger's record), and
 //!   the row's final model folder.
 //!
+//! A kept JSON file names the work folder as the repository does (`out/study/…`), not by
+//! this machine's absolute path: the copy is committed.
+//!
 //! A step that was interrupted is not kept: the trainer's and the evaluator's own resume
 //! cover an interruption within one sitting.
 
@@ -18,17 +21,21 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
 
-/// Where the work folder is and where its kept copies go (`<results>/steps`).
+/// Where the work folder is, how kept files name it, and where its kept copies go
+/// (`<results>/steps`).
 #[derive(Debug, Clone)]
 pub struct Store {
     pub work: PathBuf,
+    /// The work folder relative to the repository (itself when it lies outside).
+    pub shown: PathBuf,
     pub dir: PathBuf,
 }
 
 impl Store {
-    pub fn new(work: &Path, results: &Path) -> Self {
+    pub fn new(work: &Path, results: &Path, repo: &Path) -> Self {
         Self {
             work: work.to_path_buf(),
+            shown: work.strip_prefix(repo).unwrap_or(work).to_path_buf(),
             dir: results.join("steps"),
         }
     }
@@ -53,17 +60,52 @@ fn unit(output: &Path) -> &Path {
     }
 }
 
-/// Copies a file through a temporary name, so that a copy cut short is never taken for whole.
-fn copy_file(from: &Path, to: &Path) -> anyhow::Result<()> {
+/// How a copy treats the work folder's path: kept JSON names it as the repository does.
+type Rename<'a> = Option<(&'a Path, &'a Path)>;
+
+/// `value` with every string's `from` replaced by `to`.
+fn renamed(value: serde_json::Value, from: &str, to: &str) -> serde_json::Value {
+    use serde_json::Value;
+    match value {
+        Value::String(s) => Value::String(s.replace(from, to)),
+        Value::Array(items) => {
+            Value::Array(items.into_iter().map(|v| renamed(v, from, to)).collect())
+        }
+        Value::Object(map) => Value::Object(
+            map.into_iter()
+                .map(|(k, v)| (k, renamed(v, from, to)))
+                .collect(),
+        ),
+        other => other,
+    }
+}
+
+/// Copies a file through a temporary name, so that a copy cut short is never taken for whole;
+/// a JSON file with `rename` has the work folder's path rewritten.
+fn copy_file(from: &Path, to: &Path, rename: Rename) -> anyhow::Result<()> {
     if let Some(dir) = to.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    crate::files::copy_whole(from, to)
+    match rename {
+        Some((work, shown)) if from.extension().is_some_and(|e| e == "json") => {
+            let text = std::fs::read_to_string(from)
+                .with_context(|| format!("reading {}", from.display()))?;
+            let value: serde_json::Value = serde_json::from_str(&text)
+                .with_context(|| format!("parsing {}", from.display()))?;
+            let value = renamed(
+                value,
+                &work.display().to_string(),
+                &shown.display().to_string(),
+            );
+            crate::files::write_whole(to, serde_json::to_string_pretty(&value)?)
+        }
+        _ => crate::files::copy_whole(from, to),
+    }
 }
 
 /// Copies the folder `from` to `to`, file by file (one level, as checkpoint folders are),
 /// skipping [`NOT_KEPT`] and writing [`STAGE_DONE`] last: a copy cut short has no marker.
-fn copy_folder(from: &Path, to: &Path) -> anyhow::Result<()> {
+fn copy_folder(from: &Path, to: &Path, rename: Rename) -> anyhow::Result<()> {
     let mut names = Vec::new();
     for entry in std::fs::read_dir(from).with_context(|| format!("reading {}", from.display()))? {
         let entry = entry?;
@@ -74,16 +116,16 @@ fn copy_folder(from: &Path, to: &Path) -> anyhow::Result<()> {
     }
     names.sort_by_key(|n| n == STAGE_DONE);
     for name in names {
-        copy_file(&from.join(&name), &to.join(&name))?;
+        copy_file(&from.join(&name), &to.join(&name), rename)?;
     }
     Ok(())
 }
 
-fn copy_unit(from: &Path, to: &Path) -> anyhow::Result<()> {
+fn copy_unit(from: &Path, to: &Path, rename: Rename) -> anyhow::Result<()> {
     if from.is_dir() {
-        copy_folder(from, to)
+        copy_folder(from, to, rename)
     } else {
-        copy_file(from, to)
+        copy_file(from, to, rename)
     }
 }
 
@@ -96,7 +138,8 @@ pub fn keep(store: &Store, output: &Path) -> anyhow::Result<()> {
     if kept.exists() || !output.exists() {
         return Ok(());
     }
-    copy_unit(unit(output), unit(&kept))?;
+    let rename = Some((store.work.as_path(), store.shown.as_path()));
+    copy_unit(unit(output), unit(&kept), rename)?;
     tracing::info!("kept {} in {}", output.display(), kept.display());
     Ok(())
 }
@@ -110,7 +153,7 @@ pub fn restore(store: &Store, output: &Path) -> anyhow::Result<bool> {
     if output.exists() || !kept.exists() {
         return Ok(false);
     }
-    copy_unit(unit(&kept), unit(output))?;
+    copy_unit(unit(&kept), unit(output), None)?;
     println!(
         "[study] restored {} from {}",
         output.display(),
@@ -153,7 +196,7 @@ mod tests {
     use super::*;
 
     fn paths(root: &Path) -> Store {
-        Store::new(&root.join("work"), &root.join("results"))
+        Store::new(&root.join("work"), &root.join("results"), root)
     }
 
     fn write(path: &Path, text: &str) {
@@ -181,8 +224,17 @@ mod tests {
         assert!(!kept.join("act_state.safetensors").exists() && !kept.join("act.lock").exists());
 
         let eval = p.work.join("evals/act_s0_train.json");
-        write(&eval, "{\"success\": 1}");
+        let policy = p.work.join("runs/act_s0/stage1");
+        let json = serde_json::json!({"success": 1, "policy": policy.display().to_string()});
+        write(&eval, &json.to_string());
         keep(&p, &eval).expect("keep");
+        // The kept copy names the work folder as the repository does, not by its full path.
+        let kept_eval: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(p.dir.join("evals/act_s0_train.json")).expect("read"),
+        )
+        .expect("json");
+        assert_eq!(kept_eval["policy"], "work/runs/act_s0/stage1");
+        assert_eq!(kept_eval["success"], 1);
 
         // A fresh work folder: both come back, the stage whole, the state absent.
         std::fs::remove_dir_all(&p.work).expect("rm");
@@ -193,10 +245,9 @@ mod tests {
             "weights"
         );
         assert!(done.is_file() && !stage.join("act_state.safetensors").exists());
-        assert_eq!(
-            std::fs::read_to_string(&eval).expect("read"),
-            "{\"success\": 1}"
-        );
+        let back: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&eval).expect("read")).expect("json");
+        assert_eq!(back, kept_eval);
         // Present already: nothing to restore.
         assert!(!restore(&p, &done).expect("restore"));
 

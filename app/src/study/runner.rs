@@ -108,7 +108,7 @@ pub fn run_row(row: &Row, paths: &Paths) -> anyhow::Result<()> {
     let eval_files = ["train", "target"].map(|d| evals_dir.join(format!("{}_{d}.json", row.id)));
     // The long rows' finished steps are kept with the results ([`carry`]).
     let long = matches!(row.source, Source::Act { .. });
-    let store = carry::Store::new(&paths.work, &paths.results);
+    let store = carry::Store::new(&paths.work, &paths.results, &paths.repo);
     // What marks the model made: an ACT folder is whole once its training report is in it.
     let model_done = if long {
         model.join("train_report.json")
@@ -287,7 +287,7 @@ mod tests {
             .find(|r| r.id == "act_s0")
             .expect("act_s0");
         let (steps, model) = model_steps(&row, &paths.work, &paths.repo);
-        let store = carry::Store::new(&paths.work, &paths.results);
+        let store = carry::Store::new(&paths.work, &paths.results, &paths.repo);
         let kept = |p: &Path| {
             store
                 .dir
