@@ -50,7 +50,7 @@ pub fn ship(model: &Path, fp32: &Path, int8: &Path) -> [Step; 2] {
 }
 
 /// One command that ran, for the record.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Ran {
     pub command: String,
     pub wall_s: f64,

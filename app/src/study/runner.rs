@@ -12,6 +12,7 @@ use anyhow::Context as _;
 use serde_json::{Value, json};
 
 use super::carry;
+use super::journal::{self, Journal};
 use super::plan::{Row, Source, eval_step, model_steps};
 use crate::steps::{Ran, Step};
 
@@ -31,10 +32,16 @@ impl Paths {
     }
 }
 
-/// Runs `step` unless it is done, recording it in `ran`.
-fn run_step(step: &Step, paths: &Paths, ran: &mut Vec<Ran>) -> anyhow::Result<()> {
+/// Runs `step` unless it is done, recording it in `ran` and the row's journal.
+fn run_step(
+    step: &Step,
+    paths: &Paths,
+    ran: &mut Vec<Ran>,
+    journal: &Journal,
+) -> anyhow::Result<()> {
     if let Some(r) = crate::steps::run(step, "study", &paths.work, &paths.repo)? {
         ran.push(r);
+        journal.write(ran)?;
     }
     Ok(())
 }
@@ -102,13 +109,16 @@ pub fn run_row(row: &Row, paths: &Paths) -> anyhow::Result<()> {
     }
     println!("[study] {}: {}", row.id, row.label);
     let started = Instant::now();
-    let mut ran = Vec::new();
     let (steps, model) = model_steps(row, &paths.work, &paths.repo);
     let evals_dir = paths.work.join("evals");
     let eval_files = ["train", "target"].map(|d| evals_dir.join(format!("{}_{d}.json", row.id)));
     // The long rows' finished steps are kept with the results ([`carry`]).
     let long = matches!(row.source, Source::Act { .. });
     let store = carry::Store::new(&paths.work, &paths.results, &paths.repo);
+    // Commands of earlier sittings (and, for a long row, checkouts) come first in the record.
+    let journal = Journal::new(&paths.work, long.then_some(store.dir.as_path()), &row.id);
+    let mut ran = journal.earlier()?;
+    let earlier_wall_s = journal::wall_s(&ran);
     // What marks the model made: an ACT folder is whole once its training report is in it.
     let model_done = if long {
         model.join("train_report.json")
@@ -135,7 +145,7 @@ pub fn run_row(row: &Row, paths: &Paths) -> anyhow::Result<()> {
             std::fs::create_dir_all(parent)
                 .with_context(|| format!("creating {}", parent.display()))?;
         }
-        run_step(step, paths, &mut ran)?;
+        run_step(step, paths, &mut ran, &journal)?;
         if long && kept_step(step) {
             carry::keep(&store, &step.done_when)?;
             // A kept training stage supersedes the ones before it.
@@ -153,7 +163,12 @@ pub fn run_row(row: &Row, paths: &Paths) -> anyhow::Result<()> {
     std::fs::create_dir_all(&evals_dir)?;
     let mut evals = serde_json::Map::new();
     for (domain, json_path) in ["train", "target"].into_iter().zip(&eval_files) {
-        run_step(&eval_step(row, &model, domain, json_path), paths, &mut ran)?;
+        run_step(
+            &eval_step(row, &model, domain, json_path),
+            paths,
+            &mut ran,
+            &journal,
+        )?;
         if long {
             carry::keep(&store, json_path)?;
         }
@@ -236,7 +251,8 @@ pub fn run_row(row: &Row, paths: &Paths) -> anyhow::Result<()> {
         "evals": evals,
         "commands": ran,
         "restored": restored,
-        "wall_s": started.elapsed().as_secs_f64(),
+        // This sitting's time and the earlier sittings' commands.
+        "wall_s": earlier_wall_s + started.elapsed().as_secs_f64(),
         "git_revision": git_revision(&paths.repo),
         "machine": machine(),
     });
@@ -248,6 +264,7 @@ pub fn run_row(row: &Row, paths: &Paths) -> anyhow::Result<()> {
         let done: Vec<_> = steps.iter().map(|s| s.done_when.clone()).collect();
         carry::forget_outputs(&store, &[&done[..], &eval_files].concat())?;
     }
+    journal.remove()?;
     println!("[study] {}: recorded in {}", row.id, record.display());
     Ok(())
 }
@@ -317,15 +334,21 @@ mod tests {
             write(&kept(&eval), r#"{"successes": 3, "policy": "elsewhere"}"#);
         }
 
+        // One command ran in an earlier checkout: its journal is kept.
+        write(
+            &store.dir.join("journal/act_s0.json"),
+            r#"[{"command": "pfp eval --domain train", "wall_s": 30.0}]"#,
+        );
+
         run_row(&row, &paths).expect("recorded");
 
         let text = std::fs::read_to_string(paths.row_file("act_s0")).expect("record");
         let record: Value = serde_json::from_str(&text).expect("json");
-        assert_eq!(
-            record["commands"].as_array().map(Vec::len),
-            Some(0),
-            "nothing ran"
-        );
+        // Nothing ran here; the earlier checkout's command is in the record, with its time.
+        assert_eq!(record["commands"].as_array().map(Vec::len), Some(1));
+        assert_eq!(record["commands"][0]["command"], "pfp eval --domain train");
+        assert!(record["wall_s"].as_f64().is_some_and(|w| w >= 30.0));
+        assert!(!store.dir.join("journal/act_s0.json").exists());
         assert_eq!(record["restored"].as_array().map(Vec::len), Some(4 + 2));
         assert_eq!(record["evals"]["target"]["successes"], 3);
         assert!(record["evals"]["train"].get("policy").is_none());
