@@ -63,21 +63,14 @@ fn unit(output: &Path) -> &Path {
 /// How a copy treats the work folder's path: kept JSON names it as the repository does.
 type Rename<'a> = Option<(&'a Path, &'a Path)>;
 
-/// `value` with every string's `from` replaced by `to`.
-fn renamed(value: serde_json::Value, from: &str, to: &str) -> serde_json::Value {
-    use serde_json::Value;
-    match value {
-        Value::String(s) => Value::String(s.replace(from, to)),
-        Value::Array(items) => {
-            Value::Array(items.into_iter().map(|v| renamed(v, from, to)).collect())
-        }
-        Value::Object(map) => Value::Object(
-            map.into_iter()
-                .map(|(k, v)| (k, renamed(v, from, to)))
-                .collect(),
-        ),
-        other => other,
-    }
+/// `text` (JSON) with the path `from` replaced by `to` in its strings, as JSON escapes them;
+/// everything else is left byte for byte (a LeRobot config keeps its key order).
+fn renamed(text: &str, from: &Path, to: &Path) -> anyhow::Result<String> {
+    let escaped = |p: &Path| -> anyhow::Result<String> {
+        let quoted = serde_json::to_string(&p.display().to_string())?;
+        Ok(quoted.trim_matches('"').to_string())
+    };
+    Ok(text.replace(&escaped(from)?, &escaped(to)?))
 }
 
 /// Copies a file through a temporary name, so that a copy cut short is never taken for whole;
@@ -90,14 +83,7 @@ fn copy_file(from: &Path, to: &Path, rename: Rename) -> anyhow::Result<()> {
         Some((work, shown)) if from.extension().is_some_and(|e| e == "json") => {
             let text = std::fs::read_to_string(from)
                 .with_context(|| format!("reading {}", from.display()))?;
-            let value: serde_json::Value = serde_json::from_str(&text)
-                .with_context(|| format!("parsing {}", from.display()))?;
-            let value = renamed(
-                value,
-                &work.display().to_string(),
-                &shown.display().to_string(),
-            );
-            crate::files::write_whole(to, serde_json::to_string_pretty(&value)?)
+            crate::files::write_whole(to, renamed(&text, work, shown)?)
         }
         _ => crate::files::copy_whole(from, to),
     }
@@ -210,7 +196,9 @@ mod tests {
         let p = paths(dir.path());
         let stage = p.work.join("runs/act_s0/stage1");
         write(&stage.join("model.safetensors"), "weights");
-        write(&stage.join("config.json"), "{}");
+        // Key order as written: a kept file without the work folder's path is copied as is.
+        let config = r#"{"type": "act", "input_features": {"b": 1, "a": 2}}"#;
+        write(&stage.join("config.json"), config);
         write(&stage.join("act_state.safetensors"), "moments");
         write(&stage.join("act.lock"), "");
         let done = stage.join(STAGE_DONE);
@@ -222,6 +210,10 @@ mod tests {
         let kept = p.dir.join("runs/act_s0/stage1");
         assert!(kept.join("model.safetensors").is_file() && kept.join(STAGE_DONE).is_file());
         assert!(!kept.join("act_state.safetensors").exists() && !kept.join("act.lock").exists());
+        assert_eq!(
+            std::fs::read_to_string(kept.join("config.json")).expect("read"),
+            config
+        );
 
         let eval = p.work.join("evals/act_s0_train.json");
         let policy = p.work.join("runs/act_s0/stage1");
