@@ -105,7 +105,9 @@ pub fn write(dir: &Path, repo: &Path, rows: &[Row], results: &[Value]) -> anyhow
          holds each row's commands, seeds, wall time, git revision and machine. Success is on \
          600 evaluation episodes per domain (100 for the learned-blind control), seeds 0.., with \
          Wilson 95 % intervals; cube error is the mean predicted-to-true cube distance. Every \
-         trained network is evaluated as the deployed 8-bit file.\n\n",
+         trained PFP-family network is evaluated as the deployed 8-bit file; ACT as the fp32 \
+         LeRobot checkpoint folder it is deployed as, its chunks from ONNX Runtime with \
+         temporal ensembling (0.01), and with no scene state, so no cube error.\n\n",
     );
     let pending: Vec<&str> = rows
         .iter()
