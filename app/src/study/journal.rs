@@ -28,15 +28,16 @@ impl Journal {
         }
     }
 
+    /// Its places: the work folder's, then the kept one (if any).
+    fn places(&self) -> impl Iterator<Item = &PathBuf> {
+        [Some(&self.work), self.kept.as_ref()].into_iter().flatten()
+    }
+
     /// The commands of earlier sittings: the work folder's journal, else the kept one, else
     /// none. A journal that cannot be read is an error, not an empty one: its commands would
     /// be dropped from the record.
     pub fn earlier(&self) -> anyhow::Result<Vec<Ran>> {
-        let Some(path) = [Some(&self.work), self.kept.as_ref()]
-            .into_iter()
-            .flatten()
-            .find(|p| p.is_file())
-        else {
+        let Some(path) = self.places().find(|p| p.is_file()) else {
             return Ok(Vec::new());
         };
         let text =
@@ -47,7 +48,7 @@ impl Journal {
     /// Writes `ran` (every command so far, earlier sittings' first) whole, in both places.
     pub fn write(&self, ran: &[Ran]) -> anyhow::Result<()> {
         let text = serde_json::to_string_pretty(ran)? + "\n";
-        for path in [Some(&self.work), self.kept.as_ref()].into_iter().flatten() {
+        for path in self.places() {
             if let Some(dir) = path.parent() {
                 std::fs::create_dir_all(dir)
                     .with_context(|| format!("creating {}", dir.display()))?;
@@ -59,7 +60,7 @@ impl Journal {
 
     /// Removes the journal once the row is recorded (the record holds its commands).
     pub fn remove(&self) -> anyhow::Result<()> {
-        for path in [Some(&self.work), self.kept.as_ref()].into_iter().flatten() {
+        for path in self.places() {
             if path.is_file() {
                 std::fs::remove_file(path)
                     .with_context(|| format!("removing {}", path.display()))?;
