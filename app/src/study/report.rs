@@ -8,7 +8,7 @@ use std::path::Path;
 use anyhow::Context as _;
 use serde_json::Value;
 
-use super::plan::Row;
+use super::plan::{ACT_ENSEMBLE, Row};
 
 fn rate(eval: &Value) -> String {
     let (Some(r), Some(lo), Some(hi)) = (
@@ -99,7 +99,8 @@ pub fn write(dir: &Path, repo: &Path, rows: &[Row], results: &[Value]) -> anyhow
     )
     .context("writing results.json")?;
     let mut md = String::new();
-    md.push_str(
+    let _ = write!(
+        md,
         "# The study on the hardened benchmark\n\n\
          Made by `pfp study` (see `app/README.md`); every number is from `results.json`, which \
          holds each row's commands, seeds, wall time, git revision and machine. Success is on \
@@ -107,7 +108,7 @@ pub fn write(dir: &Path, repo: &Path, rows: &[Row], results: &[Value]) -> anyhow
          Wilson 95 % intervals; cube error is the mean predicted-to-true cube distance. Every \
          trained PFP-family network is evaluated as the deployed 8-bit file; ACT as the fp32 \
          LeRobot checkpoint folder it is deployed as, its chunks from ONNX Runtime with \
-         temporal ensembling (0.01), and with no scene state, so no cube error.\n\n",
+         temporal ensembling ({ACT_ENSEMBLE}), and with no scene state, so no cube error.\n\n",
     );
     let pending: Vec<&str> = rows
         .iter()
