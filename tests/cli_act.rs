@@ -50,6 +50,9 @@ fn run_sim(ck: &Path, extra: &[&str]) -> Output {
         "1",
         "--hz",
         "300",
+        // The fixture's goals stay within ±100: LeRobot's degrees and range units both fit.
+        "--units",
+        "degrees",
     ];
     args.extend_from_slice(extra);
     pfp(&args)
@@ -155,6 +158,9 @@ fn run_on_arm(arm: &Arm, ck: &Path, extra: &[&str]) -> Output {
         "--reset-time",
         "0",
     ];
+    if !extra.contains(&"--units") {
+        args.extend_from_slice(&["--units", "degrees"]);
+    }
     args.extend_from_slice(extra);
     pfp(&args)
 }
@@ -269,6 +275,8 @@ fn pfp_eval_runs_a_lerobot_act_folder_in_the_benchmark_alike_on_any_number_of_wo
             workers,
             "--json",
             json.to_str().unwrap(),
+            "--units",
+            "degrees",
         ]);
         assert!(o.status.success(), "{}", text(&o));
         let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
@@ -506,4 +514,55 @@ fn pfp_train_arch_act_learns_the_simulators_goals_and_writes_a_folder_pfp_eval_r
         "{}",
         text(&o)
     );
+}
+
+/// The goal ticks LeRobot's `MotorsBus._unnormalize` gives for `value` of a joint calibrated
+/// as `c`: `DEGREES` or `RANGE_M100_100` (drive mode 0).
+fn lerobot_goal_ticks(value: f64, c: &pfp_feetech::MotorCalibration, degrees: bool) -> f64 {
+    let (min, max) = (f64::from(c.range_min), f64::from(c.range_max));
+    if degrees {
+        value * 4095.0 / 360.0 + (min + max) / 2.0
+    } else {
+        (value.clamp(-100.0, 100.0) + 100.0) / 200.0 * (max - min) + min
+    }
+}
+
+#[test]
+fn lerobot_checkpoints_in_either_unit_system_drive_the_arm_where_lerobot_would() {
+    let cal = matching_calibration(ArmKind::Follower);
+    for (units, goal) in [
+        ("degrees", [20.0f32, -10.0, 15.0, 5.0, -30.0]),
+        ("range_m100_100", [30.0, -15.0, 20.0, 10.0, -25.0]),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let ck = dir.path().join("act");
+        let mut f = Fixture::tiny();
+        f.cameras = vec![(FRONT.to_string(), [24, 32])];
+        f.action_mean = goal.iter().copied().chain([100.0]).collect();
+        f.write(&ck).unwrap();
+        let arm = arm();
+        let map = ["--camera-map", &format!("{FRONT}=pattern")];
+        // Without the units the goals are ambiguous: refused before torque on.
+        let o = run_on_arm(&arm, &ck, &[map[0], map[1], "--units", "auto"]);
+        assert!(!o.status.success(), "{}", text(&o));
+        assert!(text(&o).contains("--units"), "{}", text(&o));
+        assert!(!torque_went_on(&arm.emu));
+        let o = run_on_arm(&arm, &ck, &[map[0], map[1], "--units", units]);
+        assert!(o.status.success(), "{units}: {}", text(&o));
+        let log = arm.emu.goals();
+        for (j, motor) in pfp_feetech::MOTORS.iter().take(5).enumerate() {
+            let want = lerobot_goal_ticks(
+                f64::from(goal[j]),
+                &cal.motors[motor.name],
+                units == "degrees",
+            );
+            let got = f64::from(log.goals_of(j as u8 + 1).last().expect("goals").what);
+            let off_deg = (got - want).abs() * 360.0 / 4096.0;
+            assert!(
+                off_deg < 1.0,
+                "{units}, {}: goal {got} ticks, LeRobot's {want:.1} ({off_deg:.2}° off)",
+                motor.name
+            );
+        }
+    }
 }

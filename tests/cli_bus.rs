@@ -482,3 +482,70 @@ fn teleop_on_the_hardware_path_records_a_lerobot_dataset() {
         text(&bad)
     );
 }
+
+/// An emulated arm (no hand motion) whose servos hold `kind`'s matching calibration, and the
+/// file of it in `dir`.
+fn arm_holding(kind: ArmKind, dir: &Path, name: &str) -> (Emulator, PathBuf) {
+    let emu = Emulator::start(EmulatorConfig {
+        hand_motion: false,
+        ..EmulatorConfig::new(kind)
+    })
+    .unwrap();
+    let cal = pfp_servo_emulator::matching_calibration(kind);
+    let role = match kind {
+        ArmKind::Leader => pfp_feetech::ArmRole::Leader,
+        _ => pfp_feetech::ArmRole::Follower,
+    };
+    let bus = pfp_feetech::Bus::open(&emu.port(), 1_000_000).unwrap();
+    let mut arm = pfp_feetech::So101Arm::connect(bus, role).unwrap();
+    arm.set_calibration(cal.clone()).unwrap();
+    drop(arm);
+    let path = dir.join(format!("{name}.json"));
+    cal.save(&path).unwrap();
+    (emu, path)
+}
+
+#[test]
+fn check_arm_flags_swapped_ports_and_a_joint_out_of_range_with_torque_off() {
+    let dir = scratch("check-arm");
+    let (leader, lcal) = arm_holding(ArmKind::Leader, &dir, "leader");
+    let (follower, fcal) = arm_holding(ArmKind::Follower, &dir, "follower");
+    let check = |port: &str, cal: &Path| {
+        pfp(&[
+            "check-arm",
+            "--port",
+            port,
+            "--calibration",
+            cal.to_str().unwrap(),
+            "--other-calibration",
+            lcal.to_str().unwrap(),
+            "--latency-ms",
+            "5",
+        ])
+    };
+    // The right arm on the right port: all good.
+    let o = check(&follower.port(), &fcal);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("within its range"), "{}", text(&o));
+    // The leader answering where the follower should be.
+    let o = check(&leader.port(), &fcal);
+    assert!(!o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("this looks like the leader arm"),
+        "{}",
+        text(&o)
+    );
+    // The follower's elbow pushed by hand below its range.
+    let elbow = pfp_servo_emulator::matching_calibration(ArmKind::Follower).motors["elbow_flex"];
+    follower.bus().servos[2].move_shaft(f64::from(elbow.range_min - 200 + elbow.homing_offset));
+    let o = check(&follower.port(), &fcal);
+    assert!(!o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("elbow_flex rests at"), "{}", text(&o));
+    for emu in [&leader, &follower] {
+        assert!(
+            emu.goals().torque.iter().all(|t| !t.what.on),
+            "torque never on"
+        );
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}

@@ -158,6 +158,8 @@ fn a_lerobot_act_folder_runs_without_a_state_overlay_and_stops_on_space() {
     let mut f = pfp_act::fixture::Fixture::tiny();
     f.action_mean = vec![10.0, 0.0, 0.0, 0.0, 0.0, 100.0];
     f.write(dir.path()).unwrap();
+    // Goals within ±100 fit LeRobot's degrees and its range units alike: say which.
+    pfp_act::fixture::Fixture::write_units(dir.path(), "degrees", "percent").unwrap();
     let mut h = harness(dir.path().to_str().unwrap());
     h.get_by_label("Start").click();
     h.run_ok();

@@ -46,6 +46,8 @@ pub struct ActOptions {
     pub camera_map: Vec<(String, String)>,
     pub inference: ActInference,
     pub gripper: GripperUnits,
+    /// The arm joints' units in the checkpoint (LeRobot's degrees or range units).
+    pub units: crate::joint_units::UnitsFlag,
     pub engine: ActEngine,
     /// Temporal ensembling at this coefficient whatever the checkpoint's `config.json` says
     /// (`None`: as it says).
@@ -84,6 +86,11 @@ pub struct ActArgs {
     /// SO-101 recordings) or `degrees` (data sets recorded by this app).
     #[arg(long, value_enum, default_value = "percent")]
     pub act_gripper: GripperUnits,
+    /// ACT: the arm joints' units in the checkpoint: `degrees` (LeRobot's `use_degrees=True`,
+    /// its default from 0.4) or `range_m100_100` (`use_degrees=False`, the default before);
+    /// `auto` reads them from the checkpoint and refuses where it cannot tell.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub units: crate::joint_units::UnitsFlag,
     /// ACT: what computes the chunks: `native` (this project's pass) or `onnx` (exported at
     /// load and run by ONNX Runtime).
     #[arg(long, value_enum, default_value = "native")]
@@ -101,6 +108,7 @@ impl ActArgs {
             camera_map: self.camera_map.clone(),
             inference: self.act_inference,
             gripper: self.act_gripper,
+            units: self.units,
             engine: self.act_engine,
             temporal_ensemble: self.act_temporal_ensemble,
         }

@@ -17,6 +17,7 @@ pub mod eval_journal;
 pub mod files;
 pub mod gui;
 pub mod image;
+pub mod joint_units;
 pub mod parallel;
 pub mod paths;
 pub mod progress;

@@ -8,6 +8,7 @@ fn main() -> std::process::ExitCode {
         rasterize_on_calling_threads();
     }
     pfp_app::init_tracing();
+    pfp_app::deploy::exit::install_panic_hook();
     match cli.run() {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(err) => {

@@ -118,6 +118,8 @@ pub fn run(args: GuiArgs) -> anyhow::Result<()> {
         .map(|path| Automation::new(path, args.after_steps))
         .or(timed);
     let shot = automation.as_ref().and_then(|a| a.screenshot.clone());
+    // Ctrl-C and SIGTERM close the app the way its window does: arm halted, episodes kept.
+    ctrlc::set_handler(crate::gui::request_quit).context("installing the signal handler")?;
     crate::gui::run(settings, automation)?;
     if let Some(path) = shot {
         println!("wrote {}", path.display());

@@ -6,6 +6,7 @@ mod bus_emulate;
 mod bus_scan;
 mod calibrate;
 mod camera_calibrate;
+mod check_arm;
 mod collect;
 mod dagger;
 mod dataset;
@@ -14,6 +15,7 @@ mod eval;
 mod export;
 mod find_port;
 mod gui;
+mod protection_args;
 mod quantize;
 mod render;
 mod replay;
@@ -22,6 +24,7 @@ mod run;
 mod setup_meshes;
 mod setup_motors;
 mod source_args;
+mod speed_args;
 mod study;
 mod teleop;
 pub(crate) mod train;
@@ -66,6 +69,9 @@ pub enum Command {
     Bus(bus::BusArgs),
     /// Records an arm's homing offsets and joint ranges into a LeRobot calibration file.
     Calibrate(calibrate::CalibrateArgs),
+    /// A new arm's first look, torque off, nothing written: each joint against its calibrated
+    /// range, the calibration its servos hold (swapped ports), supply voltage, temperature.
+    CheckArm(check_arm::CheckArmArgs),
     /// Gives the six motors ids 1..6 and 1 Mbaud, one motor at a time.
     SetupMotors(setup_motors::SetupMotorsArgs),
     /// Finds the arm's serial port (the one that disappears when unplugged).
@@ -101,6 +107,7 @@ impl Cli {
             Command::SetupMeshes(args) => setup_meshes::run(args),
             Command::Bus(args) => bus::run(args),
             Command::Calibrate(args) => calibrate::run(args),
+            Command::CheckArm(args) => check_arm::run(args),
             Command::SetupMotors(args) => setup_motors::run(args),
             Command::FindPort(args) => find_port::run(args),
             Command::Teleop(args) => teleop::run(args),

@@ -41,9 +41,10 @@ pub struct ReplayArgs {
     /// Replay rate (default: the data set's fps).
     #[arg(long)]
     pub fps: Option<f64>,
-    /// Largest goal change per frame, ticks (4096 per turn).
-    #[arg(long, default_value_t = Safety::default().max_step_ticks)]
-    pub max_step: i32,
+    #[command(flatten)]
+    pub speed: super::speed_args::SpeedArgs,
+    #[command(flatten)]
+    pub protection: super::protection_args::ProtectionArgs,
     /// How far the follower may start from the first recorded pose before it approaches it
     /// slowly, degrees.
     #[arg(long, default_value_t = LeaderCheck::default().max_mismatch_deg)]
@@ -74,8 +75,9 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
     let calibration = calibration_file(args.calibration.as_deref(), ArmRole::Follower)?;
     let mut follower = open_arm(port, ArmRole::Follower, &calibration, args.latency_ms)?;
     follower.set_safety(Safety {
-        max_step_ticks: args.max_step,
-        ..Safety::default()
+        limits: args.speed.limits()?,
+        halt: args.protection.halt_mode()?,
+        thresholds: args.protection.thresholds()?,
     });
     ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed))
         .context("installing the Ctrl-C handler")?;
@@ -85,6 +87,8 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
             max_mismatch_deg: args.max_mismatch_deg,
             ..LeaderCheck::default()
         },
+        telemetry: !args.protection.no_telemetry,
+        watchdog: Some(args.protection.watchdog()?),
         ..ReplayConfig::default()
     };
     let report = replay(&mut follower, &goals, &config, &STOP, |_, _| {});

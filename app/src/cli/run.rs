@@ -85,7 +85,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             "choose a source: --sim, or --follower PORT (with --camera) for the real arm"
         );
         config.episodes = args.episodes;
-        config.watchdog = Duration::from_millis(args.hardware.watchdog_ms);
+        config.watchdog = args.hardware.protection.watchdog()?;
         config.episode_time = Some(args.hardware.episode_time()?);
         config.reset_time = args.hardware.reset_time()?;
         let hw = args.hardware.config()?;
@@ -135,6 +135,11 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             printed = e.index + 1;
         }
         if let Some(error) = &snap.error {
+            let error = error.clone();
+            // Shut down here (halt, last commit) so that a failed halt is said, not lost.
+            if handle.shutdown().is_ok_and(|r| r.halt_failed) {
+                crate::deploy::exit::torque_may_be_on("the arm could not be halted");
+            }
             anyhow::bail!("the loop stopped: {error}");
         }
         if snap.state == RunState::Finished || STOP.load(Ordering::Relaxed) || !handle.is_alive() {
@@ -143,6 +148,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     }
     let telemetry = handle.snapshot().telemetry.clone();
     let report = handle.shutdown()?;
+    if report.halt_failed {
+        crate::deploy::exit::torque_may_be_on("the arm could not be halted");
+    }
     print_summary(&args.policy, &report);
     if let Some(t) = telemetry {
         print_telemetry(&t);

@@ -6,12 +6,12 @@ use std::time::Duration;
 
 use anyhow::Context as _;
 use pfp_camera::CameraSpec;
+use pfp_feetech::ArmRole;
 use pfp_feetech::teleop::LeaderCheck;
-use pfp_feetech::{ArmRole, Safety, Thresholds};
 use pfp_lerobot::VideoCodec;
 
 use crate::arms::calibration_file;
-use crate::deploy::{ArmConfig, CameraPoseFile, HaltMode, HardwareConfig, RecordConfig};
+use crate::deploy::{ArmConfig, CameraPoseFile, HardwareConfig, RecordConfig};
 
 /// Recording a LeRobot v3.0 data set.
 #[derive(Debug, clap::Args)]
@@ -82,25 +82,8 @@ pub struct HardwareArgs {
     /// Leader calibration (LeRobot JSON). Default: LeRobot's place for `so101_leader/leader`.
     #[arg(long)]
     leader_calibration: Option<PathBuf>,
-    /// What every halt does (emergency stop, Stop, errors, the watchdog, the end):
-    /// `torque-off` (limp) or `hold` (stop where it is).
-    #[arg(long, default_value = "torque-off")]
-    halt: String,
-    /// The watchdog halts the arm when a control tick is this late, ms.
-    #[arg(long, default_value_t = 150)]
-    pub watchdog_ms: u64,
-    /// Do not read motor telemetry (no overheat/overload protection).
-    #[arg(long)]
-    no_telemetry: bool,
-    /// Motor temperature that warns, °C.
-    #[arg(long, default_value_t = Thresholds::default().warn_temperature_c)]
-    warn_temp_c: f64,
-    /// Motor temperature that halts the arm, °C.
-    #[arg(long, default_value_t = Thresholds::default().halt_temperature_c)]
-    halt_temp_c: f64,
-    /// Gripper load (percent of full torque) that, sustained, limits the grip.
-    #[arg(long, default_value_t = Thresholds::default().grip_load_pct)]
-    grip_load_pct: f64,
+    #[command(flatten)]
+    pub protection: super::protection_args::ProtectionArgs,
     /// Teleoperation: refuse to start when leader and follower disagree by more than
     /// --max-mismatch-deg (instead of moving the follower there slowly).
     #[arg(long)]
@@ -108,9 +91,8 @@ pub struct HardwareArgs {
     /// Teleoperation: the largest leader/follower difference at the start, degrees.
     #[arg(long, default_value_t = LeaderCheck::default().max_mismatch_deg)]
     max_mismatch_deg: f64,
-    /// Largest goal change per cycle, ticks (4096 per turn).
-    #[arg(long, default_value_t = Safety::default().max_step_ticks)]
-    max_step: i32,
+    #[command(flatten)]
+    speed: super::speed_args::SpeedArgs,
     /// Reply timeout slack per packet, ms (USB latency).
     #[arg(long, default_value_t = 50)]
     latency_ms: u64,
@@ -154,26 +136,12 @@ impl HardwareArgs {
             }),
             None => None,
         };
-        let halt = match self.halt.as_str() {
-            "torque-off" => HaltMode::TorqueOff,
-            "hold" => HaltMode::Hold,
-            other => anyhow::bail!("--halt {other}: use torque-off or hold"),
-        };
-        anyhow::ensure!(self.max_step > 0, "--max-step must be positive");
-        anyhow::ensure!(
-            self.warn_temp_c < self.halt_temp_c,
-            "--warn-temp-c must be below --halt-temp-c"
-        );
+        let halt = self.protection.halt_mode()?;
         anyhow::ensure!(
             self.max_mismatch_deg > 0.0,
             "--max-mismatch-deg must be positive"
         );
-        let thresholds = Thresholds {
-            warn_temperature_c: self.warn_temp_c,
-            halt_temperature_c: self.halt_temp_c,
-            grip_load_pct: self.grip_load_pct,
-            ..Thresholds::default()
-        };
+        let thresholds = self.protection.thresholds()?;
         Ok(HardwareConfig {
             camera: CameraSpec::parse(&self.camera)?,
             follower: ArmConfig {
@@ -183,9 +151,9 @@ impl HardwareArgs {
             },
             leader,
             halt,
-            max_step_ticks: self.max_step,
+            limits: self.speed.limits()?,
             thresholds,
-            telemetry: !self.no_telemetry,
+            telemetry: !self.protection.no_telemetry,
             leader_check: LeaderCheck {
                 max_mismatch_deg: self.max_mismatch_deg,
                 strict: self.strict,

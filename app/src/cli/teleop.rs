@@ -29,9 +29,10 @@ pub struct TeleopArgs {
     /// Stop after this many seconds (default: run until killed).
     #[arg(long)]
     pub seconds: Option<f64>,
-    /// Largest goal change per cycle, ticks (4096 per turn).
-    #[arg(long, default_value_t = Safety::default().max_step_ticks)]
-    pub max_step: i32,
+    #[command(flatten)]
+    pub speed: super::speed_args::SpeedArgs,
+    #[command(flatten)]
+    pub protection: super::protection_args::ProtectionArgs,
     /// Reply timeout slack per packet, ms (USB latency; LeRobot uses 50).
     #[arg(long, default_value_t = 50)]
     pub latency_ms: u64,
@@ -64,8 +65,9 @@ pub fn run(args: TeleopArgs) -> anyhow::Result<()> {
         args.latency_ms,
     )?;
     follower.set_safety(Safety {
-        max_step_ticks: args.max_step,
-        ..Safety::default()
+        limits: args.speed.limits()?,
+        halt: args.protection.halt_mode()?,
+        thresholds: args.protection.thresholds()?,
     });
     let duration = args
         .seconds
@@ -82,6 +84,8 @@ pub fn run(args: TeleopArgs) -> anyhow::Result<()> {
             strict: args.strict,
             ..LeaderCheck::default()
         },
+        telemetry: !args.protection.no_telemetry,
+        watchdog: Some(args.protection.watchdog()?),
         ..TeleopConfig::default()
     };
     let report = teleoperate(&mut leader, &mut follower, config, &STOP, |_| {});

@@ -22,6 +22,7 @@ use pfp_feetech::MODEL_RANGES_RAD;
 use super::act_worker::{Worker, input};
 use super::source::{JointState, Sample, Source};
 use crate::act_options::{ActChoice, ActEngine, ActInference, GripperUnits};
+use crate::joint_units::{self, ArmUnits, JointBounds};
 
 /// The joints ACT's action (and its six-entry state) hold, in order.
 const JOINTS: usize = 6;
@@ -48,6 +49,15 @@ struct Binding {
     /// Entries of the state (0: none, [`JOINTS`] or [`WITH_VELOCITIES`]).
     state_dim: usize,
     gripper: GripperUnits,
+    arm: ArmJoints,
+}
+
+/// The arm joints' units in the checkpoint, and half of each joint's calibrated range as a
+/// model angle (what range units are relative to).
+#[derive(Debug, Clone, Copy)]
+struct ArmJoints {
+    units: ArmUnits,
+    half_spans_rad: [f64; ARM_JOINTS],
 }
 
 impl Binding {
@@ -66,7 +76,7 @@ impl Binding {
             })
             .collect();
         let state = (self.state_dim > 0).then(|| {
-            let mut s = state_deg(&sample.joints, self.gripper).to_vec();
+            let mut s = state_values(&sample.joints, self.gripper, self.arm).to_vec();
             if self.state_dim == WITH_VELOCITIES {
                 s.extend(
                     sample
@@ -159,10 +169,28 @@ impl ActController {
         if let Some(coeff) = choice.options.temporal_ensemble {
             net = Box::new(Ensembled::new(net, coeff)?);
         }
+        let what = format!("the ACT checkpoint {}", choice.dir.display());
+        let units = joint_units::resolve(
+            choice.options.units,
+            &choice.dir,
+            checkpoint_bounds(&ck).as_ref(),
+            &what,
+        )?;
+        let half_spans_rad = match units {
+            ArmUnits::Degrees => [1.0; ARM_JOINTS],
+            ArmUnits::RangeM100 => source.arm_half_spans_rad().with_context(|| {
+                format!("{what} is in range units, which need the arm's calibrated ranges")
+            })?,
+        };
+        tracing::info!(units = units.name(), "ACT arm joint units");
         let binding = Binding {
             cameras,
             state_dim: c.state.as_ref().map_or(0, |s| s.channels()),
             gripper: choice.options.gripper,
+            arm: ArmJoints {
+                units,
+                half_spans_rad,
+            },
         };
         let (images, state) = binding.inputs(&sample);
         let t0 = Instant::now();
@@ -214,7 +242,7 @@ impl ActController {
             Engine::Worker(w) => w.step(|| binding.inputs(sample))?,
         };
         Ok(match goal {
-            Some(g) => toward(&g, &sample.joints, self.binding.gripper),
+            Some(g) => toward(&g, &sample.joints, self.binding.gripper, self.binding.arm),
             None => {
                 self.held_steps += 1;
                 hold(&sample.joints)
@@ -288,9 +316,39 @@ fn gripper_range() -> (f64, f64) {
     (MODEL_RANGES_RAD[5][0], MODEL_RANGES_RAD[5][1])
 }
 
-/// The six joint positions as ACT's state: arm joints in degrees, the gripper in `units`.
-fn state_deg(joints: &JointState, units: GripperUnits) -> [f32; JOINTS] {
+/// The smallest and largest value of each arm joint over the checkpoint's action and state
+/// statistics, where it has both `min` and `max`.
+fn checkpoint_bounds(ck: &Checkpoint) -> Option<JointBounds> {
+    let mut bounds: Option<JointBounds> = None;
+    let features = [
+        ck.outputs.features.get("action"),
+        ck.inputs.features.get("observation.state"),
+    ];
+    for f in features.into_iter().flatten() {
+        let (Some(lo), Some(hi)) = (f.stats.get("min"), f.stats.get("max")) else {
+            continue;
+        };
+        if lo.len() < ARM_JOINTS || hi.len() < ARM_JOINTS {
+            continue;
+        }
+        let b = bounds.get_or_insert([(f64::INFINITY, f64::NEG_INFINITY); ARM_JOINTS]);
+        for j in 0..ARM_JOINTS {
+            b[j].0 = b[j].0.min(f64::from(lo[j]));
+            b[j].1 = b[j].1.max(f64::from(hi[j]));
+        }
+    }
+    bounds
+}
+
+/// The six joint positions as ACT's state: arm joints in the checkpoint's units, the gripper
+/// in `units`.
+fn state_values(joints: &JointState, units: GripperUnits, arm: ArmJoints) -> [f32; JOINTS] {
     let mut s = joints.positions_deg();
+    for j in 0..ARM_JOINTS {
+        s[j] = arm
+            .units
+            .from_rad(joints.position_rad[j], arm.half_spans_rad[j]) as f32;
+    }
     if units == GripperUnits::Percent {
         let (lo, hi) = gripper_range();
         s[5] = ((joints.gripper_rad - lo) / (hi - lo) * 100.0) as f32;
@@ -298,12 +356,12 @@ fn state_deg(joints: &JointState, units: GripperUnits) -> [f32; JOINTS] {
     s
 }
 
-/// The action that moves the goals toward ACT's `goal` (six values: degrees, the gripper in
-/// `units`), clipped to the largest step.
-fn toward(goal: &[f32], joints: &JointState, units: GripperUnits) -> Action {
+/// The action that moves the goals toward ACT's `goal` (six values: the arm joints in the
+/// checkpoint's units, the gripper in `units`), clipped to the largest step.
+fn toward(goal: &[f32], joints: &JointState, units: GripperUnits, arm: ArmJoints) -> Action {
     let arm_delta_rad: [f32; ARM_JOINTS] = std::array::from_fn(|j| {
-        let g = goal.get(j).copied().unwrap_or(f32::NAN);
-        (f64::from(g).to_radians() - joints.goal_rad[j]) as f32
+        let g = f64::from(goal.get(j).copied().unwrap_or(f32::NAN));
+        (arm.units.to_rad(g, arm.half_spans_rad[j]) - joints.goal_rad[j]) as f32
     });
     let g = f64::from(goal.get(5).copied().unwrap_or(f32::NAN));
     let gripper_rad = match units {
@@ -343,6 +401,36 @@ fn hold(joints: &JointState) -> Action {
 mod tests {
     use super::*;
 
+    const DEG: ArmJoints = ArmJoints {
+        units: ArmUnits::Degrees,
+        half_spans_rad: [1.0; ARM_JOINTS],
+    };
+
+    #[test]
+    fn range_unit_goals_and_state_are_relative_to_each_joints_calibrated_range() {
+        let arm = ArmJoints {
+            units: ArmUnits::RangeM100,
+            half_spans_rad: [1.0, 2.0, 1.0, 1.0, 1.0],
+        };
+        let joints = JointState {
+            position_rad: [0.5, -1.0, 0.0, 0.0, 0.0],
+            ..JointState::default()
+        };
+        let s = state_values(&joints, GripperUnits::Percent, arm);
+        assert!(
+            (s[0] - 50.0).abs() < 1e-4 && (s[1] + 50.0).abs() < 1e-4,
+            "{s:?}"
+        );
+        // A goal of 2 % of shoulder_lift's half range from zero: 0.04 rad.
+        let a = toward(
+            &[0.0, 2.0, 0.0, 0.0, 0.0, 100.0],
+            &joints,
+            GripperUnits::Percent,
+            arm,
+        );
+        assert!((f64::from(a.arm_delta_rad[1]) - 0.04).abs() < 1e-6, "{a:?}");
+    }
+
     #[test]
     fn cameras_bind_by_default_by_map_or_not_at_all() {
         let one = vec!["observation.images.front".to_string()];
@@ -373,7 +461,7 @@ mod tests {
             ..JointState::default()
         };
         let goal = [0.1f32.to_degrees() + 0.5, 0.0, -90.0, 0.0, 0.0, 0.0];
-        let a = toward(&goal, &joints, GripperUnits::Percent);
+        let a = toward(&goal, &joints, GripperUnits::Percent, DEG);
         assert!((f64::from(a.arm_delta_rad[0]) - 0.5f64.to_radians()).abs() < 1e-5);
         assert_eq!(a.arm_delta_rad[2], -pfp_api::MAX_ARM_DELTA_RAD);
         assert!(a.close_gripper, "0 % is closed");
@@ -381,15 +469,17 @@ mod tests {
             &[0.0, 0.0, 0.0, 0.0, 0.0, 100.0],
             &joints,
             GripperUnits::Percent,
+            DEG,
         );
         assert!(!open.close_gripper);
         let deg = toward(
             &[0.0, 0.0, 0.0, 0.0, 0.0, -10.0],
             &joints,
             GripperUnits::Degrees,
+            DEG,
         );
         assert!(deg.close_gripper);
-        let nan = toward(&[f32::NAN; 6], &joints, GripperUnits::Percent);
+        let nan = toward(&[f32::NAN; 6], &joints, GripperUnits::Percent, DEG);
         assert_eq!(nan.arm_delta_rad, [0.0; ARM_JOINTS]);
         assert!(!nan.close_gripper, "a NaN keeps the open gripper open");
     }
@@ -401,8 +491,8 @@ mod tests {
             gripper_rad: lo + 0.25 * (hi - lo),
             ..JointState::default()
         };
-        assert!((state_deg(&joints, GripperUnits::Percent)[5] - 25.0).abs() < 1e-4);
-        let deg = state_deg(&joints, GripperUnits::Degrees)[5];
+        assert!((state_values(&joints, GripperUnits::Percent, DEG)[5] - 25.0).abs() < 1e-4);
+        let deg = state_values(&joints, GripperUnits::Degrees, DEG)[5];
         assert!((f64::from(deg) - joints.gripper_rad.to_degrees()).abs() < 1e-4);
         assert!(same_aspect(640, 480, 96, 72));
         assert!(!same_aspect(640, 480, 96, 96));

@@ -9,6 +9,7 @@ use pfp_act::fixture::Fixture;
 use super::tests::wait_for;
 use super::*;
 use crate::act_options::{ActChoice, ActEngine, ActInference, ActOptions, GripperUnits};
+use crate::joint_units::UnitsFlag;
 use crate::rollout::PolicyChoice;
 
 /// Arm goals the fixture's actions hold, degrees.
@@ -35,6 +36,8 @@ fn run(
             camera_map: vec![("observation.images.front".into(), OVERVIEW_CAMERA.into())],
             inference,
             gripper: GripperUnits::Percent,
+            // The fixture's goals stay within ±100: either of LeRobot's units would fit.
+            units: UnitsFlag::Degrees,
             engine,
             temporal_ensemble: None,
         },
@@ -104,4 +107,67 @@ fn a_camera_the_source_does_not_have_stops_the_loop_before_it_acts() {
         format!("{err:#}").contains("only camera is `overview`"),
         "{err:#}"
     );
+}
+
+/// The simulator's goals for a checkpoint at `action` (six values) in `units`.
+fn goals_for(action: &[f32], units: UnitsFlag, marker: Option<&str>) -> anyhow::Result<[f64; 5]> {
+    let dir = tempfile::tempdir().unwrap();
+    let mut f = Fixture::tiny();
+    f.action_mean = action.to_vec();
+    f.write(dir.path()).unwrap();
+    if let Some(arm) = marker {
+        Fixture::write_units(dir.path(), arm, "percent").unwrap();
+    }
+    let policy = PolicyChoice::Act(ActChoice {
+        dir: dir.path().to_path_buf(),
+        options: ActOptions {
+            camera_map: vec![("observation.images.front".into(), OVERVIEW_CAMERA.into())],
+            units,
+            ..ActOptions::default()
+        },
+    });
+    let config = LoopConfig {
+        hz: 100.0,
+        autostart: true,
+        episodes: Some(1),
+        ..LoopConfig::default()
+    };
+    let handle = LoopHandle::spawn(
+        SourceChoice::Sim(SimConfig::new("train", 0)),
+        policy,
+        config,
+    )?;
+    let s = wait_for(&handle, "the goals to settle", |s| {
+        s.error.is_some() || s.actions_applied >= 80
+    });
+    if let Some(e) = &s.error {
+        anyhow::bail!("{e}");
+    }
+    Ok(std::array::from_fn(|j| s.joints.goal_rad[j]))
+}
+
+#[test]
+fn range_unit_checkpoints_are_read_over_each_joints_range_and_ambiguous_ones_refused() {
+    // Range units: 40 % of shoulder_pan's half range, and so on (the simulator stands its
+    // model's joint ranges in for a calibration).
+    let norm = [40.0f32, -20.0, 30.0, 10.0, -50.0, 100.0];
+    let goals = goals_for(&norm, UnitsFlag::RangeM100, None).unwrap();
+    for j in 0..5 {
+        let [lo, hi] = pfp_feetech::MODEL_RANGES_RAD[j];
+        let want = f64::from(norm[j]) / 100.0 * (hi - lo) / 2.0;
+        assert!(
+            (goals[j] - want).abs() < 0.5f64.to_radians(),
+            "joint {j}: {:.2}° for {:.2}°",
+            goals[j].to_degrees(),
+            want.to_degrees()
+        );
+    }
+    // The same numbers without a word on their units: refused, naming the flag.
+    let err = goals_for(&norm, UnitsFlag::Auto, None)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("--units"), "{err}");
+    // A folder this project trained says degrees.
+    let goals = goals_for(&norm, UnitsFlag::Auto, Some("degrees")).unwrap();
+    assert!((goals[0].to_degrees() - 40.0).abs() < 0.5, "{goals:?}");
 }

@@ -62,11 +62,11 @@ pub(crate) fn transition(state: RunState, command: Command, dirty: bool) -> Tran
             vec![
                 E::CommitRecording,
                 E::ClearEstop,
-                E::ClearProtection,
                 E::NewEpisode,
                 E::ClearError,
             ],
         ),
+        Command::ClearProtection => stay(vec![E::ClearProtection, E::ClearError]),
         Command::Pause | Command::Stop | Command::EndEpisode | Command::Rerecord => stay(vec![]),
     }
 }
@@ -86,6 +86,11 @@ mod tests {
         let t = transition(RunState::EmergencyStopped, Command::Reset, true);
         assert_eq!(t.state, RunState::Stopped);
         assert!(t.effects.contains(&Effect::ClearEstop));
+        // A protection halt is not an e-stop: Reset leaves it, its own command clears it.
+        assert!(!t.effects.contains(&Effect::ClearProtection));
+        let t = transition(RunState::Stopped, Command::ClearProtection, true);
+        assert_eq!(t.state, RunState::Stopped);
+        assert!(t.effects.contains(&Effect::ClearProtection));
         assert_eq!(
             transition(RunState::Stopped, Command::Start, true).effects[0],
             Effect::NewEpisode

@@ -33,6 +33,8 @@ pub(crate) struct ControlLoop {
     recording: Option<Recording>,
     /// Since when every frame has been too old (a stale camera halts after a while).
     stale_since: Option<Instant>,
+    /// The last halt failed (torque may be on).
+    halt_failed: bool,
 }
 
 impl ControlLoop {
@@ -64,6 +66,7 @@ impl ControlLoop {
             book: EpisodeBook::default(),
             recording,
             stale_since: None,
+            halt_failed: false,
         }
     }
 
@@ -166,6 +169,9 @@ impl ControlLoop {
         if !self.fresh(sample) {
             return;
         }
+        if self.book.resetting() {
+            return self.reset_window(sample);
+        }
         if matches!(self.controller, Controller::Teleop) {
             return self.teleop(sample);
         }
@@ -193,6 +199,26 @@ impl ControlLoop {
         }
     }
 
+    /// While the scene is being reset a person's hands are in the workspace: no policy output
+    /// reaches the arm. It follows the leader where one is connected (as LeRobot's record
+    /// runs only the teleoperator then), and otherwise holds its last goals. Nothing is
+    /// recorded.
+    fn reset_window(&mut self, sample: &Sample) {
+        self.snap.reset_ticks += 1;
+        let goals = match self.source.leader_goals() {
+            None => return,
+            Some(Ok(g)) => g,
+            Some(Err(e)) => return self.fail(e),
+        };
+        if self.stop_requested() {
+            return self.engage_estop();
+        }
+        if let Err(e) = self.source.apply_normalized(goals) {
+            return self.fail(e.context("sending the leader's goals during the reset failed"));
+        }
+        self.snap.joints = sample.joints;
+    }
+
     /// Teleoperation: the leader's positions become the follower's goals.
     fn teleop(&mut self, sample: &Sample) {
         let goals = match self.source.leader_goals() {
@@ -213,11 +239,7 @@ impl ControlLoop {
     }
 
     /// After goals went out: record the tick, end the episode when it is done or its time is up.
-    /// While the scene is being reset the loop acts, but the tick is not part of an episode.
     fn applied(&mut self, sample: &Sample, status: SourceStatus) {
-        if self.book.resetting() {
-            return;
-        }
         let started = *self.book.started.get_or_insert_with(Instant::now);
         self.record(sample);
         let timed_out = self
@@ -309,6 +331,7 @@ impl ControlLoop {
         match effect {
             Effect::SetEstop => self.shared.estop.store(true, Ordering::Release),
             Effect::ClearEstop => {
+                self.source.release_halt();
                 self.shared.estop.store(false, Ordering::Release);
                 self.shared.watchdog_tripped.store(false, Ordering::Release);
                 self.snap.estop_actions = None;
@@ -335,11 +358,16 @@ impl ControlLoop {
         }
     }
 
-    /// The configured halt (torque off or hold); a failure to halt is logged.
+    /// The configured halt (torque off or hold); a failure to halt is logged and kept for
+    /// the report.
     fn halt_source(&mut self, why: &str) {
         tracing::info!("halting the arm: {why}");
-        if let Err(e) = self.source.halt() {
-            tracing::error!("halting the source failed: {e:#}");
+        match self.source.halt() {
+            Ok(()) => self.halt_failed = false,
+            Err(e) => {
+                tracing::error!("halting the source failed: {e:#}");
+                self.halt_failed = true;
+            }
         }
     }
 
@@ -417,6 +445,7 @@ impl ControlLoop {
             dropped_frames: self.recording.as_ref().map_or(0, |r| r.dropped),
             recorded: self.recording.map(|r| r.summaries).unwrap_or_default(),
             error: self.snap.error,
+            halt_failed: self.halt_failed,
             act: self.controller.act_stats(),
         }
     }

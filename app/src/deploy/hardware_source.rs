@@ -25,7 +25,8 @@ use pfp_api::{
 use pfp_camera::{CameraSpec, CaptureThread, resize_rgb};
 use pfp_feetech::teleop::{Approach, LeaderCheck, check_leader};
 use pfp_feetech::{
-    ArmRole, HaltMode, MOTORS, Safety, So101Arm, TelemetryPoll, Thresholds, Verdict,
+    AbortHandle, ArmRole, HaltMode, MOTORS, Safety, So101Arm, SpeedLimits, TelemetryPoll,
+    Thresholds, Verdict,
 };
 
 use super::PinholeCamera;
@@ -51,8 +52,8 @@ pub struct HardwareConfig {
     pub leader: Option<ArmConfig>,
     /// What every halt does (e-stop, Stop, failures, watchdog, shutdown).
     pub halt: HaltMode,
-    /// Largest goal change per cycle, ticks.
-    pub max_step_ticks: i32,
+    /// Speed, lead and per-write step limits of every goal.
+    pub limits: SpeedLimits,
     /// Motor protection thresholds.
     pub thresholds: Thresholds,
     /// Read telemetry (one motor per tick, round-robin).
@@ -71,7 +72,7 @@ impl HardwareConfig {
             follower,
             leader: None,
             halt: HaltMode::default(),
-            max_step_ticks: Safety::default().max_step_ticks,
+            limits: SpeedLimits::default(),
             thresholds: Thresholds::default(),
             telemetry: true,
             leader_check: LeaderCheck::default(),
@@ -90,11 +91,23 @@ fn lock(arm: &SharedArm) -> MutexGuard<'_, So101Arm> {
     arm.lock().unwrap_or_else(PoisonError::into_inner)
 }
 
-struct ArmHalter(SharedArm);
+/// The safety thread's way to the follower. The control thread may be inside a bus
+/// transaction holding the arm's lock (a stalled bus waits out every timeout and retry), so
+/// the halter aborts that transaction first, takes the lock within a few milliseconds, and
+/// halts with a latch: no goal the control thread computed before the halt is written after
+/// it, and torque stays off until the operator's Reset releases it.
+struct ArmHalter {
+    arm: SharedArm,
+    abort: AbortHandle,
+}
 
 impl Halter for ArmHalter {
     fn halt(&self) -> anyhow::Result<()> {
-        lock(&self.0).halt().context("halting the follower")
+        self.abort.abort();
+        let mut arm = lock(&self.arm);
+        self.abort.clear();
+        arm.halt_latched("emergency stop or watchdog")
+            .context("halting the follower")
     }
 }
 
@@ -127,7 +140,7 @@ impl HardwareSource {
         let f = &config.follower;
         let mut follower = open_arm(&f.port, ArmRole::Follower, &f.calibration, f.latency_ms)?;
         follower.set_safety(Safety {
-            max_step_ticks: config.max_step_ticks,
+            limits: config.limits,
             halt: config.halt,
             thresholds: config.thresholds,
         });
@@ -411,7 +424,27 @@ impl Source for HardwareSource {
     }
 
     fn halter(&self) -> Option<Arc<dyn Halter>> {
-        Some(Arc::new(ArmHalter(Arc::clone(&self.follower))))
+        let abort = self.arm().abort_handle();
+        Some(Arc::new(ArmHalter {
+            arm: Arc::clone(&self.follower),
+            abort,
+        }))
+    }
+
+    fn arm_half_spans_rad(&self) -> Option<[f64; ARM_JOINTS]> {
+        let arm = self.arm();
+        let calibration = arm.calibration()?;
+        let map = arm.joint_map().ok()?;
+        let mut out = [0.0; ARM_JOINTS];
+        for (j, motor) in MOTORS.iter().take(ARM_JOINTS).enumerate() {
+            let c = calibration.motor(motor).ok()?;
+            out[j] = f64::from(c.range_max - c.range_min) / 2.0 * map.rad_per_tick(j);
+        }
+        Some(out)
+    }
+
+    fn release_halt(&mut self) {
+        self.arm().release_latch();
     }
 
     fn telemetry(&self) -> Option<TelemetryStatus> {

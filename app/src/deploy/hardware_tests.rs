@@ -213,6 +213,63 @@ fn stop_halts_the_follower_with_torque_off_and_hold_keeps_it_where_it_is() {
     }
 }
 
+/// When every one of `ids` had its torque go off at or after `since`, if all did.
+fn torque_off_of(emu: &Emulator, ids: &[u8], since: Instant) -> Option<Instant> {
+    let log = emu.goals();
+    let mut latest = None;
+    for id in ids {
+        let off = log
+            .torque
+            .iter()
+            .find(|t| t.at >= since && t.what.id == *id && !t.what.on)?;
+        latest = Some(latest.map_or(off.at, |l: Instant| l.max(off.at)));
+    }
+    latest
+}
+
+#[test]
+fn a_stalled_bus_is_torqued_off_within_300_ms_through_a_usb_adapters_latency() {
+    for usb_ms in [16u64, 50] {
+        let mut r = rig(
+            Faults {
+                latency_ms: usb_ms,
+                ..Faults::default()
+            },
+            "pattern:64x48@60",
+        );
+        r.config.follower.latency_ms = usb_ms + 20;
+        r.config.telemetry = false;
+        let (handle, calls) = spawn(r.config.clone(), LoopConfig::default(), 0);
+        wait_for(&handle, "the loop running", |_| {
+            calls.load(Ordering::SeqCst) >= 10
+        });
+        // Servo 2 stops answering: the control thread's reads wait out every timeout and
+        // retry while it holds the follower.
+        let stalled_at = Instant::now();
+        r.emu.set_faults(Faults {
+            latency_ms: usb_ms,
+            dead: Some(2),
+            ..Faults::default()
+        });
+        wait_for(&handle, "the halt", |s| s.state != RunState::Running);
+        let reachable = [1, 3, 4, 5, 6];
+        let deadline = Instant::now() + Duration::from_secs(3);
+        let off = loop {
+            if let Some(t) = torque_off_of(&r.emu, &reachable, stalled_at) {
+                break t;
+            }
+            assert!(Instant::now() < deadline, "{usb_ms} ms: torque stayed on");
+            std::thread::sleep(Duration::from_millis(10));
+        };
+        let after = off - stalled_at;
+        assert!(
+            after < Duration::from_millis(300),
+            "{usb_ms} ms adapter: torque off {after:?} after the stall"
+        );
+        drop(handle);
+    }
+}
+
 #[test]
 fn a_bus_failure_halts_the_reachable_servos() {
     let r = rig(

@@ -20,6 +20,7 @@ mod config;
 mod control;
 mod controller;
 mod episodes;
+pub mod exit;
 mod handle;
 mod hardware_source;
 mod pinhole;

@@ -93,7 +93,8 @@ pub(crate) fn safety_thread(
             Ok(()) | Err(RecvTimeoutError::Timeout) => {}
             Err(RecvTimeoutError::Disconnected) => std::thread::sleep(Duration::from_millis(5)),
         }
-        let estop = shared.estop.load(Ordering::Acquire);
+        // A panic in any thread halts the arm as the e-stop does (the hook set the flag).
+        let estop = shared.estop.load(Ordering::Acquire) || super::exit::panicked();
         if estop && !estop_served {
             estop_served = true;
             if let Some(h) = &halter {
@@ -119,12 +120,13 @@ pub(crate) fn safety_thread(
                 late_ms = late.as_secs_f64() * 1e3,
                 "watchdog: the control loop stalled; halting the arm"
             );
+            // Tripped before the halt: the loop must not turn torque on again in between.
+            shared.watchdog_tripped.store(true, Ordering::Release);
             if let Some(h) = &halter
                 && let Err(e) = h.halt()
             {
                 tracing::error!("watchdog halt failed: {e:#}");
             }
-            shared.watchdog_tripped.store(true, Ordering::Release);
         } else if !stalled {
             tripped = false;
         }

@@ -101,6 +101,15 @@ pub fn overview_camera(env: &Env) -> PinholeCamera {
 }
 
 impl Source for SimSource {
+    /// The simulator has no calibration: half of each joint's range in the model stands for
+    /// it (LeRobot's range units over the model's joint range).
+    fn arm_half_spans_rad(&self) -> Option<[f64; pfp_api::ARM_JOINTS]> {
+        Some(std::array::from_fn(|j| {
+            let [lo, hi] = pfp_feetech::MODEL_RANGES_RAD[j];
+            (hi - lo) / 2.0
+        }))
+    }
+
     fn describe(&self) -> String {
         format!(
             "simulator, domain {}, episode seed {}",

@@ -20,8 +20,11 @@ pub enum Command {
     Pause,
     /// End the episode; the next start begins a new one.
     Stop,
-    /// New episode, clears an emergency stop, stays stopped.
+    /// New episode, clears an emergency stop, stays stopped. A motor-protection halt stays:
+    /// it has its own command.
     Reset,
+    /// Clears a motor-protection halt once the operator has checked the motor it names.
+    ClearProtection,
     /// Stop sending actions at once; only a reset clears it.
     EmergencyStop,
     /// End the episode now (recorded: commit it) and start the next one.
@@ -129,6 +132,8 @@ pub struct Snapshot {
     pub watchdog_trips: u64,
     /// Ticks the loop held (acted on nothing) while an episode was committed.
     pub held_ticks: u64,
+    /// Ticks of the reset windows between episodes, when no policy output reaches the arm.
+    pub reset_ticks: u64,
     /// Joint read time minus frame capture time of the last sample, ms.
     pub skew_ms: Option<f64>,
 }
@@ -189,6 +194,8 @@ pub struct RunReport {
     pub recorded: Vec<EpisodeSummary>,
     /// The error that stopped the loop, if any.
     pub error: Option<String>,
+    /// The last halt (at shutdown) failed: torque may still be on.
+    pub halt_failed: bool,
     /// An ACT checkpoint's chunks, where the policy is one.
     pub act: Option<ActStats>,
 }

@@ -162,6 +162,14 @@ pub trait Source {
     fn halter(&self) -> Option<Arc<dyn Halter>> {
         None
     }
+    /// Half of each arm joint's calibrated range as a model angle, radians (what LeRobot's
+    /// range units, −100..100, are relative to), where the source knows it.
+    fn arm_half_spans_rad(&self) -> Option<[f64; ARM_JOINTS]> {
+        None
+    }
+    /// Releases the latch of a halt the safety thread made (the operator's Reset): until then
+    /// the arm refuses goals and torque on.
+    fn release_halt(&mut self) {}
     /// Motor telemetry and protection, where the source has motors.
     fn telemetry(&self) -> Option<TelemetryStatus> {
         None

@@ -81,6 +81,16 @@ impl Source for Scripted {
 }
 
 fn spawn(age: Duration, episode_len: u32, episodes: Option<u64>) -> (LoopHandle, Arc<Counters>) {
+    spawn_resetting(age, episode_len, episodes, Duration::ZERO)
+}
+
+/// As [`spawn`], with `reset_time` between episodes.
+fn spawn_resetting(
+    age: Duration,
+    episode_len: u32,
+    episodes: Option<u64>,
+    reset_time: Duration,
+) -> (LoopHandle, Arc<Counters>) {
     let counters = Arc::new(Counters::default());
     let c = Arc::clone(&counters);
     let open = move || -> anyhow::Result<Box<dyn Source>> {
@@ -96,6 +106,7 @@ fn spawn(age: Duration, episode_len: u32, episodes: Option<u64>) -> (LoopHandle,
         hz: 200.0,
         episodes,
         autostart: true,
+        reset_time,
         ..LoopConfig::default()
     };
     let handle = LoopHandle::spawn_with(open, PolicyChoice::Oracle, config).unwrap();
@@ -175,4 +186,19 @@ fn a_bad_rate_is_refused() {
     let open = || -> anyhow::Result<Box<dyn Source>> { anyhow::bail!("not opened") };
     let err = LoopHandle::spawn_with(open, PolicyChoice::Oracle, config).unwrap_err();
     assert!(err.to_string().contains("control rate"), "{err}");
+}
+
+#[test]
+fn no_policy_output_reaches_the_arm_while_the_scene_is_reset() {
+    let (handle, counters) = spawn_resetting(Duration::ZERO, 3, None, Duration::from_millis(400));
+    let first = wait_for(&handle, "the first episode", |s| s.episodes_done == 1);
+    let calls = counters.oracle_calls.load(Ordering::SeqCst);
+    // 400 ms at 200 Hz: a reset window of about 80 ticks, with a person's hands in the scene.
+    let during = wait_for(&handle, "reset ticks", |s| s.reset_ticks >= 40);
+    assert!(during.resetting, "{during:?}");
+    assert_eq!(during.actions_applied, first.actions_applied);
+    assert_eq!(during.actions_applied, 3);
+    assert_eq!(counters.oracle_calls.load(Ordering::SeqCst), calls);
+    // The next episode starts after it and acts again.
+    wait_for(&handle, "the second episode", |s| s.actions_applied > 3);
 }

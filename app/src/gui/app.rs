@@ -77,6 +77,25 @@ impl PfpApp {
         self
     }
 
+    /// Shuts the loop down now (a signal or the window closing): the arm gets its halt, the
+    /// episode in progress is committed, and the outcome is said on the terminal, plainly
+    /// where torque off could not be confirmed.
+    pub fn quit(&mut self) {
+        let Some(handle) = self.handle.take() else {
+            return;
+        };
+        match handle.shutdown() {
+            Ok(report) => {
+                let kept = report.recorded.len();
+                if report.halt_failed {
+                    crate::deploy::exit::torque_may_be_on("the arm could not be halted");
+                }
+                eprintln!("stopped; {kept} recorded episode(s) kept");
+            }
+            Err(e) => crate::deploy::exit::torque_may_be_on(&format!("{e:#}")),
+        }
+    }
+
     /// Starts the policy: (re)opens the loop if the settings changed, then sends Start.
     /// An engaged emergency stop is only cleared by Reset, even if the settings changed.
     pub fn start(&mut self) {
@@ -189,6 +208,11 @@ impl PfpApp {
 
 impl eframe::App for PfpApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        if super::quit_requested() {
+            self.quit();
+            ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
+            return;
+        }
         // Space is the emergency stop wherever the focus is; taken before any widget sees it.
         if ui.input_mut(|i| i.consume_key(Modifiers::NONE, Key::Space)) {
             self.emergency_stop();
@@ -219,9 +243,13 @@ impl eframe::App for PfpApp {
             .default_size(260.0)
             .show(ui, |ui| controls::controls_ui(ui, self));
         if let Some(t) = self.snapshot().telemetry.clone() {
-            Panel::right("telemetry")
+            let clear = Panel::right("telemetry")
                 .default_size(300.0)
-                .show(ui, |ui| telemetry::telemetry_ui(ui, &t));
+                .show(ui, |ui| telemetry::telemetry_ui(ui, &t))
+                .inner;
+            if clear {
+                self.send(Command::ClearProtection);
+            }
         }
         Panel::bottom("plots").show(ui, |ui| {
             ui.columns(2, |cols| {
@@ -279,7 +307,7 @@ fn hardware_config(h: &HardwareSettings) -> anyhow::Result<HardwareConfig> {
         } else {
             HaltMode::TorqueOff
         },
-        max_step_ticks: pfp_feetech::Safety::default().max_step_ticks,
+        limits: pfp_feetech::SpeedLimits::default(),
         thresholds: pfp_feetech::Thresholds::default(),
         telemetry: true,
         leader_check: pfp_feetech::teleop::LeaderCheck::default(),

@@ -12,7 +12,8 @@ pub mod telemetry;
 pub mod view;
 
 use std::path::PathBuf;
-use std::sync::PoisonError;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{OnceLock, PoisonError};
 
 pub use app::PfpApp;
 pub use automation::Automation;
@@ -130,6 +131,26 @@ pub fn default_model() -> PathBuf {
     crate::paths::repo_root().join("assets/models/pfp_int8.onnx")
 }
 
+/// Set by SIGINT or SIGTERM: the app halts the arm, commits what was recorded and closes.
+static QUIT: AtomicBool = AtomicBool::new(false);
+/// The window's context, so that a signal wakes an idle window.
+static CONTEXT: OnceLock<eframe::egui::Context> = OnceLock::new();
+
+/// Asks the app to shut down as its window's close button would, from any thread (the
+/// SIGINT/SIGTERM handler): the control loop halts the arm and commits the episode in
+/// progress before the window goes.
+pub fn request_quit() {
+    QUIT.store(true, Ordering::Release);
+    if let Some(ctx) = CONTEXT.get() {
+        ctx.request_repaint();
+    }
+}
+
+/// Whether [`request_quit`] was called.
+pub fn quit_requested() -> bool {
+    QUIT.load(Ordering::Acquire)
+}
+
 /// Opens the window and runs until it is closed (or, with an automation, until the screenshot
 /// is saved).
 pub fn run(settings: Settings, automation: Option<Automation>) -> anyhow::Result<()> {
@@ -143,7 +164,8 @@ pub fn run(settings: Settings, automation: Option<Automation>) -> anyhow::Result
     eframe::run_native(
         "PFP Studio",
         options,
-        Box::new(move |_cc| {
+        Box::new(move |cc| {
+            let _ = CONTEXT.set(cc.egui_ctx.clone());
             let app = PfpApp::new(settings);
             Ok(Box::new(match automation {
                 Some(a) => app.with_automation(a),

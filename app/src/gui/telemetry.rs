@@ -23,7 +23,11 @@ fn level(value: f64, warn: f64, halt: f64) -> Color32 {
     }
 }
 
-pub fn telemetry_ui(ui: &mut egui::Ui, t: &TelemetryStatus) {
+/// Label of the button that clears a motor-protection halt.
+pub const CLEAR_PROTECTION_LABEL: &str = "Clear motor protection";
+
+/// The telemetry table; `true` when the operator asked to clear a protection halt.
+pub fn telemetry_ui(ui: &mut egui::Ui, t: &TelemetryStatus) -> bool {
     let th = Thresholds::default();
     ui.label(RichText::new(TELEMETRY_LABEL).strong());
     egui::Grid::new("telemetry")
@@ -71,5 +75,10 @@ pub fn telemetry_ui(ui: &mut egui::Ui, t: &TelemetryStatus) {
     }
     if let Some(p) = &t.protection {
         ui.colored_label(HALT, format!("Motor protection halted the arm: {p}"));
+        return ui
+            .button(CLEAR_PROTECTION_LABEL)
+            .on_hover_text("Only after checking the motor named above (heat, a jam, the supply).")
+            .clicked();
     }
+    false
 }

@@ -29,6 +29,9 @@ pub struct EmulatorStats {
     pub corrupted: u64,
     pub late: u64,
     pub silent_dead: u64,
+    /// Requests lost on the wire (`lose`), and SYNC_WRITE parts a servo missed (`miss_sync`).
+    pub lost_requests: u64,
+    pub missed_sync_writes: u64,
 }
 
 /// How many recent goals and torque changes the log keeps.
@@ -186,6 +189,10 @@ impl VirtualBus {
     pub fn handle(&mut self, frame: &Frame, now: Instant) -> Vec<Reply> {
         self.stats.requests += 1;
         self.advance(now);
+        if self.dice.roll(self.faults.lose) {
+            self.stats.lost_requests += 1;
+            return Vec::new();
+        }
         let p = &frame.params;
         let mut answering: Vec<(usize, Vec<u8>)> = Vec::new();
         let targets: Vec<usize> = self.servo_indices(frame.id);
@@ -231,6 +238,10 @@ impl VirtualBus {
             protocol::SYNC_WRITE if p.len() >= 2 && frame.id == BROADCAST_ID => {
                 let len = usize::from(p[1]);
                 for item in p[2..].chunks_exact(len + 1) {
+                    if self.dice.roll(self.faults.miss_sync) {
+                        self.stats.missed_sync_writes += 1;
+                        continue;
+                    }
                     if let Some(i) = self.servos.iter().position(|s| s.id() == item[0]) {
                         self.write(i, p[0], &item[1..], now);
                     }

@@ -2,9 +2,19 @@
 
 use std::time::Duration;
 
-/// What goes wrong on the virtual bus. Probabilities apply to each status packet.
+/// What goes wrong on the virtual bus. Probabilities apply to each status packet, except
+/// `lose` (each request) and `miss_sync` (each servo's part of a SYNC_WRITE).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Faults {
+    /// A request lost on the wire: no servo sees it (a lost goal packet, a lost torque
+    /// command).
+    pub lose: f64,
+    /// A servo misses its part of a SYNC_WRITE (noise on its bytes): it keeps its old
+    /// value, and nothing tells the sender.
+    pub miss_sync: f64,
+    /// The USB adapter's latency: each answered request's replies reach the host this much
+    /// later (FTDI-type adapters buffer for 16 ms by default).
+    pub latency_ms: u64,
     /// Reply not sent.
     pub drop: f64,
     /// One byte of the reply flipped.
@@ -32,6 +42,9 @@ pub struct Faults {
 impl Default for Faults {
     fn default() -> Self {
         Self {
+            lose: 0.0,
+            miss_sync: 0.0,
+            latency_ms: 0,
             drop: 0.0,
             corrupt: 0.0,
             late: 0.0,
@@ -51,7 +64,7 @@ impl Default for Faults {
 /// A fault list that does not parse.
 #[derive(Debug, thiserror::Error)]
 #[error(
-    "bad fault `{item}`: {reason} (known: drop, corrupt, late, late_ms, dead, dead_after, unplug_after, seed, stall, hot, hot_rate, supply)"
+    "bad fault `{item}`: {reason} (known: lose, miss_sync, latency_ms, drop, corrupt, late, late_ms, dead, dead_after, unplug_after, seed, stall, hot, hot_rate, supply)"
 )]
 pub struct FaultsError {
     pub item: String,
@@ -87,6 +100,11 @@ impl std::str::FromStr for Faults {
                 })
             };
             match key {
+                "lose" => faults.lose = probability()?,
+                "miss_sync" => faults.miss_sync = probability()?,
+                "latency_ms" => {
+                    faults.latency_ms = value.parse().map_err(|_| bad("not a whole number"))?
+                }
                 "drop" => faults.drop = probability()?,
                 "corrupt" => faults.corrupt = probability()?,
                 "late" => faults.late = probability()?,
@@ -152,6 +170,8 @@ mod tests {
         assert_eq!(f.dead, Some(3));
         assert_eq!(f.unplug_after, Some(Duration::from_millis(2500)));
         assert_eq!(f.seed, 9);
+        let f: Faults = "lose=0.1,miss_sync=0.5,latency_ms=16".parse().unwrap();
+        assert_eq!((f.lose, f.miss_sync, f.latency_ms), (0.1, 0.5, 16));
         assert_eq!("".parse::<Faults>().unwrap(), Faults::default());
     }
 

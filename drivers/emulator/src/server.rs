@@ -286,9 +286,14 @@ fn serve(pty: Pty, state: &Mutex<VirtualBus>, stop: &AtomicBool, unplug: &Atomic
                     let mut bus = lock(state);
                     let baud = bus.baud();
                     let replies = bus.handle(&frame, now);
+                    let latency = Duration::from_millis(bus.faults.latency_ms);
                     drop(bus);
                     // The request ends on the wire after its own bytes (and any earlier traffic).
                     let mut t = wire_free.max(now) + wire_time(used, baud);
+                    if !replies.is_empty() {
+                        // The adapter hands the replies to the host this much later.
+                        t += latency;
+                    }
                     for reply in replies {
                         t += reply.return_delay
                             + wire_time(reply.bytes.len(), reply.baud)

@@ -11,7 +11,12 @@
 //!   owners meet) until a RESET. Status packets carry the bits.
 //! * Current follows the load (2 A at full torque); the bus sets the voltage (sag with load).
 //! * Torque on keeps the goal the servo last held, as a real one does: a driver that does not
-//!   set goal = present first sees the arm jump.
+//!   set goal = present first sees the arm jump. The goal is clamped to the position limits
+//!   as the shaft moves, so a shaft resting outside them jumps to the nearer end.
+//! * `Torque_Limit` starts at `Max_Torque_Limit` and never exceeds it.
+//! * The factory EEPROM as the STS3215 ships (Feetech's memory table): status replies to
+//!   every instruction, 70 °C temperature limit, 4.0–14.0 V voltage window.
+//! * Current is signed like the load (bit 15), as Feetech's SDK reads it.
 
 use std::time::Duration;
 
@@ -92,13 +97,17 @@ impl Servo {
             stalled: false,
             extra_heat_c_s: 0.0,
         };
-        let defaults: [(Register, i32); 18] = [
+        let defaults: [(Register, i32); 22] = [
             (reg::FIRMWARE_MAJOR, 3),
             (reg::FIRMWARE_MINOR, 10),
             (reg::MODEL_NUMBER, i32::from(STS3215_MODEL)),
             (reg::ID, i32::from(id)),
             (reg::BAUD_RATE, 0),
             (reg::RETURN_DELAY_TIME, 250),
+            (reg::RESPONSE_STATUS_LEVEL, 1),
+            (reg::MAX_TEMPERATURE_LIMIT, 70),
+            (reg::MAX_VOLTAGE_LIMIT, 140),
+            (reg::MIN_VOLTAGE_LIMIT, 40),
             (reg::MIN_POSITION_LIMIT, 0),
             (reg::MAX_POSITION_LIMIT, 4095),
             (reg::MAX_TORQUE_LIMIT, 1000),
@@ -119,6 +128,13 @@ impl Servo {
         let present = s.get(reg::PRESENT_POSITION);
         s.set(reg::GOAL_POSITION, present);
         s
+    }
+
+    /// Moves the shaft to `actual` ticks (before the homing offset), as a hand would with
+    /// torque off.
+    pub fn move_shaft(&mut self, actual: f64) {
+        self.actual = actual;
+        self.refresh();
     }
 
     pub fn with_hand(mut self, hand: Option<HandMotion>) -> Self {
@@ -273,7 +289,7 @@ impl Servo {
         );
         self.set(
             reg::PRESENT_CURRENT,
-            (self.load.abs() * FULL_LOAD_MA / MA_PER_UNIT).round() as i32,
+            (self.load * FULL_LOAD_MA / MA_PER_UNIT).round() as i32,
         );
         self.table[usize::from(reg::STATUS.addr)] = self.status;
     }
@@ -300,6 +316,10 @@ impl Servo {
         }
         if self.torque_on() && self.status & (STATUS_OVERLOAD | STATUS_OVERHEAT) != 0 {
             self.table[usize::from(reg::TORQUE_ENABLE.addr)] = 0;
+        }
+        let cap = self.get(reg::MAX_TORQUE_LIMIT);
+        if self.get(reg::TORQUE_LIMIT) > cap {
+            self.set(reg::TORQUE_LIMIT, cap);
         }
         let goal_addr = usize::from(reg::GOAL_POSITION.addr);
         let touched = usize::from(addr) <= goal_addr && goal_addr < usize::from(addr) + data.len();

@@ -108,7 +108,10 @@ fn a_stalled_shaft_loads_up_heats_and_trips_the_overload_cut_out() {
         -1000,
         "full torque against the block"
     );
-    assert!(s.get(reg::PRESENT_CURRENT) > 250);
+    assert!(
+        s.get(reg::PRESENT_CURRENT) < -250,
+        "current signed like the load (bit 15)"
+    );
     for i in 2..=15 {
         s.advance(0.1, 0.1 * f64::from(i));
     }

@@ -122,9 +122,11 @@ fn sync_write_moves_the_arm_within_range_and_step() {
     let emu = emulator(ArmKind::Follower);
     let mut arm = calibrated(&emu, ArmRole::Follower, ArmKind::Follower);
     arm.torque_on().unwrap();
-    // Far outside the range: each write is clamped to the range and to 150 ticks a step.
+    // Far outside the range: each write is clamped to the range and to the speed limit
+    // (180 °/s: about 41 ticks per 20 ms), so the goals reach the range end within ~50
+    // writes (the wrist roll's 2048 ticks).
     let mut written = [0; 6];
-    for _ in 0..20 {
+    for _ in 0..70 {
         written = arm.write_goals([4095; 6]).unwrap();
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -142,10 +144,12 @@ fn sync_write_moves_the_arm_within_range_and_step() {
         pan[0].what, 2047,
         "torque on first makes the goal the present position"
     );
-    assert_eq!(
-        pan[1].what,
-        2047 + 150,
-        "the first goal is one step from the present position"
+    // The first goal is one speed-limited step from the present position: at most what
+    // 100 ms at 180 °/s gives (204 ticks), however long ago torque went on.
+    assert!(
+        (2048..=2047 + 204).contains(&pan[1].what),
+        "the first goal is one step from the present position: {}",
+        pan[1].what
     );
 }
 

@@ -1,13 +1,15 @@
 //! The SO-101 arm on one bus: connect, torque, one sync read and one sync write per cycle,
-//! and the safety that lives in the driver (range clamp, step limit, goal = present before
-//! torque on, halts, motor protection from telemetry, torque off on drop).
+//! and the safety that lives in the driver (range clamp, speed and lead limits in physical
+//! units, goal = present before torque on, read back, halts, motor protection from telemetry,
+//! torque off on drop).
 
 use std::time::Instant;
 
-use crate::bus::{Bus, decode_value};
+use crate::bus::{AbortHandle, Bus, decode_value};
 use crate::calibration::Calibration;
 use crate::error::{Error, Result};
 use crate::joints::{GRIPPER, JointMap};
+use crate::limits::{SpeedLimits, limit_joint};
 use crate::registers::{self as reg, STS3215_MODEL};
 use crate::so101::{self, ArmRole, IDS, MOTORS, NormMode};
 use crate::telemetry::{self, Monitor, MotorTelemetry, Thresholds, Verdict};
@@ -23,27 +25,34 @@ pub enum HaltMode {
 }
 
 /// Goal safety of a follower.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 pub struct Safety {
-    /// Largest change of a goal from one cycle to the next, in ticks (4096 per turn).
-    /// The first goal after torque-on is limited relative to the present position, so an arm
-    /// never jumps (the gripper does not snap open at start).
-    pub max_step_ticks: i32,
-    /// What a halt (stop, failure, protection) does.
+    /// Speed, lead and per-write step limits of every goal ([`crate::limits`]). The first
+    /// goal after torque-on is limited relative to the present position, so an arm never
+    /// jumps (the gripper does not snap open at start).
+    pub limits: SpeedLimits,
+    /// What a halt (stop, failure, protection) does. A motor that motor protection halts
+    /// always gets torque off.
     pub halt: HaltMode,
     /// When telemetry warns, limits the grip and halts.
     pub thresholds: Thresholds,
 }
 
-impl Default for Safety {
-    fn default() -> Self {
-        Self {
-            max_step_ticks: 150,
-            halt: HaltMode::default(),
-            thresholds: Thresholds::default(),
-        }
-    }
-}
+/// How far outside its calibrated range a joint may rest when torque goes on, ticks (2.6°).
+/// A servo clamps its goal to its own position limits, so a joint farther out would jump to
+/// the range end the moment torque is on.
+pub const TORQUE_ON_RANGE_SLACK_TICKS: i32 = 30;
+
+/// The gripper's torque limit, per mille, unless the user sets another (LeRobot writes 500
+/// "to avoid burnout").
+pub const GRIPPER_TORQUE_LIMIT: i32 = 500;
+
+/// A present position older than this is read again before goals are written, so the lead
+/// limit counts from where the arm is, whatever the caller reads.
+const PRESENT_MAX_AGE: std::time::Duration = std::time::Duration::from_millis(50);
+
+/// Attempts at setting goal = present before torque on (each written, then read back).
+const GOAL_SET_ATTEMPTS: usize = 3;
 
 /// One telemetry poll: which motor was read, what it said and what the protection did.
 #[derive(Debug, Clone, PartialEq)]
@@ -67,6 +76,12 @@ pub struct So101Arm {
     calibration: Option<Calibration>,
     safety: Safety,
     last_goal: Option<[i32; 6]>,
+    /// When `last_goal` was written (the speed limit counts from it).
+    last_goal_at: Option<Instant>,
+    /// The present positions last read, and when.
+    present: Option<([i32; 6], Instant)>,
+    /// Torque may be on in some motor: set before the first Torque_Enable is written and
+    /// cleared only once every motor confirmed torque off.
     torque_on: bool,
     joints: Option<JointMap>,
     monitor: Monitor,
@@ -74,7 +89,11 @@ pub struct So101Arm {
     next_telemetry: usize,
     /// Why motor protection halted the arm; goals are refused until it is cleared.
     protection: Option<String>,
-    grip_limited: bool,
+    /// Why another thread halted the arm (e-stop, watchdog); goals and torque on are refused
+    /// until the loop releases it, so a goal computed before the halt never follows it.
+    latched: Option<String>,
+    /// The gripper's torque limit before a sustained grip limited it (restored on open).
+    grip_limited: Option<i32>,
 }
 
 impl std::fmt::Debug for So101Arm {
@@ -135,13 +154,16 @@ impl So101Arm {
             calibration: None,
             safety: Safety::default(),
             last_goal: None,
+            last_goal_at: None,
+            present: None,
             torque_on: false,
             joints: None,
             monitor: Monitor::default(),
             telemetry: [None; 6],
             next_telemetry: 0,
             protection: None,
-            grip_limited: false,
+            latched: None,
+            grip_limited: None,
         })
     }
 
@@ -213,27 +235,128 @@ impl So101Arm {
     }
 
     /// Torque on: first every goal is set to the present position (a servo keeps whatever goal
-    /// it last held, and would jump there), then Torque_Enable = 1 and Lock = 1. The step
-    /// limit starts from the present position. Refused while motor protection holds a halt.
+    /// it last held, and would jump there) and read back, since a SYNC_WRITE is never
+    /// acknowledged; then Torque_Enable = 1 and Lock = 1. The step limit starts from the
+    /// present position. Refused while motor protection holds a halt, while a joint rests
+    /// outside its calibrated range (the servo would jump to the range end), and when the goals
+    /// do not read back as written.
     pub fn torque_on(&mut self) -> Result<()> {
+        self.check_not_halted()?;
+        let state = self.read_state()?;
+        self.check_in_range(&state.position)?;
+        self.set_goals_to(&state.position)?;
+        // From the first Torque_Enable on, some motor may hold torque: Drop and halts must
+        // turn every one off even if a later write fails.
+        self.torque_on = true;
+        for id in IDS {
+            self.bus.write_register(id, reg::TORQUE_ENABLE, 1)?;
+            self.bus.write_register(id, reg::LOCK, 1)?;
+        }
+        self.last_goal = Some(state.position);
+        self.last_goal_at = Some(Instant::now());
+        Ok(())
+    }
+
+    /// Refuses while motor protection or another thread's halt latches.
+    fn check_not_halted(&self) -> Result<()> {
         if let Some(reason) = &self.protection {
             return Err(Error::Protection {
                 reason: reason.clone(),
             });
         }
-        let state = self.read_state()?;
-        self.sync_write_goals(&state.position)?;
-        for id in IDS {
-            self.bus.write_register(id, reg::TORQUE_ENABLE, 1)?;
-            self.bus.write_register(id, reg::LOCK, 1)?;
+        if let Some(reason) = &self.latched {
+            return Err(Error::Latched {
+                reason: reason.clone(),
+            });
         }
-        self.torque_on = true;
-        self.last_goal = Some(state.position);
         Ok(())
     }
 
-    /// Torque off (Torque_Enable = 0, Lock = 0) on every motor; tries all six even if one fails.
+    /// Halts the arm for `reason` (the e-stop, the watchdog) and latches: goals and torque on
+    /// are refused until [`So101Arm::release_latch`].
+    pub fn halt_latched(&mut self, reason: &str) -> Result<()> {
+        self.latched = Some(reason.to_owned());
+        self.halt()
+    }
+
+    /// Ends a latch of [`So101Arm::halt_latched`] (the operator's Reset).
+    pub fn release_latch(&mut self) {
+        self.latched = None;
+    }
+
+    /// Why the arm is latched, while it is.
+    pub fn latched(&self) -> Option<&str> {
+        self.latched.as_deref()
+    }
+
+    /// Aborts this arm's bus transaction in progress from another thread.
+    pub fn abort_handle(&self) -> AbortHandle {
+        self.bus.abort_handle()
+    }
+
+    /// Refuses a pose with a joint outside its calibrated range (beyond a small slack).
+    fn check_in_range(&self, position: &[i32; 6]) -> Result<()> {
+        let Some(calibration) = self.calibration.as_ref() else {
+            return Ok(());
+        };
+        for (i, motor) in MOTORS.iter().enumerate() {
+            let c = calibration.motor(motor)?;
+            let slack = TORQUE_ON_RANGE_SLACK_TICKS;
+            if position[i] < c.range_min - slack || position[i] > c.range_max + slack {
+                return Err(Error::JointOutOfRange {
+                    joint: motor.name,
+                    position: position[i],
+                    min: c.range_min,
+                    max: c.range_max,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes `goals` with one SYNC_WRITE and reads Goal_Position back, up to
+    /// [`GOAL_SET_ATTEMPTS`] times: a lost or damaged packet would leave a stale goal.
+    fn set_goals_to(&mut self, goals: &[i32; 6]) -> Result<()> {
+        let mut mismatch = None;
+        for _ in 0..GOAL_SET_ATTEMPTS {
+            self.sync_write_goals(goals)?;
+            let data = self.bus.sync_read(reg::GOAL_POSITION.addr, 2, &IDS)?;
+            let held: Vec<i32> = data
+                .iter()
+                .map(|b| decode_value(reg::GOAL_POSITION, b))
+                .collect();
+            mismatch = (0..6)
+                .find(|&i| held.get(i) != Some(&goals[i]))
+                .map(|i| (i, held.get(i).copied().unwrap_or(-1)));
+            if mismatch.is_none() {
+                return Ok(());
+            }
+            tracing::warn!(
+                port = self.bus.port(),
+                ?held,
+                ?goals,
+                "a goal did not read back as written: writing again"
+            );
+        }
+        let (i, got) = mismatch.unwrap_or((0, -1));
+        Err(Error::GoalNotSet {
+            joint: MOTORS[i].name,
+            wanted: goals[i],
+            got,
+            attempts: GOAL_SET_ATTEMPTS,
+        })
+    }
+
+    /// Torque off (Torque_Enable = 0, Lock = 0) on every motor: first one broadcast that every
+    /// servo hearing it obeys at once (it has no reply to wait for), then each motor in turn,
+    /// confirmed; tries all six even if one fails.
     pub fn torque_off(&mut self) -> Result<()> {
+        if let Err(e) =
+            self.bus
+                .write_register(crate::protocol::BROADCAST_ID, reg::TORQUE_ENABLE, 0)
+        {
+            tracing::warn!(port = self.bus.port(), "broadcast torque off failed: {e}");
+        }
         let mut first_error = None;
         for id in IDS {
             let r = self
@@ -248,11 +371,14 @@ impl So101Arm {
                 }
             }
         }
-        self.last_goal = None;
         match first_error {
+            // Torque may still be on somewhere: the flag and the last goal (the step limit's
+            // origin) stay, so the next goal is still limited and Drop tries again.
             Some(e) => Err(e),
             None => {
                 self.torque_on = false;
+                self.last_goal = None;
+                self.last_goal_at = None;
                 Ok(())
             }
         }
@@ -276,6 +402,7 @@ impl So101Arm {
                 match held {
                     Ok(state) => {
                         self.last_goal = Some(state.position);
+                        self.last_goal_at = Some(Instant::now());
                         Ok(())
                     }
                     Err(e) => {
@@ -337,19 +464,16 @@ impl So101Arm {
             self.telemetry[index] = Some(t);
         }
         match &verdict {
-            Verdict::LimitGrip(reason) if !self.grip_limited => {
+            Verdict::LimitGrip(reason) if self.grip_limited.is_none() => {
                 tracing::warn!(port = self.bus.port(), "{reason}");
+                let held = self.bus.read_register(motor.id, reg::TORQUE_LIMIT)?;
                 let limit = (self.safety.thresholds.grip_torque_pct * 10.0).round() as i32;
                 self.bus
                     .write_register(motor.id, reg::TORQUE_LIMIT, limit.clamp(0, 1000))?;
-                self.grip_limited = true;
+                self.grip_limited = Some(held.min(GRIPPER_TORQUE_LIMIT));
             }
             Verdict::Halt(reason) if self.protection.is_none() => {
-                tracing::error!(port = self.bus.port(), "motor protection: {reason}");
-                self.protection = Some(reason.clone());
-                if let Err(e) = self.halt() {
-                    tracing::error!(port = self.bus.port(), "halting failed: {e}");
-                }
+                self.protect(index, reason);
             }
             Verdict::Warn(reason) => tracing::warn!(port = self.bus.port(), "{reason}"),
             _ => {}
@@ -361,9 +485,33 @@ impl So101Arm {
         })
     }
 
+    /// Motor protection halted the arm because of motor `index`: that motor gets torque off
+    /// whatever the halt mode says (holding a hot or overloaded motor is what burns it out);
+    /// the others get the configured halt. Latches until [`So101Arm::clear_protection`].
+    fn protect(&mut self, index: usize, reason: &str) {
+        let motor = MOTORS[index];
+        let others = match self.safety.halt {
+            HaltMode::TorqueOff => "torque off on every motor",
+            HaltMode::Hold => "the other motors hold",
+        };
+        let message = format!("{reason}: torque off on {}, {others}", motor.name);
+        tracing::error!(port = self.bus.port(), "motor protection: {message}");
+        self.protection = Some(message);
+        if let Err(e) = self.bus.write_register(motor.id, reg::TORQUE_ENABLE, 0) {
+            tracing::error!(
+                port = self.bus.port(),
+                "torque off on {} failed: {e}",
+                motor.name
+            );
+        }
+        if let Err(e) = self.halt() {
+            tracing::error!(port = self.bus.port(), "halting failed: {e}");
+        }
+    }
+
     /// Whether the gripper's torque is limited after a sustained grip (until it opens).
     pub fn is_grip_limited(&self) -> bool {
-        self.grip_limited
+        self.grip_limited.is_some()
     }
     pub fn is_torque_on(&self) -> bool {
         self.torque_on
@@ -382,6 +530,7 @@ impl So101Arm {
             state.position[i] = decode_value(reg::PRESENT_POSITION, &bytes[..2]);
             state.velocity[i] = decode_value(reg::PRESENT_VELOCITY, &bytes[2..4]);
         }
+        self.present = Some((state.position, Instant::now()));
         tracing::trace!(port = self.bus.port(), position = ?state.position, "state");
         Ok(state)
     }
@@ -405,43 +554,62 @@ impl So101Arm {
         Ok(self.joint_map()?.positions_rad(state.position))
     }
 
-    /// The goals that would be written for `goal_ticks`: clamped to the calibrated range, then
-    /// to at most `max_step_ticks` from the last goal.
+    /// The goals that would be written now for `goal_ticks`: clamped to the calibrated range,
+    /// then to the speed limit from the last goal and the lead limit from the present position
+    /// last read ([`crate::limits`]).
     pub fn safe_goals(&self, goal_ticks: [i32; 6]) -> Result<[i32; 6]> {
         let calibration = self.calibration.as_ref().ok_or(Error::NotCalibrated)?;
+        let limits = self.safety.limits;
+        let step = limits.step_ticks(
+            self.last_goal_at
+                .map_or(crate::limits::MAX_STEP_INTERVAL, |t| t.elapsed()),
+        );
+        let lead = limits.lead_ticks();
         let mut out = [0; 6];
         for (i, motor) in MOTORS.iter().enumerate() {
             let c = calibration.motor(motor)?;
-            let mut goal = goal_ticks[i].clamp(c.range_min, c.range_max);
-            if let Some(last) = self.last_goal {
-                let step = self.safety.max_step_ticks.max(1);
-                goal = goal
-                    .clamp(last[i] - step, last[i] + step)
-                    .clamp(c.range_min, c.range_max);
-            }
-            out[i] = goal;
+            out[i] = limit_joint(
+                goal_ticks[i],
+                (c.range_min, c.range_max),
+                self.last_goal.map(|g| g[i]),
+                self.present.map(|(p, _)| p[i]),
+                step,
+                lead,
+            );
         }
         Ok(out)
     }
 
-    /// One SYNC_WRITE of Goal_Position to all six motors, through [`So101Arm::safe_goals`].
+    /// One SYNC_WRITE of Goal_Position to all six motors, through [`So101Arm::safe_goals`]
+    /// (the present position read first where the last reading is older than 50 ms).
     /// Returns what was written.
-    /// Refused while motor protection holds a halt. A limited grip is released (full torque
-    /// again) once the gripper is commanded past half open.
+    /// Refused while motor protection holds a halt. A limited grip is released (the gripper's
+    /// torque limit from before, at most [`GRIPPER_TORQUE_LIMIT`]) once the gripper is
+    /// commanded past half open.
     pub fn write_goals(&mut self, goal_ticks: [i32; 6]) -> Result<[i32; 6]> {
-        if let Some(reason) = &self.protection {
-            return Err(Error::Protection {
-                reason: reason.clone(),
-            });
+        self.check_not_halted()?;
+        if self
+            .present
+            .is_none_or(|(_, at)| at.elapsed() > PRESENT_MAX_AGE)
+            && let Err(e) = self.read_state()
+        {
+            // The lead is then counted from the last position known.
+            tracing::debug!(
+                port = self.bus.port(),
+                "reading the present position failed: {e}"
+            );
         }
         let goals = self.safe_goals(goal_ticks)?;
-        if self.grip_limited && self.opening(goals[GRIPPER]) {
+        if let Some(restore) = self.grip_limited
+            && self.opening(goals[GRIPPER])
+        {
             self.bus
-                .write_register(MOTORS[GRIPPER].id, reg::TORQUE_LIMIT, 1000)?;
-            self.grip_limited = false;
+                .write_register(MOTORS[GRIPPER].id, reg::TORQUE_LIMIT, restore)?;
+            self.grip_limited = None;
         }
         self.sync_write_goals(&goals)?;
         self.last_goal = Some(goals);
+        self.last_goal_at = Some(Instant::now());
         tracing::trace!(port = self.bus.port(), ?goals, "goals");
         Ok(goals)
     }

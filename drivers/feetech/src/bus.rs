@@ -1,6 +1,8 @@
 //! The servo bus: one transaction at a time, per-packet timeouts from the baud rate, bounded
 //! retries, and a count of every failure.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use crate::error::{Error, Result};
@@ -38,6 +40,9 @@ pub struct BusStats {
     pub wrong_id: u64,
     pub wrong_length: u64,
     pub servo_errors: u64,
+    /// Writes, pings and resets acknowledged by a status packet with error bits: the servo
+    /// did what was asked and reported a fault (overheat, overload, …) beside it.
+    pub flagged_acks: u64,
     pub failures: u64,
 }
 
@@ -48,6 +53,30 @@ impl BusStats {
     }
 }
 
+/// How often a transaction waiting for its reply looks at the abort flag.
+const ABORT_POLL: Duration = Duration::from_millis(2);
+
+/// Aborts the bus's transaction in progress from another thread: its wait for a reply ends
+/// within 2 ms with [`Error::Aborted`], and no retry follows, so a thread that needs the bus
+/// to halt the arm (the watchdog) gets it at once instead of after every timeout and retry.
+#[derive(Debug, Clone, Default)]
+pub struct AbortHandle(Arc<AtomicBool>);
+
+impl AbortHandle {
+    /// Aborts the transaction in progress and every one after, until [`AbortHandle::clear`].
+    pub fn abort(&self) {
+        self.0.store(true, Ordering::Release);
+    }
+
+    pub fn clear(&self) {
+        self.0.store(false, Ordering::Release);
+    }
+
+    pub fn is_aborted(&self) -> bool {
+        self.0.load(Ordering::Acquire)
+    }
+}
+
 /// A servo bus over any [`Transport`].
 pub struct Bus {
     transport: Box<dyn Transport>,
@@ -55,6 +84,7 @@ pub struct Bus {
     stats: BusStats,
     rx: Vec<u8>,
     tx: Vec<u8>,
+    abort: AbortHandle,
 }
 
 impl std::fmt::Debug for Bus {
@@ -82,7 +112,13 @@ impl Bus {
             stats: BusStats::default(),
             rx: Vec::new(),
             tx: Vec::new(),
+            abort: AbortHandle::default(),
         }
+    }
+
+    /// The handle that aborts this bus's transactions from another thread.
+    pub fn abort_handle(&self) -> AbortHandle {
+        self.abort.clone()
     }
 
     pub fn port(&self) -> &str {
@@ -270,6 +306,15 @@ impl Bus {
                             expected: want_id,
                             got: frame.id,
                         })
+                    } else if frame.code != 0 && acknowledges(code) {
+                        // The servo executed the write (or answered the ping) and reports a
+                        // fault beside it: a torque-off to an overheated servo took effect.
+                        tracing::debug!(
+                            id = frame.id,
+                            errors = %StatusErrors(frame.code),
+                            "acknowledged with error bits"
+                        );
+                        Ok(frame)
                     } else if frame.code != 0 {
                         Err(Error::Servo {
                             id: frame.id,
@@ -286,7 +331,12 @@ impl Bus {
                     }
                 });
             match result {
-                Ok(frame) => frames.push(frame),
+                Ok(frame) => {
+                    if frame.code != 0 {
+                        self.stats.flagged_acks += 1;
+                    }
+                    frames.push(frame);
+                }
                 Err(e) => {
                     if !matches!(e, Error::Timeout { .. }) {
                         self.drain()?;
@@ -299,6 +349,7 @@ impl Bus {
     }
 
     fn send(&mut self, id: u8, code: u8, params: &[u8]) -> Result<()> {
+        self.check_abort()?;
         self.tx.clear();
         protocol::encode_into(&mut self.tx, id, code, params);
         self.rx.clear();
@@ -355,12 +406,22 @@ impl Bus {
                     received: self.rx.len(),
                 });
             }
+            self.check_abort()?;
             let n = self
                 .transport
-                .read(&mut buf, deadline - now)
+                .read(&mut buf, (deadline - now).min(ABORT_POLL))
                 .map_err(|e| self.io_error(e))?;
             self.rx.extend_from_slice(&buf[..n]);
         }
+    }
+
+    fn check_abort(&self) -> Result<()> {
+        if self.abort.is_aborted() {
+            return Err(Error::Aborted {
+                port: self.transport.name().to_owned(),
+            });
+        }
+        Ok(())
     }
 
     /// After a damaged reply: wait for the line to go quiet so the next attempt starts clean.
@@ -387,6 +448,16 @@ impl Bus {
             source,
         }
     }
+}
+
+/// Whether a status packet with error bits still acknowledges the instruction: the servo
+/// executes WRITE, REG_WRITE and RESET and answers PING whatever its error bits say; only a
+/// read's data is held back as unreliable.
+fn acknowledges(code: u8) -> bool {
+    matches!(
+        code,
+        protocol::WRITE | protocol::REG_WRITE | protocol::PING | protocol::RESET
+    )
 }
 
 /// Little-endian bytes of `value` for `reg`, sign-magnitude where the register is signed.

@@ -143,10 +143,10 @@ fn a_reply_from_another_servo_is_a_wrong_id() {
 }
 
 #[test]
-fn servo_error_bits_are_surfaced_not_retried() {
-    let reply = encode_status(4, StatusErrors(StatusErrors::OVERLOAD), &[]);
+fn servo_error_bits_on_a_read_are_surfaced_not_retried() {
+    let reply = encode_status(4, StatusErrors(StatusErrors::OVERLOAD), &[0x64, 0x00]);
     let (mut bus, sent) = bus(vec![reply]);
-    let err = bus.write_register(4, GOAL_POSITION, 100).unwrap_err();
+    let err = bus.read_register(4, GOAL_POSITION).unwrap_err();
     assert_eq!(err.to_string(), "servo 4 reports: overload");
     assert_eq!(sent.lock().unwrap().len(), 1);
 }
@@ -174,4 +174,31 @@ fn values_encode_by_register_kind() {
     ));
     assert!(encode_value(ID, 300).is_err());
     assert_eq!(decode_value(HOMING_OFFSET, &[100, 0x08]), -100);
+}
+
+#[test]
+fn a_write_acknowledged_with_error_bits_took_effect_and_a_read_does_not_pass() {
+    // An overheated servo still executes a torque-off and says so in its status packet.
+    let hot = |params: &[u8]| encode_status(1, StatusErrors(StatusErrors::OVERHEAT), params);
+    let (mut bus, sent) = bus(vec![hot(&[]), hot(&[0x00, 0x08])]);
+    bus.write_register(1, crate::registers::TORQUE_ENABLE, 0)
+        .unwrap();
+    assert_eq!(sent.lock().unwrap().len(), 1, "not retried");
+    let stats = bus.stats();
+    assert_eq!((stats.flagged_acks, stats.failures), (1, 0));
+    let err = bus.read_register(1, GOAL_POSITION).unwrap_err();
+    assert!(matches!(err, Error::Servo { id: 1, .. }), "{err}");
+}
+
+#[test]
+fn an_aborted_bus_gives_up_at_once_and_works_again_once_cleared() {
+    let (mut bus, sent) = bus(vec![]);
+    let abort = bus.abort_handle();
+    abort.abort();
+    let err = bus.ping(1).unwrap_err();
+    assert!(matches!(err, Error::Aborted { .. }), "{err}");
+    assert!(sent.lock().unwrap().is_empty(), "nothing sent, no retries");
+    abort.clear();
+    assert!(bus.ping(1).is_err(), "no reply scripted: a timeout now");
+    assert_eq!(sent.lock().unwrap().len(), 3);
 }

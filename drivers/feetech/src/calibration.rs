@@ -11,6 +11,10 @@ use crate::error::{Error, Result};
 use crate::registers::MAX_POSITION;
 use crate::so101::{MOTORS, Motor, NormMode};
 
+/// The smallest calibrated range a joint may have, ticks (8.8°): a joint the user forgot to
+/// move during calibration records a range of a few ticks, and every goal would be pinned.
+pub const MIN_SPAN_TICKS: i32 = 100;
+
 /// One motor's entry, exactly LeRobot's fields.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -53,7 +57,10 @@ impl Calibration {
         Ok(calibration)
     }
 
-    /// Writes the file (pretty JSON, LeRobot's layout), creating parent folders.
+    /// Writes the file (pretty JSON, LeRobot's layout), creating parent folders. The file is
+    /// written whole under a temporary name, synced and renamed into place, so a crash leaves
+    /// the old file or the new one; an existing file that differs is kept beside it as
+    /// `<name>.bak` first.
     pub fn save(&self, path: &Path) -> Result<()> {
         let shown = path.display().to_string();
         let io = |e: std::io::Error| Error::Calibration {
@@ -67,7 +74,20 @@ impl Calibration {
             path: shown.clone(),
             reason: e.to_string(),
         })?;
-        std::fs::write(path, text + "\n").map_err(io)
+        let text = text + "\n";
+        if let Ok(old) = std::fs::read_to_string(path)
+            && old != text
+        {
+            std::fs::copy(path, backup_path(path)).map_err(io)?;
+        }
+        let tmp = path.with_extension("json.tmp");
+        {
+            use std::io::Write as _;
+            let mut f = std::fs::File::create(&tmp).map_err(io)?;
+            f.write_all(text.as_bytes()).map_err(io)?;
+            f.sync_all().map_err(io)?;
+        }
+        std::fs::rename(&tmp, path).map_err(io)
     }
 
     /// Checks that the calibration is for the six SO-101 motors and its numbers make sense.
@@ -112,6 +132,17 @@ impl Calibration {
                     motor.name, c.range_min, c.range_max
                 ));
             }
+            if c.range_max - c.range_min < MIN_SPAN_TICKS {
+                return mismatch(format!(
+                    "`{}` range {}..{} spans {} ticks, less than {MIN_SPAN_TICKS} ({:.0}°): was \
+                     the joint moved through its whole range during calibration?",
+                    motor.name,
+                    c.range_min,
+                    c.range_max,
+                    c.range_max - c.range_min,
+                    f64::from(MIN_SPAN_TICKS) * 360.0 / 4096.0
+                ));
+            }
         }
         Ok(())
     }
@@ -124,6 +155,13 @@ impl Calibration {
                 reason: format!("motor `{}` is missing", motor.name),
             })
     }
+}
+
+/// Where [`Calibration::save`] keeps the file it replaces.
+pub fn backup_path(path: &Path) -> std::path::PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".bak");
+    path.with_file_name(name)
 }
 
 fn motor_names() -> String {

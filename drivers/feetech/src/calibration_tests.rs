@@ -104,3 +104,36 @@ fn unnormalize_inverts_and_stays_in_range() {
     assert_eq!(m.unnormalize(f64::NAN, NormMode::Degrees), 2000);
     assert_eq!(m.unnormalize(1e6, NormMode::Degrees), 3000);
 }
+
+#[test]
+fn a_joint_that_was_not_moved_during_calibration_is_refused() {
+    let mut c = parse(LEROBOT_FILE);
+    let elbow = c.motors.get_mut("elbow_flex").unwrap();
+    elbow.range_min = 2040;
+    elbow.range_max = 2060;
+    let err = c.validate().unwrap_err().to_string();
+    assert!(
+        err.contains("elbow_flex") && err.contains("20 ticks"),
+        "{err}"
+    );
+}
+
+#[test]
+fn saving_over_a_file_keeps_the_old_one_as_a_backup_and_leaves_no_temporary() {
+    let dir = std::env::temp_dir().join(format!("pfp-cal-bak-{}", std::process::id()));
+    let path = dir.join("follower.json");
+    let old = parse(LEROBOT_FILE);
+    old.save(&path).unwrap();
+    assert!(!backup_path(&path).exists(), "nothing replaced yet");
+    let mut new = old.clone();
+    new.motors.get_mut("gripper").unwrap().range_max = 3400;
+    new.save(&path).unwrap();
+    assert_eq!(Calibration::load(&path).unwrap(), new);
+    assert_eq!(Calibration::load(&backup_path(&path)).unwrap(), old);
+    let names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names.len(), 2, "{names:?}");
+    std::fs::remove_dir_all(dir).unwrap();
+}

@@ -59,6 +59,36 @@ pub enum Error {
     NotCalibrated,
     #[error("{0}")]
     Setup(String),
+    #[error(
+        "{joint} rests at {position} ticks, outside its calibrated range {min}..{max}: the servo \
+         would jump to the range end at torque on; move it into range by hand (torque is off), \
+         or calibrate again"
+    )]
+    JointOutOfRange {
+        joint: &'static str,
+        position: i32,
+        min: i32,
+        max: i32,
+    },
+    #[error(
+        "{joint}'s goal read back {got} after setting it to the present position {wanted} \
+         ({attempts} attempts): torque stays off so the arm cannot jump"
+    )]
+    GoalNotSet {
+        joint: &'static str,
+        wanted: i32,
+        got: i32,
+        attempts: usize,
+    },
+    #[error("the arm was halted ({reason}): reset before it moves again")]
+    Latched { reason: String },
+    #[error(
+        "watchdog: a cycle ran {late_ms:.0} ms late (more than the period plus the limit); the \
+         loop stopped and the follower's torque went off"
+    )]
+    Watchdog { late_ms: f64 },
+    #[error("the transaction on {port} was aborted so that the arm could be halted")]
+    Aborted { port: String },
     #[error("motor protection halted the arm: {reason} (check the arm, then reset)")]
     Protection { reason: String },
     #[error(

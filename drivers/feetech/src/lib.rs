@@ -32,10 +32,12 @@
 //! Timeouts: `byte_time × (reply bytes + 3) + latency`, byte_time = 10 bits / baud.
 //!
 //! # Torque safety
-//! The driver, not the caller, enforces it: goals are clamped to the calibrated range and
-//! to [`Safety::max_step_ticks`] from the previous goal (the first goal from the present
-//! position); every goal is set to the present position before torque goes on; no goal is
-//! written without a calibration; [`So101Arm::halt`] turns torque off or holds, as
+//! The driver, not the caller, enforces it: goals are clamped to the calibrated range, to a
+//! speed limit in degrees per second from the previous goal (the first goal from the present
+//! position) and to a lead over the present position ([`limits`], [`Safety::limits`]);
+//! every goal is set to the present position and read back before torque goes on, and torque
+//! on is refused while a joint rests outside its range; no goal is written without a
+//! calibration; [`So101Arm::halt`] turns torque off or holds, as
 //! configured; torque goes off on [`So101Arm::stop`] and when the arm is dropped; telemetry
 //! ([`So101Arm::poll_telemetry`]) warns, limits a sustained grip and halts on heat, load,
 //! supply sag or the servo's own error bits; a read that still fails after its retries is
@@ -46,7 +48,9 @@ pub mod bus;
 pub mod calibrate;
 pub mod calibration;
 pub mod error;
+pub mod inspect;
 pub mod joints;
+pub mod limits;
 pub mod protocol;
 pub mod registers;
 pub mod replay;
@@ -55,12 +59,14 @@ pub mod so101;
 pub mod telemetry;
 pub mod teleop;
 pub mod transport;
+pub mod watchdog;
 
 pub use arm::{HaltMode, JointState, Safety, So101Arm, TelemetryPoll};
-pub use bus::{Bus, BusConfig, BusStats};
+pub use bus::{AbortHandle, Bus, BusConfig, BusStats};
 pub use calibration::{Calibration, MotorCalibration};
 pub use error::{Error, Result};
 pub use joints::{JointMap, MODEL_RANGES_RAD};
+pub use limits::SpeedLimits;
 pub use so101::{ArmRole, MOTORS, Motor, NormMode};
 pub use telemetry::{MotorTelemetry, Thresholds, Verdict};
 pub use transport::{SerialTransport, Transport};

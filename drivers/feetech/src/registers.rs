@@ -68,8 +68,12 @@ pub const MODEL_NUMBER: Register = Register::unsigned("Model_Number", 3, 2);
 pub const ID: Register = Register::unsigned("ID", 5, 1);
 pub const BAUD_RATE: Register = Register::unsigned("Baud_Rate", 6, 1);
 pub const RETURN_DELAY_TIME: Register = Register::unsigned("Return_Delay_Time", 7, 1);
+pub const RESPONSE_STATUS_LEVEL: Register = Register::unsigned("Response_Status_Level", 8, 1);
 pub const MIN_POSITION_LIMIT: Register = Register::unsigned("Min_Position_Limit", 9, 2);
 pub const MAX_POSITION_LIMIT: Register = Register::unsigned("Max_Position_Limit", 11, 2);
+pub const MAX_TEMPERATURE_LIMIT: Register = Register::unsigned("Max_Temperature_Limit", 13, 1);
+pub const MAX_VOLTAGE_LIMIT: Register = Register::unsigned("Max_Voltage_Limit", 14, 1);
+pub const MIN_VOLTAGE_LIMIT: Register = Register::unsigned("Min_Voltage_Limit", 15, 1);
 pub const MAX_TORQUE_LIMIT: Register = Register::unsigned("Max_Torque_Limit", 16, 2);
 pub const PHASE: Register = Register::unsigned("Phase", 18, 1);
 pub const P_COEFFICIENT: Register = Register::unsigned("P_Coefficient", 21, 1);
@@ -95,7 +99,9 @@ pub const PRESENT_VOLTAGE: Register = Register::unsigned("Present_Voltage", 62, 
 pub const PRESENT_TEMPERATURE: Register = Register::unsigned("Present_Temperature", 63, 1);
 pub const STATUS: Register = Register::unsigned("Status", 65, 1);
 pub const MOVING: Register = Register::unsigned("Moving", 66, 1);
-pub const PRESENT_CURRENT: Register = Register::unsigned("Present_Current", 69, 2);
+/// Signed like the positions: Feetech's SDK reads bit 15 as the sign (a current flowing back
+/// while the motor is driven by its load).
+pub const PRESENT_CURRENT: Register = Register::signed("Present_Current", 69, 2, 15);
 
 // Factory
 pub const MAXIMUM_ACCELERATION: Register = Register::unsigned("Maximum_Acceleration", 85, 1);
@@ -103,16 +109,18 @@ pub const MAXIMUM_ACCELERATION: Register = Register::unsigned("Maximum_Accelerat
 /// Operating_Mode value for position control.
 pub const MODE_POSITION: u8 = 0;
 
-/// Baud rates and their `Baud_Rate` register codes.
+/// Baud rates and their `Baud_Rate` register codes, as the servo's firmware reads them
+/// (Feetech's STS memory table and SDK: 5 = 76 800, 6 = 57 600, 7 = 38 400). LeRobot's own
+/// table gives 57 600, 38 400 and 19 200 for those codes; this driver follows the servo.
 pub const BAUD_RATES: [(u32, u8); 8] = [
     (1_000_000, 0),
     (500_000, 1),
     (250_000, 2),
     (128_000, 3),
     (115_200, 4),
-    (57_600, 5),
-    (38_400, 6),
-    (19_200, 7),
+    (76_800, 5),
+    (57_600, 6),
+    (38_400, 7),
 ];
 
 /// The default (and SO-101) bus speed.
@@ -157,5 +165,10 @@ mod tests {
             assert_eq!(code_from_baud(baud), Some(code));
         }
         assert_eq!(code_from_baud(9600), None);
+        // Feetech's codes, not LeRobot's (which read 5 as 57 600).
+        assert_eq!(baud_from_code(5), Some(76_800));
+        assert_eq!(baud_from_code(6), Some(57_600));
+        assert_eq!(baud_from_code(7), Some(38_400));
+        assert_eq!(code_from_baud(19_200), None);
     }
 }

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use crate::arm::So101Arm;
 use crate::error::{Error, Result};
 use crate::telemetry::Verdict;
-use crate::teleop::{Approach, LeaderCheck};
+use crate::teleop::{Approach, LeaderCheck, MAX_TELEMETRY_FAILURES, start_watchdog};
 
 /// Replay settings.
 #[derive(Debug, Clone, Copy)]
@@ -23,8 +23,12 @@ pub struct ReplayConfig {
     pub approach: LeaderCheck,
     /// Give up the approach after this long.
     pub approach_timeout: Duration,
-    /// Read the follower's telemetry, one motor per frame, with its protection.
+    /// Read the follower's telemetry, one motor per frame, with its protection; this many
+    /// failed reads in a row stop the replay.
     pub telemetry: bool,
+    pub max_telemetry_failures: u32,
+    /// Stop with torque off when a frame is this much later than its period.
+    pub watchdog: Option<Duration>,
 }
 
 impl Default for ReplayConfig {
@@ -34,6 +38,8 @@ impl Default for ReplayConfig {
             approach: LeaderCheck::default(),
             approach_timeout: Duration::from_secs(30),
             telemetry: true,
+            max_telemetry_failures: MAX_TELEMETRY_FAILURES,
+            watchdog: Some(Duration::from_millis(150)),
         }
     }
 }
@@ -63,14 +69,20 @@ fn pause_until(next: &mut Instant, period: Duration) {
     }
 }
 
-fn check_telemetry(follower: &mut So101Arm) -> Result<()> {
+fn check_telemetry(follower: &mut So101Arm, failures: &mut u32, max_failures: u32) -> Result<()> {
     match follower.poll_telemetry() {
-        Ok(poll) => match poll.verdict {
-            Verdict::Halt(reason) => Err(Error::Protection { reason }),
-            _ => Ok(()),
-        },
-        Err(e) if e.is_fatal() => Err(e),
-        Err(_) => Ok(()),
+        Ok(poll) => {
+            *failures = 0;
+            match poll.verdict {
+                Verdict::Halt(reason) => Err(Error::Protection { reason }),
+                _ => Ok(()),
+            }
+        }
+        Err(e) if e.is_fatal() || *failures + 1 >= max_failures => Err(e),
+        Err(_) => {
+            *failures += 1;
+            Ok(())
+        }
     }
 }
 
@@ -94,6 +106,8 @@ pub fn replay(
         &mut report,
         &mut on_frame,
     );
+    // The watchdog (gone with `run`) may have aborted the bus: lift it for the torque off.
+    follower.abort_handle().clear();
     report.elapsed = start.elapsed();
     report.stopped = stop.load(Ordering::Relaxed);
     if let Err(e) = result {
@@ -120,12 +134,26 @@ fn run(
     };
     let period = Duration::from_secs_f64(1.0 / config.fps.clamp(0.1, 1000.0));
     follower.torque_on()?;
+    let dog = start_watchdog(&[&*follower], period, config.watchdog)?;
+    let beat = || -> Result<()> {
+        if let Some(d) = &dog {
+            if let Some(late) = d.tripped() {
+                return Err(Error::Watchdog {
+                    late_ms: late.as_secs_f64() * 1e3,
+                });
+            }
+            d.beat();
+        }
+        Ok(())
+    };
+    let mut telemetry_failures = 0u32;
     let mut next = Instant::now();
 
     // Approach the first goal.
     let mut approach = Approach::start(config.approach);
     let approach_start = Instant::now();
     while !stop.load(Ordering::Relaxed) {
+        beat()?;
         let goals = approach.limit(follower.last_goal(), first);
         follower.write_goals(goals)?;
         if approach.done() {
@@ -147,6 +175,7 @@ fn run(
         if stop.load(Ordering::Relaxed) {
             break;
         }
+        beat()?;
         let written = follower.write_goals(*target)?;
         // The targets are inside the calibrated range already: only the step limit changes one.
         if written != *target {
@@ -155,7 +184,11 @@ fn run(
         report.frames += 1;
         on_frame(i, written);
         if config.telemetry {
-            check_telemetry(follower)?;
+            check_telemetry(
+                follower,
+                &mut telemetry_failures,
+                config.max_telemetry_failures,
+            )?;
         }
         pause_until(&mut next, period);
     }

@@ -101,7 +101,8 @@ pub fn torque_off_unlocked(bus: &mut Bus) -> Result<()> {
 
 /// What LeRobot writes at connect, with torque off: return delay 0, maximum acceleration and
 /// acceleration 254, Phase bit 0x10 cleared; for a follower position mode, P 16 / I 0 / D 32
-/// and the gripper's torque and current protection.
+/// and the gripper's torque and current protection (its torque limit at 500 now, not only
+/// after the next power cycle).
 pub fn configure(bus: &mut Bus, role: ArmRole) -> Result<()> {
     torque_off_unlocked(bus)?;
     for motor in MOTORS {
@@ -120,6 +121,8 @@ pub fn configure(bus: &mut Bus, role: ArmRole) -> Result<()> {
             eeprom(bus, id, reg::D_COEFFICIENT, 32)?;
             if motor.name == "gripper" {
                 eeprom(bus, id, reg::MAX_TORQUE_LIMIT, 500)?;
+                // The torque limit in force (SRAM) starts from the EEPROM's only at power on.
+                bus.write_register(id, reg::TORQUE_LIMIT, 500)?;
                 eeprom(bus, id, reg::PROTECTION_CURRENT, 250)?;
                 eeprom(bus, id, reg::OVERLOAD_TORQUE, 25)?;
             }

@@ -250,6 +250,15 @@ mod tests {
     }
 
     #[test]
+    fn a_negative_current_reads_negative_not_as_two_hundred_amperes() {
+        // 40 units flowing back, as the servo sends it: bit 15 set (Feetech's SDK).
+        let mut block = vec![0u8; usize::from(BLOCK_LEN)];
+        block[13..15].copy_from_slice(&(0x8000u16 | 40).to_le_bytes());
+        let t = MotorTelemetry::decode(&block, Instant::now()).unwrap();
+        assert_eq!(t.current_ma, -260.0);
+    }
+
+    #[test]
     fn heat_warns_then_halts_and_a_sustained_load_halts() {
         let mut m = Monitor::default();
         let t0 = Instant::now();

@@ -8,6 +8,7 @@ use crate::bus::BusStats;
 use crate::error::{Error, Result};
 use crate::so101::MOTORS;
 use crate::telemetry::{MotorTelemetry, Verdict};
+use crate::watchdog::LoopWatchdog;
 
 /// Loop settings.
 #[derive(Debug, Clone, Copy)]
@@ -22,6 +23,11 @@ pub struct TeleopConfig {
     pub check: LeaderCheck,
     /// Read the follower's telemetry, one motor per cycle, with its protection.
     pub telemetry: bool,
+    /// Telemetry reads failed in a row that stop the loop (no protection without telemetry).
+    pub max_telemetry_failures: u32,
+    /// Stop with torque off when a cycle is this much later than its period (`None`: no
+    /// watchdog).
+    pub watchdog: Option<Duration>,
 }
 
 impl Default for TeleopConfig {
@@ -32,7 +38,35 @@ impl Default for TeleopConfig {
             max_consecutive_failures: 10,
             check: LeaderCheck::default(),
             telemetry: true,
+            max_telemetry_failures: MAX_TELEMETRY_FAILURES,
+            watchdog: Some(Duration::from_millis(150)),
         }
+    }
+}
+
+/// Telemetry reads failed in a row that stop teleoperation and replay, as `pfp run`.
+pub const MAX_TELEMETRY_FAILURES: u32 = 10;
+
+/// Starts the loop watchdog on the follower's (and the leader's) bus, where asked.
+pub(crate) fn start_watchdog(
+    arms: &[&So101Arm],
+    period: Duration,
+    limit: Option<Duration>,
+) -> Result<Option<LoopWatchdog>> {
+    let Some(limit) = limit else {
+        return Ok(None);
+    };
+    let aborts = arms.iter().map(|a| a.abort_handle()).collect();
+    LoopWatchdog::start(aborts, period, limit)
+        .map(Some)
+        .map_err(|e| Error::Setup(format!("cannot start the watchdog thread: {e}")))
+}
+
+/// After the loop: the watchdog's abort lifted so that torque off reaches the follower.
+pub(crate) fn end_watchdog(dog: Option<LoopWatchdog>, arms: &[&So101Arm]) {
+    drop(dog);
+    for a in arms {
+        a.abort_handle().clear();
     }
 }
 
@@ -205,11 +239,30 @@ pub fn teleoperate(
         return report;
     }
     let period = Duration::from_secs_f64(1.0 / config.fps.clamp(0.1, 1000.0));
+    let dog = match start_watchdog(&[&*leader, &*follower], period, config.watchdog) {
+        Ok(d) => d,
+        Err(e) => {
+            report.error = Some(e);
+            stop_follower(follower);
+            return report;
+        }
+    };
     let start = Instant::now();
     let mut next = start;
     let mut in_a_row = 0u32;
+    let mut telemetry_failures = 0u32;
     while !stop.load(Ordering::Relaxed) && config.duration.is_none_or(|d| start.elapsed() < d) {
-        match cycle(leader, follower, &mut report, start, approach.as_mut()) {
+        if let Some(d) = &dog {
+            d.beat();
+        }
+        let result = cycle(leader, follower, &mut report, start, approach.as_mut());
+        if let Some(late) = dog.as_ref().and_then(LoopWatchdog::tripped) {
+            report.error = Some(Error::Watchdog {
+                late_ms: late.as_secs_f64() * 1e3,
+            });
+            break;
+        }
+        match result {
             Ok(sample) => {
                 in_a_row = 0;
                 if approach.as_ref().is_some_and(Approach::done) {
@@ -218,7 +271,12 @@ pub fn teleoperate(
                 }
                 on_cycle(&sample);
                 if config.telemetry
-                    && let Err(e) = poll_telemetry(follower, &mut report)
+                    && let Err(e) = poll_telemetry(
+                        follower,
+                        &mut report,
+                        &mut telemetry_failures,
+                        config.max_telemetry_failures,
+                    )
                 {
                     report.error = Some(e);
                     break;
@@ -244,21 +302,35 @@ pub fn teleoperate(
         }
     }
     report.elapsed = start.elapsed();
-    if let Err(e) = follower.stop() {
-        tracing::warn!("torque off at the end of teleop failed: {e}");
-    }
+    end_watchdog(dog, &[&*leader, &*follower]);
+    stop_follower(follower);
     report.leader_bus = leader.bus().stats();
     report.follower_bus = follower.bus().stats();
     report
 }
 
+fn stop_follower(follower: &mut So101Arm) {
+    if let Err(e) = follower.stop() {
+        tracing::warn!("torque off at the end of teleop failed: {e}");
+    }
+}
+
 /// One telemetry read of the follower; a protection halt (the driver has halted the arm)
-/// ends teleoperation with its reason.
-fn poll_telemetry(follower: &mut So101Arm, report: &mut TeleopReport) -> Result<()> {
+/// ends teleoperation with its reason, and so do `max_failures` failed reads in a row.
+fn poll_telemetry(
+    follower: &mut So101Arm,
+    report: &mut TeleopReport,
+    failures: &mut u32,
+    max_failures: u32,
+) -> Result<()> {
     let poll = match follower.poll_telemetry() {
-        Ok(p) => p,
-        Err(e) if e.is_fatal() => return Err(e),
+        Ok(p) => {
+            *failures = 0;
+            p
+        }
+        Err(e) if e.is_fatal() || *failures + 1 >= max_failures => return Err(e),
         Err(e) => {
+            *failures += 1;
             tracing::debug!("telemetry read failed: {e}");
             return Ok(());
         }

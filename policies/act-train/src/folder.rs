@@ -77,7 +77,10 @@ pub fn save(
             )
         })
         .collect();
-    fixture(spec, stats).write_tensors(dir, &tensors)
+    fixture(spec, stats).write_tensors(dir, &tensors)?;
+    // The goals are in LeRobot's degrees, the gripper in percent: said beside the files, since
+    // LeRobot's config does not say which units a checkpoint was trained in.
+    Fixture::write_units(dir, "degrees", "percent")
 }
 
 /// Reads every tensor of `p` from a `model.safetensors` (names and shapes must match).

@@ -185,6 +185,13 @@ impl Fixture {
         self.write_tensors(dir, &tensors)
     }
 
+    /// Writes [`crate::UNITS_FILE`] into `dir`: the arm joints in `arm` (`degrees` or
+    /// `range_m100_100`), the gripper in `gripper` (`percent` or `degrees`).
+    pub fn write_units(dir: &Path, arm: &str, gripper: &str) -> Result<(), ActError> {
+        let text = format!("{{\"arm\": \"{arm}\", \"gripper\": \"{gripper}\"}}\n");
+        write_atomic(&dir.join(crate::UNITS_FILE), text.as_bytes())
+    }
+
     /// Writes the folder with the given state dict (`model.` names, shapes, values).
     pub fn write_tensors(
         &self,

@@ -28,6 +28,11 @@ mod stats;
 mod timeline;
 
 pub use checkpoint::{Checkpoint, expected_weights};
+
+/// The file this project writes beside a checkpoint it trained (and into a data set's `meta/`
+/// it recorded): the units of the arm joints and the gripper, as JSON
+/// (`{"arm": "degrees", "gripper": "percent"}`), which LeRobot's own files do not say.
+pub const UNITS_FILE: &str = "pfp_units.json";
 pub use config::{ActConfig, Feature, FeatureKind, NormMode};
 pub use error::ActError;
 pub use forward::{ActInput, ActNet, ChunkModel, sine_2d};
