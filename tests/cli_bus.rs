@@ -431,8 +431,10 @@ fn teleop_on_the_hardware_path_records_a_lerobot_dataset() {
         &follower.port(),
         "--calibration",
         &path(&fcal),
-        "--max-step",
-        "4095",
+        // The recording's goals moved at most at the default 180 °/s (the teleop's own
+        // limit); a replay allowed a little more gives them back exactly, through every limit.
+        "--max-speed-dps",
+        "200",
     ]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(

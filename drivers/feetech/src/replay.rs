@@ -155,8 +155,10 @@ fn run(
     while !stop.load(Ordering::Relaxed) {
         beat()?;
         let goals = approach.limit(follower.last_goal(), first);
-        follower.write_goals(goals)?;
-        if approach.done() {
+        let written = follower.write_goals(goals)?;
+        // Done once the first pose itself went out (the speed limit may still hold it back
+        // when the approach's own limit lets go).
+        if approach.done() && written == first {
             break;
         }
         report.approach_cycles += 1;
