@@ -432,9 +432,10 @@ fn teleop_on_the_hardware_path_records_a_lerobot_dataset() {
         "--calibration",
         &path(&fcal),
         // The recording's goals moved at most at the default 180 °/s (the teleop's own
-        // limit); a replay allowed a little more gives them back exactly, through every limit.
+        // limit); a replay allowed more, for the jitter of a frame's interval, gives them back
+        // exactly, through every limit.
         "--max-speed-dps",
-        "200",
+        "250",
     ]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(

@@ -104,7 +104,7 @@ pub fn resolve(
     bounds: Option<&JointBounds>,
     what: &str,
 ) -> anyhow::Result<ArmUnits> {
-    let marker = read_marker(marker_dir)?;
+    let marker = read_marker(marker_dir)?.map(|m| m.arm);
     let evidence = bounds.and_then(from_bounds);
     let shown = bounds.map_or("no statistics".to_owned(), |b| {
         format!("arm joints {}", bounds_text(b))
@@ -143,8 +143,16 @@ pub fn resolve(
     }
 }
 
+/// What a marker file says.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Marker {
+    pub arm: ArmUnits,
+    /// `percent` (LeRobot's 0..100) or `degrees` (the model's gripper angle).
+    pub gripper: String,
+}
+
 /// The units a marker file in `dir` names, if there is one.
-pub fn read_marker(dir: &Path) -> anyhow::Result<Option<ArmUnits>> {
+pub fn read_marker(dir: &Path) -> anyhow::Result<Option<Marker>> {
     let path = dir.join(MARKER_FILE);
     let text = match std::fs::read_to_string(&path) {
         Ok(t) => t,
@@ -153,13 +161,117 @@ pub fn read_marker(dir: &Path) -> anyhow::Result<Option<ArmUnits>> {
     };
     let value: serde_json::Value =
         serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))?;
-    match value["arm"].as_str() {
-        Some("degrees") => Ok(Some(ArmUnits::Degrees)),
-        Some("range_m100_100") => Ok(Some(ArmUnits::RangeM100)),
+    let arm = match value["arm"].as_str() {
+        Some("degrees") => ArmUnits::Degrees,
+        Some("range_m100_100") => ArmUnits::RangeM100,
         other => anyhow::bail!(
             "{}: `arm` is {other:?}, not \"degrees\" or \"range_m100_100\"",
             path.display()
         ),
+    };
+    let gripper = value["gripper"].as_str().unwrap_or("percent").to_owned();
+    anyhow::ensure!(
+        gripper == "percent" || gripper == "degrees",
+        "{}: `gripper` is {gripper:?}, not \"percent\" or \"degrees\"",
+        path.display()
+    );
+    Ok(Some(Marker { arm, gripper }))
+}
+
+/// Half of each arm joint's range in the simulator's model, radians: what range units are
+/// relative to where there is no calibration (the simulator).
+pub fn model_half_spans_rad() -> [f64; ARM_JOINTS] {
+    std::array::from_fn(|j| {
+        let [lo, hi] = pfp_feetech::MODEL_RANGES_RAD[j];
+        (hi - lo) / 2.0
+    })
+}
+
+/// Half of each arm joint's calibrated range as a model angle, radians (the driver's
+/// `JointMap`: zero at mid-range, `2π / 4095` per tick).
+pub fn calibrated_half_spans_rad(
+    calibration: &pfp_feetech::Calibration,
+) -> anyhow::Result<[f64; ARM_JOINTS]> {
+    let mut out = [0.0; ARM_JOINTS];
+    for (j, motor) in pfp_feetech::MOTORS.iter().take(ARM_JOINTS).enumerate() {
+        let c = calibration.motor(motor)?;
+        out[j] = f64::from(c.range_max - c.range_min) / 2.0 * pfp_feetech::joints::ARM_RAD_PER_TICK;
+    }
+    Ok(out)
+}
+
+/// The gripper's model range, radians (what LeRobot's 0..100 spans).
+pub fn gripper_range_rad() -> (f64, f64) {
+    let [lo, hi] = pfp_feetech::MODEL_RANGES_RAD[5];
+    (lo, hi)
+}
+
+/// The units of a recorded data set's joint vectors.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DatasetUnits {
+    pub arm: ArmUnits,
+    /// The gripper in LeRobot's percent (0 closed, 100 open over the calibrated range), as
+    /// LeRobot always records it; `false`: the model's gripper angle in degrees (this app).
+    pub gripper_percent: bool,
+}
+
+/// The units of the data set at `root` (LeRobot v3.0): from `flag`, its `meta/` marker and its
+/// `meta/stats.json` (`action` and `observation.state`).
+pub fn dataset_units(flag: UnitsFlag, root: &Path) -> anyhow::Result<DatasetUnits> {
+    let meta = root.join("meta");
+    let bounds = dataset_bounds(&meta.join("stats.json"));
+    let what = format!("the data set {}", root.display());
+    let arm = resolve(flag, &meta, bounds.as_ref(), &what)?;
+    let gripper_percent = read_marker(&meta)?.is_none_or(|m| m.gripper == "percent");
+    Ok(DatasetUnits {
+        arm,
+        gripper_percent,
+    })
+}
+
+/// The arm joints' smallest and largest values over a `stats.json`'s `action` and
+/// `observation.state`, where it has them.
+fn dataset_bounds(path: &Path) -> Option<JointBounds> {
+    let stats: serde_json::Value = serde_json::from_slice(&std::fs::read(path).ok()?).ok()?;
+    let mut bounds: Option<JointBounds> = None;
+    for key in ["action", "observation.state"] {
+        let (Some(lo), Some(hi)) = (stats[key]["min"].as_array(), stats[key]["max"].as_array())
+        else {
+            continue;
+        };
+        if lo.len() < ARM_JOINTS || hi.len() < ARM_JOINTS {
+            continue;
+        }
+        let b = bounds.get_or_insert([(f64::INFINITY, f64::NEG_INFINITY); ARM_JOINTS]);
+        for j in 0..ARM_JOINTS {
+            b[j].0 = b[j].0.min(lo[j].as_f64().unwrap_or(f64::INFINITY));
+            b[j].1 = b[j].1.max(hi[j].as_f64().unwrap_or(f64::NEG_INFINITY));
+        }
+    }
+    bounds
+}
+
+impl DatasetUnits {
+    /// One recorded row (five arm joints, then the gripper) as model joint angles, radians,
+    /// given half of each arm joint's calibrated range as a model angle and the gripper's
+    /// model range.
+    pub fn to_model_rad(
+        &self,
+        row: &[f32],
+        half_spans_rad: &[f64; ARM_JOINTS],
+        gripper_range_rad: (f64, f64),
+    ) -> [f64; 6] {
+        std::array::from_fn(|j| {
+            let v = f64::from(row[j]);
+            if j < ARM_JOINTS {
+                self.arm.to_rad(v, half_spans_rad[j])
+            } else if self.gripper_percent {
+                let (lo, hi) = gripper_range_rad;
+                lo + v.clamp(0.0, 100.0) / 100.0 * (hi - lo)
+            } else {
+                v.to_radians()
+            }
+        })
     }
 }
 
@@ -167,6 +279,7 @@ pub fn read_marker(dir: &Path) -> anyhow::Result<Option<ArmUnits>> {
 /// (`percent` or `degrees`).
 pub fn write_marker(dir: &Path, units: ArmUnits, gripper: &str) -> anyhow::Result<()> {
     let text = serde_json::json!({ "arm": units.name(), "gripper": gripper }).to_string();
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     crate::files::write_whole(&dir.join(MARKER_FILE), text.as_bytes())
 }
 
@@ -252,5 +365,57 @@ mod tests {
             100.0,
             "clamped as LeRobot does"
         );
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod dataset_tests {
+    use super::*;
+
+    fn stats(dir: &Path, lo: [f64; 6], hi: [f64; 6]) {
+        std::fs::create_dir_all(dir.join("meta")).unwrap();
+        let v = serde_json::json!({ "action": { "min": lo, "max": hi } });
+        std::fs::write(dir.join("meta/stats.json"), v.to_string()).unwrap();
+    }
+
+    #[test]
+    fn a_lerobot_range_unit_set_reads_over_the_calibration_and_its_gripper_in_percent() {
+        let dir = tempfile::tempdir().unwrap();
+        stats(
+            dir.path(),
+            [-100.0, -100.0, -40.0, -100.0, -90.0, 0.0],
+            [100.0, 60.0, 100.0, 80.0, 90.0, 100.0],
+        );
+        let units = dataset_units(UnitsFlag::Auto, dir.path()).unwrap();
+        assert_eq!(units.arm, ArmUnits::RangeM100);
+        assert!(
+            units.gripper_percent,
+            "LeRobot records the gripper in 0..100"
+        );
+        let rad = units.to_model_rad(&[50.0, 0.0, 0.0, 0.0, 0.0, 100.0], &[1.0; 5], (-0.2, 1.7));
+        assert!(
+            (rad[0] - 0.5).abs() < 1e-9 && (rad[5] - 1.7).abs() < 1e-9,
+            "{rad:?}"
+        );
+        // Sent as degrees, the same set is refused.
+        assert!(dataset_units(UnitsFlag::Degrees, dir.path()).is_err());
+    }
+
+    #[test]
+    fn a_set_this_app_recorded_says_degrees_for_the_arm_and_the_gripper() {
+        let dir = tempfile::tempdir().unwrap();
+        stats(dir.path(), [-30.0; 6], [30.0; 6]);
+        assert!(
+            dataset_units(UnitsFlag::Auto, dir.path()).is_err(),
+            "ambiguous"
+        );
+        write_marker(&dir.path().join("meta"), ArmUnits::Degrees, "degrees").unwrap();
+        let units = dataset_units(UnitsFlag::Auto, dir.path()).unwrap();
+        assert_eq!(units.arm, ArmUnits::Degrees);
+        assert!(!units.gripper_percent);
+        let rad = units.to_model_rad(&[30.0, 0.0, 0.0, 0.0, 0.0, 10.0], &[1.0; 5], (-0.2, 1.7));
+        assert!((rad[0] - 30f64.to_radians()).abs() < 1e-9);
+        assert!((rad[5] - 10f64.to_radians()).abs() < 1e-9);
     }
 }

@@ -110,7 +110,9 @@ impl ReviewSet {
                         .ok()
                         .and_then(|()| pfp_sim::Env::new(&paths).ok());
                 }
-                let goals = crate::sim_replay::goals_rad(&actions).ok()?;
+                let units = crate::joint_units::dataset_units(Default::default(), root).ok()?;
+                let spans = crate::joint_units::model_half_spans_rad();
+                let goals = crate::sim_replay::goals_rad(&actions, units, &spans).ok()?;
                 let replay = crate::sim_replay::replay_in_sim(env.as_mut()?, origin, &goals);
                 replay.ok().map(|r| r.success)
             }));

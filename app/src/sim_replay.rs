@@ -6,8 +6,13 @@ use pfp_lerobot::{SO101_POSITION_NAMES, SimOrigin};
 use pfp_sim::Env;
 
 /// The recorded goals as model joint angles (radians), after checking that the data set's
-/// actions are the SO-101's six joints in degrees, as this app records them.
-pub fn goals_rad(actions: &pfp_lerobot::EpisodeActions) -> anyhow::Result<Vec<[f64; 6]>> {
+/// actions are the SO-101's six joints, read in `units` (range units relative to
+/// `half_spans_rad`, half of each arm joint's calibrated range).
+pub fn goals_rad(
+    actions: &pfp_lerobot::EpisodeActions,
+    units: crate::joint_units::DatasetUnits,
+    half_spans_rad: &[f64; ARM_JOINTS],
+) -> anyhow::Result<Vec<[f64; 6]>> {
     let expected: Vec<String> = SO101_POSITION_NAMES.iter().map(|n| n.to_string()).collect();
     anyhow::ensure!(
         actions.names == expected,
@@ -25,7 +30,7 @@ pub fn goals_rad(actions: &pfp_lerobot::EpisodeActions) -> anyhow::Result<Vec<[f
                 row.len() == 6 && row.iter().all(|v| v.is_finite()),
                 "frame {i} of the recorded actions is not six finite values"
             );
-            Ok(std::array::from_fn(|j| f64::from(row[j]).to_radians()))
+            Ok(units.to_model_rad(row, half_spans_rad, crate::joint_units::gripper_range_rad()))
         })
         .collect()
 }

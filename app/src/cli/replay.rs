@@ -41,6 +41,12 @@ pub struct ReplayArgs {
     /// Replay rate (default: the data set's fps).
     #[arg(long)]
     pub fps: Option<f64>,
+    /// The arm joints' units in the data set: `degrees` (LeRobot's `use_degrees=True`, its
+    /// default from 0.4, and this app's recordings) or `range_m100_100` (`use_degrees=False`,
+    /// the default before); `auto` reads them from the data set and refuses where it cannot
+    /// tell.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub units: crate::joint_units::UnitsFlag,
     #[command(flatten)]
     pub speed: super::speed_args::SpeedArgs,
     #[command(flatten)]
@@ -66,13 +72,20 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
                 args.dataset.display()
             )
         })?;
-    let goals = crate::sim_replay::goals_rad(&actions)?;
+    let units = crate::joint_units::dataset_units(args.units, &args.dataset)?;
     let Some(port) = args.follower.as_deref() else {
+        let spans = crate::joint_units::model_half_spans_rad();
+        let goals = crate::sim_replay::goals_rad(&actions, units, &spans)?;
         return super::replay_sim::run(&args, &goals);
     };
     let fps = args.fps.unwrap_or(actions.fps);
     anyhow::ensure!(fps > 0.0 && fps <= 1000.0, "--fps must be in (0, 1000]");
     let calibration = calibration_file(args.calibration.as_deref(), ArmRole::Follower)?;
+    // Range units are relative to this arm's calibrated ranges, as LeRobot reads them.
+    let spans = crate::joint_units::calibrated_half_spans_rad(&pfp_feetech::Calibration::load(
+        &calibration,
+    )?)?;
+    let goals = crate::sim_replay::goals_rad(&actions, units, &spans)?;
     let mut follower = open_arm(port, ArmRole::Follower, &calibration, args.latency_ms)?;
     follower.set_safety(Safety {
         limits: args.speed.limits()?,

@@ -433,14 +433,7 @@ impl Source for HardwareSource {
 
     fn arm_half_spans_rad(&self) -> Option<[f64; ARM_JOINTS]> {
         let arm = self.arm();
-        let calibration = arm.calibration()?;
-        let map = arm.joint_map().ok()?;
-        let mut out = [0.0; ARM_JOINTS];
-        for (j, motor) in MOTORS.iter().take(ARM_JOINTS).enumerate() {
-            let c = calibration.motor(motor).ok()?;
-            out[j] = f64::from(c.range_max - c.range_min) / 2.0 * map.rad_per_tick(j);
-        }
-        Some(out)
+        crate::joint_units::calibrated_half_spans_rad(arm.calibration()?).ok()
     }
 
     fn release_halt(&mut self) {

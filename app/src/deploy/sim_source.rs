@@ -104,10 +104,7 @@ impl Source for SimSource {
     /// The simulator has no calibration: half of each joint's range in the model stands for
     /// it (LeRobot's range units over the model's joint range).
     fn arm_half_spans_rad(&self) -> Option<[f64; pfp_api::ARM_JOINTS]> {
-        Some(std::array::from_fn(|j| {
-            let [lo, hi] = pfp_feetech::MODEL_RANGES_RAD[j];
-            (hi - lo) / 2.0
-        }))
+        Some(crate::joint_units::model_half_spans_rad())
     }
 
     fn describe(&self) -> String {

@@ -243,6 +243,24 @@ fn write_video(work: &Path, key: &str, n: u64, parts: &[(PathBuf, u64)], fps: u3
 }
 
 /// Deletes episodes `delete` from the data set at `root` (see the module docs).
+/// Every file of `meta/` that the rebuild does not write itself (a tool's own notes, such as
+/// the joints' units), copied into the new set as it is: nothing the user had is lost.
+fn copy_other_meta_files(root: &Path, work: &Path) -> Result<()> {
+    let rebuilt = ["info.json", "stats.json", "tasks.parquet"];
+    let meta = root.join("meta");
+    for entry in std::fs::read_dir(&meta).at(&meta)? {
+        let entry = entry.at(&meta)?;
+        let name = entry.file_name();
+        if entry.file_type().at(&meta)?.is_file()
+            && !rebuilt.iter().any(|r| name == std::ffi::OsStr::new(r))
+        {
+            let dest = work.join("meta").join(&name);
+            std::fs::copy(entry.path(), &dest).at(&dest)?;
+        }
+    }
+    Ok(())
+}
+
 pub fn delete_episodes(root: &Path, delete: &[u64]) -> Result<DeleteReport> {
     let work = work_dir(root)?;
     if work.exists() {
@@ -355,6 +373,7 @@ pub fn delete_episodes(root: &Path, delete: &[u64]) -> Result<DeleteReport> {
     }
     let tasks_dest = work.join("meta/tasks.parquet");
     std::fs::copy(root.join("meta/tasks.parquet"), &tasks_dest).at(&tasks_dest)?;
+    copy_other_meta_files(root, &work)?;
     let per_episode: Vec<&[FeatureStats]> = new_rows.iter().map(|r| r.stats.as_slice()).collect();
     write_json(
         &work.join("meta/stats.json"),

@@ -337,8 +337,14 @@ fn deleting_from_a_packed_set_repacks_the_kept_episodes() {
         record(&mut rec, n, "pick");
     }
     drop(rec);
+    // A tool's own note in meta/ (this app's joint units) survives the rebuild.
+    std::fs::write(root.join("meta/pfp_units.json"), "{\"arm\": \"degrees\"}").unwrap();
     let report = pfp_lerobot::delete_episodes(&root, &[1, 3]).unwrap();
     assert_eq!((report.kept, report.deleted, report.frames), (3, 2, 59));
+    assert_eq!(
+        std::fs::read_to_string(root.join("meta/pfp_units.json")).unwrap(),
+        "{\"arm\": \"degrees\"}"
+    );
     if let Some(summary) = pyarrow_check(&root) {
         assert_eq!(summary["episodes"], 3);
         assert_eq!(summary["frames"], 59);
