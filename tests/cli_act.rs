@@ -157,6 +157,8 @@ fn run_on_arm(arm: &Arm, ck: &Path, extra: &[&str]) -> Output {
         "1.5",
         "--reset-time",
         "0",
+        // The emulated servos start with a factory EEPROM, and nobody is at a terminal.
+        "--yes",
     ];
     if !extra.contains(&"--units") {
         args.extend_from_slice(&["--units", "degrees"]);
@@ -565,4 +567,66 @@ fn lerobot_checkpoints_in_either_unit_system_drive_the_arm_where_lerobot_would()
             );
         }
     }
+}
+
+#[test]
+fn servos_holding_another_calibration_are_refused_and_the_arm_waits_for_a_yes_to_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let ck = dir.path().join("act");
+    checkpoint(&ck, &[(FRONT, [24, 32])]);
+    let arm = arm();
+    let port = arm.emu.port();
+    let cal = arm.calibration.to_str().unwrap().to_owned();
+    let map = format!("{FRONT}=pattern");
+    let without_yes = || {
+        pfp(&[
+            "run",
+            "--follower",
+            &port,
+            "--calibration",
+            &cal,
+            "--policy",
+            ck.to_str().unwrap(),
+            "--camera",
+            "pattern:64x48@60",
+            "--camera-map",
+            &map,
+            "--units",
+            "degrees",
+            "--episodes",
+            "1",
+            "--episode-time",
+            "1",
+        ])
+    };
+    // The emulated servos hold the factory EEPROM, not the file: nothing is written to them.
+    let o = without_yes();
+    assert!(!o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("hold other offsets or limits"),
+        "{}",
+        text(&o)
+    );
+    assert_eq!(
+        arm.emu.bus().servos[0].get(pfp_feetech::registers::HOMING_OFFSET),
+        0,
+        "the EEPROM was left as it was"
+    );
+    assert!(!torque_went_on(&arm.emu));
+    // Written with --yes (one run), the next run without it does not start on its own.
+    let o = run_on_arm(&arm, &ck, &["--camera-map", &map]);
+    assert!(o.status.success(), "{}", text(&o));
+    let before = arm.emu.goals().torque.len();
+    let o = without_yes();
+    assert!(!o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("not started"), "{}", text(&o));
+    assert!(
+        arm.emu
+            .goals()
+            .torque
+            .iter()
+            .skip(before)
+            .all(|t| !t.what.on),
+        "torque went on without the operator"
+    );
 }

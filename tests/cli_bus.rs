@@ -296,6 +296,7 @@ fn teleop_on_the_hardware_path_records_a_lerobot_dataset() {
         "pattern:64x48@60",
         "--hz",
         "60",
+        "--yes",
         "--record",
         &path(&ds),
         "--record-fps",

@@ -151,6 +151,8 @@ fn a_hot_motor_is_shown_warned_about_and_halts_the_arm() {
             follower_calibration: fcal.display().to_string(),
             episode_time_s: 60.0,
             reset_time_s: 0.0,
+            // The emulated servos start with a factory EEPROM.
+            write_calibration: true,
             ..HardwareSettings::default()
         },
         policy: model.display().to_string(),
@@ -180,4 +182,97 @@ fn a_hot_motor_is_shown_warned_about_and_halts_the_arm() {
     let mut bus = follower.bus();
     bus.advance(Instant::now());
     assert!(bus.servos.iter().all(|s| !s.torque_on()));
+}
+
+/// SIGTERM to `pfp gui` driving an emulated follower, in a real window under Xvfb: the app
+/// closes the way its window does, every servo's torque goes off and the episode in progress
+/// is committed whole.
+#[test]
+fn sigterm_to_the_app_turns_every_servo_off_and_keeps_the_episodes() {
+    use std::process::{Command, Stdio};
+    let dir = tempfile::tempdir().unwrap();
+    let (leader, follower, lcal, fcal) = arms::calibrated_pair(dir.path());
+    let ds = dir.path().join("ds");
+    let display = format!(":{}", 50 + std::process::id() % 200);
+    let mut xvfb = Command::new("Xvfb")
+        .args([&display, "-screen", "0", "1280x1024x24", "-nolisten", "tcp"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("Xvfb (Debian xvfb) is installed by the set-up");
+    std::thread::sleep(Duration::from_millis(800));
+    let path = |p: &std::path::Path| p.display().to_string();
+    let mut app = Command::new(env!("CARGO_BIN_EXE_pfp"))
+        .env("DISPLAY", &display)
+        .args([
+            "gui",
+            "--follower",
+            &follower.port(),
+            "--calibration",
+            &path(&fcal),
+        ])
+        .args([
+            "--leader",
+            &leader.port(),
+            "--leader-calibration",
+            &path(&lcal),
+        ])
+        .args(["--camera", "pattern:64x48@30", "--policy", "leader"])
+        .args(["--record", &path(&ds), "--hz", "30"])
+        // Starts at once; the screenshot would come after far more steps than the test runs.
+        .args(["--screenshot", &path(&dir.path().join("never.png"))])
+        .args(["--after-steps", "1000000"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while !follower.goals().torque.iter().any(|t| t.what.on) {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "the app never turned the follower's torque on"
+        );
+        assert!(app.try_wait().unwrap().is_none(), "the app exited early");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // Teleoperate (and record) for a while, then SIGTERM.
+    std::thread::sleep(Duration::from_millis(1500));
+    let pid = app.id().to_string();
+    assert!(
+        Command::new("kill")
+            .args(["-TERM", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = app.try_wait().unwrap() {
+            break s;
+        }
+        assert!(start.elapsed() < Duration::from_secs(20), "SIGTERM ignored");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let _ = xvfb.kill();
+    let _ = xvfb.wait();
+    let mut err = String::new();
+    use std::io::Read as _;
+    app.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+    assert!(status.success(), "{err}");
+    assert!(err.contains("recorded episode(s) kept"), "{err}");
+    let mut bus = follower.bus();
+    bus.advance(Instant::now());
+    assert!(
+        bus.servos.iter().all(|s| !s.torque_on()),
+        "torque left on after SIGTERM"
+    );
+    drop(bus);
+    assert!(
+        dataset::videos_match_rows(&ds) > 0,
+        "the episode was kept whole"
+    );
+    assert_eq!(
+        dataset::json(&ds.join("meta/info.json"))["total_episodes"],
+        1
+    );
 }

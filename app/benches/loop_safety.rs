@@ -32,6 +32,7 @@ fn hardware(emu: &Emulator, dir: &Path, telemetry: bool) -> Box<HardwareConfig> 
         },
     );
     config.telemetry = telemetry;
+    config.eeprom_writes = pfp_app::arms::EepromWrites::Allow;
     Box::new(config)
 }
 

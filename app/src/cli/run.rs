@@ -100,9 +100,27 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         SourceChoice::Hardware(Box::new(hw))
     };
     config.record = record;
+    // On the arm, the operator starts it: the source opens (torque off) and the policy loads
+    // first, so every error comes before the prompt.
+    let ask = matches!(source, SourceChoice::Hardware(_)) && !args.hardware.yes;
+    if ask {
+        config.autostart = false;
+    }
     ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed))
         .context("installing the Ctrl-C handler")?;
     let handle = LoopHandle::spawn(source, policy, config)?;
+    if ask {
+        let question = format!(
+            "The follower is connected with torque off; it will move under {}. Ctrl-C or \
+             SIGTERM halts it (torque off) at any time. Start?",
+            args.policy
+        );
+        anyhow::ensure!(
+            crate::arms::confirm(&question)?,
+            "not started: answer y at the prompt, or pass --yes to start without it"
+        );
+        handle.send(crate::deploy::Command::Start);
+    }
     let mut printed = 0;
     let mut warned: Option<String> = None;
     loop {

@@ -29,6 +29,10 @@ pub struct TeleopArgs {
     /// Stop after this many seconds (default: run until killed).
     #[arg(long)]
     pub seconds: Option<f64>,
+    /// Answer yes to every confirmation: write a calibration file to servos that hold other
+    /// offsets or limits (for scripts).
+    #[arg(long)]
+    pub yes: bool,
     #[command(flatten)]
     pub speed: super::speed_args::SpeedArgs,
     #[command(flatten)]
@@ -48,7 +52,7 @@ pub struct TeleopArgs {
 /// Set by Ctrl-C or SIGTERM: the loop ends and the follower's torque goes off, as on `--seconds`.
 static STOP: AtomicBool = AtomicBool::new(false);
 
-use crate::arms::{calibration_file, open_arm as open};
+use crate::arms::{EepromWrites, calibration_file, open_arm as open};
 
 pub fn run(args: TeleopArgs) -> anyhow::Result<()> {
     anyhow::ensure!(
@@ -57,12 +61,24 @@ pub fn run(args: TeleopArgs) -> anyhow::Result<()> {
     );
     let leader_cal = calibration_file(args.leader_calibration.as_deref(), ArmRole::Leader)?;
     let follower_cal = calibration_file(args.follower_calibration.as_deref(), ArmRole::Follower)?;
-    let mut leader = open(&args.leader, ArmRole::Leader, &leader_cal, args.latency_ms)?;
+    let writes = if args.yes {
+        EepromWrites::Allow
+    } else {
+        EepromWrites::Ask
+    };
+    let mut leader = open(
+        &args.leader,
+        ArmRole::Leader,
+        &leader_cal,
+        args.latency_ms,
+        writes,
+    )?;
     let mut follower = open(
         &args.follower,
         ArmRole::Follower,
         &follower_cal,
         args.latency_ms,
+        writes,
     )?;
     follower.set_safety(Safety {
         limits: args.speed.limits()?,

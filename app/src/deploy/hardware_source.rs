@@ -33,7 +33,7 @@ use super::PinholeCamera;
 use super::source::{
     ConnectionStatus, Frame, Halter, JointState, Sample, Source, SourceStatus, TelemetryStatus,
 };
-use crate::arms::open_arm;
+use crate::arms::{EepromWrites, open_arm};
 
 /// One arm: its port and calibration file.
 #[derive(Debug, Clone, PartialEq)]
@@ -62,6 +62,8 @@ pub struct HardwareConfig {
     pub leader_check: LeaderCheck,
     /// The calibrated camera, for the overlay.
     pub camera_model: Option<PinholeCamera>,
+    /// Whether a calibration file that differs from what the servos hold is written to them.
+    pub eeprom_writes: EepromWrites,
 }
 
 impl HardwareConfig {
@@ -77,6 +79,7 @@ impl HardwareConfig {
             telemetry: true,
             leader_check: LeaderCheck::default(),
             camera_model: None,
+            eeprom_writes: EepromWrites::default(),
         }
     }
 }
@@ -138,7 +141,14 @@ impl HardwareSource {
         let camera = CaptureThread::spawn(move || spec.open(), Duration::from_secs(5))
             .context("opening the camera")?;
         let f = &config.follower;
-        let mut follower = open_arm(&f.port, ArmRole::Follower, &f.calibration, f.latency_ms)?;
+        let writes = config.eeprom_writes;
+        let mut follower = open_arm(
+            &f.port,
+            ArmRole::Follower,
+            &f.calibration,
+            f.latency_ms,
+            writes,
+        )?;
         follower.set_safety(Safety {
             limits: config.limits,
             halt: config.halt,
@@ -150,6 +160,7 @@ impl HardwareSource {
                 ArmRole::Leader,
                 &l.calibration,
                 l.latency_ms,
+                writes,
             )?),
             None => None,
         };

@@ -36,7 +36,7 @@ fn rig(faults: Faults, camera: &str) -> Rig {
     let dir = tempfile::tempdir().unwrap();
     let cal = dir.path().join("follower.json");
     calibration().save(&cal).unwrap();
-    let config = HardwareConfig::new(
+    let mut config = HardwareConfig::new(
         CameraSpec::parse(camera).unwrap(),
         ArmConfig {
             port: emu.port(),
@@ -44,6 +44,8 @@ fn rig(faults: Faults, camera: &str) -> Rig {
             latency_ms: 5,
         },
     );
+    // The emulated servos start with a factory EEPROM: the file is written to them.
+    config.eeprom_writes = crate::arms::EepromWrites::Allow;
     Rig {
         emu,
         _dir: dir,

@@ -311,6 +311,11 @@ fn hardware_config(h: &HardwareSettings) -> anyhow::Result<HardwareConfig> {
         thresholds: pfp_feetech::Thresholds::default(),
         telemetry: true,
         leader_check: pfp_feetech::teleop::LeaderCheck::default(),
+        eeprom_writes: if h.write_calibration {
+            crate::arms::EepromWrites::Allow
+        } else {
+            crate::arms::EepromWrites::Refuse
+        },
         camera_model: if h.camera_pose.trim().is_empty() {
             None
         } else {

@@ -220,6 +220,14 @@ fn hardware_ui(ui: &mut egui::Ui, h: &mut HardwareSettings) {
         &mut h.hold_on_estop,
         "Halts (e-stop, Stop, errors) hold position (else torque off)",
     );
+    ui.checkbox(
+        &mut h.write_calibration,
+        "Write the calibration files to servos that hold another",
+    )
+    .on_hover_text(
+        "Off: an arm whose servos hold other offsets or limits is refused (it may be the \
+         other arm on a swapped port; check with pfp check-arm)",
+    );
     ui.horizontal(|ui| {
         let l = ui.label("Episode (s)");
         ui.add(egui::DragValue::new(&mut h.episode_time_s).range(1.0..=3600.0))

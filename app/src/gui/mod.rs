@@ -44,6 +44,9 @@ pub struct HardwareSettings {
     /// Every halt (emergency stop, Stop, errors, the watchdog) holds position instead of
     /// turning torque off.
     pub hold_on_estop: bool,
+    /// Write the calibration files to servos that hold other offsets or limits (else such
+    /// an arm is refused: it may be the other arm, on a swapped port).
+    pub write_calibration: bool,
     /// Seconds per episode.
     pub episode_time_s: f64,
     /// Seconds between episodes (not recorded).
@@ -60,6 +63,7 @@ impl Default for HardwareSettings {
             leader_calibration: String::new(),
             camera_pose: String::new(),
             hold_on_estop: false,
+            write_calibration: false,
             episode_time_s: 60.0,
             reset_time_s: 10.0,
         }
@@ -177,6 +181,8 @@ pub fn run(settings: Settings, automation: Option<Automation>) -> anyhow::Result
         anyhow::anyhow!("the window could not be opened: {e} (no display? run under xvfb-run)")
     })?;
     match outcome {
+        // Closed by a signal: the loop was shut down as by the window's close button.
+        _ if quit_requested() => Ok(()),
         None => Ok(()),
         Some(o) => match o.lock().unwrap_or_else(PoisonError::into_inner).take() {
             Some(Ok(())) => Ok(()),

@@ -197,11 +197,10 @@ impl So101Arm {
         self.joints.as_ref().ok_or(Error::NotCalibrated)
     }
 
-    /// Uses `calibration`; where the motors hold other offsets or limits, writes the file's
-    /// values to them (so a file is never silently ignored).
-    pub fn set_calibration(&mut self, calibration: Calibration) -> Result<()> {
+    /// The motors whose stored offsets or limits differ from `calibration`'s.
+    pub fn differing_motors(&mut self, calibration: &Calibration) -> Result<Vec<&'static str>> {
         calibration.validate()?;
-        let mut differs = false;
+        let mut differ = Vec::new();
         for motor in MOTORS {
             let c = calibration.motor(&motor)?;
             let held = [
@@ -209,8 +208,35 @@ impl So101Arm {
                 self.bus.read_register(motor.id, reg::MIN_POSITION_LIMIT)?,
                 self.bus.read_register(motor.id, reg::MAX_POSITION_LIMIT)?,
             ];
-            differs |= held != [c.homing_offset, c.range_min, c.range_max];
+            if held != [c.homing_offset, c.range_min, c.range_max] {
+                differ.push(motor.name);
+            }
         }
+        Ok(differ)
+    }
+
+    /// Uses `calibration` where the motors hold its offsets and limits already; where they
+    /// hold others nothing is written and [`Error::CalibrationDiffers`] names the motors (a
+    /// swapped port would otherwise overwrite the other arm's calibration).
+    pub fn use_calibration(&mut self, calibration: Calibration) -> Result<()> {
+        let differ = self.differing_motors(&calibration)?;
+        if !differ.is_empty() {
+            return Err(Error::CalibrationDiffers {
+                port: self.bus.port().to_owned(),
+                role: self.role.as_str(),
+                motors: differ.join(", "),
+            });
+        }
+        self.joints = Some(JointMap::new(&calibration)?);
+        self.calibration = Some(calibration);
+        Ok(())
+    }
+
+    /// Uses `calibration`; where the motors hold other offsets or limits, writes the file's
+    /// values to them (so a file is never silently ignored). Callers confirm first
+    /// ([`So101Arm::use_calibration`] refuses instead).
+    pub fn set_calibration(&mut self, calibration: Calibration) -> Result<()> {
+        let differs = !self.differing_motors(&calibration)?.is_empty();
         if differs {
             tracing::info!(
                 port = self.bus.port(),

@@ -55,6 +55,16 @@ pub enum Error {
     Calibration { path: String, reason: String },
     #[error("calibration does not match the arm: {reason}")]
     CalibrationMismatch { reason: String },
+    #[error(
+        "the servos on {port} hold other offsets or limits than the {role} calibration file \
+         ({motors}): if this is the other arm (USB ports can swap), check with `pfp check-arm`; \
+         to write the file to these servos, confirm, or pass --yes"
+    )]
+    CalibrationDiffers {
+        port: String,
+        role: &'static str,
+        motors: String,
+    },
     #[error("the arm has no calibration: run `pfp calibrate` first")]
     NotCalibrated,
     #[error("{0}")]
