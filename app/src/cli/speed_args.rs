@@ -19,6 +19,10 @@ pub struct SpeedArgs {
     /// speed limit.
     #[arg(long, default_value_t = SpeedLimits::default().max_step_ticks)]
     pub max_step: i32,
+    /// A slow first run: at most 45 °/s and 10° of lead (whatever the two flags above say),
+    /// and the servos' own speed, acceleration and torque limit (30 %) set to match.
+    #[arg(long)]
+    pub slow: bool,
 }
 
 impl SpeedArgs {
@@ -32,10 +36,17 @@ impl SpeedArgs {
             self.max_lead_deg > 0.0 && self.max_lead_deg.is_finite(),
             "--max-lead-deg must be a positive number of degrees"
         );
+        if self.slow {
+            return Ok(SpeedLimits {
+                max_step_ticks: self.max_step,
+                ..SpeedLimits::slow()
+            });
+        }
         Ok(SpeedLimits {
             max_speed_dps: self.max_speed_dps,
             max_lead_deg: self.max_lead_deg,
             max_step_ticks: self.max_step,
+            servo_slow: false,
         })
     }
 }

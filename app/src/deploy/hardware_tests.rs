@@ -409,12 +409,12 @@ fn the_watchdog_halts_a_stalled_loop_and_no_late_action_follows() {
         off < stalled_at + Duration::from_millis(650),
         "before the stall ended"
     );
-    let goals = r.emu.goals().count;
+    // Counted from when the halt reached the bus, not from when the state said so.
     std::thread::sleep(Duration::from_millis(200));
+    let late = r.emu.goals().recent.iter().filter(|g| g.at > off).count();
     assert_eq!(
-        r.emu.goals().count,
-        goals,
-        "the action computed during the stall was not sent"
+        late, 0,
+        "goals reached the bus after the halt (the stalled action)"
     );
 }
 
@@ -451,6 +451,9 @@ fn the_estop_during_a_slow_commit_reaches_the_bus_within_one_period() {
         "the halt reached the bus {:?} after the e-stop (period {period:?})",
         off - pressed
     );
+    std::thread::sleep(Duration::from_millis(200));
+    let late = r.emu.goals().recent.iter().filter(|g| g.at > off).count();
+    assert_eq!(late, 0, "goals reached the bus after the e-stop's halt");
     let report = handle.shutdown().unwrap();
     assert_eq!(report.recorded.len(), 1, "the committed episode is kept");
     // The episode's frame/joint skew: the joints are read after the frame was captured.

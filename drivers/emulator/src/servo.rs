@@ -13,7 +13,8 @@
 //! * Torque on keeps the goal the servo last held, as a real one does: a driver that does not
 //!   set goal = present first sees the arm jump. The goal is clamped to the position limits
 //!   as the shaft moves, so a shaft resting outside them jumps to the nearer end.
-//! * `Torque_Limit` starts at `Max_Torque_Limit` and never exceeds it.
+//! * `Torque_Limit` starts at `Max_Torque_Limit` and never exceeds it; `Goal_Velocity` caps
+//!   the shaft's speed where it is set (0: top speed).
 //! * The factory EEPROM as the STS3215 ships (Feetech's memory table): status replies to
 //!   every instruction, 70 °C temperature limit, 4.0–14.0 V voltage window.
 //! * Current is signed like the load (bit 15), as Feetech's SDK reads it.
@@ -194,7 +195,14 @@ impl Servo {
         let mut load = 0.0;
         if self.torque_on() {
             let target = f64::from(self.clamped_goal() + self.get(reg::HOMING_OFFSET));
-            let step = MAX_SPEED_TICKS_PER_S * dt;
+            // Goal_Velocity (ticks/s) caps the speed where set; 0 is the servo's top speed.
+            let asked = f64::from(self.get(reg::GOAL_VELOCITY).unsigned_abs());
+            let speed = if asked > 0.0 {
+                asked.min(MAX_SPEED_TICKS_PER_S)
+            } else {
+                MAX_SPEED_TICKS_PER_S
+            };
+            let step = speed * dt;
             if !self.stalled {
                 self.actual += (target - self.actual).clamp(-step, step);
             }

@@ -108,6 +108,7 @@ fn goals_move_no_faster_than_the_speed_limit_at_any_loop_rate() {
             max_speed_dps: 90.0,
             max_lead_deg: 360.0,
             max_step_ticks: 4095,
+            servo_slow: false,
         },
         ..Safety::default()
     });
@@ -305,4 +306,29 @@ fn a_usb_adapters_latency_needs_the_matching_slack() {
             "{latency_ms} ms: {err}"
         );
     }
+}
+
+#[test]
+fn a_slow_first_run_sets_the_servos_own_limits_and_moves_gently() {
+    let emu = emulator(ArmKind::Follower);
+    let mut arm = calibrated(&emu, ArmRole::Follower, ArmKind::Follower);
+    arm.set_safety(Safety {
+        limits: SpeedLimits::slow(),
+        ..Safety::default()
+    });
+    arm.torque_on().unwrap();
+    for s in &emu.bus().servos {
+        assert_eq!(s.get(reg::GOAL_VELOCITY), 512, "servo {}", s.id());
+        assert_eq!(s.get(reg::ACCELERATION), 20);
+        assert!(s.get(reg::TORQUE_LIMIT) <= 300);
+    }
+    let start = arm.read_state().unwrap().position;
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_millis(500) {
+        arm.write_goals([4095; 6]).unwrap();
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let moved = arm.read_state().unwrap().position[0] - start[0];
+    let dps = f64::from(moved) / TICKS_PER_DEG / t0.elapsed().as_secs_f64();
+    assert!(dps > 20.0 && dps <= 47.0, "shoulder_pan at {dps:.0} °/s");
 }

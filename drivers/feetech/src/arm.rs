@@ -271,6 +271,9 @@ impl So101Arm {
         let state = self.read_state()?;
         self.check_in_range(&state.position)?;
         self.set_goals_to(&state.position)?;
+        if self.safety.limits.servo_slow {
+            self.slow_servos()?;
+        }
         // From the first Torque_Enable on, some motor may hold torque: Drop and halts must
         // turn every one off even if a later write fails.
         self.torque_on = true;
@@ -280,6 +283,22 @@ impl So101Arm {
         }
         self.last_goal = Some(state.position);
         self.last_goal_at = Some(Instant::now());
+        Ok(())
+    }
+
+    /// The slow first run's servo-side limits on every motor: speed, acceleration, and the
+    /// torque limit at most 30 %.
+    fn slow_servos(&mut self) -> Result<()> {
+        use crate::limits::{SLOW_ACCELERATION, SLOW_GOAL_VELOCITY, SLOW_TORQUE_LIMIT};
+        for id in IDS {
+            self.bus
+                .write_register(id, reg::GOAL_VELOCITY, SLOW_GOAL_VELOCITY)?;
+            self.bus
+                .write_register(id, reg::ACCELERATION, SLOW_ACCELERATION)?;
+            let held = self.bus.read_register(id, reg::TORQUE_LIMIT)?;
+            self.bus
+                .write_register(id, reg::TORQUE_LIMIT, held.min(SLOW_TORQUE_LIMIT))?;
+        }
         Ok(())
     }
 

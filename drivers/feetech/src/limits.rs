@@ -31,6 +31,16 @@ pub const DEFAULT_MAX_SPEED_DPS: f64 = 180.0;
 /// anti-windup applies in the simulator.
 pub const DEFAULT_MAX_LEAD_DEG: f64 = 20.0;
 
+/// A slow first run (`--slow`): the driver's limits, and the servos' own speed, acceleration
+/// and torque limits, so that even a goal that slipped past the driver moves gently.
+pub const SLOW_SPEED_DPS: f64 = 45.0;
+pub const SLOW_LEAD_DEG: f64 = 10.0;
+/// `Goal_Velocity`, ticks/s (45 °/s), `Acceleration` (100 ticks/s² units; LeRobot sets 254),
+/// `Torque_Limit` (per mille: 30 %).
+pub const SLOW_GOAL_VELOCITY: i32 = 512;
+pub const SLOW_ACCELERATION: i32 = 20;
+pub const SLOW_TORQUE_LIMIT: i32 = 300;
+
 /// How far a joint's goal may move per step and lead its position.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpeedLimits {
@@ -40,6 +50,9 @@ pub struct SpeedLimits {
     pub max_lead_deg: f64,
     /// Largest change of a goal from one write to the next, ticks, whatever the interval.
     pub max_step_ticks: i32,
+    /// At torque on, also set the servos' own speed, acceleration and torque limits to the
+    /// slow first run's ([`SLOW_GOAL_VELOCITY`], …).
+    pub servo_slow: bool,
 }
 
 impl Default for SpeedLimits {
@@ -48,11 +61,22 @@ impl Default for SpeedLimits {
             max_speed_dps: DEFAULT_MAX_SPEED_DPS,
             max_lead_deg: DEFAULT_MAX_LEAD_DEG,
             max_step_ticks: 150,
+            servo_slow: false,
         }
     }
 }
 
 impl SpeedLimits {
+    /// The slow first run's limits.
+    pub fn slow() -> Self {
+        Self {
+            max_speed_dps: SLOW_SPEED_DPS,
+            max_lead_deg: SLOW_LEAD_DEG,
+            servo_slow: true,
+            ..Self::default()
+        }
+    }
+
     /// The largest step, ticks, for a write `since` the last one (at least one tick).
     pub fn step_ticks(&self, since: Duration) -> i32 {
         let dt = since.min(MAX_STEP_INTERVAL).as_secs_f64();
@@ -97,6 +121,10 @@ mod tests {
             max_step_ticks: 4095,
             ..SpeedLimits::default()
         };
+        assert!(
+            SpeedLimits::slow().step_ticks(MAX_STEP_INTERVAL)
+                < limits.step_ticks(MAX_STEP_INTERVAL)
+        );
         // 180 °/s: 2048 ticks/s. Over one second of writes at 30, 60 and 1000 Hz the goal
         // moves about as far.
         for hz in [30.0, 60.0, 1000.0] {
