@@ -332,3 +332,67 @@ fn a_slow_first_run_sets_the_servos_own_limits_and_moves_gently() {
     let dps = f64::from(moved) / TICKS_PER_DEG / t0.elapsed().as_secs_f64();
     assert!(dps > 20.0 && dps <= 47.0, "shoulder_pan at {dps:.0} °/s");
 }
+
+#[test]
+fn a_stalled_teleop_or_replay_cycle_trips_the_watchdog_and_ends_with_torque_off() {
+    use pfp_feetech::replay::{ReplayConfig, replay};
+    use pfp_feetech::teleop::{TeleopConfig, teleoperate};
+    use std::sync::atomic::AtomicBool;
+    let (leader_emu, follower_emu) = (emulator(ArmKind::Leader), emulator(ArmKind::Follower));
+    let mut leader = calibrated(&leader_emu, ArmRole::Leader, ArmKind::Leader);
+    let mut follower = calibrated(&follower_emu, ArmRole::Follower, ArmKind::Follower);
+    let config = TeleopConfig {
+        duration: Some(Duration::from_secs(5)),
+        ..TeleopConfig::default()
+    };
+    let mut cycles = 0;
+    // The 30th cycle stalls 400 ms (a slow disk, a stuck callback): far past 150 ms.
+    let report = teleoperate(
+        &mut leader,
+        &mut follower,
+        config,
+        &AtomicBool::new(false),
+        |_| {
+            cycles += 1;
+            if cycles == 30 {
+                std::thread::sleep(Duration::from_millis(400));
+            }
+        },
+    );
+    let err = report.error.expect("the watchdog stopped it");
+    assert!(matches!(err, Error::Watchdog { .. }), "{err}");
+    assert!(
+        report.elapsed < Duration::from_secs(3),
+        "{:?}",
+        report.elapsed
+    );
+    assert!(follower_emu.bus().servos.iter().all(|s| !s.torque_on()));
+
+    let pose = arm_pose_rad(&mut follower);
+    let goals: Vec<[f64; 6]> = (0..200).map(|_| pose).collect();
+    let mut frames = 0;
+    let report = replay(
+        &mut follower,
+        &goals,
+        &ReplayConfig::default(),
+        &AtomicBool::new(false),
+        |_, _| {
+            frames += 1;
+            if frames == 20 {
+                std::thread::sleep(Duration::from_millis(400));
+            }
+        },
+    );
+    let err = report.error.expect("the watchdog stopped the replay");
+    assert!(
+        matches!(err, Error::Watchdog { .. } | Error::Aborted { .. }),
+        "{err}"
+    );
+    assert!(report.frames < 40, "{} frames", report.frames);
+    assert!(follower_emu.bus().servos.iter().all(|s| !s.torque_on()));
+}
+
+/// Where the follower is, as model joint angles.
+fn arm_pose_rad(arm: &mut So101Arm) -> [f64; 6] {
+    arm.read_model_rad().unwrap()
+}

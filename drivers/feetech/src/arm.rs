@@ -1,18 +1,19 @@
 //! The SO-101 arm on one bus: connect, torque, one sync read and one sync write per cycle,
 //! and the safety that lives in the driver (range clamp, speed and lead limits in physical
 //! units, goal = present before torque on, read back, halts, motor protection from telemetry,
-//! torque off on drop).
+//! torque off on drop). Torque and the halts are in `arm_torque.rs`, motor protection in
+//! `arm_protection.rs`, both child modules of this one.
 
 use std::time::Instant;
 
-use crate::bus::{AbortHandle, Bus, decode_value};
+use crate::bus::{Bus, decode_value};
 use crate::calibration::Calibration;
 use crate::error::{Error, Result};
 use crate::joints::{GRIPPER, JointMap};
 use crate::limits::{SpeedLimits, limit_joint};
 use crate::registers::{self as reg, STS3215_MODEL};
 use crate::so101::{self, ArmRole, IDS, MOTORS, NormMode};
-use crate::telemetry::{self, Monitor, MotorTelemetry, Thresholds, Verdict};
+use crate::telemetry::{Monitor, MotorTelemetry, Thresholds, Verdict};
 
 /// What a halt does to the arm.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -260,304 +261,6 @@ impl So101Arm {
         Ok(())
     }
 
-    /// Torque on: first every goal is set to the present position (a servo keeps whatever goal
-    /// it last held, and would jump there) and read back, since a SYNC_WRITE is never
-    /// acknowledged; then Torque_Enable = 1 and Lock = 1. The step limit starts from the
-    /// present position. Refused while motor protection holds a halt, while a joint rests
-    /// outside its calibrated range (the servo would jump to the range end), and when the goals
-    /// do not read back as written.
-    pub fn torque_on(&mut self) -> Result<()> {
-        self.check_not_halted()?;
-        let state = self.read_state()?;
-        self.check_in_range(&state.position)?;
-        self.set_goals_to(&state.position)?;
-        if self.safety.limits.servo_slow {
-            self.slow_servos()?;
-        }
-        // From the first Torque_Enable on, some motor may hold torque: Drop and halts must
-        // turn every one off even if a later write fails.
-        self.torque_on = true;
-        for id in IDS {
-            self.bus.write_register(id, reg::TORQUE_ENABLE, 1)?;
-            self.bus.write_register(id, reg::LOCK, 1)?;
-        }
-        self.last_goal = Some(state.position);
-        self.last_goal_at = Some(Instant::now());
-        Ok(())
-    }
-
-    /// The slow first run's servo-side limits on every motor: speed, acceleration, and the
-    /// torque limit at most 30 %.
-    fn slow_servos(&mut self) -> Result<()> {
-        use crate::limits::{SLOW_ACCELERATION, SLOW_GOAL_VELOCITY, SLOW_TORQUE_LIMIT};
-        for id in IDS {
-            self.bus
-                .write_register(id, reg::GOAL_VELOCITY, SLOW_GOAL_VELOCITY)?;
-            self.bus
-                .write_register(id, reg::ACCELERATION, SLOW_ACCELERATION)?;
-            let held = self.bus.read_register(id, reg::TORQUE_LIMIT)?;
-            self.bus
-                .write_register(id, reg::TORQUE_LIMIT, held.min(SLOW_TORQUE_LIMIT))?;
-        }
-        Ok(())
-    }
-
-    /// Refuses while motor protection or another thread's halt latches.
-    fn check_not_halted(&self) -> Result<()> {
-        if let Some(reason) = &self.protection {
-            return Err(Error::Protection {
-                reason: reason.clone(),
-            });
-        }
-        if let Some(reason) = &self.latched {
-            return Err(Error::Latched {
-                reason: reason.clone(),
-            });
-        }
-        Ok(())
-    }
-
-    /// Halts the arm for `reason` (the e-stop, the watchdog) and latches: goals and torque on
-    /// are refused until [`So101Arm::release_latch`].
-    pub fn halt_latched(&mut self, reason: &str) -> Result<()> {
-        self.latched = Some(reason.to_owned());
-        self.halt()
-    }
-
-    /// Ends a latch of [`So101Arm::halt_latched`] (the operator's Reset).
-    pub fn release_latch(&mut self) {
-        self.latched = None;
-    }
-
-    /// Why the arm is latched, while it is.
-    pub fn latched(&self) -> Option<&str> {
-        self.latched.as_deref()
-    }
-
-    /// Aborts this arm's bus transaction in progress from another thread.
-    pub fn abort_handle(&self) -> AbortHandle {
-        self.bus.abort_handle()
-    }
-
-    /// Refuses a pose with a joint outside its calibrated range (beyond a small slack).
-    fn check_in_range(&self, position: &[i32; 6]) -> Result<()> {
-        let Some(calibration) = self.calibration.as_ref() else {
-            return Ok(());
-        };
-        for (i, motor) in MOTORS.iter().enumerate() {
-            let c = calibration.motor(motor)?;
-            let slack = TORQUE_ON_RANGE_SLACK_TICKS;
-            if position[i] < c.range_min - slack || position[i] > c.range_max + slack {
-                return Err(Error::JointOutOfRange {
-                    joint: motor.name,
-                    position: position[i],
-                    min: c.range_min,
-                    max: c.range_max,
-                });
-            }
-        }
-        Ok(())
-    }
-
-    /// Writes `goals` with one SYNC_WRITE and reads Goal_Position back, up to
-    /// [`GOAL_SET_ATTEMPTS`] times: a lost or damaged packet would leave a stale goal.
-    fn set_goals_to(&mut self, goals: &[i32; 6]) -> Result<()> {
-        let mut mismatch = None;
-        for _ in 0..GOAL_SET_ATTEMPTS {
-            self.sync_write_goals(goals)?;
-            let data = self.bus.sync_read(reg::GOAL_POSITION.addr, 2, &IDS)?;
-            let held: Vec<i32> = data
-                .iter()
-                .map(|b| decode_value(reg::GOAL_POSITION, b))
-                .collect();
-            mismatch = (0..6)
-                .find(|&i| held.get(i) != Some(&goals[i]))
-                .map(|i| (i, held.get(i).copied().unwrap_or(-1)));
-            if mismatch.is_none() {
-                return Ok(());
-            }
-            tracing::warn!(
-                port = self.bus.port(),
-                ?held,
-                ?goals,
-                "a goal did not read back as written: writing again"
-            );
-        }
-        let (i, got) = mismatch.unwrap_or((0, -1));
-        Err(Error::GoalNotSet {
-            joint: MOTORS[i].name,
-            wanted: goals[i],
-            got,
-            attempts: GOAL_SET_ATTEMPTS,
-        })
-    }
-
-    /// Torque off (Torque_Enable = 0, Lock = 0) on every motor: first one broadcast that every
-    /// servo hearing it obeys at once (it has no reply to wait for), then each motor in turn,
-    /// confirmed; tries all six even if one fails.
-    pub fn torque_off(&mut self) -> Result<()> {
-        if let Err(e) =
-            self.bus
-                .write_register(crate::protocol::BROADCAST_ID, reg::TORQUE_ENABLE, 0)
-        {
-            tracing::warn!(port = self.bus.port(), "broadcast torque off failed: {e}");
-        }
-        let mut first_error = None;
-        for id in IDS {
-            let r = self
-                .bus
-                .write_register(id, reg::TORQUE_ENABLE, 0)
-                .and_then(|()| self.bus.write_register(id, reg::LOCK, 0));
-            if let Err(e) = r {
-                let fatal = e.is_fatal();
-                first_error.get_or_insert(e);
-                if fatal {
-                    break;
-                }
-            }
-        }
-        match first_error {
-            // Torque may still be on somewhere: the flag and the last goal (the step limit's
-            // origin) stay, so the next goal is still limited and Drop tries again.
-            Some(e) => Err(e),
-            None => {
-                self.torque_on = false;
-                self.last_goal = None;
-                self.last_goal_at = None;
-                Ok(())
-            }
-        }
-    }
-
-    /// Explicit stop: torque off.
-    pub fn stop(&mut self) -> Result<()> {
-        self.torque_off()
-    }
-
-    /// The configured halt: torque off, or hold (goal = present position, torque kept on).
-    /// A hold that cannot read the arm falls back to torque off.
-    pub fn halt(&mut self) -> Result<()> {
-        match self.safety.halt {
-            HaltMode::TorqueOff => self.torque_off(),
-            HaltMode::Hold if !self.torque_on => Ok(()),
-            HaltMode::Hold => {
-                let held = self
-                    .read_state()
-                    .and_then(|state| self.sync_write_goals(&state.position).map(|()| state));
-                match held {
-                    Ok(state) => {
-                        self.last_goal = Some(state.position);
-                        self.last_goal_at = Some(Instant::now());
-                        Ok(())
-                    }
-                    Err(e) => {
-                        tracing::warn!(port = self.bus.port(), "hold failed ({e}): torque off");
-                        self.torque_off()
-                    }
-                }
-            }
-        }
-    }
-
-    /// Why motor protection halted the arm, while it holds.
-    pub fn protection(&self) -> Option<&str> {
-        self.protection.as_deref()
-    }
-
-    /// Clears a protection halt (the operator has checked the arm).
-    pub fn clear_protection(&mut self) {
-        self.protection = None;
-        self.monitor = Monitor::new(self.safety.thresholds);
-    }
-
-    /// The latest telemetry sample of each motor.
-    pub fn telemetry(&self) -> [Option<MotorTelemetry>; 6] {
-        self.telemetry
-    }
-
-    /// Reads the next motor's telemetry (round-robin, one block read) and applies the
-    /// protection: a sustained grip limits the gripper's torque, a halt verdict halts the arm
-    /// and latches until [`So101Arm::clear_protection`]. Error bits in the reply count as a
-    /// halt verdict; other bus errors are returned.
-    pub fn poll_telemetry(&mut self) -> Result<TelemetryPoll> {
-        let index = self.next_telemetry;
-        self.next_telemetry = (index + 1) % MOTORS.len();
-        let motor = MOTORS[index];
-        let read = self
-            .bus
-            .read_bytes(motor.id, telemetry::BLOCK_ADDR, telemetry::BLOCK_LEN);
-        let (sample, verdict) = match read {
-            Ok(block) => {
-                let sample = MotorTelemetry::decode(&block, Instant::now());
-                let verdict = match &sample {
-                    Some(t) => self.monitor.check(index, motor.name, t, index == GRIPPER),
-                    None => Verdict::Ok,
-                };
-                (sample, verdict)
-            }
-            Err(Error::Servo { errors, .. }) => (
-                None,
-                Verdict::Halt(format!(
-                    "{} reports {}",
-                    motor.name,
-                    telemetry::status_text(errors.0)
-                )),
-            ),
-            Err(e) => return Err(e),
-        };
-        if let Some(t) = sample {
-            self.telemetry[index] = Some(t);
-        }
-        match &verdict {
-            Verdict::LimitGrip(reason) if self.grip_limited.is_none() => {
-                tracing::warn!(port = self.bus.port(), "{reason}");
-                let held = self.bus.read_register(motor.id, reg::TORQUE_LIMIT)?;
-                let limit = (self.safety.thresholds.grip_torque_pct * 10.0).round() as i32;
-                self.bus
-                    .write_register(motor.id, reg::TORQUE_LIMIT, limit.clamp(0, 1000))?;
-                self.grip_limited = Some(held.min(GRIPPER_TORQUE_LIMIT));
-            }
-            Verdict::Halt(reason) if self.protection.is_none() => {
-                self.protect(index, reason);
-            }
-            Verdict::Warn(reason) => tracing::warn!(port = self.bus.port(), "{reason}"),
-            _ => {}
-        }
-        Ok(TelemetryPoll {
-            motor: index,
-            sample,
-            verdict,
-        })
-    }
-
-    /// Motor protection halted the arm because of motor `index`: that motor gets torque off
-    /// whatever the halt mode says (holding a hot or overloaded motor is what burns it out);
-    /// the others get the configured halt. Latches until [`So101Arm::clear_protection`].
-    fn protect(&mut self, index: usize, reason: &str) {
-        let motor = MOTORS[index];
-        let others = match self.safety.halt {
-            HaltMode::TorqueOff => "torque off on every motor",
-            HaltMode::Hold => "the other motors hold",
-        };
-        let message = format!("{reason}: torque off on {}, {others}", motor.name);
-        tracing::error!(port = self.bus.port(), "motor protection: {message}");
-        self.protection = Some(message);
-        if let Err(e) = self.bus.write_register(motor.id, reg::TORQUE_ENABLE, 0) {
-            tracing::error!(
-                port = self.bus.port(),
-                "torque off on {} failed: {e}",
-                motor.name
-            );
-        }
-        if let Err(e) = self.halt() {
-            tracing::error!(port = self.bus.port(), "halting failed: {e}");
-        }
-    }
-
-    /// Whether the gripper's torque is limited after a sustained grip (until it opens).
-    pub fn is_grip_limited(&self) -> bool {
-        self.grip_limited.is_some()
-    }
     pub fn is_torque_on(&self) -> bool {
         self.torque_on
     }
@@ -709,3 +412,9 @@ impl Drop for So101Arm {
         }
     }
 }
+
+#[path = "arm_torque.rs"]
+mod torque;
+
+#[path = "arm_protection.rs"]
+mod protection;

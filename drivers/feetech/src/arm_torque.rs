@@ -1,0 +1,212 @@
+//! Torque on and off, and the halts of an [`So101Arm`]: goal = present read back before
+//! torque on, torque on refused out of range or while a halt latches, a slow first run's
+//! servo-side limits, a broadcast torque off first, hold or torque off as configured.
+
+use std::time::Instant;
+
+use super::{GOAL_SET_ATTEMPTS, HaltMode, So101Arm, TORQUE_ON_RANGE_SLACK_TICKS};
+use crate::bus::{AbortHandle, decode_value};
+use crate::error::{Error, Result};
+use crate::registers as reg;
+use crate::so101::{IDS, MOTORS};
+
+impl So101Arm {
+    /// Torque on: first every goal is set to the present position (a servo keeps whatever goal
+    /// it last held, and would jump there) and read back, since a SYNC_WRITE is never
+    /// acknowledged; then Torque_Enable = 1 and Lock = 1. The step limit starts from the
+    /// present position. Refused while motor protection holds a halt, while a joint rests
+    /// outside its calibrated range (the servo would jump to the range end), and when the goals
+    /// do not read back as written.
+    pub fn torque_on(&mut self) -> Result<()> {
+        self.check_not_halted()?;
+        let state = self.read_state()?;
+        self.check_in_range(&state.position)?;
+        self.set_goals_to(&state.position)?;
+        if self.safety.limits.servo_slow {
+            self.slow_servos()?;
+        }
+        // From the first Torque_Enable on, some motor may hold torque: Drop and halts must
+        // turn every one off even if a later write fails.
+        self.torque_on = true;
+        for id in IDS {
+            self.bus.write_register(id, reg::TORQUE_ENABLE, 1)?;
+            self.bus.write_register(id, reg::LOCK, 1)?;
+        }
+        self.last_goal = Some(state.position);
+        self.last_goal_at = Some(Instant::now());
+        Ok(())
+    }
+
+    /// The slow first run's servo-side limits on every motor: speed, acceleration, and the
+    /// torque limit at most 30 %.
+    fn slow_servos(&mut self) -> Result<()> {
+        use crate::limits::{SLOW_ACCELERATION, SLOW_GOAL_VELOCITY, SLOW_TORQUE_LIMIT};
+        for id in IDS {
+            self.bus
+                .write_register(id, reg::GOAL_VELOCITY, SLOW_GOAL_VELOCITY)?;
+            self.bus
+                .write_register(id, reg::ACCELERATION, SLOW_ACCELERATION)?;
+            let held = self.bus.read_register(id, reg::TORQUE_LIMIT)?;
+            self.bus
+                .write_register(id, reg::TORQUE_LIMIT, held.min(SLOW_TORQUE_LIMIT))?;
+        }
+        Ok(())
+    }
+
+    /// Refuses while motor protection or another thread's halt latches.
+    pub(super) fn check_not_halted(&self) -> Result<()> {
+        if let Some(reason) = &self.protection {
+            return Err(Error::Protection {
+                reason: reason.clone(),
+            });
+        }
+        if let Some(reason) = &self.latched {
+            return Err(Error::Latched {
+                reason: reason.clone(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Halts the arm for `reason` (the e-stop, the watchdog) and latches: goals and torque on
+    /// are refused until [`So101Arm::release_latch`].
+    pub fn halt_latched(&mut self, reason: &str) -> Result<()> {
+        self.latched = Some(reason.to_owned());
+        self.halt()
+    }
+
+    /// Ends a latch of [`So101Arm::halt_latched`] (the operator's Reset).
+    pub fn release_latch(&mut self) {
+        self.latched = None;
+    }
+
+    /// Why the arm is latched, while it is.
+    pub fn latched(&self) -> Option<&str> {
+        self.latched.as_deref()
+    }
+
+    /// Aborts this arm's bus transaction in progress from another thread.
+    pub fn abort_handle(&self) -> AbortHandle {
+        self.bus.abort_handle()
+    }
+
+    /// Refuses a pose with a joint outside its calibrated range (beyond a small slack).
+    fn check_in_range(&self, position: &[i32; 6]) -> Result<()> {
+        let Some(calibration) = self.calibration.as_ref() else {
+            return Ok(());
+        };
+        for (i, motor) in MOTORS.iter().enumerate() {
+            let c = calibration.motor(motor)?;
+            let slack = TORQUE_ON_RANGE_SLACK_TICKS;
+            if position[i] < c.range_min - slack || position[i] > c.range_max + slack {
+                return Err(Error::JointOutOfRange {
+                    joint: motor.name,
+                    position: position[i],
+                    min: c.range_min,
+                    max: c.range_max,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes `goals` with one SYNC_WRITE and reads Goal_Position back, up to
+    /// [`GOAL_SET_ATTEMPTS`] times: a lost or damaged packet would leave a stale goal.
+    fn set_goals_to(&mut self, goals: &[i32; 6]) -> Result<()> {
+        let mut mismatch = None;
+        for _ in 0..GOAL_SET_ATTEMPTS {
+            self.sync_write_goals(goals)?;
+            let data = self.bus.sync_read(reg::GOAL_POSITION.addr, 2, &IDS)?;
+            let held: Vec<i32> = data
+                .iter()
+                .map(|b| decode_value(reg::GOAL_POSITION, b))
+                .collect();
+            mismatch = (0..6)
+                .find(|&i| held.get(i) != Some(&goals[i]))
+                .map(|i| (i, held.get(i).copied().unwrap_or(-1)));
+            if mismatch.is_none() {
+                return Ok(());
+            }
+            tracing::warn!(
+                port = self.bus.port(),
+                ?held,
+                ?goals,
+                "a goal did not read back as written: writing again"
+            );
+        }
+        let (i, got) = mismatch.unwrap_or((0, -1));
+        Err(Error::GoalNotSet {
+            joint: MOTORS[i].name,
+            wanted: goals[i],
+            got,
+            attempts: GOAL_SET_ATTEMPTS,
+        })
+    }
+
+    /// Torque off (Torque_Enable = 0, Lock = 0) on every motor: first one broadcast that every
+    /// servo hearing it obeys at once (it has no reply to wait for), then each motor in turn,
+    /// confirmed; tries all six even if one fails.
+    pub fn torque_off(&mut self) -> Result<()> {
+        if let Err(e) =
+            self.bus
+                .write_register(crate::protocol::BROADCAST_ID, reg::TORQUE_ENABLE, 0)
+        {
+            tracing::warn!(port = self.bus.port(), "broadcast torque off failed: {e}");
+        }
+        let mut first_error = None;
+        for id in IDS {
+            let r = self
+                .bus
+                .write_register(id, reg::TORQUE_ENABLE, 0)
+                .and_then(|()| self.bus.write_register(id, reg::LOCK, 0));
+            if let Err(e) = r {
+                let fatal = e.is_fatal();
+                first_error.get_or_insert(e);
+                if fatal {
+                    break;
+                }
+            }
+        }
+        match first_error {
+            // Torque may still be on somewhere: the flag and the last goal (the step limit's
+            // origin) stay, so the next goal is still limited and Drop tries again.
+            Some(e) => Err(e),
+            None => {
+                self.torque_on = false;
+                self.last_goal = None;
+                self.last_goal_at = None;
+                Ok(())
+            }
+        }
+    }
+
+    /// Explicit stop: torque off.
+    pub fn stop(&mut self) -> Result<()> {
+        self.torque_off()
+    }
+
+    /// The configured halt: torque off, or hold (goal = present position, torque kept on).
+    /// A hold that cannot read the arm falls back to torque off.
+    pub fn halt(&mut self) -> Result<()> {
+        match self.safety.halt {
+            HaltMode::TorqueOff => self.torque_off(),
+            HaltMode::Hold if !self.torque_on => Ok(()),
+            HaltMode::Hold => {
+                let held = self
+                    .read_state()
+                    .and_then(|state| self.sync_write_goals(&state.position).map(|()| state));
+                match held {
+                    Ok(state) => {
+                        self.last_goal = Some(state.position);
+                        self.last_goal_at = Some(Instant::now());
+                        Ok(())
+                    }
+                    Err(e) => {
+                        tracing::warn!(port = self.bus.port(), "hold failed ({e}): torque off");
+                        self.torque_off()
+                    }
+                }
+            }
+        }
+    }
+}
