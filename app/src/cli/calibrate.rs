@@ -55,7 +55,13 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     let bus = Bus::open(&args.port, pfp_feetech::registers::DEFAULT_BAUD)?;
     let mut arm = So101Arm::connect(bus, args.arm.into())?;
     if args.seconds.is_none() {
-        wait_for_enter("Move the arm to the middle of its range of motion, then press Enter.")?;
+        wait_for_enter(&format!(
+            "This writes new homing offsets and limits into the motors on {} (the {} arm; \
+             Ctrl-C to cancel). Move the arm to the middle of its range of motion, then press \
+             Enter.",
+            args.port,
+            ArmRole::from(args.arm).as_str()
+        ))?;
     }
     let offsets = calibrate::begin(&mut arm)?;
     let done = Arc::new(AtomicBool::new(false));

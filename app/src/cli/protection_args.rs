@@ -26,6 +26,11 @@ pub struct ProtectionArgs {
     /// Gripper load (percent of full torque) that, sustained, limits the grip.
     #[arg(long, default_value_t = Thresholds::default().grip_load_pct)]
     pub grip_load_pct: f64,
+    /// The follower's rated supply, volts (12 for 12 V motors; 5 for 7.4 V motors on a 5 V
+    /// supply): motor protection then halts below 65 % of it. Without it the protection
+    /// watches for a sag from the first reading, which cannot tell a wrong supply.
+    #[arg(long)]
+    pub supply_v: Option<f64>,
 }
 
 impl ProtectionArgs {
@@ -42,10 +47,17 @@ impl ProtectionArgs {
             self.warn_temp_c < self.halt_temp_c,
             "--warn-temp-c must be below --halt-temp-c"
         );
+        if let Some(v) = self.supply_v {
+            anyhow::ensure!(
+                v > 0.0 && v <= 24.0,
+                "--supply-v {v}: give the arm's rated supply in volts"
+            );
+        }
         Ok(Thresholds {
             warn_temperature_c: self.warn_temp_c,
             halt_temperature_c: self.halt_temp_c,
             grip_load_pct: self.grip_load_pct,
+            rated_supply_v: self.supply_v,
             ..Thresholds::default()
         })
     }

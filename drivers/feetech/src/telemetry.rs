@@ -76,6 +76,10 @@ pub struct Thresholds {
     pub grip_torque_pct: f64,
     pub warn_voltage_fraction: f64,
     pub halt_voltage_fraction: f64,
+    /// The arm's rated supply, volts (12 for a follower of 12 V motors, 5 for a leader or a
+    /// 7.4 V-motor arm): the voltage fractions are of this. `None`: of the first reading,
+    /// which cannot tell a 5 V supply on a 12 V arm.
+    pub rated_supply_v: Option<f64>,
 }
 
 impl Default for Thresholds {
@@ -91,6 +95,7 @@ impl Default for Thresholds {
             grip_torque_pct: 15.0,
             warn_voltage_fraction: 0.80,
             halt_voltage_fraction: 0.65,
+            rated_supply_v: None,
         }
     }
 }
@@ -158,7 +163,9 @@ impl Monitor {
         } else {
             *since = None;
         }
-        let first = *self.first_voltage.get_or_insert(t.voltage_v);
+        let first = th
+            .rated_supply_v
+            .unwrap_or_else(|| *self.first_voltage.get_or_insert(t.voltage_v));
         if first > 0.0 && t.voltage_v < th.halt_voltage_fraction * first {
             return Verdict::Halt(format!(
                 "the supply sagged to {:.1} V at {name} (from {first:.1} V)",
@@ -292,6 +299,29 @@ mod tests {
             m.check(2, "c", &sample(40.0, 1.0, 7.0, t0), false),
             Verdict::Halt(_)
         ));
+    }
+
+    #[test]
+    fn a_5_v_supply_on_a_12_v_arm_halts_once_the_rating_is_known() {
+        let t0 = Instant::now();
+        // Relative to the first reading, a 5 V supply looks steady.
+        let mut m = Monitor::default();
+        assert_eq!(
+            m.check(0, "a", &sample(30.0, 5.0, 5.0, t0), false),
+            Verdict::Ok
+        );
+        let mut m = Monitor::new(Thresholds {
+            rated_supply_v: Some(12.0),
+            ..Thresholds::default()
+        });
+        assert!(matches!(
+            m.check(0, "a", &sample(30.0, 5.0, 5.0, t0), false),
+            Verdict::Halt(_)
+        ));
+        assert_eq!(
+            m.check(0, "a", &sample(30.0, 5.0, 11.8, t0), false),
+            Verdict::Ok
+        );
     }
 
     #[test]
