@@ -11,7 +11,7 @@ use pfp_servo_emulator::{ArmKind, Emulator, EmulatorConfig, Faults};
 mod arms;
 #[path = "common/dataset.rs"]
 mod dataset;
-use arms::{calibrated_pair, emulator};
+use arms::{arm_holding, calibrated_pair, emulator};
 
 fn pfp(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_pfp"))
@@ -485,28 +485,6 @@ fn teleop_on_the_hardware_path_records_a_lerobot_dataset() {
         "{}",
         text(&bad)
     );
-}
-
-/// An emulated arm (no hand motion) whose servos hold `kind`'s matching calibration, and the
-/// file of it in `dir`.
-fn arm_holding(kind: ArmKind, dir: &Path, name: &str) -> (Emulator, PathBuf) {
-    let emu = Emulator::start(EmulatorConfig {
-        hand_motion: false,
-        ..EmulatorConfig::new(kind)
-    })
-    .unwrap();
-    let cal = pfp_servo_emulator::matching_calibration(kind);
-    let role = match kind {
-        ArmKind::Leader => pfp_feetech::ArmRole::Leader,
-        _ => pfp_feetech::ArmRole::Follower,
-    };
-    let bus = pfp_feetech::Bus::open(&emu.port(), 1_000_000).unwrap();
-    let mut arm = pfp_feetech::So101Arm::connect(bus, role).unwrap();
-    arm.set_calibration(cal.clone()).unwrap();
-    drop(arm);
-    let path = dir.join(format!("{name}.json"));
-    cal.save(&path).unwrap();
-    (emu, path)
 }
 
 #[test]

@@ -276,3 +276,54 @@ fn sigterm_to_the_app_turns_every_servo_off_and_keeps_the_episodes() {
         1
     );
 }
+
+#[test]
+fn the_check_arm_window_reads_the_arm_torque_off_and_names_a_swapped_port() {
+    use pfp_app::gui::arm_check::{ARM_OK_TEXT, CHECK_ARM_LABEL, READ_ARM_LABEL};
+    let dir = tempfile::tempdir().unwrap();
+    let (leader, lcal) = arms::arm_holding(ArmKind::Leader, dir.path(), "leader");
+    let (follower, fcal) = arms::arm_holding(ArmKind::Follower, dir.path(), "follower");
+    for (port, want) in [
+        (follower.port(), ARM_OK_TEXT),
+        (leader.port(), "this looks like the leader arm"),
+    ] {
+        let settings = Settings {
+            source: SourceKind::Hardware,
+            hardware: HardwareSettings {
+                follower_port: port.clone(),
+                follower_calibration: fcal.display().to_string(),
+                leader_calibration: lcal.display().to_string(),
+                ..HardwareSettings::default()
+            },
+            ..Settings::default()
+        };
+        let mut h = Harness::builder()
+            .with_size(egui::vec2(1280.0, 800.0))
+            .build_eframe(move |_cc| PfpApp::new(settings));
+        h.get_by_label(CHECK_ARM_LABEL).click();
+        h.run_ok();
+        h.get_by_label(READ_ARM_LABEL).click();
+        h.run_ok();
+        step_until(&mut h, "a reading", |a| {
+            a.arm_check.as_ref().is_some_and(|c| c.latest.is_some())
+        });
+        h.step();
+        assert!(
+            h.query_by_label_contains(want).is_some(),
+            "{port}: {:?}",
+            h.state()
+                .arm_check
+                .as_ref()
+                .unwrap()
+                .latest
+                .as_ref()
+                .map(|r| r.as_ref().map(|(c, _)| c.problems.clone()))
+        );
+    }
+    for emu in [&leader, &follower] {
+        assert!(
+            emu.goals().torque.iter().all(|t| !t.what.on),
+            "torque never on"
+        );
+    }
+}

@@ -6,6 +6,7 @@ pub mod act_dagger;
 pub mod act_eval;
 pub mod act_options;
 pub mod adapt;
+pub mod arm_check;
 pub mod arms;
 pub mod batched;
 pub mod cli;

@@ -54,3 +54,25 @@ pub fn calibrated_pair(dir: &Path) -> (Emulator, Emulator, PathBuf, PathBuf) {
     calibrate(&follower, "follower", &fcal);
     (leader, follower, lcal, fcal)
 }
+
+/// An emulated arm (no hand motion) whose servos hold `kind`'s matching calibration, and the
+/// file of it in `dir`.
+pub fn arm_holding(kind: ArmKind, dir: &Path, name: &str) -> (Emulator, PathBuf) {
+    let emu = Emulator::start(EmulatorConfig {
+        hand_motion: false,
+        ..EmulatorConfig::new(kind)
+    })
+    .unwrap();
+    let cal = pfp_servo_emulator::matching_calibration(kind);
+    let role = match kind {
+        ArmKind::Leader => pfp_feetech::ArmRole::Leader,
+        _ => pfp_feetech::ArmRole::Follower,
+    };
+    let bus = pfp_feetech::Bus::open(&emu.port(), 1_000_000).unwrap();
+    let mut arm = pfp_feetech::So101Arm::connect(bus, role).unwrap();
+    arm.set_calibration(cal.clone()).unwrap();
+    drop(arm);
+    let path = dir.join(format!("{name}.json"));
+    cal.save(&path).unwrap();
+    (emu, path)
+}

@@ -43,6 +43,8 @@ pub struct PfpApp {
     pub calibration: Option<CalibrationTool>,
     /// The data set review window, while open.
     pub review: Option<ReviewWindow>,
+    /// The Check arm window, while open.
+    pub arm_check: Option<super::arm_check::ArmCheckWindow>,
 }
 
 impl std::fmt::Debug for PfpApp {
@@ -67,6 +69,7 @@ impl PfpApp {
             automation: None,
             calibration: None,
             review: None,
+            arm_check: None,
         }
     }
 
@@ -266,6 +269,16 @@ impl eframe::App for PfpApp {
                 .show(ui.ctx(), |ui| review.ui(ui));
             if !open {
                 self.review = None;
+            }
+        }
+        if let Some(check) = self.arm_check.as_mut() {
+            let mut open = true;
+            egui::Window::new(super::arm_check::CHECK_ARM_LABEL)
+                .open(&mut open)
+                .default_size([720.0, 360.0])
+                .show(ui.ctx(), |ui| check.ui(ui));
+            if !open {
+                self.arm_check = None;
             }
         }
         if self.handle.is_some() {

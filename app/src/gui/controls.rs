@@ -86,7 +86,23 @@ fn settings_ui(ui: &mut egui::Ui, app: &mut PfpApp) {
         });
     if s.source == SourceKind::Hardware {
         hardware_ui(ui, &mut s.hardware);
+        if ui
+            .button(super::arm_check::CHECK_ARM_LABEL)
+            .on_hover_text("A new arm's first look: torque off, nothing written")
+            .clicked()
+        {
+            let h = &app.settings.hardware;
+            app.arm_check = match app.arm_check.take() {
+                Some(_) => None,
+                None => Some(super::arm_check::ArmCheckWindow::new(
+                    &h.follower_port,
+                    &h.follower_calibration,
+                    &h.leader_calibration,
+                )),
+            };
+        }
     }
+    let s = &mut app.settings;
     egui::ComboBox::from_label("Domain")
         .selected_text(s.domain.clone())
         .show_ui(ui, |ui| {

@@ -2,6 +2,7 @@
 //! headless with `egui_kittest`; [`run`] opens it in a window.
 
 mod app;
+pub mod arm_check;
 pub mod automation;
 pub mod calibration;
 mod controls;
