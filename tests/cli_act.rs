@@ -124,7 +124,15 @@ struct Arm {
 }
 
 fn arm() -> Arm {
-    let emu = Emulator::start(EmulatorConfig::new(ArmKind::Follower)).unwrap();
+    arm_with(pfp_servo_emulator::Faults::default())
+}
+
+fn arm_with(faults: pfp_servo_emulator::Faults) -> Arm {
+    let emu = Emulator::start(EmulatorConfig {
+        faults,
+        ..EmulatorConfig::new(ArmKind::Follower)
+    })
+    .unwrap();
     let dir = tempfile::tempdir().unwrap();
     let calibration = dir.path().join("follower.json");
     matching_calibration(ArmKind::Follower)
@@ -628,5 +636,87 @@ fn servos_holding_another_calibration_are_refused_and_the_arm_waits_for_a_yes_to
             .skip(before)
             .all(|t| !t.what.on),
         "torque went on without the operator"
+    );
+}
+
+/// `--halt hold` means something after a protection halt: the motor that tripped goes limp,
+/// the others hold until the operator ends the program, and then every torque goes off.
+#[test]
+fn after_a_protection_halt_under_hold_the_other_motors_hold_until_the_operator_stops() {
+    let dir = tempfile::tempdir().unwrap();
+    let ck = dir.path().join("act");
+    checkpoint(&ck, &[(FRONT, [24, 32])]);
+    let arm = arm_with(pfp_servo_emulator::Faults {
+        hot: Some(3),
+        hot_rate: 25.0,
+        ..pfp_servo_emulator::Faults::default()
+    });
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_pfp"))
+        .args(["run", "--follower", &arm.emu.port()])
+        .args(["--calibration", arm.calibration.to_str().unwrap()])
+        .args(["--policy", ck.to_str().unwrap(), "--units", "degrees"])
+        .args([
+            "--camera",
+            "pattern:64x48@60",
+            "--camera-map",
+            &format!("{FRONT}=pattern"),
+        ])
+        .args(["--halt", "hold", "--yes", "--episode-time", "60"])
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    let torque = |emu: &Emulator| -> Vec<bool> {
+        let mut bus = emu.bus();
+        bus.advance(std::time::Instant::now());
+        bus.servos.iter().map(|s| s.torque_on()).collect()
+    };
+    // The elbow heats at 25 °C/s: protection halts it near 65 °C, a couple of seconds in.
+    loop {
+        let on = torque(&arm.emu);
+        if torque_went_on(&arm.emu) && on == [true, true, false, true, true, true] {
+            break;
+        }
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "pfp run exited at the halt"
+        );
+        assert!(
+            start.elapsed() < std::time::Duration::from_secs(30),
+            "{on:?}"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    // Still holding a second later: the program waits for the operator.
+    std::thread::sleep(std::time::Duration::from_secs(1));
+    assert!(child.try_wait().unwrap().is_none());
+    assert_eq!(torque(&arm.emu), [true, true, false, true, true, true]);
+    let pid = child.id().to_string();
+    assert!(
+        std::process::Command::new("kill")
+            .args(["-TERM", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let status = child.wait().unwrap();
+    let mut err = String::new();
+    use std::io::Read as _;
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    assert!(
+        !status.success(),
+        "the run ended on the protection halt: {err}"
+    );
+    assert!(err.contains("The other motors hold"), "{err}");
+    assert!(
+        torque(&arm.emu).iter().all(|on| !on),
+        "torque off at the end"
     );
 }

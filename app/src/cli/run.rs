@@ -121,6 +121,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         );
         handle.send(crate::deploy::Command::Start);
     }
+    let holding =
+        !args.sim && args.hardware.protection.halt_mode()? == crate::deploy::HaltMode::Hold;
     let mut printed = 0;
     let mut warned: Option<String> = None;
     loop {
@@ -154,6 +156,18 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         }
         if let Some(error) = &snap.error {
             let error = error.clone();
+            let protection = snap.telemetry.as_ref().and_then(|t| t.protection.clone());
+            if let Some(reason) = protection.filter(|_| holding) {
+                // With --halt hold the other motors hold where they are: they keep holding
+                // until the operator ends the program, rather than falling as it exits.
+                eprintln!(
+                    "motor protection: {reason}. The other motors hold; Ctrl-C or SIGTERM \
+                     turns their torque off and exits (support the arm first)."
+                );
+                while !STOP.load(Ordering::Relaxed) {
+                    std::thread::sleep(Duration::from_millis(50));
+                }
+            }
             // Shut down here (halt, last commit) so that a failed halt is said, not lost.
             if handle.shutdown().is_ok_and(|r| r.halt_failed) {
                 crate::deploy::exit::torque_may_be_on("the arm could not be halted");

@@ -10,6 +10,9 @@ use crate::error::{Error, Result};
 use crate::registers as reg;
 use crate::so101::{IDS, MOTORS};
 
+/// How recent the last reading must be for a hold that cannot read the arm now.
+const HOLD_LAST_READ_WITHIN: std::time::Duration = std::time::Duration::from_millis(500);
+
 impl So101Arm {
     /// Torque on: first every goal is set to the present position (a servo keeps whatever goal
     /// it last held, and would jump there) and read back, since a SYNC_WRITE is never
@@ -186,18 +189,34 @@ impl So101Arm {
     }
 
     /// The configured halt: torque off, or hold (goal = present position, torque kept on).
-    /// A hold that cannot read the arm falls back to torque off.
+    /// A hold that cannot read the arm holds where it was last read (within 500 ms), or keeps
+    /// the goals in force; with neither it falls back to torque off.
     pub fn halt(&mut self) -> Result<()> {
         match self.safety.halt {
             HaltMode::TorqueOff => self.torque_off(),
             HaltMode::Hold if !self.torque_on => Ok(()),
             HaltMode::Hold => {
-                let held = self
-                    .read_state()
-                    .and_then(|state| self.sync_write_goals(&state.position).map(|()| state));
+                // Where the arm cannot be read now (a servo whose every reply carries its
+                // overheat bit), it holds where it was last read, if that was a moment ago.
+                let position = match self.read_state() {
+                    Ok(state) => Ok(state.position),
+                    Err(e) => match self.present {
+                        Some((p, at)) if at.elapsed() < HOLD_LAST_READ_WITHIN => {
+                            tracing::warn!(
+                                port = self.bus.port(),
+                                "reading the arm failed ({e}): holding where it was last read"
+                            );
+                            Ok(p)
+                        }
+                        // Held already: the servos keep the goals in force.
+                        _ if self.last_goal.is_some() => return Ok(()),
+                        _ => Err(e),
+                    },
+                };
+                let held = position.and_then(|p| self.sync_write_goals(&p).map(|()| p));
                 match held {
-                    Ok(state) => {
-                        self.last_goal = Some(state.position);
+                    Ok(position) => {
+                        self.last_goal = Some(position);
                         self.last_goal_at = Some(Instant::now());
                         Ok(())
                     }
