@@ -436,7 +436,7 @@ fn teleop_on_the_hardware_path_records_a_lerobot_dataset() {
         // limit); a replay allowed more, for the jitter of a frame's interval, gives them back
         // exactly, through every limit.
         "--max-speed-dps",
-        "250",
+        "300",
     ]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(

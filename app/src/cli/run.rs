@@ -106,10 +106,16 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     if ask {
         config.autostart = false;
     }
-    ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed))
-        .context("installing the Ctrl-C handler")?;
+    let stop_on_signals = || {
+        ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed))
+            .context("installing the Ctrl-C handler")
+    };
+    if !ask {
+        stop_on_signals()?;
+    }
     let handle = LoopHandle::spawn(source, policy, config)?;
     if ask {
+        // Until the answer, Ctrl-C ends the program as usual: nothing has moved.
         let question = format!(
             "The follower is connected with torque off; it will move under {}. Ctrl-C or \
              SIGTERM halts it (torque off) at any time. Start?",
@@ -119,6 +125,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             crate::arms::confirm(&question)?,
             "not started: answer y at the prompt, or pass --yes to start without it"
         );
+        stop_on_signals()?;
         handle.send(crate::deploy::Command::Start);
     }
     let holding =

@@ -192,7 +192,15 @@ fn a_hot_motor_warns_then_halts_and_goals_are_refused_until_cleared() {
 
 #[test]
 fn a_leader_that_disagrees_is_refused_with_strict_and_approached_slowly_without() {
-    let (leader_emu, follower_emu) = (emulator(ArmKind::Leader), emulator(ArmKind::Follower));
+    // A leader standing still: its elbow stays 400 ticks from the follower's, so the approach
+    // (10 ticks a cycle) has not caught up within the run (a leader swept by hand could pass
+    // the follower's pose early, after which the elbow follows at the speed limit).
+    let leader_emu = Emulator::start(EmulatorConfig {
+        hand_motion: false,
+        ..EmulatorConfig::new(ArmKind::Leader)
+    })
+    .unwrap();
+    let follower_emu = emulator(ArmKind::Follower);
     let mut leader = calibrated(&leader_emu, ArmRole::Leader, ArmKind::Leader);
     // The follower's calibration puts the elbow 400 ticks (35°) away from the leader's.
     let mut cal = calibration_for(ArmKind::Follower);
@@ -222,8 +230,9 @@ fn a_leader_that_disagrees_is_refused_with_strict_and_approached_slowly_without(
     );
     assert_eq!(report.cycles, 0);
     assert_eq!(follower_emu.goals().count, 0, "no goal was sent");
+    // 300 ms at 60 Hz: 18 cycles, 180 ticks of the 286 to within the 10° limit.
     let slow = TeleopConfig {
-        duration: Some(Duration::from_millis(500)),
+        duration: Some(Duration::from_millis(300)),
         ..strict
     };
     let slow = TeleopConfig {
