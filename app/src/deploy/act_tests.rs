@@ -30,17 +30,23 @@ fn run(
     inference: ActInference,
     engine: ActEngine,
 ) -> std::sync::Arc<Snapshot> {
+    let options = ActOptions {
+        camera_map: vec![("observation.images.front".into(), OVERVIEW_CAMERA.into())],
+        inference,
+        gripper: GripperUnits::Percent,
+        // The fixture's goals stay within ±100: either of LeRobot's units would fit.
+        units: UnitsFlag::Degrees,
+        engine,
+        temporal_ensemble: None,
+    };
+    settle(dir, options).unwrap()
+}
+
+/// One simulator episode of the checkpoint in `dir`, until its goals settle (80 actions).
+fn settle(dir: &std::path::Path, options: ActOptions) -> anyhow::Result<std::sync::Arc<Snapshot>> {
     let policy = PolicyChoice::Act(ActChoice {
         dir: dir.to_path_buf(),
-        options: ActOptions {
-            camera_map: vec![("observation.images.front".into(), OVERVIEW_CAMERA.into())],
-            inference,
-            gripper: GripperUnits::Percent,
-            // The fixture's goals stay within ±100: either of LeRobot's units would fit.
-            units: UnitsFlag::Degrees,
-            engine,
-            temporal_ensemble: None,
-        },
+        options,
     });
     let config = LoopConfig {
         hz: 100.0,
@@ -52,11 +58,10 @@ fn run(
         SourceChoice::Sim(SimConfig::new("train", 0)),
         policy,
         config,
-    )
-    .unwrap();
-    wait_for(&handle, "the goals to settle", |s| {
+    )?;
+    Ok(wait_for(&handle, "the goals to settle", |s| {
         s.error.is_some() || s.actions_applied >= 80
-    })
+    }))
 }
 
 #[test]
@@ -118,28 +123,12 @@ fn goals_for(action: &[f32], units: UnitsFlag, marker: Option<&str>) -> anyhow::
     if let Some(arm) = marker {
         Fixture::write_units(dir.path(), arm, "percent").unwrap();
     }
-    let policy = PolicyChoice::Act(ActChoice {
-        dir: dir.path().to_path_buf(),
-        options: ActOptions {
-            camera_map: vec![("observation.images.front".into(), OVERVIEW_CAMERA.into())],
-            units,
-            ..ActOptions::default()
-        },
-    });
-    let config = LoopConfig {
-        hz: 100.0,
-        autostart: true,
-        episodes: Some(1),
-        ..LoopConfig::default()
+    let options = ActOptions {
+        camera_map: vec![("observation.images.front".into(), OVERVIEW_CAMERA.into())],
+        units,
+        ..ActOptions::default()
     };
-    let handle = LoopHandle::spawn(
-        SourceChoice::Sim(SimConfig::new("train", 0)),
-        policy,
-        config,
-    )?;
-    let s = wait_for(&handle, "the goals to settle", |s| {
-        s.error.is_some() || s.actions_applied >= 80
-    });
+    let s = settle(dir.path(), options)?;
     if let Some(e) = &s.error {
         anyhow::bail!("{e}");
     }

@@ -245,14 +245,7 @@ fn a_released_grip_never_gets_more_than_the_gripper_limit() {
         std::thread::sleep(Duration::from_millis(5));
     }
     emu.set_faults(Faults::default());
-    goals[5] = 2500;
-    // The goal opens at the speed limit; past half open the grip is released.
-    let start = Instant::now();
-    while arm.is_grip_limited() && start.elapsed() < Duration::from_secs(2) {
-        arm.write_goals(goals).unwrap();
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    assert!(!arm.is_grip_limited());
+    open_until_released(&mut arm, goals);
     assert_eq!(emu.bus().servos[5].get(reg::TORQUE_LIMIT), 500);
 }
 

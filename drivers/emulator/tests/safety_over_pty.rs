@@ -145,13 +145,7 @@ fn a_sustained_grip_is_limited_before_the_servo_overloads_and_released_on_open()
         );
         assert!(gripper.torque_on());
     }
-    goals[5] = 2500; // open, at the speed limit
-    let start = Instant::now();
-    while arm.is_grip_limited() && start.elapsed() < Duration::from_secs(2) {
-        arm.write_goals(goals).unwrap();
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    assert!(!arm.is_grip_limited());
+    open_until_released(&mut arm, goals);
     // The limit from before the grip (the gripper's 500), never the servo's full 1000.
     assert_eq!(emu.bus().servos[5].get(reg::TORQUE_LIMIT), 500);
 }

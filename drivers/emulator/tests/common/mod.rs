@@ -24,3 +24,15 @@ pub fn calibrated(emu: &Emulator, role: ArmRole, arm: ArmKind) -> So101Arm {
     a.set_calibration(calibration_for(arm)).unwrap();
     a
 }
+
+/// Opens the gripper (the other joints at `goals`) until its limited grip is released: the
+/// goal opens at the speed limit, and past half open the limit goes.
+pub fn open_until_released(arm: &mut So101Arm, mut goals: [i32; 6]) {
+    goals[5] = 2500;
+    let start = std::time::Instant::now();
+    while arm.is_grip_limited() && start.elapsed() < std::time::Duration::from_secs(2) {
+        arm.write_goals(goals).unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    assert!(!arm.is_grip_limited(), "the grip was never released");
+}
