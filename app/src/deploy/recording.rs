@@ -141,11 +141,14 @@ impl Recording {
             tracing::info!(episodes = recorder.episodes(), "resuming the data set");
         }
         // LeRobot's files do not say the joints' units; this app records degrees throughout.
-        crate::joint_units::write_marker(
-            &config.root.join("meta"),
-            crate::joint_units::ArmUnits::Degrees,
-            "degrees",
-        )?;
+        // A set resumed here keeps what it says (a set LeRobot recorded says nothing).
+        if !config.resume {
+            crate::joint_units::write_marker(
+                &config.root.join("meta"),
+                crate::joint_units::ArmUnits::Degrees,
+                "degrees",
+            )?;
+        }
         let committed = recorder.episodes();
         let recorder = Arc::new(Mutex::new(recorder));
         let committer = Committer::spawn(Arc::clone(&recorder), config.commit_delay)?;
