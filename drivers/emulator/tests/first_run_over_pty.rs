@@ -389,3 +389,41 @@ fn a_stalled_teleop_or_replay_cycle_trips_the_watchdog_and_ends_with_torque_off(
 fn arm_pose_rad(arm: &mut So101Arm) -> [f64; 6] {
     arm.read_model_rad().unwrap()
 }
+
+#[test]
+fn teleop_stops_after_ten_failed_telemetry_reads_in_a_row_and_the_broadcast_lets_go() {
+    use pfp_feetech::teleop::{TeleopConfig, teleoperate};
+    use std::sync::atomic::AtomicBool;
+    let (leader_emu, follower_emu) = (emulator(ArmKind::Leader), emulator(ArmKind::Follower));
+    let mut leader = calibrated(&leader_emu, ArmRole::Leader, ArmKind::Leader);
+    let mut follower = calibrated(&follower_emu, ArmRole::Follower, ArmKind::Follower);
+    // Without the watchdog, which would stop it first (each cycle now waits out the
+    // follower's timeouts): the telemetry limit on its own.
+    let config = TeleopConfig {
+        duration: Some(Duration::from_secs(10)),
+        watchdog: None,
+        ..TeleopConfig::default()
+    };
+    let mut cycles = 0;
+    // From the 20th cycle on the follower answers nothing: no telemetry, no protection.
+    let report = teleoperate(
+        &mut leader,
+        &mut follower,
+        config,
+        &AtomicBool::new(false),
+        |_| {
+            cycles += 1;
+            if cycles == 20 {
+                follower_emu.set_faults(Faults {
+                    drop: 1.0,
+                    ..Faults::default()
+                });
+            }
+        },
+    );
+    let err = report.error.expect("the loop stopped");
+    assert!(matches!(err, Error::Timeout { .. }), "{err}");
+    assert!(report.cycles < 40, "{} cycles", report.cycles);
+    // The torque off at the end gets no replies either; its broadcast still reaches every servo.
+    assert!(follower_emu.bus().servos.iter().all(|s| !s.torque_on()));
+}
