@@ -4,6 +4,8 @@
 use clap::Args;
 use pfp_feetech::{HaltMode, Thresholds};
 
+use crate::arms::EepromWrites;
+
 #[derive(Debug, Clone, Args)]
 pub struct ProtectionArgs {
     /// What every halt does (emergency stop, Stop, errors, the watchdog, the end):
@@ -65,5 +67,25 @@ impl ProtectionArgs {
     pub fn watchdog(&self) -> anyhow::Result<std::time::Duration> {
         anyhow::ensure!(self.watchdog_ms > 0, "--watchdog-ms must be positive");
         Ok(std::time::Duration::from_millis(self.watchdog_ms))
+    }
+}
+
+/// The confirmations of the commands that drive the follower (`run`, `teleop`, `replay`).
+#[derive(Debug, Clone, Args)]
+pub struct ConfirmArgs {
+    /// Answer yes to every confirmation, for scripts: write a calibration file to servos that
+    /// hold other offsets or limits, and (`pfp run`) start on the arm without asking.
+    #[arg(long)]
+    pub yes: bool,
+}
+
+impl ConfirmArgs {
+    /// Whether a differing calibration file is written: asked on the terminal, or `--yes`.
+    pub fn eeprom_writes(&self) -> EepromWrites {
+        if self.yes {
+            EepromWrites::Allow
+        } else {
+            EepromWrites::Ask
+        }
     }
 }

@@ -11,7 +11,7 @@ use pfp_feetech::replay::{ReplayConfig, replay};
 use pfp_feetech::teleop::LeaderCheck;
 use pfp_feetech::{ArmRole, Safety};
 
-use crate::arms::{EepromWrites, calibration_file, open_arm};
+use crate::arms::{calibration_file, open_arm};
 
 #[derive(Debug, Args)]
 pub struct ReplayArgs {
@@ -47,10 +47,8 @@ pub struct ReplayArgs {
     /// tell.
     #[arg(long, value_enum, default_value = "auto")]
     pub units: crate::joint_units::UnitsFlag,
-    /// Answer yes to every confirmation: write a calibration file to servos that hold other
-    /// offsets or limits (for scripts).
-    #[arg(long)]
-    pub yes: bool,
+    #[command(flatten)]
+    pub confirm: super::protection_args::ConfirmArgs,
     #[command(flatten)]
     pub speed: super::speed_args::SpeedArgs,
     #[command(flatten)]
@@ -90,11 +88,7 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
         &calibration,
     )?)?;
     let goals = crate::sim_replay::goals_rad(&actions, units, &spans)?;
-    let writes = if args.yes {
-        EepromWrites::Allow
-    } else {
-        EepromWrites::Ask
-    };
+    let writes = args.confirm.eeprom_writes();
     let mut follower = open_arm(
         port,
         ArmRole::Follower,

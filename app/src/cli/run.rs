@@ -102,7 +102,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     config.record = record;
     // On the arm, the operator starts it: the source opens (torque off) and the policy loads
     // first, so every error comes before the prompt.
-    let ask = matches!(source, SourceChoice::Hardware(_)) && !args.hardware.yes;
+    let ask = matches!(source, SourceChoice::Hardware(_)) && !args.hardware.confirm.yes;
     if ask {
         config.autostart = false;
     }

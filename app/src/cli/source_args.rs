@@ -10,7 +10,7 @@ use pfp_feetech::ArmRole;
 use pfp_feetech::teleop::LeaderCheck;
 use pfp_lerobot::VideoCodec;
 
-use crate::arms::{EepromWrites, calibration_file};
+use crate::arms::calibration_file;
 use crate::deploy::{ArmConfig, CameraPoseFile, HardwareConfig, RecordConfig};
 
 /// Recording a LeRobot v3.0 data set.
@@ -84,10 +84,8 @@ pub struct HardwareArgs {
     leader_calibration: Option<PathBuf>,
     #[command(flatten)]
     pub protection: super::protection_args::ProtectionArgs,
-    /// Answer yes to every confirmation: write a calibration file to servos that hold other
-    /// offsets or limits, and start on the arm without waiting for Enter (for scripts).
-    #[arg(long)]
-    pub yes: bool,
+    #[command(flatten)]
+    pub confirm: super::protection_args::ConfirmArgs,
     /// Teleoperation: refuse to start when leader and follower disagree by more than
     /// --max-mismatch-deg (instead of moving the follower there slowly).
     #[arg(long)]
@@ -163,11 +161,7 @@ impl HardwareArgs {
                 strict: self.strict,
                 ..LeaderCheck::default()
             },
-            eeprom_writes: if self.yes {
-                EepromWrites::Allow
-            } else {
-                EepromWrites::Ask
-            },
+            eeprom_writes: self.confirm.eeprom_writes(),
             camera_model: match &self.camera_pose {
                 Some(p) => Some(CameraPoseFile::load(p)?.camera()),
                 None => None,

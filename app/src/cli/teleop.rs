@@ -29,10 +29,8 @@ pub struct TeleopArgs {
     /// Stop after this many seconds (default: run until killed).
     #[arg(long)]
     pub seconds: Option<f64>,
-    /// Answer yes to every confirmation: write a calibration file to servos that hold other
-    /// offsets or limits (for scripts).
-    #[arg(long)]
-    pub yes: bool,
+    #[command(flatten)]
+    pub confirm: super::protection_args::ConfirmArgs,
     #[command(flatten)]
     pub speed: super::speed_args::SpeedArgs,
     #[command(flatten)]
@@ -52,7 +50,7 @@ pub struct TeleopArgs {
 /// Set by Ctrl-C or SIGTERM: the loop ends and the follower's torque goes off, as on `--seconds`.
 static STOP: AtomicBool = AtomicBool::new(false);
 
-use crate::arms::{EepromWrites, calibration_file, open_arm as open};
+use crate::arms::{calibration_file, open_arm as open};
 
 pub fn run(args: TeleopArgs) -> anyhow::Result<()> {
     anyhow::ensure!(
@@ -61,11 +59,7 @@ pub fn run(args: TeleopArgs) -> anyhow::Result<()> {
     );
     let leader_cal = calibration_file(args.leader_calibration.as_deref(), ArmRole::Leader)?;
     let follower_cal = calibration_file(args.follower_calibration.as_deref(), ArmRole::Follower)?;
-    let writes = if args.yes {
-        EepromWrites::Allow
-    } else {
-        EepromWrites::Ask
-    };
+    let writes = args.confirm.eeprom_writes();
     let mut leader = open(
         &args.leader,
         ArmRole::Leader,

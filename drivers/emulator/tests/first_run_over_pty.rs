@@ -331,9 +331,7 @@ fn a_stalled_teleop_or_replay_cycle_trips_the_watchdog_and_ends_with_torque_off(
     use pfp_feetech::replay::{ReplayConfig, replay};
     use pfp_feetech::teleop::{TeleopConfig, teleoperate};
     use std::sync::atomic::AtomicBool;
-    let (leader_emu, follower_emu) = (emulator(ArmKind::Leader), emulator(ArmKind::Follower));
-    let mut leader = calibrated(&leader_emu, ArmRole::Leader, ArmKind::Leader);
-    let mut follower = calibrated(&follower_emu, ArmRole::Follower, ArmKind::Follower);
+    let (_leader_emu, follower_emu, mut leader, mut follower) = calibrated_pair();
     let config = TeleopConfig {
         duration: Some(Duration::from_secs(5)),
         ..TeleopConfig::default()
@@ -394,9 +392,7 @@ fn arm_pose_rad(arm: &mut So101Arm) -> [f64; 6] {
 fn teleop_stops_after_ten_failed_telemetry_reads_in_a_row_and_the_broadcast_lets_go() {
     use pfp_feetech::teleop::{TeleopConfig, teleoperate};
     use std::sync::atomic::AtomicBool;
-    let (leader_emu, follower_emu) = (emulator(ArmKind::Leader), emulator(ArmKind::Follower));
-    let mut leader = calibrated(&leader_emu, ArmRole::Leader, ArmKind::Leader);
-    let mut follower = calibrated(&follower_emu, ArmRole::Follower, ArmKind::Follower);
+    let (_leader_emu, follower_emu, mut leader, mut follower) = calibrated_pair();
     // Without the watchdog, which would stop it first (each cycle now waits out the
     // follower's timeouts): the telemetry limit on its own.
     let config = TeleopConfig {

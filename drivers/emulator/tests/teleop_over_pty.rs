@@ -7,8 +7,8 @@ use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 use common::*;
+use pfp_feetech::Error;
 use pfp_feetech::teleop::{CycleSample, TeleopConfig, teleoperate};
-use pfp_feetech::{ArmRole, Error};
 use pfp_servo_emulator::{ArmKind, Faults};
 
 fn config(seconds: f64) -> TeleopConfig {
@@ -20,9 +20,7 @@ fn config(seconds: f64) -> TeleopConfig {
 
 #[test]
 fn the_follower_tracks_the_leader() {
-    let (leader_emu, follower_emu) = (emulator(ArmKind::Leader), emulator(ArmKind::Follower));
-    let mut leader = calibrated(&leader_emu, ArmRole::Leader, ArmKind::Leader);
-    let mut follower = calibrated(&follower_emu, ArmRole::Follower, ArmKind::Follower);
+    let (_leader_emu, follower_emu, mut leader, mut follower) = calibrated_pair();
     let mut errors = Vec::new();
     let report = teleoperate(
         &mut leader,
@@ -52,9 +50,7 @@ fn the_follower_tracks_the_leader() {
 
 #[test]
 fn faults_are_counted_and_no_goal_leaves_the_range() {
-    let (leader_emu, follower_emu) = (emulator(ArmKind::Leader), emulator(ArmKind::Follower));
-    let mut leader = calibrated(&leader_emu, ArmRole::Leader, ArmKind::Leader);
-    let mut follower = calibrated(&follower_emu, ArmRole::Follower, ArmKind::Follower);
+    let (leader_emu, follower_emu, mut leader, mut follower) = calibrated_pair();
     let faults = Faults {
         drop: 0.05,
         corrupt: 0.01,
@@ -100,9 +96,7 @@ fn faults_are_counted_and_no_goal_leaves_the_range() {
 
 #[test]
 fn unplugging_the_leader_stops_the_loop_with_a_clear_error() {
-    let (leader_emu, follower_emu) = (emulator(ArmKind::Leader), emulator(ArmKind::Follower));
-    let mut leader = calibrated(&leader_emu, ArmRole::Leader, ArmKind::Leader);
-    let mut follower = calibrated(&follower_emu, ArmRole::Follower, ArmKind::Follower);
+    let (leader_emu, follower_emu, mut leader, mut follower) = calibrated_pair();
     let stop = AtomicBool::new(false);
     let (report, unplugged_at, start) = std::thread::scope(|s| {
         let run = s.spawn(|| {
@@ -134,9 +128,7 @@ fn unplugging_the_leader_stops_the_loop_with_a_clear_error() {
 
 #[test]
 fn a_servo_that_stops_answering_stops_the_loop() {
-    let (leader_emu, follower_emu) = (emulator(ArmKind::Leader), emulator(ArmKind::Follower));
-    let mut leader = calibrated(&leader_emu, ArmRole::Leader, ArmKind::Leader);
-    let mut follower = calibrated(&follower_emu, ArmRole::Follower, ArmKind::Follower);
+    let (leader_emu, _follower_emu, mut leader, mut follower) = calibrated_pair();
     // It dies once teleoperation runs (the start-of-teleop check reads it first).
     let dead_after = leader_emu.bus().elapsed() + Duration::from_millis(300);
     leader_emu.set_faults(Faults {

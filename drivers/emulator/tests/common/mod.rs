@@ -36,3 +36,12 @@ pub fn open_until_released(arm: &mut So101Arm, mut goals: [i32; 6]) {
     }
     assert!(!arm.is_grip_limited(), "the grip was never released");
 }
+
+/// An emulated leader and follower, each connected and calibrated (the emulators first: they
+/// must outlive the arms).
+pub fn calibrated_pair() -> (Emulator, Emulator, So101Arm, So101Arm) {
+    let (leader_emu, follower_emu) = (emulator(ArmKind::Leader), emulator(ArmKind::Follower));
+    let leader = calibrated(&leader_emu, ArmRole::Leader, ArmKind::Leader);
+    let follower = calibrated(&follower_emu, ArmRole::Follower, ArmKind::Follower);
+    (leader_emu, follower_emu, leader, follower)
+}
