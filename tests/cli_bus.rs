@@ -163,12 +163,24 @@ fn ctrl_c_ends_teleop_cleanly_with_the_follower_torque_off() {
 #[test]
 fn setup_motors_assigns_an_id_and_resumes() {
     let emu = emulator(ArmKind::FactoryServo, false);
+    // Without --yes and with no one to answer, nothing is written.
+    let asked = pfp(&[
+        "setup-motors",
+        "--port",
+        &emu.port(),
+        "--motor",
+        "wrist_roll",
+    ]);
+    assert!(!asked.status.success(), "{}", text(&asked));
+    assert!(text(&asked).contains("nothing written"), "{}", text(&asked));
+    assert_eq!(emu.bus().servos[0].id(), 1);
     let o = pfp(&[
         "setup-motors",
         "--port",
         &emu.port(),
         "--motor",
         "wrist_roll",
+        "--yes",
     ]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(

@@ -121,6 +121,34 @@ fn recorded_sim_episodes_agree_across_tables_videos_and_metadata() {
         "{}",
         text(&no_arm.stderr)
     );
+    // A set in LeRobot's range units (or one LeRobot recorded, gripper in percent) is not
+    // appended to in degrees: the resume is refused and the set is left as it was.
+    let marker = ds.join("meta").join(pfp_app::joint_units::MARKER_FILE);
+    std::fs::write(&marker, r#"{"arm":"range_m100_100","gripper":"percent"}"#).expect("marker");
+    let mixed = resume_oracle(ds_arg);
+    assert!(!mixed.status.success());
+    assert!(
+        text(&mixed.stderr).contains("cannot resume")
+            && text(&mixed.stderr).contains("range_m100_100"),
+        "{}",
+        text(&mixed.stderr)
+    );
+    assert_eq!(videos_match_rows(&ds), 3);
+}
+
+/// `pfp run` of the oracle in the simulator, appending to the set at `ds`.
+fn resume_oracle(ds: &str) -> std::process::Output {
+    pfp(&[
+        "run",
+        "--sim",
+        "--policy",
+        "oracle",
+        "--record",
+        ds,
+        "--resume",
+        "--frame-side",
+        "64",
+    ])
 }
 
 #[test]
@@ -172,17 +200,7 @@ fn sigkill_in_episode_three_keeps_episodes_one_and_two() {
     assert_eq!(videos_match_rows(&ds), 2);
 
     // Resuming removes the leftovers and appends as episode 3.
-    let out = pfp(&[
-        "run",
-        "--sim",
-        "--policy",
-        "oracle",
-        "--record",
-        ds_arg,
-        "--resume",
-        "--frame-side",
-        "64",
-    ]);
+    let out = resume_oracle(ds_arg);
     assert!(out.status.success(), "{}", text(&out.stderr));
     assert!(!partial.exists());
     assert_eq!(videos_match_rows(&ds), 3);

@@ -4,7 +4,8 @@ use std::io::BufRead as _;
 
 use anyhow::Context as _;
 use clap::Args;
-use pfp_feetech::setup::{SetupOutcome, setup_motor};
+use pfp_feetech::registers::DEFAULT_BAUD;
+use pfp_feetech::setup::{SetupOutcome, find_single_motor, setup_motor};
 use pfp_feetech::{MOTORS, so101};
 
 #[derive(Debug, Args)]
@@ -18,6 +19,10 @@ pub struct SetupMotorsArgs {
     /// Resume at this motor (the order is gripper, wrist_roll, …, shoulder_pan).
     #[arg(long)]
     pub from: Option<String>,
+    /// Write without asking, for scripts (with `--motor`; the step-by-step set-up asks at each
+    /// motor's Enter).
+    #[arg(long)]
+    pub yes: bool,
 }
 
 fn motor(name: &str) -> anyhow::Result<so101::Motor> {
@@ -39,9 +44,27 @@ fn set_one(port: &str, m: so101::Motor) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// With `--motor` and without `--yes`: says what would be written into the connected motor's
+/// EEPROM and asks first. Nothing is asked when the motor is already set up.
+fn confirm_one(port: &str, m: so101::Motor) -> anyhow::Result<bool> {
+    let (id, baud) = find_single_motor(port)?;
+    if id == m.id && baud == DEFAULT_BAUD {
+        return Ok(true);
+    }
+    crate::arms::confirm(&format!(
+        "Write id {} and 1 Mbaud into the motor found at id {id}, {baud} baud, on {port} \
+         (its EEPROM; use --yes in scripts)?",
+        m.id
+    ))
+}
+
 pub fn run(args: SetupMotorsArgs) -> anyhow::Result<()> {
     if let Some(name) = &args.motor {
-        return set_one(&args.port, motor(name)?);
+        let m = motor(name)?;
+        if !args.yes && !confirm_one(&args.port, m)? {
+            anyhow::bail!("nothing written to {} (answer y, or pass --yes)", m.name);
+        }
+        return set_one(&args.port, m);
     }
     let order: Vec<so101::Motor> = MOTORS.iter().rev().copied().collect();
     let start = match &args.from {
@@ -53,8 +76,9 @@ pub fn run(args: SetupMotorsArgs) -> anyhow::Result<()> {
     };
     for m in &order[start..] {
         eprintln!(
-            "Connect the controller board to the `{}` motor only, then press Enter.",
-            m.name
+            "Connect the controller board to the `{}` motor only, then press Enter to write \
+             id {} and 1 Mbaud into it (Ctrl-C to cancel).",
+            m.name, m.id
         );
         let mut line = String::new();
         let n = std::io::stdin().lock().read_line(&mut line)?;

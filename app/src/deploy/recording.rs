@@ -101,6 +101,28 @@ pub(crate) struct Recording {
     discarded: u64,
 }
 
+/// This app records degrees (arm and gripper); appending to a set in other units would leave
+/// one set whose rows mean two things. A set without this app's marker is LeRobot's (whose
+/// gripper is in percent, whatever its arm joints are in) or its units cannot be told.
+fn refuse_other_units(root: &std::path::Path) -> anyhow::Result<()> {
+    use crate::joint_units::{ArmUnits, UnitsFlag, dataset_units};
+    let units = dataset_units(UnitsFlag::Auto, root)
+        .with_context(|| format!("resuming {}: its joints' units", root.display()))?;
+    anyhow::ensure!(
+        units.arm == ArmUnits::Degrees && !units.gripper_percent,
+        "cannot resume {}: it holds the arm in {} and the gripper in {}, and this app records \
+         both in degrees; record into a new folder instead",
+        root.display(),
+        units.arm.name(),
+        if units.gripper_percent {
+            "percent"
+        } else {
+            "degrees"
+        },
+    );
+    Ok(())
+}
+
 impl Recording {
     /// Opens (or resumes) the data set, shaped by the source's first sample.
     pub fn open(config: RecordConfig, loop_hz: f64, first: &Sample) -> anyhow::Result<Self> {
@@ -134,6 +156,9 @@ impl Recording {
                 let names: Vec<&str> = names.iter().map(String::as_str).collect();
                 spec.vectors.push(VectorFeature::new(key, &names));
             }
+        }
+        if config.resume && config.root.join("meta").is_dir() {
+            refuse_other_units(&config.root)?;
         }
         let recorder = Recorder::open(&config.root, spec, config.resume)
             .with_context(|| format!("opening the data set {}", config.root.display()))?;
