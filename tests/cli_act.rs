@@ -322,7 +322,7 @@ fn pfp_train_arch_act_learns_the_simulators_goals_and_writes_a_folder_pfp_eval_r
     let ds = pfp_dataset::Dataset::open(std::slice::from_ref(&data)).unwrap();
     let act = pfp_act_train::ActData::new(
         ds,
-        &pfp_feetech::MODEL_RANGES_RAD,
+        &pfp_api::MODEL_RANGES_RAD,
         pfp_act_train::StateLayout::Joints,
     );
     let mut checked = 0;

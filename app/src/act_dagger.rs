@@ -135,7 +135,7 @@ pub fn fine_tune(
             run.spec.state_dim
         )
     })?;
-    let act = ActData::new(ds, &pfp_feetech::MODEL_RANGES_RAD, layout);
+    let act = ActData::new(ds, &pfp_api::MODEL_RANGES_RAD, layout);
     let bar = crate::progress::bar(steps as u64, "steps");
     bar.set_prefix("ACT fine-tuning");
     struct Bar(indicatif::ProgressBar);

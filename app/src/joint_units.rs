@@ -182,7 +182,7 @@ pub fn read_marker(dir: &Path) -> anyhow::Result<Option<Marker>> {
 /// relative to where there is no calibration (the simulator).
 pub fn model_half_spans_rad() -> [f64; ARM_JOINTS] {
     std::array::from_fn(|j| {
-        let [lo, hi] = pfp_feetech::MODEL_RANGES_RAD[j];
+        let [lo, hi] = pfp_api::MODEL_RANGES_RAD[j];
         (hi - lo) / 2.0
     })
 }
@@ -202,7 +202,7 @@ pub fn calibrated_half_spans_rad(
 
 /// The gripper's model range, radians (what LeRobot's 0..100 spans).
 pub fn gripper_range_rad() -> (f64, f64) {
-    let [lo, hi] = pfp_feetech::MODEL_RANGES_RAD[5];
+    let [lo, hi] = pfp_api::MODEL_RANGES_RAD[5];
     (lo, hi)
 }
 

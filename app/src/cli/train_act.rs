@@ -174,7 +174,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
     }
     // The simulator model's joint ranges: the goals stay within them, and LeRobot's gripper
     // percent spans the gripper's (as the deployment loop converts it).
-    let data = ActData::new(ds, &pfp_feetech::MODEL_RANGES_RAD, layout);
+    let data = ActData::new(ds, &pfp_api::MODEL_RANGES_RAD, layout);
     ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed))
         .context("installing the Ctrl-C handler")?;
     let bar = crate::progress::bar(cfg.steps as u64, "steps");

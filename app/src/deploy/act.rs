@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use pfp_act::{ActInput, ActNet, ActRunner, Checkpoint, ChunkModel, Ensembled};
 use pfp_api::{ARM_JOINTS, Action, GRIPPER_CLOSED_RAD, GRIPPER_OPEN_RAD};
-use pfp_feetech::MODEL_RANGES_RAD;
+use pfp_api::MODEL_RANGES_RAD;
 
 use super::act_worker::{Worker, input};
 use super::source::{JointState, Sample, Source};

@@ -142,7 +142,7 @@ fn range_unit_checkpoints_are_read_over_each_joints_range_and_ambiguous_ones_ref
     let norm = [40.0f32, -20.0, 30.0, 10.0, -50.0, 100.0];
     let goals = goals_for(&norm, UnitsFlag::RangeM100, None).unwrap();
     for j in 0..5 {
-        let [lo, hi] = pfp_feetech::MODEL_RANGES_RAD[j];
+        let [lo, hi] = pfp_api::MODEL_RANGES_RAD[j];
         let want = f64::from(norm[j]) / 100.0 * (hi - lo) / 2.0;
         assert!(
             (goals[j] - want).abs() < 0.5f64.to_radians(),

@@ -10,7 +10,8 @@ use std::time::{Duration, Instant};
 
 use pfp_api::{Action, GRIPPER_CLOSED_RAD, GRIPPER_OPEN_RAD, Observation, Policy, SceneState};
 use pfp_camera::CameraSpec;
-use pfp_feetech::{Calibration, JointMap, MODEL_RANGES_RAD, MOTORS};
+use pfp_api::MODEL_RANGES_RAD;
+use pfp_feetech::{Calibration, JointMap, MOTORS};
 use pfp_servo_emulator::{ArmKind, Emulator, EmulatorConfig, Faults, matching_calibration};
 
 use super::controller::Controller;

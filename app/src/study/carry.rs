@@ -1,15 +1,16 @@
-//! Finished steps of the rows that take longer than one sitting (ACT's: six to eight hours on
-//! two cores), kept beside the results so that a fresh checkout goes on from the last
-//! finished step instead of from the start. The work folder is not committed; this copy is.
+//! Small records of the rows that take longer than one sitting (ACT's: six to eight hours on
+//! two cores), kept beside the results. The work folder is not committed; this copy is, so
+//! it holds no weights.
 //!
 //! What is kept, under `<results>/steps/` at the output's path within the work folder:
-//! - a training stage (a step marked done by `train_report.json`): its folder, less the
-//!   trainer's resumable state (AdamW's moments, three times the weights) and its lock. The
-//!   next stage starts from the weights alone, so a restored stage is as good as one that
-//!   never left the work folder. Once a later stage is kept, an earlier one keeps only its
-//!   small files (its report and configuration): its weights would serve nothing;
-//! - any other finished output of such a row (an evaluation's JSON, DAgger's record), and
-//!   the row's final model folder.
+//! - a training stage (a step marked done by `train_report.json`): its folder's small files
+//!   (its report, which the row records, its configuration and its normalisation stats), less
+//!   the weights, the trainer's resumable state and its lock;
+//! - any other finished output of such a row (an evaluation's JSON, DAgger's record).
+//!
+//! Without its weights a kept stage cannot be gone on from: a run cut short resumes from the
+//! work folder's own checkpoints where they survive, and otherwise from the start of the row.
+//! The kept records come back only while the row's model survives in the work folder.
 //!
 //! A kept JSON file names the work folder as the repository does (`out/study/…`), not by
 //! this machine's absolute path: the copy is committed.
@@ -41,8 +42,13 @@ impl Store {
     }
 }
 
-/// The trainer's files that are not kept: its resumable state and its lock.
-const NOT_KEPT: [&str; 3] = ["act_state.safetensors", "act_state.json", "act.lock"];
+/// The files that are not kept: the weights, the trainer's resumable state and its lock.
+const NOT_KEPT: [&str; 4] = [
+    "model.safetensors",
+    "act_state.safetensors",
+    "act_state.json",
+    "act.lock",
+];
 /// The file that marks a training stage's folder finished.
 const STAGE_DONE: &str = "train_report.json";
 
@@ -115,8 +121,8 @@ fn copy_unit(from: &Path, to: &Path, rename: Rename) -> anyhow::Result<()> {
     }
 }
 
-/// Keeps a copy of `output` (a finished step's done-marker, or a model folder) unless one
-/// is kept already.
+/// Keeps a copy of `output` (a finished step's done-marker, or a model folder), less its
+/// weights, unless one is kept already.
 pub fn keep(store: &Store, output: &Path) -> anyhow::Result<()> {
     let Some(kept) = kept_path(store, output) else {
         return Ok(());
@@ -148,23 +154,8 @@ pub fn restore(store: &Store, output: &Path) -> anyhow::Result<bool> {
     Ok(true)
 }
 
-/// Drops the weights from the kept copy of the training stage marked by `output`, once a
-/// later stage is kept: the later one starts from its own weights, and only the stage's
-/// small files (its report, which the row records, and its configuration) stay.
-pub fn drop_weights(store: &Store, output: &Path) -> anyhow::Result<()> {
-    let Some(kept) = kept_path(store, output) else {
-        return Ok(());
-    };
-    let weights = unit(&kept).join("model.safetensors");
-    if output.file_name().is_some_and(|n| n == STAGE_DONE) && weights.is_file() {
-        std::fs::remove_file(&weights)
-            .with_context(|| format!("removing {}", weights.display()))?;
-    }
-    Ok(())
-}
-
 /// Removes what is kept for a row once the row is recorded: its result holds the
-/// evaluations. Model folders stay.
+/// evaluations. The stages' small records stay.
 pub fn forget_outputs(store: &Store, outputs: &[PathBuf]) -> anyhow::Result<()> {
     for output in outputs {
         if let Some(kept) = kept_path(store, output)
@@ -191,7 +182,7 @@ mod tests {
     }
 
     #[test]
-    fn a_finished_stage_is_kept_without_its_state_and_restored_into_an_empty_work_folder() {
+    fn a_finished_stage_is_kept_without_its_weights_and_state_and_restored_as_records() {
         let dir = tempfile::tempdir().expect("tmp");
         let p = paths(dir.path());
         let stage = p.work.join("runs/act_s0/stage1");
@@ -208,7 +199,8 @@ mod tests {
         write(&done, "{\"steps\": 1}");
         keep(&p, &done).expect("keep");
         let kept = p.dir.join("runs/act_s0/stage1");
-        assert!(kept.join("model.safetensors").is_file() && kept.join(STAGE_DONE).is_file());
+        assert!(kept.join(STAGE_DONE).is_file() && kept.join("config.json").is_file());
+        assert!(!kept.join("model.safetensors").exists(), "weights are never kept");
         assert!(!kept.join("act_state.safetensors").exists() && !kept.join("act.lock").exists());
         assert_eq!(
             std::fs::read_to_string(kept.join("config.json")).expect("read"),
@@ -228,24 +220,19 @@ mod tests {
         assert_eq!(kept_eval["policy"], "work/runs/act_s0/stage1");
         assert_eq!(kept_eval["success"], 1);
 
-        // A fresh work folder: both come back, the stage whole, the state absent.
+        // A fresh work folder: both records come back, the stage without weights or state.
         std::fs::remove_dir_all(&p.work).expect("rm");
         assert!(restore(&p, &done).expect("restore"));
         assert!(restore(&p, &eval).expect("restore"));
-        assert_eq!(
-            std::fs::read_to_string(stage.join("model.safetensors")).expect("read"),
-            "weights"
-        );
-        assert!(done.is_file() && !stage.join("act_state.safetensors").exists());
+        assert!(done.is_file() && stage.join("config.json").is_file());
+        assert!(!stage.join("model.safetensors").exists());
+        assert!(!stage.join("act_state.safetensors").exists());
         let back: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&eval).expect("read")).expect("json");
         assert_eq!(back, kept_eval);
         // Present already: nothing to restore.
         assert!(!restore(&p, &done).expect("restore"));
 
-        // A later stage kept: the earlier one's weights go, its report stays.
-        drop_weights(&p, &done).expect("drop");
-        assert!(!kept.join("model.safetensors").exists() && kept.join(STAGE_DONE).is_file());
         // Once the row is recorded the evaluation's copy goes; the stage stays.
         forget_outputs(&p, &[eval, done]).expect("forget");
         assert!(!p.dir.join("evals/act_s0_train.json").exists());

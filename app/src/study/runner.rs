@@ -125,9 +125,11 @@ pub fn run_row(row: &Row, paths: &Paths) -> anyhow::Result<()> {
     } else {
         model.clone()
     };
-    // Outputs made in an earlier checkout, kept with the results: their commands ran there.
+    // Records made in an earlier checkout, kept with the results: their commands ran there.
+    // They hold no weights, so they come back only while the model is in the work folder;
+    // without it the row runs again from its work folder's checkpoints or from the start.
     let mut restored = Vec::new();
-    if long {
+    if long && model_done.exists() {
         let outputs = steps.iter().filter(|s| kept_step(s)).map(|s| &s.done_when);
         for output in outputs.chain([&model_done]).chain(&eval_files) {
             if carry::restore(&store, output)? {
@@ -139,7 +141,6 @@ pub fn run_row(row: &Row, paths: &Paths) -> anyhow::Result<()> {
     // With the model there, the steps that make it have nothing to add (the demonstrations,
     // which are not kept, would be collected again for nothing).
     let model_steps_due = !model_done.exists();
-    let mut stages_done: Vec<&Path> = Vec::new();
     for step in steps.iter().filter(|_| model_steps_due) {
         if let Some(parent) = step.done_when.parent() {
             std::fs::create_dir_all(parent)
@@ -148,13 +149,6 @@ pub fn run_row(row: &Row, paths: &Paths) -> anyhow::Result<()> {
         run_step(step, paths, &mut ran, &journal)?;
         if long && kept_step(step) {
             carry::keep(&store, &step.done_when)?;
-            // A kept training stage supersedes the ones before it.
-            if step.done_when.ends_with("train_report.json") {
-                for earlier in stages_done.drain(..) {
-                    carry::drop_weights(&store, earlier)?;
-                }
-                stages_done.push(&step.done_when);
-            }
         }
     }
     if long {
@@ -292,7 +286,7 @@ mod tests {
     }
 
     #[test]
-    fn an_act_row_with_every_step_kept_is_recorded_in_a_fresh_work_folder_without_running_one() {
+    fn an_act_row_whose_model_survives_is_recorded_from_the_kept_records_without_running_one() {
         let dir = tempfile::tempdir().expect("tmp");
         let paths = Paths {
             work: dir.path().join("work"),
@@ -310,8 +304,8 @@ mod tests {
                 .dir
                 .join(p.strip_prefix(&paths.work).expect("in the work folder"))
         };
-        // As an earlier checkout left them: every stage's report, the last stage's folder
-        // whole, both evaluations; no demonstrations.
+        // As an earlier sitting left them: the model in the work folder; every stage's
+        // report and both evaluations kept; no demonstrations.
         let stages: Vec<_> = steps
             .iter()
             .filter(|s| s.done_when.ends_with("train_report.json"))
@@ -323,11 +317,12 @@ mod tests {
             write(&kept(&s.done_when), r#"{"steps": 5, "total_seconds": 7.5}"#);
         }
         pfp_act::fixture::Fixture::tiny()
-            .write(&kept(&model))
+            .write(&model)
             .expect("checkpoint");
+        write(&model.join("act_run.json"), r#"{"spec": {}, "config": {}}"#);
         write(
-            &kept(&model.join("act_run.json")),
-            r#"{"spec": {}, "config": {}}"#,
+            &model.join("train_report.json"),
+            r#"{"steps": 5, "total_seconds": 7.5}"#,
         );
         for d in ["train", "target"] {
             let eval = paths.work.join(format!("evals/act_s0_{d}.json"));
@@ -349,7 +344,8 @@ mod tests {
         assert_eq!(record["commands"][0]["command"], "pfp eval --domain train");
         assert!(record["wall_s"].as_f64().is_some_and(|w| w >= 30.0));
         assert!(!store.dir.join("journal/act_s0.json").exists());
-        assert_eq!(record["restored"].as_array().map(Vec::len), Some(4 + 2));
+        // Three stages' reports (the last one is the model's own) and both evaluations.
+        assert_eq!(record["restored"].as_array().map(Vec::len), Some(3 + 2));
         assert_eq!(record["evals"]["target"]["successes"], 3);
         assert!(record["evals"]["train"].get("policy").is_none());
         let times = &record["recipe"]["training_stages"];
@@ -357,8 +353,10 @@ mod tests {
         assert_eq!(times[3]["seconds"], 7.5);
         // The demonstrations were not collected again for nothing.
         assert!(!paths.work.join("data").exists());
-        // Recorded: the evaluations' copies go; the model stays.
+        // Recorded: the evaluations' copies go; the stages' records stay, and no weights
+        // were ever copied beside the results.
         assert!(!kept(&paths.work.join("evals/act_s0_train.json")).exists());
-        assert!(kept(&model).join("model.safetensors").is_file());
+        assert!(kept(&stages[0].done_when).is_file());
+        assert!(!kept(&model).join("model.safetensors").exists());
     }
 }

@@ -10,8 +10,9 @@
 //!   limit (100°), linear in between (`drive_mode` = 1 swaps the ends).
 //! * Velocities use the same scale and sign as positions.
 //!
-//! [`MODEL_RANGES_RAD`] copies the model's joint ranges; a test of the app checks them
-//! against the MJCF that the simulator loads.
+//! The model's joint ranges are the model's: [`pfp_api::MODEL_RANGES_RAD`].
+
+use pfp_api::MODEL_RANGES_RAD;
 
 use crate::calibration::{Calibration, MotorCalibration};
 use crate::error::Result;
@@ -19,16 +20,6 @@ use crate::so101::{MOTORS, NormMode};
 
 /// Index of the gripper in motor order.
 pub const GRIPPER: usize = 5;
-
-/// Joint ranges of the simulator's SO-101 model, radians, motor order (`so101_new_calib.xml`).
-pub const MODEL_RANGES_RAD: [[f64; 2]; 6] = [
-    [-1.919_862_177_193_761_6, 1.919_862_177_193_763_4],
-    [-1.745_329_251_994_322_4, 1.745_329_251_994_336_6],
-    [-1.69, 1.69],
-    [-1.658_062_849_455_692_8, 1.658_062_729_333_533_5],
-    [-2.743_847_296_999_249_3, 2.841_206_309_382_605],
-    [-0.174_532_977_627_785_86, 1.745_329_199_565_976_5],
-];
 
 /// Radians per tick of the arm joints: LeRobot's degrees mode, 360° per 4095 ticks.
 pub const ARM_RAD_PER_TICK: f64 = std::f64::consts::TAU / 4095.0;

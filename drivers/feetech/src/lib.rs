@@ -65,7 +65,7 @@ pub use arm::{HaltMode, JointState, Safety, So101Arm, TelemetryPoll};
 pub use bus::{AbortHandle, Bus, BusConfig, BusStats};
 pub use calibration::{Calibration, MotorCalibration};
 pub use error::{Error, Result};
-pub use joints::{JointMap, MODEL_RANGES_RAD};
+pub use joints::JointMap;
 pub use limits::SpeedLimits;
 pub use so101::{ArmRole, MOTORS, Motor, NormMode};
 pub use telemetry::{MotorTelemetry, Thresholds, Verdict};

@@ -14,7 +14,7 @@ use pfp_act_train::data::JOINTS;
 use rand::{Rng, SeedableRng};
 
 /// The simulator model's joint ranges.
-const RANGES: [[f64; 2]; 6] = pfp_feetech::MODEL_RANGES_RAD;
+const RANGES: [[f64; 2]; 6] = pfp_api::MODEL_RANGES_RAD;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();

@@ -14,7 +14,7 @@ use pfp_act_train::ActData;
 use pfp_act_train::data::JOINTS;
 
 /// The simulator model's joint ranges.
-const RANGES: [[f64; 2]; 6] = pfp_feetech::MODEL_RANGES_RAD;
+const RANGES: [[f64; 2]; 6] = pfp_api::MODEL_RANGES_RAD;
 const ARM: usize = 5;
 const STEPS: [usize; 3] = [0, 10, 19];
 

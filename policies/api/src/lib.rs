@@ -3,12 +3,14 @@
 //! ([`SceneState`]). The simulator, the drivers, the policies and the app all speak these.
 
 mod action;
+mod joints;
 mod observation;
 mod scene_state;
 
 pub use action::{
     ARM_JOINTS, Action, GRIPPER_CLOSED_RAD, GRIPPER_OPEN_RAD, MAX_ARM_DELTA_RAD, MAX_GOAL_LEAD_RAD,
 };
+pub use joints::MODEL_RANGES_RAD;
 pub use observation::{IMAGE_SIDE, Observation, PROPRIO_DIM, proprio};
 pub use scene_state::{SCENE_STATE_DIM, SCENE_STATE_NAMES, SceneState};
 
