@@ -1,0 +1,330 @@
+//! Episode review: a recorded data set's episodes in a window (length, task, still/jerky
+//! flags), one of them played with its camera frames beside its joint states and actions
+//! under a scrub bar, and the episodes marked for it deleted.
+
+use std::collections::BTreeSet;
+use std::time::Instant;
+
+use eframe::egui::{self, Color32};
+use egui_plot::{Line, Plot, PlotPoints, VLine};
+
+use pfp_lab::review::{LoadedEpisode, ReviewSet};
+
+/// Label of the button that opens the review window.
+pub const REVIEW_LABEL: &str = "Review data set";
+/// Label of the data set folder field.
+pub const FOLDER_LABEL: &str = "Folder to review";
+/// Label of the button that opens the folder.
+pub const OPEN_SET_LABEL: &str = "Open data set";
+pub const PLAY_LABEL: &str = "Play";
+pub const PAUSE_LABEL: &str = "Pause";
+/// Label of the scrub bar.
+pub const FRAME_LABEL: &str = "Frame";
+/// Label of the button that deletes the marked episodes.
+pub const DELETE_MARKED_LABEL: &str = "Delete marked episodes";
+
+/// The list entry that plays episode `episode`.
+pub fn episode_label(episode: u64) -> String {
+    format!("Episode {episode}")
+}
+
+/// The check box that marks episode `episode` for deletion.
+pub fn mark_label(episode: u64) -> String {
+    format!("Delete episode {episode}")
+}
+
+const COLOURS: [Color32; 6] = [
+    Color32::from_rgb(230, 80, 80),
+    Color32::from_rgb(80, 200, 80),
+    Color32::from_rgb(90, 140, 255),
+    Color32::from_rgb(230, 200, 60),
+    Color32::from_rgb(200, 90, 230),
+    Color32::from_rgb(120, 220, 220),
+];
+
+/// The review window's state.
+#[derive(Default)]
+pub struct ReviewWindow {
+    pub folder: String,
+    pub set: Option<ReviewSet>,
+    /// The episode being played (its position in the list) and its data.
+    pub loaded: Option<(usize, LoadedEpisode)>,
+    /// The frame shown.
+    pub frame: usize,
+    /// While playing: when and from which frame it started.
+    playing: Option<(Instant, usize)>,
+    pub marked: BTreeSet<u64>,
+    pub message: Option<String>,
+    texture: Option<(egui::TextureHandle, (u64, usize))>,
+}
+
+impl std::fmt::Debug for ReviewWindow {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ReviewWindow")
+            .field("folder", &self.folder)
+            .field("frame", &self.frame)
+            .field("marked", &self.marked)
+            .finish_non_exhaustive()
+    }
+}
+
+impl ReviewWindow {
+    pub fn new(folder: &str) -> Self {
+        Self {
+            folder: folder.to_string(),
+            ..Self::default()
+        }
+    }
+
+    /// Opens the folder's data set (and forgets the one before).
+    pub fn open_set(&mut self) {
+        self.loaded = None;
+        self.playing = None;
+        self.marked.clear();
+        match ReviewSet::open(std::path::Path::new(self.folder.trim())) {
+            Ok(set) => {
+                self.message = None;
+                self.set = Some(set);
+            }
+            Err(e) => {
+                self.message = Some(format!("{e:#}"));
+                self.set = None;
+            }
+        }
+    }
+
+    /// Loads episode `k` of the list for playing, from its first frame.
+    pub fn select(&mut self, k: usize) {
+        let Some(set) = &self.set else {
+            return;
+        };
+        self.playing = None;
+        self.frame = 0;
+        match LoadedEpisode::load(set, k) {
+            Ok(episode) => {
+                self.loaded = Some((k, episode));
+                self.message = None;
+            }
+            Err(e) => {
+                self.loaded = None;
+                self.message = Some(format!("{e:#}"));
+            }
+        }
+    }
+
+    pub fn is_playing(&self) -> bool {
+        self.playing.is_some()
+    }
+
+    pub fn play(&mut self) {
+        if let Some((_, e)) = &self.loaded {
+            if self.frame + 1 >= e.len() {
+                self.frame = 0;
+            }
+            self.playing = Some((Instant::now(), self.frame));
+        }
+    }
+
+    pub fn pause(&mut self) {
+        self.playing = None;
+    }
+
+    /// Moves the shown frame on at the data set's rate while playing; stops at the end.
+    pub fn advance(&mut self, now: Instant) {
+        let (Some((start, from)), Some((_, e))) = (self.playing, &self.loaded) else {
+            return;
+        };
+        let at = from + (now.duration_since(start).as_secs_f64() * e.fps) as usize;
+        let last = e.len().saturating_sub(1);
+        self.frame = at.min(last);
+        if at >= last {
+            self.playing = None;
+        }
+    }
+
+    /// Deletes the marked episodes (crash-safe) and shows the set that remains.
+    pub fn delete_marked(&mut self) {
+        let Some(set) = &self.set else {
+            return;
+        };
+        let episodes: Vec<u64> = self.marked.iter().copied().collect();
+        match set.delete(&episodes) {
+            Ok((set, report)) => {
+                self.message = Some(format!(
+                    "deleted {} episodes; {} remain ({} frames)",
+                    report.deleted, report.kept, report.frames
+                ));
+                self.set = Some(set);
+                self.loaded = None;
+                self.playing = None;
+                self.marked.clear();
+            }
+            Err(e) => self.message = Some(format!("{e:#}")),
+        }
+    }
+
+    pub fn ui(&mut self, ui: &mut egui::Ui) {
+        self.advance(Instant::now());
+        ui.horizontal(|ui| {
+            let label = ui.label(FOLDER_LABEL);
+            ui.text_edit_singleline(&mut self.folder)
+                .labelled_by(label.id);
+            if ui.button(OPEN_SET_LABEL).clicked() {
+                self.open_set();
+            }
+        });
+        if let Some(m) = &self.message {
+            ui.colored_label(Color32::LIGHT_RED, m);
+        }
+        if self.set.is_none() {
+            return;
+        }
+        ui.columns(2, |cols| {
+            self.list_ui(&mut cols[0]);
+            self.player_ui(&mut cols[1]);
+        });
+        if self.playing.is_some() {
+            ui.ctx().request_repaint();
+        }
+    }
+
+    fn list_ui(&mut self, ui: &mut egui::Ui) {
+        let Some(set) = &self.set else {
+            return;
+        };
+        let s = &set.summary;
+        ui.label(format!(
+            "{} episodes, {} frames at {} fps",
+            s.total_episodes, s.total_frames, s.fps
+        ));
+        let mut select = None;
+        egui::ScrollArea::vertical()
+            .max_height(420.0)
+            .show(ui, |ui| {
+                egui::Grid::new("episodes").striped(true).show(ui, |ui| {
+                    for h in ["episode", "frames", "s", "task", "success", "flags", ""] {
+                        ui.strong(h);
+                    }
+                    ui.end_row();
+                    let rows = s.episodes.iter().zip(&set.flags).zip(&set.success);
+                    for (k, ((e, flags), success)) in rows.enumerate() {
+                        let chosen = self.loaded.as_ref().is_some_and(|(i, _)| *i == k);
+                        if ui
+                            .selectable_label(chosen, episode_label(e.episode))
+                            .clicked()
+                        {
+                            select = Some(k);
+                        }
+                        ui.label(e.frames.to_string());
+                        ui.label(format!("{:.1}", e.frames as f64 / s.fps.max(1.0)));
+                        ui.label(e.tasks.join("; "));
+                        ui.label(match success {
+                            Some(true) => "yes",
+                            Some(false) => "no",
+                            None => "-",
+                        })
+                        .on_hover_text("Replayed in the simulator from the recorded scene");
+                        ui.label(flags.label());
+                        let mut marked = self.marked.contains(&e.episode);
+                        if ui.checkbox(&mut marked, mark_label(e.episode)).changed() {
+                            if marked {
+                                self.marked.insert(e.episode);
+                            } else {
+                                self.marked.remove(&e.episode);
+                            }
+                        }
+                        ui.end_row();
+                    }
+                });
+            });
+        if let Some(k) = select {
+            self.select(k);
+        }
+        let button = egui::Button::new(DELETE_MARKED_LABEL);
+        if ui.add_enabled(!self.marked.is_empty(), button).clicked() {
+            self.delete_marked();
+        }
+    }
+
+    fn player_ui(&mut self, ui: &mut egui::Ui) {
+        let Some((_, episode)) = &self.loaded else {
+            ui.label("Pick an episode to play it.");
+            return;
+        };
+        let len = episode.len();
+        let (id, fps) = (episode.episode, episode.fps);
+        if let Some(frames) = &episode.frames
+            && let Some(rgb) = frames.frames.get(self.frame)
+        {
+            let size = [frames.width as usize, frames.height as usize];
+            let image = egui::ColorImage::from_rgb(size, rgb);
+            let key = (id, self.frame);
+            match &mut self.texture {
+                Some((tex, shown)) if *shown != key => {
+                    tex.set(image, egui::TextureOptions::LINEAR);
+                    *shown = key;
+                }
+                Some(_) => {}
+                None => {
+                    let tex = ui
+                        .ctx()
+                        .load_texture("review", image, egui::TextureOptions::LINEAR);
+                    self.texture = Some((tex, key));
+                }
+            }
+            if let Some((tex, _)) = &self.texture {
+                let width = ui.available_width().min(480.0);
+                let height = width * frames.height as f32 / frames.width.max(1) as f32;
+                let sized = egui::load::SizedTexture::new(tex.id(), egui::vec2(width, height));
+                ui.add(egui::Image::from_texture(sized));
+            }
+        }
+        ui.horizontal(|ui| {
+            if self.playing.is_some() {
+                if ui.button(PAUSE_LABEL).clicked() {
+                    self.pause();
+                }
+            } else if ui.button(PLAY_LABEL).clicked() {
+                self.play();
+            }
+            let mut frame = self.frame;
+            let slider = egui::Slider::new(&mut frame, 0..=len.saturating_sub(1)).text(FRAME_LABEL);
+            if ui.add(slider).changed() {
+                self.frame = frame;
+                self.playing = None;
+            }
+            ui.label(format!("{:.2} s", self.frame as f64 / fps.max(1.0)));
+        });
+        if let Some((_, episode)) = &self.loaded {
+            for v in &episode.vectors {
+                vector_plot(ui, id, v, self.frame);
+            }
+        }
+    }
+}
+
+/// One vector feature of the episode against frames, the shown frame marked.
+fn vector_plot(ui: &mut egui::Ui, episode: u64, v: &pfp_lerobot::EpisodeVector, frame: usize) {
+    ui.label(&v.key);
+    Plot::new(format!("review {} {episode}", v.key))
+        .height(110.0)
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .allow_boxed_zoom(false)
+        .x_axis_label("frame")
+        .show(ui, |plot| {
+            let joints = v.frames.first().map_or(0, Vec::len);
+            for j in 0..joints {
+                let points: PlotPoints = v
+                    .frames
+                    .iter()
+                    .enumerate()
+                    .map(|(t, row)| [t as f64, f64::from(row[j])])
+                    .collect();
+                let name = v.names.get(j).cloned().unwrap_or_else(|| j.to_string());
+                plot.line(Line::new(name, points).color(COLOURS[j % COLOURS.len()]));
+            }
+            plot.vline(VLine::new("frame", frame as f64).color(Color32::WHITE));
+        });
+}

@@ -1,0 +1,25 @@
+//! The lab: everything that runs policies in the simulator to measure or improve them, and
+//! the long pipelines built on that. Evaluation ([`rollout`], with its [`tally`] and the
+//! lockstep batches), demonstrations ([`record`]) and DAgger ([`dagger`], [`act_dagger`]),
+//! adaptation to a desk ([`desk`], [`adapt`]), replays of recorded episodes ([`sim_replay`],
+//! [`review`]), the study, and the journals that let long runs resume.
+
+pub mod act_dagger;
+pub mod act_eval;
+pub mod adapt;
+mod batched;
+pub mod dagger;
+pub mod desk;
+pub mod desk_cube;
+pub mod eval_journal;
+pub mod image;
+pub mod parallel;
+pub mod progress;
+pub mod record;
+pub mod review;
+pub mod rollout;
+pub mod sim_replay;
+pub mod stats;
+pub mod steps;
+pub mod study;
+pub mod tally;

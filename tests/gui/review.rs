@@ -1,0 +1,110 @@
+//! The data set review window driven headless by egui_kittest: a recorded set opens with its
+//! episodes and their still/jerky flags, an episode plays (its frames decoded by ffmpeg) and
+//! one episode is deleted, after which the set still passes the table and video checks.
+#![allow(clippy::unwrap_used)]
+
+use std::path::Path;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use eframe::egui;
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable as _;
+use pfp_gui::review::{
+    DELETE_MARKED_LABEL, OPEN_SET_LABEL, PLAY_LABEL, ReviewWindow, episode_label, mark_label,
+};
+use pfp_gui::{PfpApp, Settings};
+use pfp_lerobot::{CameraFeature, DatasetSpec, FrameData, Recorder};
+
+use crate::dataset;
+
+/// Three episodes: a smooth motion, one that never moves, one with a 40° jump.
+fn record_set(root: &Path) {
+    let spec = DatasetSpec::so101(30, vec![CameraFeature::new("front", 64, 48)]);
+    let mut rec = Recorder::open(root, spec, false).unwrap();
+    for kind in 0..3 {
+        let mut ep = rec.start_episode("pick").unwrap();
+        for t in 0..24 {
+            let mut action = [match kind {
+                1 => 5.0,
+                _ => t as f32 * 2.0,
+            }; 6];
+            if kind == 2 && t >= 12 {
+                action[1] += 40.0;
+            }
+            let image = Arc::new(vec![(t * 9) as u8; 64 * 48 * 3]);
+            ep.push(FrameData {
+                vectors: &[&action, &action],
+                images: &[image],
+                capture_time_s: t as f64 / 30.0,
+            })
+            .unwrap();
+        }
+        rec.finish_episode(ep).unwrap();
+    }
+}
+
+fn step_until(h: &mut Harness<'_, PfpApp>, what: &str, done: impl Fn(&PfpApp) -> bool) {
+    let start = Instant::now();
+    while !done(h.state()) {
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "timed out waiting for {what}"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+        h.step();
+    }
+}
+
+fn review(app: &PfpApp) -> &ReviewWindow {
+    app.review.as_ref().unwrap()
+}
+
+#[test]
+fn a_recorded_set_is_listed_played_and_an_episode_deleted() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("demo");
+    record_set(&root);
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1400.0, 900.0))
+        .build_eframe(|_cc| PfpApp::new(Settings::default()));
+    h.state_mut().review = Some(ReviewWindow::new(&root.display().to_string()));
+    h.run();
+    h.get_by_label(OPEN_SET_LABEL).click();
+    h.run();
+    let set = review(h.state()).set.as_ref().expect("the set opened");
+    assert_eq!(set.summary.total_episodes, 3);
+    let flags: Vec<String> = set.flags.iter().map(|f| f.label()).collect();
+    assert_eq!(flags, ["", "still", "jerky"]);
+    // Not recorded in the simulator: no success to replay.
+    assert_eq!(set.success, [None; 3]);
+    h.get_by_label("still");
+    h.get_by_label("jerky");
+
+    // Play episode 2: its decoded frames follow the recorded images (grey level 9 t).
+    h.get_by_label(&episode_label(2)).click();
+    h.run();
+    let loaded = &review(h.state()).loaded.as_ref().expect("episode loaded").1;
+    let frames = loaded.frames.as_ref().expect("decoded frames");
+    assert_eq!(frames.frames.len(), 24);
+    let grey = |f: &[u8]| f.iter().map(|&v| f64::from(v)).sum::<f64>() / f.len() as f64;
+    assert!((grey(&frames.frames[10]) - 90.0).abs() < 5.0);
+    assert_eq!(loaded.vectors[1].frames[12][1], 24.0 + 40.0);
+    h.get_by_label(PLAY_LABEL).click();
+    step_until(&mut h, "playing on", |a| review(a).frame >= 6);
+    step_until(&mut h, "the end of the episode", |a| {
+        !review(a).is_playing()
+    });
+    assert_eq!(review(h.state()).frame, 23);
+
+    // Mark episode 1 (the still one) and delete it.
+    h.get_by_label(&mark_label(1)).click();
+    h.run();
+    h.get_by_label(DELETE_MARKED_LABEL).click();
+    h.run();
+    let set = review(h.state()).set.as_ref().unwrap();
+    assert_eq!(set.summary.total_episodes, 2);
+    let flags: Vec<String> = set.flags.iter().map(|f| f.label()).collect();
+    assert_eq!(flags, ["", "jerky"]);
+    assert_eq!(dataset::videos_match_rows(&root), 2);
+}
