@@ -11,21 +11,22 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use arrow_array::{ArrayRef, BooleanArray, Int64Array, RecordBatch};
+use arrow_array::RecordBatch;
 
 use crate::error::{IoContext as _, LeRobotError, Result};
 use crate::meta::{
-    chunk_file, data_file_path, data_path, dataset_stats_json, episodes_path, info_json, read_info,
-    video_file_path, video_path,
+    chunk_file, dataset_stats_json, episodes_path, info_json, read_info, video_file_path,
 };
-use crate::pack::{joined_video, video_segment};
-use crate::resume::{chunked_files, ints, read_episode_rows, read_tasks};
+use crate::pack::video_segment;
+use crate::resume::{chunked_files, read_episode_rows, read_tasks};
 use crate::spec::{
     CHUNKS_SIZE, CameraFeature, DatasetSpec, RESERVED_KEYS, VectorFeature, VideoCodec,
 };
-use crate::tables::{
-    EpisodeRow, FeatureStats, VideoRef, episodes_batch, read_parquet, write_parquet,
-};
+use crate::tables::{EpisodeRow, FeatureStats, VideoRef, episodes_batch, write_parquet};
+
+mod repack;
+
+use repack::{Filling, SourceFile, renumbered_frames, write_frames, write_video};
 
 /// What [`delete_episodes`] did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -123,126 +124,6 @@ fn create_parent(path: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).at(dir)
 }
 
-/// Episode `row`'s frames from its data file, renumbered as episode `new_index` starting at
-/// global frame `first`.
-/// Also returns the episode's share of its data file's bytes (the size it will add to a file).
-fn renumbered_frames(
-    root: &Path,
-    source: &mut SourceFile,
-    row: &EpisodeRow,
-    new_index: u64,
-    first: u64,
-) -> Result<(RecordBatch, u64)> {
-    let path = data_file_path(root, row.data_chunk, row.data_file);
-    if source.path != path {
-        let batch = read_parquet(&path)?;
-        let bytes = std::fs::metadata(&path).at(&path)?.len();
-        *source = SourceFile {
-            path: path.clone(),
-            batch,
-            bytes,
-        };
-    }
-    let batch = &source.batch;
-    let episodes = ints(&path, batch, "episode_index")?;
-    let mask = BooleanArray::from(
-        episodes
-            .iter()
-            .map(|&e| e == row.episode_index)
-            .collect::<Vec<_>>(),
-    );
-    let share = source.bytes * row.length / (batch.num_rows().max(1) as u64);
-    let batch = arrow_select::filter::filter_record_batch(batch, &mask)?;
-    let n = batch.num_rows();
-    if n as u64 != row.length {
-        return Err(LeRobotError::not_a_dataset(
-            &path,
-            format!(
-                "episode {} has {n} rows, its table says {}",
-                row.episode_index, row.length
-            ),
-        ));
-    }
-    let schema = batch.schema();
-    let columns: Vec<ArrayRef> = schema
-        .fields()
-        .iter()
-        .zip(batch.columns())
-        .map(|(f, c)| -> ArrayRef {
-            match f.name().as_str() {
-                "episode_index" => Arc::new(Int64Array::from(vec![new_index as i64; n])),
-                "index" => Arc::new(Int64Array::from_iter_values(
-                    (0..n as i64).map(|i| first as i64 + i),
-                )),
-                _ => c.clone(),
-            }
-        })
-        .collect();
-    Ok((RecordBatch::try_new(schema, columns)?, share))
-}
-
-/// The data file last read (episodes packed many to a file are read once).
-struct SourceFile {
-    path: PathBuf,
-    batch: RecordBatch,
-    bytes: u64,
-}
-
-/// An output file being filled: its number, its parts so far, their bytes.
-struct Filling<T> {
-    n: u64,
-    parts: Vec<T>,
-    bytes: u64,
-}
-
-impl<T> Filling<T> {
-    fn new() -> Self {
-        Self {
-            n: 0,
-            parts: Vec::new(),
-            bytes: 0,
-        }
-    }
-
-    /// Whether a part of `bytes` must start the next file (the first part always fits).
-    fn full(&self, bytes: u64, limit: u64) -> bool {
-        !self.parts.is_empty() && self.bytes + bytes > limit
-    }
-
-    fn push(&mut self, part: T, bytes: u64) {
-        self.parts.push(part);
-        self.bytes += bytes;
-    }
-
-    /// The parts of the file just finished; the next file starts empty.
-    fn next_file(&mut self) -> Vec<T> {
-        self.n += 1;
-        self.bytes = 0;
-        std::mem::take(&mut self.parts)
-    }
-}
-
-fn write_frames(work: &Path, n: u64, parts: &[RecordBatch]) -> Result<()> {
-    let Some(first) = parts.first() else {
-        return Ok(());
-    };
-    let batch = arrow_select::concat::concat_batches(&first.schema(), parts)?;
-    let dest = data_path(work, n);
-    create_parent(&dest)?;
-    write_parquet(&dest, &batch)
-}
-
-fn write_video(work: &Path, key: &str, n: u64, parts: &[(PathBuf, u64)], fps: u32) -> Result<()> {
-    if parts.is_empty() {
-        return Ok(());
-    }
-    let dest = video_path(work, key, n);
-    create_parent(&dest)?;
-    let parts: Vec<(&Path, u64)> = parts.iter().map(|(p, n)| (p.as_path(), *n)).collect();
-    joined_video(&parts, fps, &dest)
-}
-
-/// Deletes episodes `delete` from the data set at `root` (see the module docs).
 /// Every file of `meta/` that the rebuild does not write itself (a tool's own notes, such as
 /// the joints' units), copied into the new set as it is: nothing the user had is lost.
 fn copy_other_meta_files(root: &Path, work: &Path) -> Result<()> {
@@ -261,6 +142,7 @@ fn copy_other_meta_files(root: &Path, work: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Deletes episodes `delete` from the data set at `root` (see the module docs).
 pub fn delete_episodes(root: &Path, delete: &[u64]) -> Result<DeleteReport> {
     let work = work_dir(root)?;
     if work.exists() {
