@@ -4,11 +4,9 @@
 //! adapter's latency.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-mod common;
-
 use std::time::{Duration, Instant};
 
-use common::*;
+use crate::common::*;
 use pfp_feetech::limits::TICKS_PER_DEG;
 use pfp_feetech::registers as reg;
 use pfp_feetech::{

@@ -2,7 +2,7 @@
 
 #![allow(clippy::unwrap_used)]
 
-mod common;
+use crate::common;
 
 use pfp_api::{Observation, Policy as _};
 use pfp_onnx::builder::{Dim, GraphBuilder};

@@ -2,7 +2,7 @@
 
 #![allow(clippy::unwrap_used)]
 
-mod common;
+use crate::common;
 
 use pfp_net::Arch;
 use pfp_onnx::pb::data_type;

@@ -3,12 +3,10 @@
 //! leader/follower check at the start of teleoperation.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-mod common;
-
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
-use common::*;
+use crate::common::*;
 use pfp_feetech::registers as reg;
 use pfp_feetech::teleop::{LeaderCheck, TeleopConfig, teleoperate};
 use pfp_feetech::{ArmRole, Error, HaltMode, Safety, So101Arm, Verdict};

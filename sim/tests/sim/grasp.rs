@@ -1,7 +1,7 @@
 //! The physical grasp rule: only a cube between the jaws is held, it keeps the pose it had
 //! when the jaws closed, and the blind probe fails where the oracle succeeds.
 
-mod common;
+use crate::common;
 
 use pfp_sim::{Env, EpisodeStatus, NominalProbe, Oracle, OraclePhase, reach};
 

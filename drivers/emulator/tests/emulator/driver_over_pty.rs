@@ -1,11 +1,11 @@
 //! The real driver over a real pseudo-terminal against the emulator.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-mod common;
+use crate::common;
 
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 use pfp_feetech::registers as reg;
 use pfp_feetech::setup::{SetupOutcome, setup_motor};
 use pfp_feetech::{ArmRole, Bus, Error, calibrate, so101};

@@ -1,6 +1,6 @@
 //! Determinism, success detection and the grasp assist.
 
-mod common;
+use crate::common;
 
 use pfp_api::Action;
 use pfp_sim::{Env, EpisodeStatus, Oracle, OraclePhase};

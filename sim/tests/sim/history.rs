@@ -2,7 +2,7 @@
 //! fresh environment and in one that has just held a cube.
 #![allow(clippy::unwrap_used)]
 
-mod common;
+use crate::common;
 
 use pfp_api::Action;
 use pfp_sim::{Oracle, OraclePhase};

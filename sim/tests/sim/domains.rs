@@ -1,6 +1,6 @@
 //! Each target-domain knob really changes the loaded MuJoCo model, between episodes.
 
-mod common;
+use crate::common;
 
 use pfp_sim::Env;
 

@@ -1,6 +1,6 @@
 //! Observation shapes and ranges, and the privileged state against MuJoCo's own positions.
 
-mod common;
+use crate::common;
 
 use pfp_api::{IMAGE_SIDE, PROPRIO_DIM};
 use pfp_sim::Oracle;

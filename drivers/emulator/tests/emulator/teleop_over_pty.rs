@@ -1,12 +1,10 @@
 //! Teleoperation leader → follower over two ptys, clean, with faults, and unplugged.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-mod common;
-
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
-use common::*;
+use crate::common::*;
 use pfp_feetech::Error;
 use pfp_feetech::teleop::{CycleSample, TeleopConfig, teleoperate};
 use pfp_servo_emulator::{ArmKind, Faults};

@@ -2,7 +2,7 @@
 //! inference pass.
 #![allow(clippy::unwrap_used)]
 
-mod common;
+use crate::common;
 
 use pfp_act::fixture::{Fixture, Weights};
 use pfp_act::{ActInput, ActNet, Checkpoint};
