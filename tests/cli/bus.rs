@@ -442,11 +442,16 @@ fn teleop_on_the_hardware_path_records_a_lerobot_dataset() {
         &follower.port(),
         "--calibration",
         &path(&fcal),
-        // The recording's goals moved at most at the default 180 °/s (the teleop's own
-        // limit); a replay allowed more, for the jitter of a frame's interval, gives them back
-        // exactly, through every limit.
+        // Fidelity, not the limits (tested on their own): a recorded step may span two of
+        // the teleop's ticks, and a replay that falls behind writes its goals closer together
+        // than the recording did, so limits that never bind here give the goals back exactly
+        // however the machine schedules the replay, still through every limit's code.
         "--max-speed-dps",
-        "300",
+        "100000",
+        "--max-step",
+        "4096",
+        "--max-lead-deg",
+        "180",
     ]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(
