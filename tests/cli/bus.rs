@@ -516,8 +516,8 @@ fn check_arm_flags_swapped_ports_and_a_joint_out_of_range_with_torque_off() {
             cal.to_str().unwrap(),
             "--other-calibration",
             lcal.to_str().unwrap(),
-            "--latency-ms",
-            "5",
+            // The default reply slack: under load a reply later than a short slack is retried,
+            // and the late first reply could be taken for the next read's answer.
         ])
     };
     // The right arm on the right port: all good.
