@@ -143,8 +143,8 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::train_args::ActArgs;
     use super::*;
+    use crate::train_args::ActArgs;
 
     /// The latency bench's small fixture is the size `pfp train --arch act` trains.
     #[test]

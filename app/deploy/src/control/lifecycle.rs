@@ -5,10 +5,10 @@
 use std::sync::atomic::Ordering;
 use std::time::Instant;
 
-use super::super::commands::{Effect, transition};
-use super::super::snapshot::RunState;
-use super::super::source::{Sample, SourceStatus};
 use super::ControlLoop;
+use crate::commands::{Effect, transition};
+use crate::snapshot::RunState;
+use crate::source::{Sample, SourceStatus};
 
 impl ControlLoop {
     /// Records the tick just acted on.

@@ -287,8 +287,8 @@ pub fn eval_step(row: &Row, model: &Path, domain: &str, json: &Path) -> Step {
 
 #[cfg(test)]
 mod tests {
-    use super::super::plan::rows;
     use super::*;
+    use crate::study::plan::rows;
 
     #[test]
     fn the_plan_has_every_row_and_dagger_rows_reuse_their_plain_network() {
