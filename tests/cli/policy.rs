@@ -332,6 +332,63 @@ fn the_shipped_int8_model_runs_in_eval() {
         (native_cube - cube).abs() < 3.0,
         "{native_cube} vs {cube} mm"
     );
+    // The engine is chosen at start-up and named; every native kernel gives the same
+    // episodes, and a kernel this CPU lacks is refused by name.
+    let mut episodes = Vec::new();
+    for engine in ["native", "native-portable"] {
+        let out = dir.join(format!("{engine}.json"));
+        let o = pfp(&[
+            "eval",
+            "--policy",
+            s(&model),
+            "--episodes",
+            "3",
+            "--seed",
+            "0",
+            "--engine",
+            engine,
+            "--json",
+            s(&out),
+        ]);
+        let text = check(&o);
+        assert!(text.contains("engine: native int8 engine"), "{text}");
+        let j = json(&out);
+        assert!(
+            j["engine"].as_str().unwrap_or("").starts_with("native-"),
+            "{j}"
+        );
+        episodes.push(j["results"].clone());
+    }
+    assert_eq!(episodes[0], episodes[1]);
+    let auto = check(&pfp(&["eval", "--policy", s(&model), "--episodes", "1"]));
+    assert!(auto.contains("(auto: fastest per step here"), "{auto}");
+    let lacking = ["avx512-vnni", "avx-vnni", "avx2", "neon-dot"]
+        .into_iter()
+        .map(|k| k.parse::<pfp_net::Int8Kernel>().expect("kernel"))
+        .find(|k| !k.usable());
+    if let Some(k) = lacking {
+        let o = pfp(&[
+            "eval",
+            "--policy",
+            s(&model),
+            "--episodes",
+            "1",
+            "--engine",
+            &format!("native-{k}"),
+        ]);
+        let text = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && text.contains("cannot run"), "{text}");
+    }
+    let ops = check(&pfp(&[
+        "eval",
+        "--policy",
+        s(&model),
+        "--episodes",
+        "1",
+        "--engine",
+        "ort-integer",
+    ]));
+    assert!(ops.contains("integer kernels"), "{ops}");
     // `native:` takes a quantized ONNX file only.
     let bad = pfp(&[
         "eval",

@@ -44,12 +44,17 @@ pub struct EvalArgs {
     /// results are deterministic).
     #[command(flatten)]
     act: pfp_deploy::act_options::ActArgs,
+    #[command(flatten)]
+    engine: pfp_deploy::engine::EngineArgs,
 }
 
 /// The evaluation summary written by `--json`.
 #[derive(Debug, serde::Serialize)]
 pub struct EvalSummary {
     pub policy: String,
+    /// The engine that ran a model file (`ort`, `ort-integer`, `native-KERNEL`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub engine: Option<String>,
     pub domain: String,
     pub episodes: usize,
     pub seed: u64,
@@ -114,6 +119,11 @@ fn perception(results: &[EpisodeResult]) -> Option<PerceptionSummary> {
 
 pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     let policy = PolicyChoice::parse(&args.policy)?.with_act_options(args.act.options());
+    let (policy, chosen) = pfp_deploy::engine::choose(policy, args.engine.engine)?;
+    if let Some(c) = &chosen {
+        println!("engine: {}", c.why);
+    }
+    let engine = chosen.map(|c| c.engine);
     // Load once here so a missing or broken model fails before any worker starts.
     if !matches!(policy, PolicyChoice::Act(_)) {
         pfp_deploy::policy::load_policy(&policy)?;
@@ -131,7 +141,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         .collect();
     let (journal, held) = match &args.json {
         Some(json) => {
-            let (journal, held) = Journal::open(json, &evaluation_key(&args))?;
+            let (journal, held) = Journal::open(json, &evaluation_key(&args, engine.as_deref()))?;
             (Some(journal), held)
         }
         None => (None, BTreeMap::new()),
@@ -193,6 +203,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     let rate = |x: f64| if wall_s > 0.0 { x / wall_s } else { 0.0 };
     let summary = EvalSummary {
         policy: args.policy.clone(),
+        engine: engine.clone(),
         domain: args.domain.clone(),
         episodes: n,
         seed: args.seed,
@@ -250,8 +261,10 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
 }
 
 /// What makes two evaluations the same for the journal: the policy, its file's size and time
-/// (a retrained model is another policy), the domain and the ACT options.
-fn evaluation_key(args: &EvalArgs) -> String {
+/// (a retrained model is another policy), the engine family that runs it (every int8 kernel
+/// gives the same results, but ONNX Runtime's do not equal the native engine's), the domain
+/// and the ACT options.
+fn evaluation_key(args: &EvalArgs, engine: Option<&str>) -> String {
     let file = std::path::Path::new(args.policy.strip_prefix("native:").unwrap_or(&args.policy));
     let file = if file.is_dir() {
         file.join("model.safetensors")
@@ -267,9 +280,14 @@ fn evaluation_key(args: &EvalArgs) -> String {
         format!("{} bytes, modified {}", m.len(), modified.as_nanos())
     });
     format!(
-        "{} ({}) on {}; {:?}",
+        "{} ({}){} on {}; {:?}",
         args.policy,
         stamp.unwrap_or_else(|| "no file".into()),
+        match engine {
+            Some(e) if e.starts_with("native") => " on native".to_string(),
+            Some(e) => format!(" on {e}"),
+            None => String::new(),
+        },
         args.domain,
         args.act.options()
     )

@@ -35,6 +35,8 @@ pub struct GuiArgs {
     policy: Option<String>,
     #[command(flatten)]
     act: pfp_deploy::act_options::ActArgs,
+    #[command(flatten)]
+    engine: pfp_deploy::engine::EngineArgs,
     /// Domain name from assets/domains.toml (`train` or `target`), or a domain file (`.toml`).
     #[arg(long, default_value = "train")]
     domain: String,
@@ -80,6 +82,7 @@ pub fn run(args: GuiArgs) -> anyhow::Result<()> {
         hz: args.hz,
         frame_side: args.frame_side,
         act: args.act.options(),
+        engine: args.engine.engine,
         ..Settings::default()
     };
     if let Some(p) = args.policy {

@@ -47,6 +47,8 @@ pub struct RunArgs {
     #[command(flatten)]
     act: ActArgs,
     #[command(flatten)]
+    engine: pfp_deploy::engine::EngineArgs,
+    #[command(flatten)]
     record: RecordArgs,
     #[command(flatten)]
     hardware: HardwareArgs,
@@ -54,6 +56,10 @@ pub struct RunArgs {
 
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let policy = PolicyChoice::parse(&args.policy)?.with_act_options(args.act.options());
+    let (policy, chosen) = pfp_deploy::engine::choose(policy, args.engine.engine)?;
+    if let Some(c) = &chosen {
+        println!("engine: {}", c.why);
+    }
     let mut record = args.record.config(args.hz)?;
     let mut config = LoopConfig {
         hz: args.hz,

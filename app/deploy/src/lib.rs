@@ -24,6 +24,7 @@ mod commands;
 mod config;
 mod control;
 mod controller;
+pub mod engine;
 mod episodes;
 pub mod exit;
 pub mod files;

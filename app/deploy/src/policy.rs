@@ -18,10 +18,14 @@ pub enum PolicyChoice {
     Nominal,
     /// An ONNX model run by ONNX Runtime.
     Onnx(PathBuf),
+    /// A quantized ONNX model run by ONNX Runtime's integer kernels (rewritten to integer
+    /// operators at load: `--engine ort-integer`).
+    OrtInteger(PathBuf),
     /// A `pfp-net` safetensors model run by the training-time forward pass.
     Net(PathBuf),
-    /// A quantized ONNX model run by pfp-net's native int8 engine (`native:FILE.onnx`).
-    Native(PathBuf),
+    /// A quantized ONNX model run by pfp-net's native int8 engine (`native:FILE.onnx`), on
+    /// the kernel given (`None`: the fastest this CPU runs).
+    Native(PathBuf, Option<pfp_net::Int8Kernel>),
     /// The leader arm (teleoperation; hardware deployment only).
     Leader,
     /// A LeRobot ACT checkpoint folder (deployment loop only).
@@ -40,7 +44,7 @@ impl PolicyChoice {
     /// The model file of a learned policy.
     pub fn model_file(&self) -> Option<&std::path::Path> {
         match self {
-            Self::Onnx(p) | Self::Net(p) | Self::Native(p) => Some(p),
+            Self::Onnx(p) | Self::OrtInteger(p) | Self::Net(p) | Self::Native(p, _) => Some(p),
             Self::Oracle | Self::Nominal | Self::Leader | Self::Act(_) => None,
         }
     }
@@ -55,7 +59,7 @@ impl PolicyChoice {
                 "`native:` takes a quantized ONNX model file (`native:assets/models/pfp_int8.onnx`), \
                  not `{file}`"
             );
-            return Ok(Self::Native(path));
+            return Ok(Self::Native(path, None));
         }
         match text {
             "oracle" => return Ok(Self::Oracle),
@@ -139,11 +143,25 @@ pub fn load_policy(choice: &PolicyChoice) -> anyhow::Result<Option<Box<dyn AnyPo
         PolicyChoice::Net(path) => Some(Box::new(pfp_net::NetPolicy::new(pfp_net::Model::load(
             path,
         )?))),
-        PolicyChoice::Native(path) => {
+        PolicyChoice::OrtInteger(path) => {
             let bytes = std::fs::read(path)
                 .with_context(|| format!("reading model file {}", path.display()))?;
-            let net = pfp_onnx::quant_net(&bytes)
+            let (ops, _) = pfp_onnx::integer_ops(&bytes, pfp_onnx::MIN_INTEGER_WEIGHTS)
+                .with_context(|| format!("rewriting {} to integer operators", path.display()))?;
+            let dir = tempfile::tempdir()?;
+            let file = dir.path().join("integer_ops.onnx");
+            std::fs::write(&file, ops)?;
+            let config = pfp_runtime::RuntimeConfig::under(&crate::paths::repo_root());
+            Some(Box::new(pfp_runtime::OrtPolicy::load(&file, &config)?))
+        }
+        PolicyChoice::Native(path, kernel) => {
+            let bytes = std::fs::read(path)
+                .with_context(|| format!("reading model file {}", path.display()))?;
+            let mut net = pfp_onnx::quant_net(&bytes)
                 .with_context(|| format!("loading {} on the native int8 engine", path.display()))?;
+            if let Some(k) = kernel {
+                net.set_kernel(*k)?;
+            }
             Some(Box::new(net))
         }
     })

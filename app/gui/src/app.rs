@@ -127,6 +127,10 @@ impl PfpApp {
     fn open(&self) -> anyhow::Result<LoopHandle> {
         let s = &self.settings;
         let policy = PolicyChoice::parse(s.policy.trim())?.with_act_options(s.act.clone());
+        let (policy, chosen) = pfp_deploy::engine::choose(policy, s.engine)?;
+        if let Some(c) = chosen {
+            tracing::info!("engine: {}", c.why);
+        }
         let mut config = LoopConfig {
             hz: s.hz,
             autostart: true,

@@ -112,6 +112,8 @@ pub struct Settings {
     pub frame_side: u32,
     /// How an ACT checkpoint folder given as the policy runs.
     pub act: pfp_deploy::act_options::ActOptions,
+    /// Which engine runs an ONNX model file (`auto`: the fastest here, timed at start).
+    pub engine: pfp_deploy::engine::Engine,
 }
 
 impl Default for Settings {
@@ -127,6 +129,7 @@ impl Default for Settings {
             hz: pfp_sim::CONTROL_HZ,
             frame_side: 2 * pfp_api::IMAGE_SIDE as u32,
             act: pfp_deploy::act_options::ActOptions::default(),
+            engine: pfp_deploy::engine::Engine::Auto,
         }
     }
 }

@@ -18,7 +18,7 @@
 use crate::forward::IMAGE_BYTES;
 use crate::model::Model;
 use crate::norm::Normalizer;
-use crate::qgemm::Packed;
+use crate::qgemm::{Int8Kernel, Packed};
 use crate::spec::*;
 
 #[path = "int8_infer.rs"]
@@ -89,6 +89,11 @@ pub enum QuantError {
     },
     #[error("layer `{layer}` has a non-finite or non-positive scale")]
     Scale { layer: &'static str },
+    #[error("this CPU cannot run the {kernel} int8 kernel (it needs {needs})")]
+    Kernel {
+        kernel: Int8Kernel,
+        needs: &'static str,
+    },
 }
 
 /// How a layer is computed.
@@ -135,6 +140,8 @@ pub struct QuantNet {
     /// conv1's constant per output: the weights applied to the channel means.
     conv1_offset: Vec<f32>,
     buf: Buffers,
+    /// Which integer kernel runs the products.
+    kernel: Int8Kernel,
 }
 
 /// Whether layer `l`'s input is a ReLU output (or `z`, made of two), so never negative.
@@ -248,6 +255,7 @@ impl QuantNet {
             norm,
             layers: built,
             conv1_offset,
+            kernel: Int8Kernel::detect(),
             buf: Buffers {
                 planes: vec![0; IMAGE_BYTES],
                 cols: vec![0; cols],
@@ -276,6 +284,27 @@ impl QuantNet {
 
     pub fn arch(&self) -> Arch {
         self.arch
+    }
+
+    /// The integer kernel the products run on: at first the fastest this CPU has (or the
+    /// one `PFP_INT8_KERNEL` names).
+    pub fn kernel(&self) -> Int8Kernel {
+        self.kernel
+    }
+
+    /// Runs the products on `kernel` from now on. Every kernel gives the same results.
+    ///
+    /// # Errors
+    /// If this CPU cannot run `kernel` (the kernel is left as it was).
+    pub fn set_kernel(&mut self, kernel: Int8Kernel) -> Result<(), QuantError> {
+        if !kernel.usable() {
+            return Err(QuantError::Kernel {
+                kernel,
+                needs: kernel.needs(),
+            });
+        }
+        self.kernel = kernel;
+        Ok(())
     }
 
     pub fn normalizer(&self) -> &Normalizer {
@@ -356,6 +385,34 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn every_kernel_gives_the_portable_outputs_bit_for_bit() {
+        let image: Vec<u8> = (0..IMAGE_BYTES).map(|i| ((i * 7919) % 251) as u8).collect();
+        let proprio: Vec<f32> = (0..PROPRIO_DIM).map(|i| i as f32 * 0.1 - 0.5).collect();
+        for arch in [Arch::Pfp, Arch::Bypass, Arch::Concat] {
+            let mut net = QuantNet::quantize(&model(arch, false)).unwrap();
+            net.set_kernel(Int8Kernel::Portable).unwrap();
+            let want = net.infer(&image, &proprio);
+            for kernel in Int8Kernel::available() {
+                net.set_kernel(kernel).unwrap();
+                assert_eq!(net.kernel(), kernel);
+                assert_eq!(net.infer(&image, &proprio), want, "{arch} on {kernel}");
+            }
+        }
+        // A kernel this CPU cannot run is refused, and the kernel stays as it was.
+        if let Some(k) = Int8Kernel::ALL.into_iter().find(|k| !k.usable()) {
+            let before = net_kernel_after_refusal(k);
+            assert_eq!(before, Int8Kernel::Portable);
+        }
+    }
+
+    fn net_kernel_after_refusal(k: Int8Kernel) -> Int8Kernel {
+        let mut net = QuantNet::quantize(&model(Arch::Pfp, false)).unwrap();
+        net.set_kernel(Int8Kernel::Portable).unwrap();
+        assert!(net.set_kernel(k).is_err(), "{k} is not usable here");
+        net.kernel()
     }
 
     #[test]

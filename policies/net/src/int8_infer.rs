@@ -7,6 +7,7 @@ use pfp_api::PROPRIO_DIM;
 use super::{Kernel, Layer, QuantNet};
 use crate::conv::im2col_u8;
 use crate::forward::{IMAGE_BYTES, controller_row, decode};
+use crate::qgemm::Int8Kernel;
 use crate::spec::*;
 
 /// Quantizes `y` (never negative) to bytes with scale `max / 255`; returns the scale.
@@ -50,6 +51,7 @@ impl QuantNet {
             let cols = &mut b.cols[..c.positions() * c.patch()];
             im2col_u8(&c, &b.u[..ni], cols);
             int8_layer(
+                self.kernel,
                 &self.layers[l],
                 cols,
                 c.positions(),
@@ -64,13 +66,22 @@ impl QuantNet {
             };
             s_in = quantize_relu(&b.y[..no], dst);
         }
-        int8_layer(&self.layers[L_FC], &b.a3, 1, s_in, &mut b.acc, &mut b.f);
+        int8_layer(
+            self.kernel,
+            &self.layers[L_FC],
+            &b.a3,
+            1,
+            s_in,
+            &mut b.acc,
+            &mut b.f,
+        );
 
         // Proprioception, in fp32.
         let q = self.norm.proprio(proprio);
         let (p1, p2) = b.h.split_at_mut(PROPRIO_HIDDEN);
         self.layers[L_PROPRIO1].run_float(&q, &mut p1[..PROPRIO_HIDDEN], true);
         self.layers[L_PROPRIO2].run(
+            self.kernel,
             &p1[..PROPRIO_HIDDEN],
             &mut p2[..PROPRIO_HIDDEN],
             &mut b.u,
@@ -81,16 +92,28 @@ impl QuantNet {
 
         if self.arch.has_state() {
             let (h1, rest) = b.c.split_at_mut(HEAD_HIDDEN);
-            self.layers[L_HEAD1].run(&b.z, h1, &mut b.u, &mut b.acc);
-            self.layers[L_HEAD2].run(h1, &mut rest[..HEAD_HIDDEN], &mut b.u, &mut b.acc);
-            self.layers[L_HEAD3].run(&rest[..HEAD_HIDDEN], &mut b.s, &mut b.u, &mut b.acc);
+            self.layers[L_HEAD1].run(self.kernel, &b.z, h1, &mut b.u, &mut b.acc);
+            self.layers[L_HEAD2].run(
+                self.kernel,
+                h1,
+                &mut rest[..HEAD_HIDDEN],
+                &mut b.u,
+                &mut b.acc,
+            );
+            self.layers[L_HEAD3].run(
+                self.kernel,
+                &rest[..HEAD_HIDDEN],
+                &mut b.s,
+                &mut b.u,
+                &mut b.acc,
+            );
         }
         controller_row(self.arch, &b.s, &q, &b.f, &b.z, &mut b.cin);
         let hidden = self.arch.ctrl_hidden();
         let (c1, rest) = b.c.split_at_mut(hidden);
-        self.layers[L_CTRL1].run(&b.cin, c1, &mut b.u, &mut b.acc);
-        self.layers[L_CTRL2].run(c1, &mut rest[..hidden], &mut b.u, &mut b.acc);
-        self.layers[L_CTRL3].run(&rest[..hidden], &mut b.a, &mut b.u, &mut b.acc);
+        self.layers[L_CTRL1].run(self.kernel, &b.cin, c1, &mut b.u, &mut b.acc);
+        self.layers[L_CTRL2].run(self.kernel, c1, &mut rest[..hidden], &mut b.u, &mut b.acc);
+        self.layers[L_CTRL3].run(self.kernel, &rest[..hidden], &mut b.a, &mut b.u, &mut b.acc);
         let s = self.arch.has_state().then_some(&b.s[..]);
         decode(&self.norm, s, &b.a)
     }
@@ -134,7 +157,7 @@ impl QuantNet {
             return;
         };
         let acc = &mut b.acc[..c.positions() * c.c_out * ci];
-        q.gemm(cols, c.positions(), acc);
+        q.gemm(self.kernel, cols, c.positions(), acc);
         let unit: [f32; 3] = std::array::from_fn(|ch| 1.0 / (255.0 * self.norm.image_std[ch]));
         let n = c.c_out;
         for (pos, y) in b.y[..c.positions() * n].chunks_exact_mut(n).enumerate() {
@@ -151,13 +174,21 @@ impl QuantNet {
 
 /// An int8 layer over `rows` quantized input rows of scale `s_in` (the convolutions and the
 /// layers [`QuantNet::new`] made int8; it leaves `y` alone for any other).
-fn int8_layer(layer: &Layer, x: &[u8], rows: usize, s_in: f32, acc: &mut [i32], y: &mut [f32]) {
+fn int8_layer(
+    kernel: Int8Kernel,
+    layer: &Layer,
+    x: &[u8],
+    rows: usize,
+    s_in: f32,
+    acc: &mut [i32],
+    y: &mut [f32],
+) {
     let Kernel::Int8 { q, scale } = &layer.kernel else {
         return;
     };
     let (n, relu) = (layer.spec.out, layer.relu());
     let acc = &mut acc[..rows * n];
-    q.gemm(x, rows, acc);
+    q.gemm(kernel, x, rows, acc);
     for (yr, ar) in y.chunks_exact_mut(n).zip(acc.chunks_exact(n)) {
         for o in 0..n {
             let v = ar[o] as f32 * (s_in * scale[o]) + layer.bias[o];
@@ -179,13 +210,13 @@ impl Layer {
     }
 
     /// One sample through this layer, whichever kernel it has.
-    fn run(&self, x: &[f32], y: &mut [f32], u: &mut [u8], acc: &mut [i32]) {
+    fn run(&self, k: Int8Kernel, x: &[f32], y: &mut [f32], u: &mut [u8], acc: &mut [i32]) {
         match &self.kernel {
             Kernel::Float { .. } => self.run_float(x, y, self.relu()),
             Kernel::Int8 { .. } => {
                 let u = &mut u[..x.len()];
                 let s = quantize_relu(x, u);
-                int8_layer(self, u, 1, s, acc, y);
+                int8_layer(k, self, u, 1, s, acc, y);
             }
         }
     }

@@ -4,231 +4,161 @@
 //! Weights are packed once into the layout of the x86 VNNI dot-product instruction
 //! (`vpdpbusd`): blocks of 16 outputs, and for each group of 4 inputs the 16 outputs' 4
 //! weights side by side (64 bytes). A step then multiplies 4 input bytes, broadcast, with 16
-//! outputs' weights at once, and no horizontal sum is ever needed. On a CPU with AVX-512 VNNI
-//! that instruction does it (64 multiply-adds each); elsewhere a portable loop over the same
-//! layout does. Integer sums are exact, so both give the same result.
+//! outputs' weights at once, and no horizontal sum is ever needed. Every SIMD path reads this
+//! one layout (`qgemm_layout.rs`; [`Int8Kernel`] lists the paths: the x86 ones are in
+//! `qgemm_x86.rs`, the aarch64 one
+//! in `qgemm_arm.rs`), and a portable loop over it is the reference. Integer sums are exact,
+//! so all of them give the same result.
 
-/// Outputs per block (one 512-bit register of `i32`).
-const LANES: usize = 16;
-/// Inputs per dot-product step.
-const GROUP: usize = 4;
-/// Bytes of one packed step: `LANES × GROUP`.
-const STEP: usize = LANES * GROUP;
+use std::sync::OnceLock;
 
-/// An `n_out × k` weight matrix in the packed layout, with `k` split into `parts` equal
-/// contiguous parts whose sums are kept apart (conv1 sums each colour channel on its own).
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct Packed {
-    n_out: usize,
-    k: usize,
-    parts: usize,
-    /// Padded part length (a multiple of [`GROUP`]).
-    seg: usize,
-    /// `[part][block][step][lane][GROUP]`, zero padded.
-    data: Vec<i8>,
+pub(crate) use crate::qgemm_layout::Packed;
+
+pub use crate::qgemm_kernel::{Int8Kernel, UnknownKernel, cpu_features};
+
+impl Int8Kernel {
+    /// Whether this CPU can run the kernel and the kernel's sums on a fixed product with
+    /// extreme values equal the portable loop's (checked once per process). A SIMD path that
+    /// has never met this CPU model is thus never used if it is wrong on it.
+    pub fn usable(self) -> bool {
+        static CHECKED: OnceLock<Vec<(Int8Kernel, bool)>> = OnceLock::new();
+        let checked = CHECKED.get_or_init(|| {
+            Self::ALL
+                .into_iter()
+                .map(|k| {
+                    let ok = k.supported() && agrees_with_portable(k);
+                    if k.supported() && !ok {
+                        tracing::warn!(
+                            "the {k} int8 kernel disagrees with the portable loop on this CPU; \
+                             it is not used"
+                        );
+                    }
+                    (k, ok)
+                })
+                .collect()
+        });
+        checked.iter().any(|&(k, ok)| k == self && ok)
+    }
+
+    /// The kernels this CPU can run ([`Self::usable`]), fastest first.
+    pub fn available() -> Vec<Self> {
+        Self::ALL.into_iter().filter(|k| k.usable()).collect()
+    }
+
+    /// The fastest kernel this CPU can run, unless `PFP_INT8_KERNEL` names another usable
+    /// one (an unknown or unusable name is ignored with a warning).
+    pub fn detect() -> Self {
+        let best = Self::available().first().copied().unwrap_or(Self::Portable);
+        match std::env::var("PFP_INT8_KERNEL") {
+            Ok(name) if !name.is_empty() => match name.parse::<Self>() {
+                Ok(k) if k.usable() => k,
+                Ok(k) => {
+                    tracing::warn!(
+                        "PFP_INT8_KERNEL={name}: this CPU cannot run it (it needs {}); using {best}",
+                        k.needs()
+                    );
+                    best
+                }
+                Err(e) => {
+                    tracing::warn!("PFP_INT8_KERNEL: {e}; using {best}");
+                    best
+                }
+            },
+            _ => best,
+        }
+    }
+}
+
+/// `kernel`'s sums against the portable loop's on a product with the extremes of both ranges,
+/// several blocks, a part longer than the AVX2 path's low-bit chunk and a ragged tail.
+fn agrees_with_portable(kernel: Int8Kernel) -> bool {
+    let (rows, k, n_out) = (5, 1030, 19);
+    let x: Vec<u8> = (0..rows * k)
+        .map(|i| {
+            if i % 3 == 0 {
+                255
+            } else {
+                (i * 7919 % 256) as u8
+            }
+        })
+        .collect();
+    let w: Vec<i8> = (0..n_out * k)
+        .map(|i| match i % 5 {
+            0 => 127,
+            1 => -128,
+            _ => (i as i64 * 104_729 % 255 - 127) as i8,
+        })
+        .collect();
+    let packed = Packed::new(&w, n_out, k, 1);
+    let mut want = vec![0; rows * n_out];
+    packed.gemm_portable(&x, rows, &mut want);
+    let mut got = vec![0; want.len()];
+    packed.gemm_on(kernel, &x, rows, &mut got);
+    got == want
 }
 
 impl Packed {
-    /// Packs row-major `w` (`n_out × k`).
-    ///
-    /// # Panics
-    /// If `parts` does not divide `k` or `w` is not `n_out × k`.
-    pub fn new(w: &[i8], n_out: usize, k: usize, parts: usize) -> Self {
-        assert!(
-            parts > 0 && k.is_multiple_of(parts),
-            "k must split into equal parts"
-        );
-        assert_eq!(w.len(), n_out * k, "weight size");
-        let part = k / parts;
-        let seg = part.div_ceil(GROUP) * GROUP;
-        let blocks = n_out.div_ceil(LANES);
-        let steps = seg / GROUP;
-        let mut data = vec![0i8; parts * blocks * steps * STEP];
-        for p in 0..parts {
-            for o in 0..n_out {
-                let (b, lane) = (o / LANES, o % LANES);
-                for i in 0..part {
-                    let (s, g) = (i / GROUP, i % GROUP);
-                    data[((p * blocks + b) * steps + s) * STEP + lane * GROUP + g] =
-                        w[o * k + p * part + i];
-                }
-            }
-        }
-        Self {
-            n_out,
-            k,
-            parts,
-            seg,
-            data,
-        }
-    }
-
-    fn blocks(&self) -> usize {
-        self.n_out.div_ceil(LANES)
-    }
-
     /// `acc[(r · parts + j) · n_out + o] = Σ_{i ∈ part j} x[r · k + i] · w[o · k + i]` for
-    /// the `rows × k` activations `x`.
+    /// the `rows × k` activations `x`, by `kernel` (the portable loop if this CPU cannot run
+    /// it).
     ///
     /// # Panics
     /// If `x` or `acc` do not have the sizes `rows` gives.
-    pub fn gemm(&self, x: &[u8], rows: usize, acc: &mut [i32]) {
+    pub fn gemm(&self, kernel: Int8Kernel, x: &[u8], rows: usize, acc: &mut [i32]) {
         assert_eq!(x.len(), rows * self.k, "activation size");
         assert_eq!(
             acc.len(),
             rows * self.n_out * self.parts,
             "accumulator size"
         );
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx512vnni")
-            && std::arch::is_x86_feature_detected!("avx512bw")
-        {
-            #[allow(unsafe_code)]
-            // SAFETY: `vnni::gemm` only needs the AVX-512 F/BW/VNNI instructions, and this CPU
-            // has just been found to have them.
-            unsafe {
-                vnni::gemm(self, x, rows, acc);
-            }
+        if !kernel.usable() {
+            self.gemm_portable(x, rows, acc);
             return;
         }
-        self.gemm_portable(x, rows, acc);
+        self.gemm_on(kernel, x, rows, acc);
     }
 
-    /// The same sums by a plain loop over the packed layout.
-    fn gemm_portable(&self, x: &[u8], rows: usize, acc: &mut [i32]) {
-        let (part, steps, blocks) = (self.k / self.parts, self.seg / GROUP, self.blocks());
-        for r in 0..rows {
-            for p in 0..self.parts {
-                let xr = &x[r * self.k + p * part..][..part];
-                for b in 0..blocks {
-                    let mut lanes = [0i32; LANES];
-                    let w = &self.data[(p * blocks + b) * steps * STEP..][..steps * STEP];
-                    for (s, ws) in w.chunks_exact(STEP).enumerate() {
-                        for (lane, wl) in ws.chunks_exact(GROUP).enumerate() {
-                            for (g, &wv) in wl.iter().enumerate() {
-                                let xv = xr.get(s * GROUP + g).copied().unwrap_or(0);
-                                lanes[lane] += i32::from(xv) * i32::from(wv);
-                            }
-                        }
-                    }
-                    self.store(&lanes, r, p, b, acc);
+    /// [`Self::gemm`] on `kernel`, which this CPU must support (else the portable loop).
+    fn gemm_on(&self, kernel: Int8Kernel, x: &[u8], rows: usize, acc: &mut [i32]) {
+        if !kernel.supported() {
+            self.gemm_portable(x, rows, acc);
+            return;
+        }
+        match kernel {
+            #[cfg(target_arch = "x86_64")]
+            Int8Kernel::Avx512Vnni => {
+                #[allow(unsafe_code)]
+                // SAFETY: the kernel needs only AVX-512 F/BW/VNNI, which `supported` found.
+                unsafe {
+                    crate::qgemm_x86::vnni512::gemm(self, x, rows, acc)
                 }
             }
-        }
-    }
-
-    #[inline(always)]
-    fn store(&self, lanes: &[i32; LANES], r: usize, p: usize, b: usize, acc: &mut [i32]) {
-        let first = b * LANES;
-        let start = (r * self.parts + p) * self.n_out + first;
-        if first + LANES <= self.n_out {
-            let dst: &mut [i32; LANES] = (&mut acc[start..start + LANES])
-                .try_into()
-                .unwrap_or_else(|_| unreachable!("a slice of LANES values"));
-            *dst = *lanes;
-        } else {
-            let n = self.n_out - first;
-            acc[start..start + n].copy_from_slice(&lanes[..n]);
-        }
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-mod vnni {
-    use std::arch::x86_64::{
-        __m512i, _mm512_add_epi32, _mm512_dpbusd_epi32, _mm512_set1_epi32, _mm512_setzero_si512,
-    };
-
-    use super::{GROUP, Packed, STEP};
-
-    /// Rows handled together, sharing each weight load.
-    const ROWS: usize = 4;
-
-    #[inline(always)]
-    fn load(bytes: &[i8]) -> __m512i {
-        bytemuck::pod_read_unaligned(bytemuck::cast_slice::<i8, u8>(&bytes[..STEP]))
-    }
-
-    /// The last, incomplete group of inputs as one `i32`, zero padded.
-    fn tail(x: &[u8]) -> i32 {
-        let rest = x.as_chunks::<GROUP>().1;
-        let mut g = [0u8; GROUP];
-        g[..rest.len()].copy_from_slice(rest);
-        i32::from_le_bytes(g)
-    }
-
-    #[target_feature(enable = "avx512f,avx512bw,avx512vnni")]
-    pub(super) fn gemm(w: &Packed, x: &[u8], rows: usize, acc: &mut [i32]) {
-        let mut r = 0;
-        while r + ROWS <= rows {
-            rows_together(w, x, r, acc);
-            r += ROWS;
-        }
-        while r < rows {
-            one_row(w, x, r, acc);
-            r += 1;
-        }
-    }
-
-    /// Rows `r0 .. r0 + ROWS`, each weight load shared by all of them.
-    #[target_feature(enable = "avx512f,avx512bw,avx512vnni")]
-    fn rows_together(w: &Packed, x: &[u8], r0: usize, acc: &mut [i32]) {
-        let (part, steps, blocks) = (w.k / w.parts, w.seg / GROUP, w.blocks());
-        let full = part / GROUP;
-        for p in 0..w.parts {
-            let xs: [&[u8]; ROWS] =
-                std::array::from_fn(|i| &x[(r0 + i) * w.k + p * part..][..part]);
-            let groups: [&[[u8; GROUP]]; ROWS] = std::array::from_fn(|i| xs[i].as_chunks().0);
-            for b in 0..blocks {
-                let wb = &w.data[(p * blocks + b) * steps * STEP..][..steps * STEP];
-                let mut sums = [_mm512_setzero_si512(); ROWS];
-                for (s, ws) in wb.chunks_exact(STEP).take(full).enumerate() {
-                    let wv = load(ws);
-                    for (sum, xr) in sums.iter_mut().zip(&groups) {
-                        let g = i32::from_le_bytes(xr[s]);
-                        *sum = _mm512_dpbusd_epi32(*sum, _mm512_set1_epi32(g), wv);
-                    }
-                }
-                if full < steps {
-                    let wv = load(&wb[full * STEP..]);
-                    for (sum, xr) in sums.iter_mut().zip(&xs) {
-                        *sum = _mm512_dpbusd_epi32(*sum, _mm512_set1_epi32(tail(xr)), wv);
-                    }
-                }
-                for (i, sum) in sums.iter().enumerate() {
-                    w.store(&bytemuck::cast(*sum), r0 + i, p, b, acc);
+            #[cfg(target_arch = "x86_64")]
+            Int8Kernel::AvxVnni => {
+                #[allow(unsafe_code)]
+                // SAFETY: the kernel needs only AVX2 and AVX-VNNI, which `supported` found.
+                unsafe {
+                    crate::qgemm_x86::vnni256::gemm(self, x, rows, acc)
                 }
             }
-        }
-    }
-
-    /// Row `r` alone, with independent sums over interleaved steps so that consecutive
-    /// dot-product instructions do not wait on each other.
-    #[target_feature(enable = "avx512f,avx512bw,avx512vnni")]
-    fn one_row(w: &Packed, x: &[u8], r: usize, acc: &mut [i32]) {
-        let (part, steps, blocks) = (w.k / w.parts, w.seg / GROUP, w.blocks());
-        let full = part / GROUP;
-        for p in 0..w.parts {
-            let xr = &x[r * w.k + p * part..][..part];
-            let groups: &[[u8; GROUP]] = xr.as_chunks().0;
-            for b in 0..blocks {
-                let wb = &w.data[(p * blocks + b) * steps * STEP..][..steps * STEP];
-                let mut sums = [_mm512_setzero_si512(); ROWS];
-                for (s, (ws, g)) in wb.chunks_exact(STEP).zip(groups).enumerate() {
-                    let sum = &mut sums[s % ROWS];
-                    let g = _mm512_set1_epi32(i32::from_le_bytes(*g));
-                    *sum = _mm512_dpbusd_epi32(*sum, g, load(ws));
+            #[cfg(target_arch = "x86_64")]
+            Int8Kernel::Avx2 => {
+                #[allow(unsafe_code)]
+                // SAFETY: the kernel needs only AVX2, which `supported` found.
+                unsafe {
+                    crate::qgemm_x86::avx2::gemm(self, x, rows, acc)
                 }
-                if full < steps {
-                    let g = _mm512_set1_epi32(tail(xr));
-                    sums[0] = _mm512_dpbusd_epi32(sums[0], g, load(&wb[full * STEP..]));
-                }
-                let total = _mm512_add_epi32(
-                    _mm512_add_epi32(sums[0], sums[1]),
-                    _mm512_add_epi32(sums[2], sums[3]),
-                );
-                w.store(&bytemuck::cast(total), r, p, b, acc);
             }
+            #[cfg(target_arch = "aarch64")]
+            Int8Kernel::NeonDot => {
+                #[allow(unsafe_code)]
+                // SAFETY: the kernel needs only NEON and the dot-product extension, which
+                // `supported` found.
+                unsafe {
+                    crate::qgemm_arm::gemm(self, x, rows, acc)
+                }
+            }
+            _ => self.gemm_portable(x, rows, acc),
         }
     }
 }
@@ -252,28 +182,74 @@ mod tests {
         out
     }
 
-    #[test]
-    fn packed_products_match_a_naive_loop_on_both_paths() {
-        // Sizes that are and are not multiples of the block and group widths.
+    /// Inputs and weights of every size class, with the extremes that would saturate a
+    /// 16-bit pair sum (`255 · 127 · 2`) or overflow a careless shift.
+    /// Inputs, weights, rows, `k`, outputs and parts.
+    type Case = (Vec<u8>, Vec<i8>, usize, usize, usize, usize);
+
+    fn cases() -> Vec<Case> {
+        let mut out = Vec::new();
+        // Sizes that are and are not multiples of the block and group widths, and parts
+        // longer than the AVX2 path's 128-step low-bit chunk.
         for (rows, k, n_out, parts) in [
             (5, 576, 64, 1),
             (3, 192, 32, 3),
             (6, 30, 21, 2),
             (1, 7, 3, 1),
+            (9, 1030, 17, 1),
+            (2, 4096, 40, 1),
         ] {
             let x: Vec<u8> = (0..rows * k).map(|i| (i * 7919 % 256) as u8).collect();
             let mut w: Vec<i8> = (0..n_out * k)
                 .map(|i| (i as i64 * 104_729 % 255 - 127) as i8)
                 .collect();
             w[0] = -128;
+            out.push((x, w, rows, k, n_out, parts));
+        }
+        for (xv, wv) in [(255u8, 127i8), (255, -128), (255, -127), (1, -128)] {
+            let (rows, k, n_out) = (5, 1031, 19);
+            out.push((vec![xv; rows * k], vec![wv; n_out * k], rows, k, n_out, 1));
+        }
+        out
+    }
+
+    #[test]
+    fn every_kernel_this_cpu_runs_matches_a_naive_loop_bit_for_bit() {
+        let kernels = Int8Kernel::available();
+        assert!(kernels.contains(&Int8Kernel::Portable));
+        println!("kernels checked on {}: {kernels:?}", cpu_features());
+        for (x, w, rows, k, n_out, parts) in cases() {
             let packed = Packed::new(&w, n_out, k, parts);
             let want = naive(&x, rows, k, &w, n_out, parts);
             let mut acc = vec![0; want.len()];
-            packed.gemm(&x, rows, &mut acc);
-            assert_eq!(acc, want, "{rows}×{k}·{n_out} in {parts}");
-            let mut acc = vec![0; want.len()];
             packed.gemm_portable(&x, rows, &mut acc);
             assert_eq!(acc, want, "portable {rows}×{k}·{n_out} in {parts}");
+            for &kernel in &kernels {
+                let mut acc = vec![7; want.len()];
+                packed.gemm(kernel, &x, rows, &mut acc);
+                assert_eq!(acc, want, "{kernel} {rows}×{k}·{n_out} in {parts}");
+            }
         }
+    }
+
+    #[test]
+    fn a_kernel_this_cpu_lacks_falls_back_to_the_portable_loop() {
+        let (x, w, rows, k, n_out, parts) = cases().remove(0);
+        let packed = Packed::new(&w, n_out, k, parts);
+        let want = naive(&x, rows, k, &w, n_out, parts);
+        for kernel in Int8Kernel::ALL {
+            let mut acc = vec![0; want.len()];
+            packed.gemm(kernel, &x, rows, &mut acc);
+            assert_eq!(acc, want, "{kernel}");
+        }
+    }
+
+    #[test]
+    fn kernel_names_parse_back() {
+        for kernel in Int8Kernel::ALL {
+            assert_eq!(kernel.name().parse::<Int8Kernel>().ok(), Some(kernel));
+        }
+        assert!("avx3".parse::<Int8Kernel>().is_err());
+        assert!(cpu_features().starts_with(std::env::consts::ARCH));
     }
 }

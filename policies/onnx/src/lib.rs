@@ -8,6 +8,8 @@
 //!   outputs `action`, `state`; the head's raw output is the tensor `state_raw`).
 //! * [`export_act`] writes the fp32 graph of an ACT checkpoint ([`pfp_act::ActNet`]).
 //! * [`quantize`] turns it into a weight-only int8 model (8, 6 or 4 bits of precision).
+//! * [`integer_ops`] rewrites a quantized file's convolutions and large layers to ONNX's
+//!   integer operators, so that ONNX Runtime runs its integer kernels on them.
 //! * [`quant_net`] reads a quantized file into `pfp-net`'s integer network (the native int8
 //!   engine).
 //! * [`graph::Dependencies`] answers which tensors a tensor depends on, which is how the
@@ -19,6 +21,7 @@ mod error;
 mod export;
 pub mod graph;
 mod import;
+mod integer;
 mod native;
 pub mod pb;
 mod quant;
@@ -33,5 +36,6 @@ pub use export::{
     STATE_RAW, export, export_proto, normalizer,
 };
 pub use import::import;
+pub use integer::{INTEGER_KEY, MIN_INTEGER_WEIGHTS, integer_ops};
 pub use native::quant_net;
 pub use quant::{QuantReport, dequantized_weight, quantize};

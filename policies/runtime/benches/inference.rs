@@ -1,8 +1,10 @@
-//! Single-thread latency of one policy step: ONNX Runtime on the fp32 and the int8 model,
-//! pfp-net's native int8 engine on the same int8 file, and pfp-net's fp32 Rust forward pass
-//! for reference. Calls are interleaved (fp32, int8, native int8, Rust, fp32, …) so that all
-//! see the same machine state; median and p99 over 3000 calls each after a warm-up. Then the
-//! native engine alone, 3000 calls back to back, and ONNX Runtime fp32 alone likewise (a
+//! Single-thread latency of one policy step, with the CPU's features and the kernel each
+//! engine runs: ONNX Runtime on the fp32 model, on the weight-only int8 model (fp32 kernels
+//! after `DequantizeLinear`) and on the same weights rewritten to integer operators
+//! (`ConvInteger`/`MatMulInteger`: ONNX Runtime's integer kernels); pfp-net's native int8
+//! engine on every kernel this CPU can run; and pfp-net's fp32 Rust forward pass for
+//! reference. Calls are interleaved so that all see the same machine state; median and p99
+//! over 3000 calls each after a warm-up. Then each engine alone, 3000 calls back to back (a
 //! deployment runs one engine, whose weights then stay as near the core as they fit).
 //!
 //! Last, ACT (random weights, written in LeRobot's checkpoint layout), natively and exported
@@ -64,6 +66,42 @@ fn stats(mut t: Vec<Duration>) -> (f64, f64, f64) {
     (ms(t[t.len() / 2]), ms(p99), mean)
 }
 
+/// One engine under test: its row name, the kernel it runs, where its model came from, and
+/// one step.
+struct Engine<'a> {
+    name: String,
+    kernel: String,
+    src: &'static str,
+    step: Step<'a>,
+}
+
+/// One policy step of an engine under test.
+type Step<'a> = Box<dyn FnMut(&Observation) -> Result<(), Box<dyn Error>> + 'a>;
+
+/// The op types of an ONNX file's graph, with counts, for the kernel column.
+fn op_types(bytes: &[u8]) -> Result<String, Box<dyn Error>> {
+    let model = pfp_onnx::decode(bytes)?;
+    let mut counts = std::collections::BTreeMap::<String, usize>::new();
+    for n in model.graph.iter().flat_map(|g| &g.node) {
+        *counts
+            .entry(n.op_type.clone().unwrap_or_default())
+            .or_default() += 1;
+    }
+    let heavy = [
+        "Conv",
+        "Gemm",
+        "ConvInteger",
+        "MatMulInteger",
+        "DequantizeLinear",
+    ];
+    Ok(counts
+        .iter()
+        .filter(|(op, _)| heavy.contains(&op.as_str()))
+        .map(|(op, n)| format!("{n} {op}"))
+        .collect::<Vec<_>>()
+        .join(", "))
+}
+
 fn main() -> Result<(), Box<dyn Error>> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let reference = Model {
@@ -76,73 +114,135 @@ fn main() -> Result<(), Box<dyn Error>> {
     let (int8_path, int8_src) = model_file(&root, "pfp_int8.onnx", || {
         Ok(pfp_onnx::quantize(&fp32_bytes, 8)?.0)
     })?;
+    let int8_bytes = std::fs::read(&int8_path)?;
+    // Candidate (a): the same int8 weights on ONNX Runtime's integer kernels.
+    let (ops_bytes, _) = pfp_onnx::integer_ops(&int8_bytes, pfp_onnx::MIN_INTEGER_WEIGHTS)?;
+    let ops_path = std::env::temp_dir().join(format!("pfp-bench-{}-ops.onnx", std::process::id()));
+    std::fs::write(&ops_path, &ops_bytes)?;
     let config = RuntimeConfig::under(&root);
+    println!("cpu: {}", pfp_net::cpu_features());
+    println!(
+        "onnx runtime: CPU execution provider, {} intra-op thread(s); int8 kernels this build \
+         can run here: {}",
+        config.intra_threads,
+        pfp_net::Int8Kernel::available()
+            .iter()
+            .map(|k| k.name())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     let mut fp32 = OrtPolicy::load(&fp32_path, &config)?;
     let mut int8 = OrtPolicy::load(&int8_path, &config)?;
+    let mut ops = OrtPolicy::load(&ops_path, &config)?;
     let mut net = NetPolicy::new(reference);
-    let mut native = pfp_onnx::quant_net(&std::fs::read(&int8_path)?)?;
+    let base = pfp_onnx::quant_net(&int8_bytes)?;
     let obs = observations(&root)?;
-
-    let mut times: [Vec<Duration>; 4] = std::array::from_fn(|_| Vec::with_capacity(CALLS));
-    for i in 0..WARMUP + CALLS {
-        let o = &obs[i % obs.len()];
-        let t0 = Instant::now();
-        std::hint::black_box(fp32.infer(o)?);
-        let t1 = Instant::now();
-        std::hint::black_box(int8.infer(o)?);
-        let t2 = Instant::now();
-        std::hint::black_box(native.infer(&o.image, &o.proprio));
-        let t3 = Instant::now();
-        std::hint::black_box(net.infer(o)?);
-        let t4 = Instant::now();
-        if i >= WARMUP {
-            times[0].push(t1 - t0);
-            times[1].push(t2 - t1);
-            times[2].push(t3 - t2);
-            times[3].push(t4 - t3);
-        }
+    let mut natives = Vec::new();
+    for kernel in pfp_net::Int8Kernel::available() {
+        let mut q = base.clone();
+        q.set_kernel(kernel)?;
+        natives.push(q);
     }
 
+    let mut engines: Vec<Engine> = vec![
+        Engine {
+            name: "ort fp32".into(),
+            kernel: format!("ort fp32: {}", op_types(&std::fs::read(&fp32_path)?)?),
+            src: fp32_src,
+            step: Box::new(|o| {
+                std::hint::black_box(fp32.infer(o)?);
+                Ok(())
+            }),
+        },
+        Engine {
+            name: "ort int8 weight-only".into(),
+            kernel: format!("ort fp32 after DQ: {}", op_types(&int8_bytes)?),
+            src: int8_src,
+            step: Box::new(|o| {
+                std::hint::black_box(int8.infer(o)?);
+                Ok(())
+            }),
+        },
+        Engine {
+            name: "ort int8 integer ops".into(),
+            kernel: format!("ort MLAS integer: {}", op_types(&ops_bytes)?),
+            src: int8_src,
+            step: Box::new(|o| {
+                std::hint::black_box(ops.infer(o)?);
+                Ok(())
+            }),
+        },
+    ];
+    for q in natives.iter_mut() {
+        let kernel = q.kernel();
+        engines.push(Engine {
+            name: format!("native int8 {kernel}"),
+            kernel: format!("native-{kernel} ({})", kernel.needs()),
+            src: int8_src,
+            step: Box::new(move |o| {
+                std::hint::black_box(q.infer(&o.image, &o.proprio));
+                Ok(())
+            }),
+        });
+    }
+    engines.push(Engine {
+        name: "pfp-net Rust fp32".into(),
+        kernel: "gemm crate fp32".into(),
+        src: RANDOM_WEIGHTS,
+        step: Box::new(|o| {
+            std::hint::black_box(net.infer(o)?);
+            Ok(())
+        }),
+    });
+
+    let mut times: Vec<Vec<Duration>> = engines.iter().map(|_| Vec::with_capacity(CALLS)).collect();
+    for i in 0..WARMUP + CALLS {
+        let o = &obs[i % obs.len()];
+        for (e, t) in engines.iter_mut().zip(&mut times) {
+            let t0 = Instant::now();
+            (e.step)(o)?;
+            if i >= WARMUP {
+                t.push(t0.elapsed());
+            }
+        }
+    }
     println!(
         "single-thread latency per step, {CALLS} interleaved calls each after {WARMUP} warm-up"
     );
-    println!(
-        "{:<22} {:>10} {:>10} {:>10}  model",
-        "policy", "median ms", "p99 ms", "mean ms"
-    );
-    let rows = [
-        ("ort fp32", fp32_src),
-        ("ort int8 (8-bit)", int8_src),
-        ("native int8", int8_src),
-        ("pfp-net Rust fp32", RANDOM_WEIGHTS),
-    ];
+    header();
     let mut medians = Vec::new();
-    for ((name, src), t) in rows.into_iter().zip(times) {
+    for (e, t) in engines.iter().zip(times) {
         let (median, p99, mean) = stats(t);
         medians.push(median);
-        println!("{name:<22} {median:>10.3} {p99:>10.3} {mean:>10.3}  {src}");
+        println!(
+            "{:<26} {median:>10.3} {p99:>10.3} {mean:>10.3}  {:<15} {}",
+            e.name, e.src, e.kernel
+        );
     }
-    println!(
-        "native int8 is {:.2}x faster than ort fp32 (median)",
-        medians[0] / medians[2]
-    );
     // Each engine alone, back to back: its weights stay in the caches that the other
     // engines' calls flush in the interleaved loop above.
-    let native_alone = alone(&obs, "native int8, alone", int8_src, |o| {
-        std::hint::black_box(native.infer(&o.image, &o.proprio));
-        Ok(())
-    })?;
-    let ort_alone = alone(&obs, "ort fp32, alone", fp32_src, |o| {
-        std::hint::black_box(fp32.infer(o)?);
-        Ok(())
-    })?;
-    println!(
-        "alone, native int8 is {:.2}x faster than ort fp32 (median)",
-        ort_alone / native_alone
-    );
-    act_latency(medians[2], &config)?;
+    println!("each alone, {CALLS} calls back to back after {WARMUP} warm-up");
+    header();
+    let mut alone_ms = Vec::new();
+    for e in engines
+        .iter_mut()
+        .filter(|e| !e.name.starts_with("pfp-net"))
+    {
+        alone_ms.push((e.name.clone(), alone(&obs, e)?));
+    }
+    let ort = alone_ms.first().map_or(f64::NAN, |(_, m)| *m);
+    if let Some((name, best)) = alone_ms.iter().skip(1).min_by(|a, b| a.1.total_cmp(&b.1)) {
+        println!(
+            "alone, the fastest int8 engine ({name}) is {:.2}x faster than ort fp32",
+            ort / best
+        );
+    }
+    let native_median = medians.get(3).copied().unwrap_or(f64::NAN);
+    drop(engines);
+    act_latency(native_median, &config)?;
     // Remove only the files this bench wrote itself, never a shipped model (a checkout may
     // itself lie under the temp directory).
+    std::fs::remove_file(&ops_path).ok();
     for (p, src) in [(&fp32_path, fp32_src), (&int8_path, int8_src)] {
         if src == RANDOM_WEIGHTS {
             std::fs::remove_file(p).ok();
@@ -151,24 +251,30 @@ fn main() -> Result<(), Box<dyn Error>> {
     Ok(())
 }
 
-/// `CALLS` calls of `step` back to back after a warm-up; prints the row, returns the median.
-fn alone(
-    obs: &[Observation],
-    name: &str,
-    src: &str,
-    mut step: impl FnMut(&Observation) -> Result<(), Box<dyn Error>>,
-) -> Result<f64, Box<dyn Error>> {
+fn header() {
+    println!(
+        "{:<26} {:>10} {:>10} {:>10}  {:<15} kernel",
+        "policy", "median ms", "p99 ms", "mean ms", "model"
+    );
+}
+
+/// `CALLS` calls of one engine back to back after a warm-up; prints the row, returns the
+/// median.
+fn alone(obs: &[Observation], e: &mut Engine) -> Result<f64, Box<dyn Error>> {
     let mut t = Vec::with_capacity(CALLS);
     for i in 0..WARMUP + CALLS {
         let o = &obs[i % obs.len()];
         let t0 = Instant::now();
-        step(o)?;
+        (e.step)(o)?;
         if i >= WARMUP {
             t.push(t0.elapsed());
         }
     }
     let (median, p99, mean) = stats(t);
-    println!("{name:<22} {median:>10.3} {p99:>10.3} {mean:>10.3}  {src}");
+    println!(
+        "{:<26} {median:>10.3} {p99:>10.3} {mean:>10.3}  {:<15} {}",
+        e.name, e.src, e.kernel
+    );
     Ok(median)
 }
 

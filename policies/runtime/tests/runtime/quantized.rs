@@ -68,3 +68,35 @@ fn the_native_int8_engine_reads_the_quantized_file_and_follows_onnx_runtime() {
     let err = pfp_onnx::quant_net(&fp32).unwrap_err().to_string();
     assert!(err.contains("pfp quantize"), "{err}");
 }
+
+#[test]
+fn the_integer_operator_file_runs_on_onnx_runtime_and_follows_the_weight_only_one() {
+    let model = common::model(29);
+    let fp32 = pfp_onnx::export(&model);
+    let (int8, _) = pfp_onnx::quantize(&fp32, 8).unwrap();
+    let (ops, rewritten) = pfp_onnx::integer_ops(&int8, pfp_onnx::MIN_INTEGER_WEIGHTS).unwrap();
+    // The three convolutions and the four layers of at least 65 536 weights (fc, head1,
+    // head2, ctrl2); the small layers stay as they were.
+    assert_eq!(rewritten, 7);
+    let graph = pfp_onnx::decode(&ops).unwrap().graph.unwrap();
+    let count = |op: &str| {
+        graph
+            .node
+            .iter()
+            .filter(|n| n.op_type.as_deref() == Some(op))
+            .count()
+    };
+    assert_eq!((count("ConvInteger"), count("Conv")), (3, 0));
+    assert_eq!(count("MatMulInteger"), 4);
+    assert_eq!(count("DynamicQuantizeLinear"), 7);
+    let cfg = common::config();
+    let mut weight_only = OrtPolicy::load(&common::write("ops_w.onnx", &int8), &cfg).unwrap();
+    let mut integer = OrtPolicy::load(&common::write("ops_i.onnx", &ops), &cfg).unwrap();
+    for o in common::observations(6, 3) {
+        let (a0, s0) = weight_only.infer(&o).unwrap();
+        let (a, s) = integer.infer(&o).unwrap();
+        let scale = a0.iter().fold(0.0f32, |m, v| m.max(v.abs())).max(1e-3);
+        assert!(common::max_diff(&a, &a0) <= 0.03 * scale, "{a:?} vs {a0:?}");
+        assert!(common::max_diff(&s.unwrap(), &s0.unwrap()) < 0.03);
+    }
+}
