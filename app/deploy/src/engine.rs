@@ -113,6 +113,10 @@ pub fn choose(
             return Ok((choice, None));
         }
     };
+    if !path.is_file() {
+        // Leave a missing file to the loader, whose error names it as every command does.
+        return Ok((choice, None));
+    }
     let engine = match (engine, native_asked) {
         (Engine::Auto, true) => Engine::Native(None),
         (e, _) => e,
