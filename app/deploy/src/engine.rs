@@ -95,6 +95,17 @@ fn quantized(path: &Path) -> anyhow::Result<bool> {
     Ok(pfp_onnx::quant_net(&bytes).is_ok())
 }
 
+/// An engine that runs only quantized files refuses an fp32 one.
+fn require_quantized(path: &Path, engine: Engine) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        quantized(path)?,
+        "--engine {engine} runs quantized models; {} is not one (quantize it with \
+         `pfp quantize --model FILE --bits 8 --out FILE`, or use --engine ort)",
+        path.display()
+    );
+    Ok(())
+}
+
 /// Resolves `engine` for `choice`: an ONNX file (`.onnx`, or `native:FILE`) becomes the
 /// choice that runs it on the engine picked; any other policy is returned as it is (and
 /// `--engine` other than `auto` is then an error).
@@ -133,41 +144,34 @@ pub fn choose(
                 path.display()
             ),
         ),
-        Engine::OrtInteger | Engine::Native(_) => {
-            anyhow::ensure!(
-                quantized(&path)?,
-                "--engine {engine} runs quantized models; {} is not one (quantize it with \
-                 `pfp export --bits 8`, or use --engine ort)",
-                path.display()
-            );
-            match engine {
-                Engine::OrtInteger => named(
-                    PolicyChoice::OrtInteger(path.clone()),
-                    format!(
-                        "ONNX Runtime's integer kernels (ConvInteger, MatMulInteger) on {}",
-                        path.display()
-                    ),
+        Engine::OrtInteger => {
+            require_quantized(&path, engine)?;
+            named(
+                PolicyChoice::OrtInteger(path.clone()),
+                format!(
+                    "ONNX Runtime's integer kernels (ConvInteger, MatMulInteger) on {}",
+                    path.display()
                 ),
-                Engine::Native(k) => {
-                    let kernel = match k {
-                        Some(k) => {
-                            anyhow::ensure!(
-                                k.usable(),
-                                "this CPU cannot run the {k} int8 kernel (it needs {}; it has {})",
-                                k.needs(),
-                                pfp_net::cpu_features()
-                            );
-                            k
-                        }
-                        None => Int8Kernel::detect(),
-                    };
-                    named(
-                        PolicyChoice::Native(path.clone(), Some(kernel)),
-                        format!("native int8 engine, {kernel} kernel, on {}", path.display()),
-                    )
+            )
+        }
+        Engine::Native(k) => {
+            require_quantized(&path, engine)?;
+            let kernel = match k {
+                Some(k) => {
+                    anyhow::ensure!(
+                        k.usable(),
+                        "this CPU cannot run the {k} int8 kernel (it needs {}; it has {})",
+                        k.needs(),
+                        pfp_net::cpu_features()
+                    );
+                    k
                 }
-                _ => unreachable!("matched above"),
-            }
+                None => Int8Kernel::detect(),
+            };
+            named(
+                PolicyChoice::Native(path.clone(), Some(kernel)),
+                format!("native int8 engine, {kernel} kernel, on {}", path.display()),
+            )
         }
         Engine::Auto => {
             if !quantized(&path)? {

@@ -6,9 +6,8 @@
 //! weights side by side (64 bytes). A step then multiplies 4 input bytes, broadcast, with 16
 //! outputs' weights at once, and no horizontal sum is ever needed. Every SIMD path reads this
 //! one layout (`qgemm_layout.rs`; [`Int8Kernel`] lists the paths: the x86 ones are in
-//! `qgemm_x86.rs`, the aarch64 one
-//! in `qgemm_arm.rs`), and a portable loop over it is the reference. Integer sums are exact,
-//! so all of them give the same result.
+//! `qgemm_x86.rs`, the aarch64 one in `qgemm_arm.rs`), and a portable loop over it is the
+//! reference. Integer sums are exact, so all of them give the same result.
 
 use std::sync::OnceLock;
 
@@ -182,11 +181,11 @@ mod tests {
         out
     }
 
-    /// Inputs and weights of every size class, with the extremes that would saturate a
-    /// 16-bit pair sum (`255 · 127 · 2`) or overflow a careless shift.
     /// Inputs, weights, rows, `k`, outputs and parts.
     type Case = (Vec<u8>, Vec<i8>, usize, usize, usize, usize);
 
+    /// Inputs and weights of every size class, with the extremes that would saturate a
+    /// 16-bit pair sum (`255 · 127 · 2`) or overflow a careless shift.
     fn cases() -> Vec<Case> {
         let mut out = Vec::new();
         // Sizes that are and are not multiples of the block and group widths, and parts

@@ -155,17 +155,10 @@ pub fn integer_ops(int8: &[u8], min_weights: usize) -> Result<(Vec<u8>, usize), 
     nodes.retain(|n| !n.output.first().is_some_and(|o| dead.contains(o)));
     graph.node = nodes;
     graph.initializer.append(&mut extra);
-    let keep: Vec<bool> = graph
+    let nodes = &graph.node;
+    graph
         .initializer
-        .iter()
-        .map(|t| {
-            t.name
-                .as_deref()
-                .is_some_and(|name| used(name, &graph.node))
-        })
-        .collect();
-    let mut k = keep.into_iter();
-    graph.initializer.retain(|_| k.next().unwrap_or(true));
+        .retain(|t| t.name.as_deref().is_some_and(|name| used(name, nodes)));
     model
         .metadata_props
         .push(crate::pb::StringStringEntryProto {

@@ -237,7 +237,11 @@ fn main() -> Result<(), Box<dyn Error>> {
             ort / best
         );
     }
-    let native_median = medians.get(3).copied().unwrap_or(f64::NAN);
+    let native_median = engines
+        .iter()
+        .zip(&medians)
+        .find(|(e, _)| e.name.starts_with("native int8"))
+        .map_or(f64::NAN, |(_, m)| *m);
     drop(engines);
     act_latency(native_median, &config)?;
     // Remove only the files this bench wrote itself, never a shipped model (a checkout may
