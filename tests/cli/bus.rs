@@ -407,6 +407,43 @@ fn teleop_on_the_hardware_path_records_a_lerobot_dataset() {
             "killed after {kill_after_ms} ms: {episodes} episodes"
         );
     }
+    // Split into two new sets: each is whole and renumbered, the source keeps both episodes.
+    let (a, b) = (ds.with_file_name("split_a"), ds.with_file_name("split_b"));
+    let o = pfp(&[
+        "dataset",
+        "split",
+        &path(&ds),
+        "--episodes",
+        "3-1",
+        "--out",
+        &path(&a),
+        "--rest",
+        &path(&b),
+    ]);
+    assert!(
+        !o.status.success() && text(&o).contains("backwards"),
+        "{}",
+        text(&o)
+    );
+    let o = pfp(&[
+        "dataset",
+        "split",
+        &path(&ds),
+        "--fraction",
+        "0.5",
+        "--out",
+        &path(&a),
+        "--rest",
+        &path(&b),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(dataset::videos_match_rows(&a), 1);
+    assert_eq!(dataset::videos_match_rows(&b), 1);
+    assert_eq!(dataset::videos_match_rows(&ds), 2);
+    assert_eq!(
+        dataset::json(&b.join("meta/info.json"))["total_frames"],
+        summary["episodes"][1]["frames"]
+    );
     let o = pfp(&["dataset", "delete-episodes", &path(&ds), "--episodes", "0"]);
     assert!(o.status.success(), "{}", text(&o));
     assert_eq!(dataset::videos_match_rows(&ds), 1);

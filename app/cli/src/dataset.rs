@@ -18,6 +18,32 @@ pub enum DatasetCommand {
     /// Deletes episodes; the rest are renumbered from 0 (crash-safe: a kill leaves the old
     /// set or the new one).
     DeleteEpisodes(DeleteArgs),
+    /// Splits a set in two new sets: the episodes given (or the first fraction) and the rest,
+    /// each renumbered from 0. The source set is left as it is (crash-safe: a kill leaves
+    /// each new folder absent or complete).
+    Split(SplitArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct SplitArgs {
+    /// The data set folder.
+    pub dir: PathBuf,
+    /// Episodes of the first part, e.g. `0-39` or `0-9,20,30-34`.
+    #[arg(
+        long,
+        conflicts_with = "fraction",
+        required_unless_present = "fraction"
+    )]
+    pub episodes: Option<String>,
+    /// The first part is this fraction of the episodes, taken from the start (e.g. `0.8`).
+    #[arg(long)]
+    pub fraction: Option<f64>,
+    /// Folder for the first part (must not exist).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Folder for the other episodes (must not exist).
+    #[arg(long)]
+    pub rest: PathBuf,
 }
 
 #[derive(Debug, Args)]
@@ -42,7 +68,57 @@ pub fn run(args: DatasetArgs) -> anyhow::Result<()> {
     match args.command {
         DatasetCommand::Info(a) => info(a),
         DatasetCommand::DeleteEpisodes(a) => delete(a),
+        DatasetCommand::Split(a) => split(a),
     }
+}
+
+/// `0-39,45,50-52` as episode numbers, sorted and without repeats.
+fn episode_list(text: &str) -> anyhow::Result<Vec<u64>> {
+    let mut out = Vec::new();
+    for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let number = |t: &str| {
+            t.trim()
+                .parse::<u64>()
+                .with_context(|| format!("`{t}` in --episodes is not an episode number"))
+        };
+        match part.split_once('-') {
+            Some((a, b)) => {
+                let (a, b) = (number(a)?, number(b)?);
+                anyhow::ensure!(a <= b, "--episodes range `{part}` runs backwards");
+                out.extend(a..=b);
+            }
+            None => out.push(number(part)?),
+        }
+    }
+    anyhow::ensure!(!out.is_empty(), "--episodes names no episode");
+    out.sort_unstable();
+    out.dedup();
+    Ok(out)
+}
+
+fn split(args: SplitArgs) -> anyhow::Result<()> {
+    let first = match (&args.episodes, args.fraction) {
+        (Some(list), _) => episode_list(list)?,
+        (None, Some(f)) => {
+            let s = pfp_lerobot::summarize(&args.dir)
+                .with_context(|| format!("reading the data set {}", args.dir.display()))?;
+            pfp_lerobot::first_fraction(s.total_episodes, f)?
+        }
+        (None, None) => anyhow::bail!("give --episodes or --fraction"),
+    };
+    let r = pfp_lerobot::split_episodes(&args.dir, &first, &args.out, &args.rest)
+        .with_context(|| format!("splitting {}", args.dir.display()))?;
+    println!(
+        "{}: {} episodes ({} frames) to {}, {} episodes ({} frames) to {}; the source is unchanged",
+        args.dir.display(),
+        r.episodes[0],
+        r.frames[0],
+        args.out.display(),
+        r.episodes[1],
+        r.frames[1],
+        args.rest.display()
+    );
+    Ok(())
 }
 
 fn delete(args: DeleteArgs) -> anyhow::Result<()> {

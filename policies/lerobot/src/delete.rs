@@ -142,13 +142,8 @@ fn copy_other_meta_files(root: &Path, work: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Deletes episodes `delete` from the data set at `root` (see the module docs).
-pub fn delete_episodes(root: &Path, delete: &[u64]) -> Result<DeleteReport> {
-    let work = work_dir(root)?;
-    if work.exists() {
-        // What a killed earlier run left: never the data set itself.
-        std::fs::remove_dir_all(&work).at(&work)?;
-    }
+/// The data set at `root`: its spec and its episode rows in order.
+pub(crate) fn read_set(root: &Path) -> Result<(DatasetSpec, Vec<EpisodeRow>)> {
     let (info_path, info) = read_info(root)?;
     let spec = spec_from_info(&info_path, &info)?;
     let mut rows = Vec::new();
@@ -156,7 +151,12 @@ pub fn delete_episodes(root: &Path, delete: &[u64]) -> Result<DeleteReport> {
         rows.extend(read_episode_rows(&path, &spec)?);
     }
     rows.sort_by_key(|r| r.episode_index);
-    for e in delete {
+    Ok((spec, rows))
+}
+
+/// An error unless every episode of `wanted` is one of `rows`.
+pub(crate) fn check_episodes(root: &Path, rows: &[EpisodeRow], wanted: &[u64]) -> Result<()> {
+    for e in wanted {
         if !rows.iter().any(|r| r.episode_index == *e) {
             return Err(LeRobotError::not_a_dataset(
                 root,
@@ -167,6 +167,23 @@ pub fn delete_episodes(root: &Path, delete: &[u64]) -> Result<DeleteReport> {
             ));
         }
     }
+    Ok(())
+}
+
+/// A fresh `work` folder: what a killed earlier run left there (never a data set) is removed.
+pub(crate) fn fresh_work_dir(dest: &Path) -> Result<PathBuf> {
+    let work = work_dir(dest)?;
+    if work.exists() {
+        std::fs::remove_dir_all(&work).at(&work)?;
+    }
+    Ok(work)
+}
+
+/// Deletes episodes `delete` from the data set at `root` (see the module docs).
+pub fn delete_episodes(root: &Path, delete: &[u64]) -> Result<DeleteReport> {
+    let work = fresh_work_dir(root)?;
+    let (spec, rows) = read_set(root)?;
+    check_episodes(root, &rows, delete)?;
     let kept: Vec<&EpisodeRow> = rows
         .iter()
         .filter(|r| !delete.contains(&r.episode_index))
@@ -176,8 +193,39 @@ pub fn delete_episodes(root: &Path, delete: &[u64]) -> Result<DeleteReport> {
             "deleting every episode would leave no data set; remove the folder instead".into(),
         ));
     }
-    let tasks = read_tasks(&root.join("meta/tasks.parquet"))?;
+    let frames = write_subset(root, &spec, &kept, &work)?;
+    nix::fcntl::renameat2(
+        nix::fcntl::AT_FDCWD,
+        root,
+        nix::fcntl::AT_FDCWD,
+        &work,
+        nix::fcntl::RenameFlags::RENAME_EXCHANGE,
+    )
+    .map_err(|e| LeRobotError::Io {
+        path: root.to_path_buf(),
+        source: std::io::Error::from(e),
+    })?;
+    if let Some(parent) = root.parent() {
+        sync_dir(parent)?;
+    }
+    std::fs::remove_dir_all(&work).at(&work)?;
+    Ok(DeleteReport {
+        kept: kept.len() as u64,
+        deleted: delete.len() as u64,
+        frames,
+    })
+}
 
+/// Writes episodes `kept` of the data set at `root` (with `spec`) as a complete new data set in
+/// `work`, renumbered from 0 and packed again up to the set's size limits (see the module
+/// docs), every file synced. Returns its number of frames.
+pub(crate) fn write_subset(
+    root: &Path,
+    spec: &DatasetSpec,
+    kept: &[&EpisodeRow],
+    work: &Path,
+) -> Result<u64> {
+    let tasks = read_tasks(&root.join("meta/tasks.parquet"))?;
     // The kept episodes, packed again up to the set's size limits: frames renumbered,
     // each video cut out of its file without re-encoding and joined into the new files.
     let segments = work.join(".segments");
@@ -197,7 +245,7 @@ pub fn delete_episodes(root: &Path, delete: &[u64]) -> Result<DeleteReport> {
         let (frames, bytes) = renumbered_frames(root, &mut source, row, k, first)?;
         if data.full(bytes, spec.limits.data_bytes) {
             let n = data.n;
-            write_frames(&work, n, &data.next_file())?;
+            write_frames(work, n, &data.next_file())?;
         }
         data.push(frames, bytes);
         let (data_chunk, data_file) = chunk_file(data.n);
@@ -211,7 +259,7 @@ pub fn delete_episodes(root: &Path, delete: &[u64]) -> Result<DeleteReport> {
             let filling = &mut videos[c];
             if filling.full(bytes, spec.limits.video_bytes) {
                 let n = filling.n;
-                write_video(&work, &camera.key, n, &filling.next_file(), spec.fps)?;
+                write_video(work, &camera.key, n, &filling.next_file(), spec.fps)?;
             }
             let before: u64 = filling.parts.iter().map(|(_, f)| f).sum();
             filling.push((segment, row.length), bytes);
@@ -238,9 +286,9 @@ pub fn delete_episodes(root: &Path, delete: &[u64]) -> Result<DeleteReport> {
         });
         first += row.length;
     }
-    write_frames(&work, data.n, &data.parts)?;
+    write_frames(work, data.n, &data.parts)?;
     for (camera, filling) in spec.cameras.iter().zip(&videos) {
-        write_video(&work, &camera.key, filling.n, &filling.parts, spec.fps)?;
+        write_video(work, &camera.key, filling.n, &filling.parts, spec.fps)?;
     }
     std::fs::remove_dir_all(&segments).at(&segments)?;
     for group in 0..=(new_rows.len() as u64 - 1) / CHUNKS_SIZE {
@@ -249,13 +297,13 @@ pub fn delete_episodes(root: &Path, delete: &[u64]) -> Result<DeleteReport> {
             .filter(|r| r.episode_index / CHUNKS_SIZE == group)
             .cloned()
             .collect();
-        let path = episodes_path(&work, group);
+        let path = episodes_path(work, group);
         create_parent(&path)?;
-        write_parquet(&path, &episodes_batch(&spec, &part)?)?;
+        write_parquet(&path, &episodes_batch(spec, &part)?)?;
     }
     let tasks_dest = work.join("meta/tasks.parquet");
     std::fs::copy(root.join("meta/tasks.parquet"), &tasks_dest).at(&tasks_dest)?;
-    copy_other_meta_files(root, &work)?;
+    copy_other_meta_files(root, work)?;
     let per_episode: Vec<&[FeatureStats]> = new_rows.iter().map(|r| r.stats.as_slice()).collect();
     write_json(
         &work.join("meta/stats.json"),
@@ -263,31 +311,12 @@ pub fn delete_episodes(root: &Path, delete: &[u64]) -> Result<DeleteReport> {
     )?;
     write_json(
         &work.join("meta/info.json"),
-        &info_json(&spec, new_rows.len() as u64, first, tasks.len() as u64),
+        &info_json(spec, new_rows.len() as u64, first, tasks.len() as u64),
     )?;
     for dir in ["meta/episodes", "meta", "data", "videos", ""] {
         if work.join(dir).exists() {
             sync_dir(&work.join(dir))?;
         }
     }
-    nix::fcntl::renameat2(
-        nix::fcntl::AT_FDCWD,
-        root,
-        nix::fcntl::AT_FDCWD,
-        &work,
-        nix::fcntl::RenameFlags::RENAME_EXCHANGE,
-    )
-    .map_err(|e| LeRobotError::Io {
-        path: root.to_path_buf(),
-        source: std::io::Error::from(e),
-    })?;
-    if let Some(parent) = root.parent() {
-        sync_dir(parent)?;
-    }
-    std::fs::remove_dir_all(&work).at(&work)?;
-    Ok(DeleteReport {
-        kept: new_rows.len() as u64,
-        deleted: delete.len() as u64,
-        frames: first,
-    })
+    Ok(first)
 }

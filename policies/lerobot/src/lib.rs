@@ -34,6 +34,7 @@ mod read;
 mod recorder;
 mod resume;
 mod spec;
+mod split;
 mod stats;
 mod summary;
 mod tables;
@@ -51,6 +52,7 @@ pub use spec::{
     CAPTURE_TIME, CHUNKS_SIZE, CODEBASE_VERSION, CameraFeature, DatasetSpec, FileLimits,
     SO101_POSITION_NAMES, SimOrigin, VectorFeature, VideoCodec,
 };
+pub use split::{SplitReport, first_fraction, split_episodes};
 pub use stats::Stats;
 pub use summary::{DatasetSummary, EpisodeSummaryRow, EpisodeVideo, FeatureSummary, summarize};
 pub use video::count_video_frames;

@@ -411,3 +411,65 @@ fn a_set_written_one_file_per_episode_resumes_and_packs_on() {
         assert_eq!(summary["video_files"], 2);
     }
 }
+
+#[test]
+fn splitting_writes_two_renumbered_sets_and_leaves_the_source_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("ds");
+    let mut s = spec();
+    s.limits.video_bytes = 12_000;
+    let mut rec = Recorder::open(&root, s, false).unwrap();
+    for &n in &[20, 25, 17, 30, 22] {
+        record(&mut rec, n, "pick");
+    }
+    drop(rec);
+    std::fs::write(root.join("meta/pfp_units.json"), "{\"arm\": \"degrees\"}").unwrap();
+    let before = episode_rows(&root);
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    // A leftover of a killed earlier run is cleared; existing destinations and empty parts are
+    // refused before anything is written.
+    std::fs::create_dir_all(dir.path().join(".a.rewrite/junk")).unwrap();
+    let all = pfp_lerobot::split_episodes(&root, &[0, 1, 2, 3, 4], &a, &b);
+    assert!(all.unwrap_err().to_string().contains("both parts"));
+    assert!(pfp_lerobot::split_episodes(&root, &[7], &a, &b).is_err());
+    let report = pfp_lerobot::split_episodes(&root, &[1, 3], &a, &b).unwrap();
+    assert_eq!(report.episodes, [2, 3]);
+    assert_eq!(report.frames, [55, 59]);
+    assert!(!dir.path().join(".a.rewrite").exists());
+    assert!(pfp_lerobot::split_episodes(&root, &[1], &a, &dir.path().join("c")).is_err());
+    assert_eq!(episode_rows(&root), before, "the source set is unchanged");
+    for (part, lengths, olds) in [
+        (&a, vec![25, 30], vec![1, 3]),
+        (&b, vec![20, 17, 22], vec![0, 2, 4]),
+    ] {
+        assert_eq!(
+            std::fs::read_to_string(part.join("meta/pfp_units.json")).unwrap(),
+            "{\"arm\": \"degrees\"}"
+        );
+        if let Some(summary) = pyarrow_check(part) {
+            assert_eq!(summary["episodes"], lengths.len());
+            assert_eq!(summary["frames"], lengths.iter().sum::<usize>());
+        }
+        let rows = episode_rows(part);
+        for (k, (&n, old)) in lengths.iter().zip(olds).enumerate() {
+            assert_eq!(rows[k]["episode"], k);
+            assert_eq!(rows[k]["frames"], n);
+            let video = part.join(rows[k]["videos"][0]["file"].as_str().unwrap());
+            let from = rows[k]["videos"][0]["from_s"].as_f64().unwrap();
+            // A middle frame: its green stays clear of the ends that the YUV range clips.
+            let t = n / 2;
+            let green = decoded_green(&video, from + t as f64 / 30.0);
+            let want = (t * 9 % 256) as f64;
+            assert!(
+                (green - want).abs() < 5.0,
+                "episode {old}: green {green:.1}"
+            );
+        }
+    }
+    assert_eq!(
+        pfp_lerobot::first_fraction(5, 0.8).unwrap(),
+        vec![0, 1, 2, 3]
+    );
+    assert_eq!(pfp_lerobot::first_fraction(5, 0.01).unwrap(), vec![0]);
+    assert!(pfp_lerobot::first_fraction(5, 1.0).is_err());
+}
