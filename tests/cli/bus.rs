@@ -444,6 +444,22 @@ fn teleop_on_the_hardware_path_records_a_lerobot_dataset() {
         dataset::json(&b.join("meta/info.json"))["total_frames"],
         summary["episodes"][1]["frames"]
     );
+    // And the two parts merged back: the same episodes in the same order.
+    let merged = ds.with_file_name("merged");
+    let o = pfp(&[
+        "dataset",
+        "merge",
+        &path(&a),
+        &path(&b),
+        "--out",
+        &path(&merged),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(dataset::videos_match_rows(&merged), 2);
+    assert_eq!(
+        dataset::json(&merged.join("meta/info.json"))["total_frames"],
+        dataset::json(&ds.join("meta/info.json"))["total_frames"]
+    );
     let o = pfp(&["dataset", "delete-episodes", &path(&ds), "--episodes", "0"]);
     assert!(o.status.success(), "{}", text(&o));
     assert_eq!(dataset::videos_match_rows(&ds), 1);

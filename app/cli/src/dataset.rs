@@ -22,6 +22,19 @@ pub enum DatasetCommand {
     /// each renumbered from 0. The source set is left as it is (crash-safe: a kill leaves
     /// each new folder absent or complete).
     Split(SplitArgs),
+    /// Merges data sets recorded the same way (features, fps, codec, units) into a new set:
+    /// episodes in the order given, renumbered, tasks merged. The sources are left as they are.
+    Merge(MergeArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// The data set folders, two or more.
+    #[arg(required = true, num_args = 2..)]
+    pub dirs: Vec<PathBuf>,
+    /// Folder for the merged set (must not exist).
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 #[derive(Debug, Args)]
@@ -69,6 +82,7 @@ pub fn run(args: DatasetArgs) -> anyhow::Result<()> {
         DatasetCommand::Info(a) => info(a),
         DatasetCommand::DeleteEpisodes(a) => delete(a),
         DatasetCommand::Split(a) => split(a),
+        DatasetCommand::Merge(a) => merge(a),
     }
 }
 
@@ -94,6 +108,20 @@ fn episode_list(text: &str) -> anyhow::Result<Vec<u64>> {
     out.sort_unstable();
     out.dedup();
     Ok(out)
+}
+
+fn merge(args: MergeArgs) -> anyhow::Result<()> {
+    let r = pfp_lerobot::merge_sets(&args.dirs, &args.out)
+        .with_context(|| format!("merging into {}", args.out.display()))?;
+    println!(
+        "{}: {} episodes, {} frames, {} tasks from {} sets; the sources are unchanged",
+        args.out.display(),
+        r.episodes,
+        r.frames,
+        r.tasks,
+        args.dirs.len()
+    );
+    Ok(())
 }
 
 fn split(args: SplitArgs) -> anyhow::Result<()> {

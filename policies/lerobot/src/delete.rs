@@ -22,7 +22,9 @@ use crate::resume::{chunked_files, read_episode_rows, read_tasks};
 use crate::spec::{
     CHUNKS_SIZE, CameraFeature, DatasetSpec, RESERVED_KEYS, VectorFeature, VideoCodec,
 };
-use crate::tables::{EpisodeRow, FeatureStats, VideoRef, episodes_batch, write_parquet};
+use crate::tables::{
+    EpisodeRow, FeatureStats, VideoRef, episodes_batch, tasks_batch, write_parquet,
+};
 
 mod repack;
 
@@ -124,10 +126,23 @@ fn create_parent(path: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).at(dir)
 }
 
+/// The files of `meta/` that a rebuild writes itself.
+pub(crate) const REBUILT_META: [&str; 3] = ["info.json", "stats.json", "tasks.parquet"];
+
+/// Renames the complete new set `work` to `dest` (which does not exist) and syncs the folder
+/// that holds it.
+pub(crate) fn rename_into_place(work: &Path, dest: &Path) -> Result<()> {
+    std::fs::rename(work, dest).at(dest)?;
+    match dest.parent() {
+        Some(parent) => sync_dir(parent),
+        None => Ok(()),
+    }
+}
+
 /// Every file of `meta/` that the rebuild does not write itself (a tool's own notes, such as
 /// the joints' units), copied into the new set as it is: nothing the user had is lost.
 fn copy_other_meta_files(root: &Path, work: &Path) -> Result<()> {
-    let rebuilt = ["info.json", "stats.json", "tasks.parquet"];
+    let rebuilt = REBUILT_META;
     let meta = root.join("meta");
     for entry in std::fs::read_dir(&meta).at(&meta)? {
         let entry = entry.at(&meta)?;
@@ -193,7 +208,9 @@ pub fn delete_episodes(root: &Path, delete: &[u64]) -> Result<DeleteReport> {
             "deleting every episode would leave no data set; remove the folder instead".into(),
         ));
     }
-    let frames = write_subset(root, &spec, &kept, &work)?;
+    let (tasks, same) = own_tasks(root)?;
+    let parts = parts_of(root, &kept, &same);
+    let frames = write_subset(&parts, &tasks, &spec, &work)?;
     nix::fcntl::renameat2(
         nix::fcntl::AT_FDCWD,
         root,
@@ -216,21 +233,45 @@ pub fn delete_episodes(root: &Path, delete: &[u64]) -> Result<DeleteReport> {
     })
 }
 
-/// Writes episodes `kept` of the data set at `root` (with `spec`) as a complete new data set in
-/// `work`, renumbered from 0 and packed again up to the set's size limits (see the module
-/// docs), every file synced. Returns its number of frames.
+/// One episode to write: the set it comes from, its row there, and that set's task indices as
+/// indices of the new set's tasks.
+pub(crate) struct Part<'a> {
+    pub root: &'a Path,
+    pub row: &'a EpisodeRow,
+    pub tasks: &'a [i64],
+}
+
+/// `rows` of the set at `root`, whose task indices `tasks` maps.
+pub(crate) fn parts_of<'a>(
+    root: &'a Path,
+    rows: &[&'a EpisodeRow],
+    tasks: &'a [i64],
+) -> Vec<Part<'a>> {
+    rows.iter().map(|&row| Part { root, row, tasks }).collect()
+}
+
+/// The tasks of the set at `root`, and the identity map of their indices.
+pub(crate) fn own_tasks(root: &Path) -> Result<(Vec<String>, Vec<i64>)> {
+    let tasks = read_tasks(&root.join("meta/tasks.parquet"))?;
+    let same = (0..tasks.len() as i64).collect();
+    Ok((tasks, same))
+}
+
+/// Writes `parts` (with `spec`, the new set's `tasks`) as a complete new data set in `work`,
+/// renumbered from 0 and packed again up to the spec's size limits (see the module docs),
+/// every file synced; the other `meta/` files come from the first part's set. Returns its
+/// number of frames.
 pub(crate) fn write_subset(
-    root: &Path,
+    parts: &[Part],
+    tasks: &[String],
     spec: &DatasetSpec,
-    kept: &[&EpisodeRow],
     work: &Path,
 ) -> Result<u64> {
-    let tasks = read_tasks(&root.join("meta/tasks.parquet"))?;
     // The kept episodes, packed again up to the set's size limits: frames renumbered,
     // each video cut out of its file without re-encoding and joined into the new files.
     let segments = work.join(".segments");
     std::fs::create_dir_all(&segments).at(&segments)?;
-    let mut new_rows = Vec::with_capacity(kept.len());
+    let mut new_rows = Vec::with_capacity(parts.len());
     let mut first = 0u64;
     let mut source = SourceFile {
         path: PathBuf::new(),
@@ -240,9 +281,9 @@ pub(crate) fn write_subset(
     let mut data = Filling::<RecordBatch>::new();
     let mut videos: Vec<Filling<(PathBuf, u64)>> =
         spec.cameras.iter().map(|_| Filling::new()).collect();
-    for (k, row) in kept.iter().enumerate() {
-        let k = k as u64;
-        let (frames, bytes) = renumbered_frames(root, &mut source, row, k, first)?;
+    for (k, part) in parts.iter().enumerate() {
+        let (k, root, row) = (k as u64, part.root, part.row);
+        let (frames, bytes) = renumbered_frames(root, &mut source, row, k, first, part.tasks)?;
         if data.full(bytes, spec.limits.data_bytes) {
             let n = data.n;
             write_frames(work, n, &data.next_file())?;
@@ -282,7 +323,7 @@ pub(crate) fn write_subset(
             videos: refs,
             meta_chunk,
             meta_file,
-            ..(*row).clone()
+            ..row.clone()
         });
         first += row.length;
     }
@@ -301,9 +342,10 @@ pub(crate) fn write_subset(
         create_parent(&path)?;
         write_parquet(&path, &episodes_batch(spec, &part)?)?;
     }
-    let tasks_dest = work.join("meta/tasks.parquet");
-    std::fs::copy(root.join("meta/tasks.parquet"), &tasks_dest).at(&tasks_dest)?;
-    copy_other_meta_files(root, work)?;
+    write_parquet(&work.join("meta/tasks.parquet"), &tasks_batch(tasks)?)?;
+    if let Some(first) = parts.first() {
+        copy_other_meta_files(first.root, work)?;
+    }
     let per_episode: Vec<&[FeatureStats]> = new_rows.iter().map(|r| r.stats.as_slice()).collect();
     write_json(
         &work.join("meta/stats.json"),

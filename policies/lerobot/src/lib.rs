@@ -28,6 +28,7 @@
 mod delete;
 mod episode;
 mod error;
+mod merge;
 mod meta;
 mod pack;
 mod read;
@@ -43,6 +44,7 @@ mod video;
 pub use delete::{DeleteReport, delete_episodes};
 pub use episode::{EpisodeTiming, EpisodeWriter, FrameData, Pushed};
 pub use error::LeRobotError;
+pub use merge::{MergeReport, merge_sets};
 pub use read::{
     EpisodeActions, EpisodeVector, read_all_episode_vectors, read_episode_actions,
     read_episode_vectors,

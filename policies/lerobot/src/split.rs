@@ -9,8 +9,10 @@
 
 use std::path::Path;
 
-use crate::delete::{check_episodes, fresh_work_dir, read_set, write_subset};
-use crate::error::{IoContext as _, LeRobotError, Result};
+use crate::delete::{
+    check_episodes, fresh_work_dir, own_tasks, parts_of, read_set, rename_into_place, write_subset,
+};
+use crate::error::{LeRobotError, Result};
 use crate::tables::EpisodeRow;
 
 /// What [`split_episodes`] wrote: episodes and frames of each part.
@@ -43,16 +45,13 @@ pub fn split_episodes(root: &Path, first: &[u64], out: &Path, rest: &Path) -> Re
             rows.len()
         )));
     }
+    let (tasks, same) = own_tasks(root)?;
     let mut frames = [0; 2];
-    for (i, (part, dest)) in [(&a, out), (&b, rest)].into_iter().enumerate() {
+    for (i, (rows, dest)) in [(&a, out), (&b, rest)].into_iter().enumerate() {
         let work = fresh_work_dir(dest)?;
-        frames[i] = write_subset(root, &spec, part, &work)?;
-        std::fs::rename(&work, dest).at(dest)?;
-        if let Some(parent) = dest.parent() {
-            std::fs::File::open(parent)
-                .and_then(|d| d.sync_all())
-                .at(parent)?;
-        }
+        let parts = parts_of(root, rows, &same);
+        frames[i] = write_subset(&parts, &tasks, &spec, &work)?;
+        rename_into_place(&work, dest)?;
     }
     Ok(SplitReport {
         episodes: [a.len() as u64, b.len() as u64],

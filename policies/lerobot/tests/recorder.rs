@@ -473,3 +473,60 @@ fn splitting_writes_two_renumbered_sets_and_leaves_the_source_alone() {
     assert_eq!(pfp_lerobot::first_fraction(5, 0.01).unwrap(), vec![0]);
     assert!(pfp_lerobot::first_fraction(5, 1.0).is_err());
 }
+
+#[test]
+fn merging_joins_sets_with_their_tasks_and_refuses_sets_recorded_differently() {
+    let dir = tempfile::tempdir().unwrap();
+    let (x, y) = (dir.path().join("x"), dir.path().join("y"));
+    let mut rec = Recorder::open(&x, spec(), false).unwrap();
+    for &n in &[20, 25] {
+        record(&mut rec, n, "pick");
+    }
+    drop(rec);
+    let mut rec = Recorder::open(&y, spec(), false).unwrap();
+    record(&mut rec, 17, "place");
+    record(&mut rec, 22, "pick");
+    drop(rec);
+    let out = dir.path().join("merged");
+    let report = pfp_lerobot::merge_sets(&[x.clone(), y.clone()], &out).unwrap();
+    assert_eq!((report.episodes, report.frames, report.tasks), (4, 84, 2));
+    // Each frame's task index points at its episode's task (the check reads every frame).
+    if let Some(summary) = pyarrow_check(&out) {
+        assert_eq!(summary["episodes"], 4);
+        assert_eq!(summary["tasks"], 2);
+    }
+    let rows = episode_rows(&out);
+    for (k, (n, task)) in [(20, "pick"), (25, "pick"), (17, "place"), (22, "pick")]
+        .iter()
+        .enumerate()
+    {
+        assert_eq!(rows[k]["episode"], k);
+        assert_eq!(rows[k]["frames"], *n);
+        assert_eq!(rows[k]["tasks"][0], *task);
+        let video = out.join(rows[k]["videos"][0]["file"].as_str().unwrap());
+        let from = rows[k]["videos"][0]["from_s"].as_f64().unwrap();
+        let t = n / 2;
+        let green = decoded_green(&video, from + t as f64 / 30.0);
+        assert!(
+            (green - (t * 9 % 256) as f64).abs() < 5.0,
+            "episode {k}: green {green:.1}"
+        );
+    }
+    assert!(
+        pfp_lerobot::merge_sets(&[x.clone(), y.clone()], &out).is_err(),
+        "out exists"
+    );
+    // A set with another frame rate, or other joints' units, is refused with the reason.
+    let z = dir.path().join("z");
+    let mut other = spec();
+    other.fps = 15;
+    let mut rec = Recorder::open(&z, other, false).unwrap();
+    record(&mut rec, 10, "pick");
+    drop(rec);
+    let err = pfp_lerobot::merge_sets(&[x.clone(), z], &dir.path().join("m2")).unwrap_err();
+    assert!(err.to_string().contains("15 fps against 30 fps"), "{err}");
+    std::fs::write(y.join("meta/pfp_units.json"), "{\"arm\": \"degrees\"}").unwrap();
+    let err = pfp_lerobot::merge_sets(&[x, y], &dir.path().join("m3")).unwrap_err();
+    assert!(err.to_string().contains("units"), "{err}");
+    assert!(!dir.path().join("m2").exists() && !dir.path().join("m3").exists());
+}

@@ -23,6 +23,7 @@ pub(super) fn renumbered_frames(
     row: &EpisodeRow,
     new_index: u64,
     first: u64,
+    tasks: &[i64],
 ) -> Result<(RecordBatch, u64)> {
     let path = data_file_path(root, row.data_chunk, row.data_file);
     if source.path != path {
@@ -55,6 +56,7 @@ pub(super) fn renumbered_frames(
         ));
     }
     let schema = batch.schema();
+    let mut failed = None;
     let columns: Vec<ArrayRef> = schema
         .fields()
         .iter()
@@ -65,11 +67,38 @@ pub(super) fn renumbered_frames(
                 "index" => Arc::new(Int64Array::from_iter_values(
                     (0..n as i64).map(|i| first as i64 + i),
                 )),
+                "task_index" => match remap_tasks(&path, &batch, tasks) {
+                    Ok(c) => c,
+                    Err(e) => {
+                        failed = Some(e);
+                        c.clone()
+                    }
+                },
                 _ => c.clone(),
             }
         })
         .collect();
+    if let Some(e) = failed {
+        return Err(e);
+    }
     Ok((RecordBatch::try_new(schema, columns)?, share))
+}
+
+/// The frames' `task_index` column through `tasks` (old index → index in the new set).
+fn remap_tasks(path: &Path, batch: &RecordBatch, tasks: &[i64]) -> Result<ArrayRef> {
+    let old = ints(path, batch, "task_index")?;
+    let new: Result<Vec<i64>> = old
+        .iter()
+        .map(|&t| {
+            tasks.get(t as usize).copied().ok_or_else(|| {
+                LeRobotError::not_a_dataset(
+                    path,
+                    format!("task index {t} is not in its task table"),
+                )
+            })
+        })
+        .collect();
+    Ok(Arc::new(Int64Array::from(new?)))
 }
 
 /// The data file last read (episodes packed many to a file are read once).
