@@ -456,6 +456,32 @@ fn teleop_on_the_hardware_path_records_a_lerobot_dataset() {
     ]);
     assert!(o.status.success(), "{}", text(&o));
     assert_eq!(dataset::videos_match_rows(&merged), 2);
+    let o = pfp(&[
+        "dataset",
+        "modify-tasks",
+        &path(&merged),
+        "--episodes",
+        "1",
+        "--task",
+        "stack it",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = pfp(&["dataset", "info", &path(&merged), "--json"]);
+    let tasks: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(tasks["episodes"][1]["tasks"][0], "stack it");
+    assert_ne!(tasks["episodes"][0]["tasks"][0], "stack it");
+    let o = pfp(&[
+        "dataset",
+        "modify-tasks",
+        &path(&merged),
+        "--rename",
+        "no equals sign",
+    ]);
+    assert!(
+        !o.status.success() && text(&o).contains("OLD=NEW"),
+        "{}",
+        text(&o)
+    );
     assert_eq!(
         dataset::json(&merged.join("meta/info.json"))["total_frames"],
         dataset::json(&ds.join("meta/info.json"))["total_frames"]

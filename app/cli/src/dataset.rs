@@ -25,6 +25,24 @@ pub enum DatasetCommand {
     /// Merges data sets recorded the same way (features, fps, codec, units) into a new set:
     /// episodes in the order given, renumbered, tasks merged. The sources are left as they are.
     Merge(MergeArgs),
+    /// Changes task texts: `--task` for the episodes given (all without `--episodes`), or
+    /// `--rename OLD=NEW`; frames and the task table follow (crash-safe, as delete-episodes).
+    ModifyTasks(ModifyTasksArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ModifyTasksArgs {
+    /// The data set folder.
+    pub dir: PathBuf,
+    /// The new task text of the episodes given (or of every episode).
+    #[arg(long, conflicts_with = "rename", required_unless_present = "rename")]
+    pub task: Option<String>,
+    /// Episodes that get `--task`, e.g. `3,7` or `0-9` (default: every episode).
+    #[arg(long, requires = "task")]
+    pub episodes: Option<String>,
+    /// `OLD=NEW`: the task text OLD becomes NEW in every episode (repeatable).
+    #[arg(long)]
+    pub rename: Vec<String>,
 }
 
 #[derive(Debug, Args)]
@@ -83,6 +101,7 @@ pub fn run(args: DatasetArgs) -> anyhow::Result<()> {
         DatasetCommand::DeleteEpisodes(a) => delete(a),
         DatasetCommand::Split(a) => split(a),
         DatasetCommand::Merge(a) => merge(a),
+        DatasetCommand::ModifyTasks(a) => modify_tasks(a),
     }
 }
 
@@ -108,6 +127,37 @@ fn episode_list(text: &str) -> anyhow::Result<Vec<u64>> {
     out.sort_unstable();
     out.dedup();
     Ok(out)
+}
+
+fn modify_tasks(args: ModifyTasksArgs) -> anyhow::Result<()> {
+    let change = match &args.task {
+        Some(task) => pfp_lerobot::TaskChange::Set {
+            episodes: match &args.episodes {
+                Some(list) => episode_list(list)?,
+                None => Vec::new(),
+            },
+            task: task.clone(),
+        },
+        None => pfp_lerobot::TaskChange::Rename(
+            args.rename
+                .iter()
+                .map(|r| {
+                    r.split_once('=')
+                        .map(|(a, b)| (a.to_string(), b.to_string()))
+                        .with_context(|| format!("--rename `{r}` is not OLD=NEW"))
+                })
+                .collect::<anyhow::Result<_>>()?,
+        ),
+    };
+    let r = pfp_lerobot::modify_tasks(&args.dir, &change)
+        .with_context(|| format!("changing the tasks of {}", args.dir.display()))?;
+    println!(
+        "{}: {} episodes changed; {} tasks",
+        args.dir.display(),
+        r.episodes,
+        r.tasks
+    );
+    Ok(())
 }
 
 fn merge(args: MergeArgs) -> anyhow::Result<()> {

@@ -129,6 +129,26 @@ fn create_parent(path: &Path) -> Result<()> {
 /// The files of `meta/` that a rebuild writes itself.
 pub(crate) const REBUILT_META: [&str; 3] = ["info.json", "stats.json", "tasks.parquet"];
 
+/// Swaps the complete new set `work` with the set at `root` in one atomic exchange of the two
+/// folders, then removes the old set (now at `work`).
+pub(crate) fn swap_in(root: &Path, work: &Path) -> Result<()> {
+    nix::fcntl::renameat2(
+        nix::fcntl::AT_FDCWD,
+        root,
+        nix::fcntl::AT_FDCWD,
+        work,
+        nix::fcntl::RenameFlags::RENAME_EXCHANGE,
+    )
+    .map_err(|e| LeRobotError::Io {
+        path: root.to_path_buf(),
+        source: std::io::Error::from(e),
+    })?;
+    if let Some(parent) = root.parent() {
+        sync_dir(parent)?;
+    }
+    std::fs::remove_dir_all(work).at(work)
+}
+
 /// Renames the complete new set `work` to `dest` (which does not exist) and syncs the folder
 /// that holds it.
 pub(crate) fn rename_into_place(work: &Path, dest: &Path) -> Result<()> {
@@ -211,21 +231,7 @@ pub fn delete_episodes(root: &Path, delete: &[u64]) -> Result<DeleteReport> {
     let (tasks, same) = own_tasks(root)?;
     let parts = parts_of(root, &kept, &same);
     let frames = write_subset(&parts, &tasks, &spec, &work)?;
-    nix::fcntl::renameat2(
-        nix::fcntl::AT_FDCWD,
-        root,
-        nix::fcntl::AT_FDCWD,
-        &work,
-        nix::fcntl::RenameFlags::RENAME_EXCHANGE,
-    )
-    .map_err(|e| LeRobotError::Io {
-        path: root.to_path_buf(),
-        source: std::io::Error::from(e),
-    })?;
-    if let Some(parent) = root.parent() {
-        sync_dir(parent)?;
-    }
-    std::fs::remove_dir_all(&work).at(&work)?;
+    swap_in(root, &work)?;
     Ok(DeleteReport {
         kept: kept.len() as u64,
         deleted: delete.len() as u64,

@@ -34,6 +34,7 @@ mod pack;
 mod read;
 mod recorder;
 mod resume;
+mod retask;
 mod spec;
 mod split;
 mod stats;
@@ -50,6 +51,7 @@ pub use read::{
     read_episode_vectors,
 };
 pub use recorder::{EpisodeSummary, PARTIAL_DIR, Recorder};
+pub use retask::{RetaskReport, TaskChange, modify_tasks};
 pub use spec::{
     CAPTURE_TIME, CHUNKS_SIZE, CODEBASE_VERSION, CameraFeature, DatasetSpec, FileLimits,
     SO101_POSITION_NAMES, SimOrigin, VectorFeature, VideoCodec,

@@ -530,3 +530,54 @@ fn merging_joins_sets_with_their_tasks_and_refuses_sets_recorded_differently() {
     assert!(err.to_string().contains("units"), "{err}");
     assert!(!dir.path().join("m2").exists() && !dir.path().join("m3").exists());
 }
+
+#[test]
+fn task_texts_change_per_episode_or_by_renaming_and_frames_follow() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("ds");
+    let mut rec = Recorder::open(&root, spec(), false).unwrap();
+    record(&mut rec, 12, "pick");
+    record(&mut rec, 14, "pick");
+    record(&mut rec, 10, "place");
+    drop(rec);
+    std::fs::write(root.join("meta/pfp_units.json"), "{\"arm\": \"degrees\"}").unwrap();
+    let tasks_of = |root: &Path| -> Vec<String> {
+        episode_rows(root)
+            .iter()
+            .map(|r| r["tasks"][0].as_str().unwrap().to_string())
+            .collect()
+    };
+    let set = pfp_lerobot::TaskChange::Set {
+        episodes: vec![1],
+        task: "grasp the cube".into(),
+    };
+    let r = pfp_lerobot::modify_tasks(&root, &set).unwrap();
+    assert_eq!((r.episodes, r.tasks), (1, 3));
+    assert_eq!(tasks_of(&root), ["pick", "grasp the cube", "place"]);
+    // Every frame's task index points at its episode's task (the check reads every frame).
+    if let Some(summary) = pyarrow_check(&root) {
+        assert_eq!(summary["tasks"], 3);
+        assert_eq!(summary["frames"], 36);
+    }
+    // Renaming onto an existing text joins the two; the unused text is dropped.
+    let rename = pfp_lerobot::TaskChange::Rename(vec![("place".into(), "pick".into())]);
+    let r = pfp_lerobot::modify_tasks(&root, &rename).unwrap();
+    assert_eq!((r.episodes, r.tasks), (1, 2));
+    assert_eq!(tasks_of(&root), ["pick", "grasp the cube", "pick"]);
+    if let Some(summary) = pyarrow_check(&root) {
+        assert_eq!(summary["tasks"], 2);
+    }
+    assert_eq!(
+        std::fs::read_to_string(root.join("meta/pfp_units.json")).unwrap(),
+        "{\"arm\": \"degrees\"}"
+    );
+    // Bad requests change nothing.
+    let unknown = pfp_lerobot::TaskChange::Rename(vec![("fly".into(), "x".into())]);
+    assert!(pfp_lerobot::modify_tasks(&root, &unknown).is_err());
+    let missing = pfp_lerobot::TaskChange::Set {
+        episodes: vec![9],
+        task: "x".into(),
+    };
+    assert!(pfp_lerobot::modify_tasks(&root, &missing).is_err());
+    assert_eq!(tasks_of(&root), ["pick", "grasp the cube", "pick"]);
+}

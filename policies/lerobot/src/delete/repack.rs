@@ -90,12 +90,16 @@ fn remap_tasks(path: &Path, batch: &RecordBatch, tasks: &[i64]) -> Result<ArrayR
     let new: Result<Vec<i64>> = old
         .iter()
         .map(|&t| {
-            tasks.get(t as usize).copied().ok_or_else(|| {
-                LeRobotError::not_a_dataset(
-                    path,
-                    format!("task index {t} is not in its task table"),
-                )
-            })
+            tasks
+                .get(t as usize)
+                .copied()
+                .filter(|&v| v >= 0)
+                .ok_or_else(|| {
+                    LeRobotError::not_a_dataset(
+                        path,
+                        format!("task index {t} is not in its task table"),
+                    )
+                })
         })
         .collect();
     Ok(Arc::new(Int64Array::from(new?)))
