@@ -472,6 +472,18 @@ fn teleop_on_the_hardware_path_records_a_lerobot_dataset() {
     assert_ne!(tasks["episodes"][0]["tasks"][0], "stack it");
     let o = pfp(&[
         "dataset",
+        "remove-feature",
+        &path(&merged),
+        "--feature",
+        "action",
+    ]);
+    assert!(
+        !o.status.success() && text(&o).contains("cannot be removed"),
+        "{}",
+        text(&o)
+    );
+    let o = pfp(&[
+        "dataset",
         "modify-tasks",
         &path(&merged),
         "--rename",

@@ -28,6 +28,18 @@ pub enum DatasetCommand {
     /// Changes task texts: `--task` for the episodes given (all without `--episodes`), or
     /// `--rename OLD=NEW`; frames and the task table follow (crash-safe, as delete-episodes).
     ModifyTasks(ModifyTasksArgs),
+    /// Removes a feature (a vector such as `observation.environment_state`, or a camera with
+    /// its videos); `action` and `observation.state` are refused (crash-safe).
+    RemoveFeature(RemoveFeatureArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct RemoveFeatureArgs {
+    /// The data set folder.
+    pub dir: PathBuf,
+    /// The feature's key, as `pfp dataset info` lists it.
+    #[arg(long)]
+    pub feature: String,
 }
 
 #[derive(Debug, Args)]
@@ -102,6 +114,17 @@ pub fn run(args: DatasetArgs) -> anyhow::Result<()> {
         DatasetCommand::Split(a) => split(a),
         DatasetCommand::Merge(a) => merge(a),
         DatasetCommand::ModifyTasks(a) => modify_tasks(a),
+        DatasetCommand::RemoveFeature(a) => {
+            let left = pfp_lerobot::remove_feature(&a.dir, &a.feature)
+                .with_context(|| format!("removing `{}` from {}", a.feature, a.dir.display()))?;
+            println!(
+                "{}: removed `{}`; features left: {}",
+                a.dir.display(),
+                a.feature,
+                left.join(", ")
+            );
+            Ok(())
+        }
     }
 }
 

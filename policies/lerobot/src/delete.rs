@@ -230,7 +230,7 @@ pub fn delete_episodes(root: &Path, delete: &[u64]) -> Result<DeleteReport> {
     }
     let (tasks, same) = own_tasks(root)?;
     let parts = parts_of(root, &kept, &same);
-    let frames = write_subset(&parts, &tasks, &spec, &work)?;
+    let frames = write_subset(&parts, &tasks, &spec, &[], &work)?;
     swap_in(root, &work)?;
     Ok(DeleteReport {
         kept: kept.len() as u64,
@@ -263,7 +263,19 @@ pub(crate) fn own_tasks(root: &Path) -> Result<(Vec<String>, Vec<i64>)> {
     Ok((tasks, same))
 }
 
-/// Writes `parts` (with `spec`, the new set's `tasks`) as a complete new data set in `work`,
+/// `batch` without the columns `dropped`.
+fn without_columns(batch: RecordBatch, dropped: &[&str]) -> Result<RecordBatch> {
+    if dropped.is_empty() {
+        return Ok(batch);
+    }
+    let keep: Vec<usize> = (0..batch.num_columns())
+        .filter(|&i| !dropped.contains(&batch.schema().field(i).name().as_str()))
+        .collect();
+    Ok(batch.project(&keep)?)
+}
+
+/// Writes `parts` (with `spec`, the new set's `tasks`, and without the frame columns
+/// `dropped`) as a complete new data set in `work`,
 /// renumbered from 0 and packed again up to the spec's size limits (see the module docs),
 /// every file synced; the other `meta/` files come from the first part's set. Returns its
 /// number of frames.
@@ -271,6 +283,7 @@ pub(crate) fn write_subset(
     parts: &[Part],
     tasks: &[String],
     spec: &DatasetSpec,
+    dropped: &[&str],
     work: &Path,
 ) -> Result<u64> {
     // The kept episodes, packed again up to the set's size limits: frames renumbered,
@@ -290,6 +303,7 @@ pub(crate) fn write_subset(
     for (k, part) in parts.iter().enumerate() {
         let (k, root, row) = (k as u64, part.root, part.row);
         let (frames, bytes) = renumbered_frames(root, &mut source, row, k, first, part.tasks)?;
+        let frames = without_columns(frames, dropped)?;
         if data.full(bytes, spec.limits.data_bytes) {
             let n = data.n;
             write_frames(work, n, &data.next_file())?;

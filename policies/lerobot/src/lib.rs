@@ -33,6 +33,7 @@ mod meta;
 mod pack;
 mod read;
 mod recorder;
+mod remove;
 mod resume;
 mod retask;
 mod spec;
@@ -51,6 +52,7 @@ pub use read::{
     read_episode_vectors,
 };
 pub use recorder::{EpisodeSummary, PARTIAL_DIR, Recorder};
+pub use remove::remove_feature;
 pub use retask::{RetaskReport, TaskChange, modify_tasks};
 pub use spec::{
     CAPTURE_TIME, CHUNKS_SIZE, CODEBASE_VERSION, CameraFeature, DatasetSpec, FileLimits,

@@ -139,7 +139,7 @@ pub fn merge_sets(sources: &[PathBuf], out: &Path) -> Result<MergeReport> {
         })
         .collect();
     let work = fresh_work_dir(out)?;
-    let frames = write_subset(&parts, &tasks, &spec, &work)?;
+    let frames = write_subset(&parts, &tasks, &spec, &[], &work)?;
     rename_into_place(&work, out)?;
     Ok(MergeReport {
         episodes: parts.len() as u64,

@@ -131,7 +131,7 @@ pub fn modify_tasks(root: &Path, change: &TaskChange) -> Result<RetaskReport> {
             tasks: map,
         })
         .collect();
-    write_subset(&parts, &used, &spec, &work)?;
+    write_subset(&parts, &used, &spec, &[], &work)?;
     swap_in(root, &work)?;
     Ok(RetaskReport {
         episodes: changed,

@@ -50,7 +50,7 @@ pub fn split_episodes(root: &Path, first: &[u64], out: &Path, rest: &Path) -> Re
     for (i, (rows, dest)) in [(&a, out), (&b, rest)].into_iter().enumerate() {
         let work = fresh_work_dir(dest)?;
         let parts = parts_of(root, rows, &same);
-        frames[i] = write_subset(&parts, &tasks, &spec, &work)?;
+        frames[i] = write_subset(&parts, &tasks, &spec, &[], &work)?;
         rename_into_place(&work, dest)?;
     }
     Ok(SplitReport {

@@ -581,3 +581,45 @@ fn task_texts_change_per_episode_or_by_renaming_and_frames_follow() {
     assert!(pfp_lerobot::modify_tasks(&root, &missing).is_err());
     assert_eq!(tasks_of(&root), ["pick", "grasp the cube", "pick"]);
 }
+
+#[test]
+fn removing_a_feature_drops_its_column_stats_and_listing_and_refuses_required_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("ds");
+    let mut rec = Recorder::open(&root, spec(), false).unwrap();
+    record(&mut rec, 12, "pick");
+    record(&mut rec, 9, "pick");
+    drop(rec);
+    let env = "observation.environment_state";
+    let info = |root: &Path| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(root.join("meta/info.json")).unwrap()).unwrap()
+    };
+    assert!(info(&root)["features"][env].is_object());
+    for required in ["action", "observation.state", "timestamp"] {
+        assert!(
+            pfp_lerobot::remove_feature(&root, required).is_err(),
+            "{required}"
+        );
+    }
+    let err = pfp_lerobot::remove_feature(&root, "observation.velocity").unwrap_err();
+    assert!(err.to_string().contains("no feature"), "{err}");
+    let left = pfp_lerobot::remove_feature(&root, env).unwrap();
+    assert!(!left.iter().any(|k| k == env) && left.iter().any(|k| k == "action"));
+    assert!(info(&root)["features"][env].is_null());
+    let stats: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(root.join("meta/stats.json")).unwrap()).unwrap();
+    assert!(stats[env].is_null() && stats["action"].is_object());
+    // No data file holds the column any more; every frame is still read (the check).
+    let vectors = pfp_lerobot::read_episode_vectors(&root, 1, &["action"]).unwrap();
+    assert_eq!(vectors[0].frames.len(), 9);
+    assert!(pfp_lerobot::read_episode_vectors(&root, 0, &[env]).is_err());
+    if let Some(summary) = pyarrow_check(&root) {
+        assert_eq!(summary["episodes"], 2);
+        assert_eq!(summary["frames"], 21);
+    }
+    // A camera goes with its videos.
+    pfp_lerobot::remove_feature(&root, "observation.images.front").unwrap();
+    assert!(info(&root)["features"]["observation.images.front"].is_null());
+    assert!(!root.join("videos").exists());
+    assert_eq!(info(&root)["total_frames"], 21);
+}
