@@ -263,6 +263,20 @@ pub(crate) fn own_tasks(root: &Path) -> Result<(Vec<String>, Vec<i64>)> {
     Ok((tasks, same))
 }
 
+/// An episode's statistics with those of the columns a rebuild renumbers (`episode_index`,
+/// `index`, `task_index`) taken from its new frames; the others are the episode's own.
+fn renumbered_stats(stats: &[FeatureStats], frames: &RecordBatch) -> Result<Vec<FeatureStats>> {
+    let mut out = stats.to_vec();
+    for s in &mut out {
+        if matches!(s.key.as_str(), "episode_index" | "index" | "task_index") {
+            let values = crate::resume::ints(Path::new(&s.key), frames, &s.key)?;
+            let rows: Vec<f64> = values.iter().map(|&v| v as f64).collect();
+            s.stats = crate::stats::Stats::of_rows(&rows, 1);
+        }
+    }
+    Ok(out)
+}
+
 /// `batch` without the columns `dropped`.
 fn without_columns(batch: RecordBatch, dropped: &[&str]) -> Result<RecordBatch> {
     if dropped.is_empty() {
@@ -304,6 +318,7 @@ pub(crate) fn write_subset(
         let (k, root, row) = (k as u64, part.root, part.row);
         let (frames, bytes) = renumbered_frames(root, &mut source, row, k, first, part.tasks)?;
         let frames = without_columns(frames, dropped)?;
+        let stats = renumbered_stats(&row.stats, &frames)?;
         if data.full(bytes, spec.limits.data_bytes) {
             let n = data.n;
             write_frames(work, n, &data.next_file())?;
@@ -343,6 +358,7 @@ pub(crate) fn write_subset(
             videos: refs,
             meta_chunk,
             meta_file,
+            stats,
             ..row.clone()
         });
         first += row.length;

@@ -490,6 +490,12 @@ fn merging_joins_sets_with_their_tasks_and_refuses_sets_recorded_differently() {
     let out = dir.path().join("merged");
     let report = pfp_lerobot::merge_sets(&[x.clone(), y.clone()], &out).unwrap();
     assert_eq!((report.episodes, report.frames, report.tasks), (4, 84, 2));
+    // The renumbered columns' statistics are the new set's, not the sources'.
+    let stats: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("meta/stats.json")).unwrap()).unwrap();
+    assert_eq!(stats["episode_index"]["max"][0], 3.0);
+    assert_eq!(stats["index"]["max"][0], 83.0);
+    assert_eq!(stats["task_index"]["max"][0], 1.0);
     // Each frame's task index points at its episode's task (the check reads every frame).
     if let Some(summary) = pyarrow_check(&out) {
         assert_eq!(summary["episodes"], 4);
