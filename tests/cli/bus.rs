@@ -470,6 +470,12 @@ fn teleop_on_the_hardware_path_records_a_lerobot_dataset() {
     let tasks: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(tasks["episodes"][1]["tasks"][0], "stack it");
     assert_ne!(tasks["episodes"][0]["tasks"][0], "stack it");
+    let o = pfp(&["dataset", "recompute-stats", &path(&merged)]);
+    assert!(
+        o.status.success() && text(&o).contains("over 2 episodes"),
+        "{}",
+        text(&o)
+    );
     let o = pfp(&[
         "dataset",
         "remove-feature",

@@ -31,6 +31,9 @@ pub enum DatasetCommand {
     /// Removes a feature (a vector such as `observation.environment_state`, or a camera with
     /// its videos); `action` and `observation.state` are refused (crash-safe).
     RemoveFeature(RemoveFeatureArgs),
+    /// Recomputes every episode's statistics from its frames and videos, and `stats.json`
+    /// from them (crash-safe).
+    RecomputeStats(DirArgs),
 }
 
 #[derive(Debug, Args)]
@@ -99,6 +102,12 @@ pub struct DeleteArgs {
 }
 
 #[derive(Debug, Args)]
+pub struct DirArgs {
+    /// The data set folder.
+    pub dir: PathBuf,
+}
+
+#[derive(Debug, Args)]
 pub struct InfoArgs {
     /// The data set folder.
     pub dir: PathBuf,
@@ -114,6 +123,15 @@ pub fn run(args: DatasetArgs) -> anyhow::Result<()> {
         DatasetCommand::Split(a) => split(a),
         DatasetCommand::Merge(a) => merge(a),
         DatasetCommand::ModifyTasks(a) => modify_tasks(a),
+        DatasetCommand::RecomputeStats(a) => {
+            let n = pfp_lerobot::recompute_stats(&a.dir)
+                .with_context(|| format!("recomputing the statistics of {}", a.dir.display()))?;
+            println!(
+                "{}: statistics recomputed over {n} episodes",
+                a.dir.display()
+            );
+            Ok(())
+        }
         DatasetCommand::RemoveFeature(a) => {
             let left = pfp_lerobot::remove_feature(&a.dir, &a.feature)
                 .with_context(|| format!("removing `{}` from {}", a.feature, a.dir.display()))?;

@@ -189,7 +189,7 @@ impl EpisodeWriter {
     }
 }
 
-fn sample_histogram(h: &mut [[u64; 256]; 3], rgb: &[u8], width: u32, height: u32) {
+pub(crate) fn sample_histogram(h: &mut [[u64; 256]; 3], rgb: &[u8], width: u32, height: u32) {
     let (w, hgt) = (width as usize, height as usize);
     let stride = ((w * hgt / STATS_PIXELS) as f64).sqrt().floor().max(1.0) as usize;
     for y in (0..hgt).step_by(stride) {

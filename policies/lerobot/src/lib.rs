@@ -34,6 +34,7 @@ mod pack;
 mod read;
 mod recorder;
 mod remove;
+mod restats;
 mod resume;
 mod retask;
 mod spec;
@@ -53,6 +54,7 @@ pub use read::{
 };
 pub use recorder::{EpisodeSummary, PARTIAL_DIR, Recorder};
 pub use remove::remove_feature;
+pub use restats::recompute_stats;
 pub use retask::{RetaskReport, TaskChange, modify_tasks};
 pub use spec::{
     CAPTURE_TIME, CHUNKS_SIZE, CODEBASE_VERSION, CameraFeature, DatasetSpec, FileLimits,

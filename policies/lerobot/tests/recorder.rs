@@ -629,3 +629,39 @@ fn removing_a_feature_drops_its_column_stats_and_listing_and_refuses_required_on
     assert!(!root.join("videos").exists());
     assert_eq!(info(&root)["total_frames"], 21);
 }
+
+#[test]
+fn recomputed_statistics_match_the_recorded_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().join("ds");
+    let mut rec = Recorder::open(&root, spec(), false).unwrap();
+    record(&mut rec, 12, "pick");
+    record(&mut rec, 18, "pick");
+    drop(rec);
+    let read = |root: &Path| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(root.join("meta/stats.json")).unwrap()).unwrap()
+    };
+    let recorded = read(&root);
+    std::fs::write(root.join("meta/stats.json"), "{}").unwrap();
+    assert_eq!(pfp_lerobot::recompute_stats(&root).unwrap(), 2);
+    let again = read(&root);
+    // The vectors exactly, from the data files; the camera from its decoded video, whose
+    // compression smooths the test pattern (its extremes and spread change), so its mean.
+    for key in [
+        "action",
+        "observation.state",
+        "observation.environment_state",
+        "index",
+    ] {
+        assert_eq!(again[key], recorded[key], "{key}");
+    }
+    let image = "observation.images.front";
+    for c in 0..3 {
+        let mean = |s: &serde_json::Value| s[image]["mean"][c][0][0].as_f64().unwrap();
+        let (a, b) = (mean(&again), mean(&recorded));
+        assert!((a - b).abs() < 0.05, "mean[{c}]: {a} against {b}");
+    }
+    if let Some(summary) = pyarrow_check(&root) {
+        assert_eq!(summary["frames"], 30);
+    }
+}
