@@ -3,9 +3,7 @@
 //! joint states, actions and camera frames (decoded by ffmpeg, as the recorder encodes them),
 //! and deleting the episodes marked for it.
 
-use std::io::Read as _;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
 
 use anyhow::Context as _;
 use pfp_lerobot::{DatasetSummary, EpisodeSummaryRow, EpisodeVector};
@@ -226,44 +224,14 @@ fn decode(
     size: (u32, u32),
 ) -> anyhow::Result<DecodedFrames> {
     let (width, height) = decoded_size(size.0, size.1);
-    let mut child = Command::new("ffmpeg")
-        .args([
-            "-hide_banner",
-            "-loglevel",
-            "error",
-            "-ss",
-            &format!("{from_s:.6}"),
-            "-i",
-        ])
-        .arg(video)
-        .args(["-frames:v", &frames.to_string()])
-        .args(["-vf", &format!("scale={width}:{height}")])
-        .args(["-f", "rawvideo", "-pix_fmt", "rgb24", "-"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .context("running ffmpeg (Debian package `ffmpeg`) to decode the episode's video")?;
-    let mut bytes = Vec::new();
-    if let Some(out) = child.stdout.as_mut() {
-        out.read_to_end(&mut bytes)
-            .with_context(|| format!("reading ffmpeg's frames of {}", video.display()))?;
-    }
-    let output = child.wait_with_output()?;
-    anyhow::ensure!(
-        output.status.success(),
-        "ffmpeg could not decode {}: {}",
-        video.display(),
-        String::from_utf8_lossy(&output.stderr).trim()
-    );
-    let frame_bytes = (width * height * 3) as usize;
-    let frames: Vec<Vec<u8>> = bytes
-        .chunks_exact(frame_bytes)
-        .map(<[u8]>::to_vec)
-        .collect();
+    let mut out = Vec::with_capacity(frames as usize);
+    pfp_lerobot::decode_frames(video, from_s, frames, (width, height), |f| {
+        out.push(f.to_vec());
+    })?;
     Ok(DecodedFrames {
         width,
         height,
-        frames,
+        frames: out,
     })
 }
 

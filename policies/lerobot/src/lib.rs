@@ -32,6 +32,7 @@ mod merge;
 mod meta;
 mod pack;
 mod read;
+mod rebuild;
 mod recorder;
 mod remove;
 mod restats;
@@ -63,4 +64,4 @@ pub use spec::{
 pub use split::{SplitReport, first_fraction, split_episodes};
 pub use stats::Stats;
 pub use summary::{DatasetSummary, EpisodeSummaryRow, EpisodeVideo, FeatureSummary, summarize};
-pub use video::count_video_frames;
+pub use video::{count_video_frames, decode_frames};

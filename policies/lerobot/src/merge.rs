@@ -11,10 +11,10 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::delete::{
+use crate::error::{IoContext as _, LeRobotError, Result};
+use crate::rebuild::{
     Part, REBUILT_META, fresh_work_dir, own_tasks, read_set, rename_into_place, write_subset,
 };
-use crate::error::{IoContext as _, LeRobotError, Result};
 use crate::spec::DatasetSpec;
 
 /// What [`merge_sets`] wrote.

@@ -8,8 +8,8 @@
 
 use std::path::Path;
 
-use crate::delete::{fresh_work_dir, own_tasks, parts_of, read_set, swap_in, write_subset};
 use crate::error::{LeRobotError, Result};
+use crate::rebuild::{fresh_work_dir, own_tasks, parts_of, read_set, swap_in, write_subset};
 use crate::spec::RESERVED_KEYS;
 use crate::tables::EpisodeRow;
 

@@ -6,57 +6,34 @@
 //! aggregated from them. The set is rebuilt beside and swapped in as [`crate::delete_episodes`]
 //! does: a kill leaves the old set or the new one.
 
-use std::io::Read as _;
 use std::path::Path;
-use std::process::{Command, Stdio};
 
-use crate::delete::{fresh_work_dir, own_tasks, parts_of, read_set, swap_in, write_subset};
-use crate::error::{IoContext as _, LeRobotError, Result};
+use crate::error::{LeRobotError, Result};
 use crate::meta::video_file_path;
+use crate::rebuild::{fresh_work_dir, own_tasks, parts_of, read_set, swap_in, write_subset};
 use crate::spec::CameraFeature;
 use crate::stats::Stats;
 use crate::tables::EpisodeRow;
 
-/// The 8-bit RGB frames `from_s .. + frames` of `video`, each `width × height`, through the
-/// ffmpeg command line, into one histogram per channel, sampled as the recorder samples.
+/// One histogram per channel of the frames `from_s .. + frames` of `video`, sampled as the
+/// recorder samples.
 fn video_histograms(
     video: &Path,
     from_s: f64,
     frames: u64,
     camera: &CameraFeature,
 ) -> Result<[[u64; 256]; 3]> {
-    let mut child = Command::new("ffmpeg")
-        .args([
-            "-hide_banner",
-            "-loglevel",
-            "error",
-            "-ss",
-            &format!("{from_s:.6}"),
-            "-i",
-        ])
-        .arg(video)
-        .args(["-frames:v", &frames.to_string()])
-        .args(["-f", "rawvideo", "-pix_fmt", "rgb24", "-"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .at(video)?;
-    let frame_bytes = (camera.width * camera.height * 3) as usize;
     let mut h = [[0u64; 256]; 3];
-    let mut frame = vec![0u8; frame_bytes];
-    let mut decoded = 0u64;
-    if let Some(out) = child.stdout.as_mut() {
-        while decoded < frames && out.read_exact(&mut frame).is_ok() {
-            crate::episode::sample_histogram(&mut h, &frame, camera.width, camera.height);
-            decoded += 1;
-        }
-    }
-    let status = child.wait().at(video)?;
-    if !status.success() || decoded != frames {
-        return Err(LeRobotError::not_a_dataset(
-            video,
-            format!("ffmpeg decoded {decoded} of the episode's {frames} frames"),
-        ));
+    let size = (camera.width, camera.height);
+    let decoded = crate::video::decode_frames(video, from_s, frames, size, |frame| {
+        crate::episode::sample_histogram(&mut h, frame, camera.width, camera.height);
+    })?;
+    if decoded != frames {
+        return Err(LeRobotError::FrameCount {
+            path: video.to_path_buf(),
+            video: decoded,
+            rows: frames,
+        });
     }
     Ok(h)
 }

@@ -9,8 +9,8 @@
 
 use std::path::Path;
 
-use crate::delete::{Part, fresh_work_dir, own_tasks, read_set, swap_in, write_subset};
 use crate::error::{LeRobotError, Result};
+use crate::rebuild::{Part, fresh_work_dir, own_tasks, read_set, swap_in, write_subset};
 use crate::tables::EpisodeRow;
 
 /// A change of task texts.
@@ -66,7 +66,7 @@ pub fn modify_tasks(root: &Path, change: &TaskChange) -> Result<RetaskReport> {
             if task.trim().is_empty() {
                 return Err(LeRobotError::Spec("the new task text is empty".into()));
             }
-            crate::delete::check_episodes(root, &rows, episodes)?;
+            crate::rebuild::check_episodes(root, &rows, episodes)?;
         }
         TaskChange::Rename(pairs) => {
             for (from, to) in pairs {

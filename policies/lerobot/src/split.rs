@@ -9,10 +9,10 @@
 
 use std::path::Path;
 
-use crate::delete::{
+use crate::error::{LeRobotError, Result};
+use crate::rebuild::{
     check_episodes, fresh_work_dir, own_tasks, parts_of, read_set, rename_into_place, write_subset,
 };
-use crate::error::{LeRobotError, Result};
 use crate::tables::EpisodeRow;
 
 /// What [`split_episodes`] wrote: episodes and frames of each part.

@@ -3,7 +3,7 @@
 //! recording loop never waits for an encoder.
 
 use std::fs::File;
-use std::io::Write as _;
+use std::io::{Read as _, Write as _};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::Arc;
@@ -231,4 +231,60 @@ pub fn count_video_frames(path: &Path) -> Result<u64> {
         path: path.to_path_buf(),
         message: format!("ffprobe printed `{}`", text.trim()),
     })
+}
+
+/// Decodes `frames` frames of `video` from `from_s` seconds (an episode's span) as 8-bit RGB,
+/// top row first, at `width × height` (ffmpeg scales when that is not the video's size), and
+/// hands each to `each`. Returns how many were decoded (fewer where the video ends sooner);
+/// ffmpeg failing is an error.
+pub fn decode_frames(
+    video: &Path,
+    from_s: f64,
+    frames: u64,
+    (width, height): (u32, u32),
+    mut each: impl FnMut(&[u8]),
+) -> Result<u64> {
+    let mut child = Command::new("ffmpeg")
+        .args([
+            "-hide_banner",
+            "-loglevel",
+            "error",
+            "-ss",
+            &format!("{from_s:.6}"),
+            "-i",
+        ])
+        .arg(video)
+        .args(["-frames:v", &frames.to_string()])
+        .args(["-vf", &format!("scale={width}:{height}")])
+        .args(["-f", "rawvideo", "-pix_fmt", "rgb24", "-"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .map_err(|source| LeRobotError::FfmpegMissing { source })?;
+    let mut frame = vec![0u8; (width * height * 3) as usize];
+    let mut decoded = 0u64;
+    if let Some(out) = child.stdout.as_mut() {
+        while decoded < frames && out.read_exact(&mut frame).is_ok() {
+            each(&frame);
+            decoded += 1;
+        }
+        // Drain what is left so that ffmpeg can exit.
+        std::io::copy(out, &mut std::io::sink()).at(video)?;
+    }
+    let output = child.wait_with_output().at(video)?;
+    if !output.status.success() || decoded != frames {
+        return Err(LeRobotError::Ffmpeg {
+            path: video.to_path_buf(),
+            message: format!(
+                "decoded {decoded} of {frames} frames{}",
+                String::from_utf8_lossy(&output.stderr)
+                    .trim()
+                    .lines()
+                    .last()
+                    .map(|l| format!(": {l}"))
+                    .unwrap_or_default()
+            ),
+        });
+    }
+    Ok(decoded)
 }
