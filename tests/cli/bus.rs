@@ -456,6 +456,34 @@ fn teleop_on_the_hardware_path_records_a_lerobot_dataset() {
     ]);
     assert!(o.status.success(), "{}", text(&o));
     assert_eq!(dataset::videos_match_rows(&merged), 2);
+    // A merge killed at different moments leaves no folder or a complete set, never a part.
+    for kill_after_ms in [0u64, 3, 8, 20, 40] {
+        let killed = ds.with_file_name("merged-killed");
+        std::fs::remove_dir_all(&killed).ok();
+        let mut child = Command::new(env!("CARGO_BIN_EXE_pfp"))
+            .args([
+                "dataset",
+                "merge",
+                &path(&a),
+                &path(&b),
+                "--out",
+                &path(&killed),
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(kill_after_ms));
+        child.kill().ok();
+        child.wait().unwrap();
+        if killed.exists() {
+            assert_eq!(
+                dataset::videos_match_rows(&killed),
+                2,
+                "killed after {kill_after_ms} ms"
+            );
+        }
+    }
     let o = pfp(&[
         "dataset",
         "modify-tasks",

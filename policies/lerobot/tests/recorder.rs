@@ -665,3 +665,53 @@ fn recomputed_statistics_match_the_recorded_frames() {
         assert_eq!(summary["frames"], 30);
     }
 }
+
+#[test]
+fn merge_then_split_gives_back_the_originals_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let (x, y) = (dir.path().join("x"), dir.path().join("y"));
+    let mut s = spec();
+    s.limits.video_bytes = 12_000;
+    let mut rec = Recorder::open(&x, s.clone(), false).unwrap();
+    for &n in &[20, 25, 17] {
+        record(&mut rec, n, "pick");
+    }
+    drop(rec);
+    let mut rec = Recorder::open(&y, s, false).unwrap();
+    for &n in &[30, 22] {
+        record(&mut rec, n, "place");
+    }
+    drop(rec);
+    let merged = dir.path().join("merged");
+    pfp_lerobot::merge_sets(&[x.clone(), y.clone()], &merged).unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    pfp_lerobot::split_episodes(&merged, &[0, 1, 2], &a, &b).unwrap();
+    let keys = [
+        "action",
+        "observation.state",
+        "observation.environment_state",
+    ];
+    for (original, back) in [(&x, &a), (&y, &b)] {
+        let want = pfp_lerobot::read_all_episode_vectors(original, &keys).unwrap();
+        let got = pfp_lerobot::read_all_episode_vectors(back, &keys).unwrap();
+        assert_eq!(got, want);
+        let (rows_want, rows_got) = (episode_rows(original), episode_rows(back));
+        assert_eq!(rows_got.len(), rows_want.len());
+        for (g, w) in rows_got.iter().zip(&rows_want) {
+            assert_eq!(g["frames"], w["frames"]);
+            assert_eq!(g["tasks"], w["tasks"]);
+            let n = g["frames"].as_u64().unwrap() as usize;
+            let green = |root: &Path, r: &serde_json::Value| {
+                let video = root.join(r["videos"][0]["file"].as_str().unwrap());
+                decoded_green(
+                    &video,
+                    r["videos"][0]["from_s"].as_f64().unwrap() + (n / 2) as f64 / 30.0,
+                )
+            };
+            assert!((green(back, g) - green(original, w)).abs() < 1.0);
+        }
+        if let Some(summary) = pyarrow_check(back) {
+            assert_eq!(summary["episodes"], rows_want.len());
+        }
+    }
+}
