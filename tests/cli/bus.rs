@@ -386,21 +386,16 @@ fn teleop_on_the_hardware_path_records_a_lerobot_dataset() {
             .status()
             .unwrap();
         assert!(status.success());
-        let mut child = Command::new(env!("CARGO_BIN_EXE_pfp"))
-            .args([
+        run_killed(
+            &[
                 "dataset",
                 "delete-episodes",
                 &path(&copy),
                 "--episodes",
                 "0",
-            ])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        std::thread::sleep(Duration::from_millis(kill_after_ms));
-        child.kill().ok();
-        child.wait().unwrap();
+            ],
+            kill_after_ms,
+        );
         let episodes = dataset::videos_match_rows(&copy);
         assert!(
             episodes == 1 || episodes == 2,
@@ -460,22 +455,17 @@ fn teleop_on_the_hardware_path_records_a_lerobot_dataset() {
     for kill_after_ms in [0u64, 3, 8, 20, 40] {
         let killed = ds.with_file_name("merged-killed");
         std::fs::remove_dir_all(&killed).ok();
-        let mut child = Command::new(env!("CARGO_BIN_EXE_pfp"))
-            .args([
+        run_killed(
+            &[
                 "dataset",
                 "merge",
                 &path(&a),
                 &path(&b),
                 "--out",
                 &path(&killed),
-            ])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        std::thread::sleep(Duration::from_millis(kill_after_ms));
-        child.kill().ok();
-        child.wait().unwrap();
+            ],
+            kill_after_ms,
+        );
         if killed.exists() {
             assert_eq!(
                 dataset::videos_match_rows(&killed),
@@ -670,4 +660,17 @@ fn check_arm_flags_swapped_ports_and_a_joint_out_of_range_with_torque_off() {
         );
     }
     std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// Runs `pfp ARGS` and kills it after `ms` milliseconds (or lets it finish first).
+fn run_killed(args: &[&str], ms: u64) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_pfp"))
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(ms));
+    child.kill().ok();
+    child.wait().unwrap();
 }
