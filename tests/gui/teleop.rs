@@ -168,6 +168,13 @@ fn a_hot_motor_is_shown_warned_about_and_halts_the_arm() {
             .is_some_and(|t| t.warning.is_some())
     });
     h.run_ok();
+    // Without a camera pose the camera view has no overlay, but the belief map shows the
+    // policy's prediction in the table frame.
+    let snap = h.state().snapshot().clone();
+    assert!(snap.camera.is_none(), "no camera pose was given");
+    assert!(snap.predicted.is_some(), "the PFP predicted a scene state");
+    let map = h.get_by_label(pfp_gui::belief::BELIEF_MAP_LABEL).rect();
+    assert!(map.width() > 100.0 && (map.width() - map.height()).abs() < 1.0);
     h.get_by_label_contains("Motor warning: elbow_flex");
     step_until(&mut h, "the halt", |a| a.error().is_some());
     h.run_ok();

@@ -4,6 +4,7 @@
 mod app;
 pub mod arm_check;
 pub mod automation;
+pub mod belief;
 pub mod calibration;
 mod controls;
 pub mod overlay;

@@ -98,9 +98,9 @@ pub fn marks(snap: &Snapshot, toggles: &OverlayToggles) -> Vec<Mark> {
     out
 }
 
-const PREDICTED: Color32 = Color32::from_rgb(255, 220, 0);
-const TRUE: Color32 = Color32::from_rgb(0, 230, 255);
-const ARROW: Color32 = Color32::from_rgb(255, 120, 255);
+pub(crate) const PREDICTED: Color32 = Color32::from_rgb(255, 220, 0);
+pub(crate) const TRUE: Color32 = Color32::from_rgb(0, 230, 255);
+pub(crate) const ARROW: Color32 = Color32::from_rgb(255, 120, 255);
 
 /// Draws `marks` of a `frame_side`-pixel frame shown in `rect`.
 pub fn paint(painter: &egui::Painter, rect: Rect, frame_px: [u32; 2], marks: &[Mark]) {

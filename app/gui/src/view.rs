@@ -102,13 +102,21 @@ pub fn camera_ui(ui: &mut egui::Ui, app: &mut PfpApp) {
         return;
     };
     let grasp = snap.predicted.map(|p| p.grasp().clamp(0.0, 1.0));
-    let side = ui
-        .available_width()
+    // The camera and, beside it, the belief map (which needs no camera pose).
+    let side = ((ui.available_width() - 8.0) / 2.0)
         .min(ui.available_height() - 40.0)
         .max(64.0);
     let sized = egui::load::SizedTexture::new(tex.id(), egui::vec2(side, side));
-    let response = ui.add(egui::Image::from_texture(sized).sense(egui::Sense::click()));
-    response.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Image, true, CAMERA_IMAGE_LABEL));
+    let response = ui
+        .horizontal(|ui| {
+            let r = ui.add(egui::Image::from_texture(sized).sense(egui::Sense::click()));
+            r.widget_info(|| {
+                egui::WidgetInfo::labeled(egui::Role::Image, true, CAMERA_IMAGE_LABEL)
+            });
+            crate::belief::belief_ui(ui, side, snap.predicted, snap.truth, &app.overlay);
+            r
+        })
+        .inner;
     if let (Some(tool), Some(pos)) = (app.calibration.as_mut(), response.interact_pointer_pos())
         && response.clicked()
     {
