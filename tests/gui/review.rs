@@ -71,6 +71,10 @@ fn a_recorded_set_is_listed_played_and_an_episode_deleted() {
     h.state_mut().review = Some(ReviewWindow::new(&root.display().to_string()));
     h.run();
     h.get_by_label(OPEN_SET_LABEL).click();
+    // Opening and decoding run on worker threads; the window keeps drawing meanwhile.
+    step_until(&mut h, "the set", |a| {
+        review(a).set.is_some() && !review(a).is_busy()
+    });
     h.run();
     let set = review(h.state()).set.as_ref().expect("the set opened");
     assert_eq!(set.summary.total_episodes, 3);
@@ -83,6 +87,7 @@ fn a_recorded_set_is_listed_played_and_an_episode_deleted() {
 
     // Play episode 2: its decoded frames follow the recorded images (grey level 9 t).
     h.get_by_label(&episode_label(2)).click();
+    step_until(&mut h, "the episode", |a| review(a).loaded.is_some());
     h.run();
     let loaded = &review(h.state()).loaded.as_ref().expect("episode loaded").1;
     let frames = loaded.frames.as_ref().expect("decoded frames");
@@ -101,6 +106,9 @@ fn a_recorded_set_is_listed_played_and_an_episode_deleted() {
     h.get_by_label(&mark_label(1)).click();
     h.run();
     h.get_by_label(DELETE_MARKED_LABEL).click();
+    step_until(&mut h, "the deletion", |a| {
+        review(a).message.is_some() && !review(a).is_busy()
+    });
     h.run();
     let set = review(h.state()).set.as_ref().unwrap();
     assert_eq!(set.summary.total_episodes, 2);

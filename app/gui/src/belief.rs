@@ -20,7 +20,6 @@ const Y_RANGE_M: [f32; 2] = [-0.20, 0.20];
 /// Drawn edge of the cube, metres (the nominal cube).
 const CUBE_EDGE_M: f32 = 0.03;
 
-
 /// Where table point `(x, y)` (metres) lands in `rect`, the map's square.
 pub fn to_screen(rect: Rect, x: f32, y: f32) -> Pos2 {
     let span = (X_RANGE_M[1] - X_RANGE_M[0]).max(Y_RANGE_M[1] - Y_RANGE_M[0]);

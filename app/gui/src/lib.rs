@@ -10,6 +10,7 @@ mod controls;
 pub mod overlay;
 mod plots;
 pub mod review;
+mod review_worker;
 pub mod telemetry;
 pub mod view;
 

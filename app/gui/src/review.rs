@@ -10,6 +10,8 @@ use egui_plot::{Line, Plot, PlotPoints, VLine};
 
 use pfp_lab::review::{LoadedEpisode, ReviewSet};
 
+use crate::review_worker::{Event, Workers};
+
 /// Label of the button that opens the review window.
 pub const REVIEW_LABEL: &str = "Review data set";
 /// Label of the data set folder field.
@@ -56,6 +58,8 @@ pub struct ReviewWindow {
     pub marked: BTreeSet<u64>,
     pub message: Option<String>,
     texture: Option<(egui::TextureHandle, (u64, usize))>,
+    /// Opening the set and loading an episode, on their own threads.
+    work: Workers,
 }
 
 impl std::fmt::Debug for ReviewWindow {
@@ -76,40 +80,67 @@ impl ReviewWindow {
         }
     }
 
-    /// Opens the folder's data set (and forgets the one before).
+    /// Opens the folder's data set (and forgets the one before) on a worker thread: the list
+    /// and flags first, then each simulator episode's replayed success as it comes.
     pub fn open_set(&mut self) {
+        let root = std::path::PathBuf::from(self.folder.trim());
+        self.start_opening(move || ReviewSet::open_listed(&root).map(|set| (set, None)));
+    }
+
+    /// Runs `open` on a worker (see [`Workers::open`]); what was shown before is forgotten.
+    fn start_opening(
+        &mut self,
+        open: impl FnOnce() -> anyhow::Result<(ReviewSet, Option<String>)> + Send + 'static,
+    ) {
         self.loaded = None;
         self.playing = None;
         self.marked.clear();
-        match ReviewSet::open(std::path::Path::new(self.folder.trim())) {
-            Ok(set) => {
-                self.message = None;
-                self.set = Some(set);
-            }
-            Err(e) => {
-                self.message = Some(format!("{e:#}"));
-                self.set = None;
+        self.set = None;
+        self.message = None;
+        self.work.open(open);
+    }
+
+    /// Whether a worker is still opening the set or loading an episode.
+    pub fn is_busy(&self) -> bool {
+        self.work.is_busy()
+    }
+
+    /// Takes in what the workers have reported since the last frame.
+    fn poll(&mut self) {
+        for event in self.work.poll() {
+            match event {
+                Event::Listed(Ok(listed)) => {
+                    let (set, message) = *listed;
+                    self.set = Some(set);
+                    self.message = message;
+                }
+                Event::Listed(Err(e)) => self.message = Some(format!("{e:#}")),
+                Event::Replayed(k, success) => {
+                    if let Some(set) = &mut self.set {
+                        set.success[k] = success;
+                    }
+                }
+                Event::Loaded(k, Ok(episode)) => {
+                    self.loaded = Some((k, episode));
+                    self.message = None;
+                }
+                Event::Loaded(_, Err(e)) => {
+                    self.loaded = None;
+                    self.message = Some(format!("{e:#}"));
+                }
             }
         }
     }
 
-    /// Loads episode `k` of the list for playing, from its first frame.
+    /// Loads episode `k` of the list for playing, from its first frame, on a worker thread.
     pub fn select(&mut self, k: usize) {
         let Some(set) = &self.set else {
             return;
         };
         self.playing = None;
         self.frame = 0;
-        match LoadedEpisode::load(set, k) {
-            Ok(episode) => {
-                self.loaded = Some((k, episode));
-                self.message = None;
-            }
-            Err(e) => {
-                self.loaded = None;
-                self.message = Some(format!("{e:#}"));
-            }
-        }
+        self.loaded = None;
+        self.work.load(set, k);
     }
 
     pub fn is_playing(&self) -> bool {
@@ -148,22 +179,22 @@ impl ReviewWindow {
             return;
         };
         let episodes: Vec<u64> = self.marked.iter().copied().collect();
-        match set.delete(&episodes) {
-            Ok((set, report)) => {
-                self.message = Some(format!(
-                    "deleted {} episodes; {} remain ({} frames)",
-                    report.deleted, report.kept, report.frames
-                ));
-                self.set = Some(set);
-                self.loaded = None;
-                self.playing = None;
-                self.marked.clear();
-            }
-            Err(e) => self.message = Some(format!("{e:#}")),
-        }
+        let root = set.root.clone();
+        self.start_opening(move || {
+            pfp_lerobot::delete_episodes(&root, &episodes)
+                .map(|r| {
+                    format!(
+                        "deleted {} episodes; {} remain ({} frames)",
+                        r.deleted, r.kept, r.frames
+                    )
+                })
+                .map_err(anyhow::Error::from)
+                .and_then(|m| ReviewSet::open_listed(&root).map(|set| (set, Some(m))))
+        });
     }
 
     pub fn ui(&mut self, ui: &mut egui::Ui) {
+        self.poll();
         self.advance(Instant::now());
         ui.horizontal(|ui| {
             let label = ui.label(FOLDER_LABEL);
@@ -175,6 +206,20 @@ impl ReviewWindow {
         });
         if let Some(m) = &self.message {
             ui.colored_label(Color32::LIGHT_RED, m);
+        }
+        if self.is_busy() {
+            ui.ctx().request_repaint();
+            if self.set.is_none() {
+                ui.label("opening the data set…");
+            } else if self.work.is_opening() && self.work.replayed.1 > 0 {
+                ui.label(format!(
+                    "replaying the simulator episodes for their success: {} of {}",
+                    self.work.replayed.0, self.work.replayed.1
+                ));
+            }
+            if let Some(k) = self.work.loading() {
+                ui.label(format!("decoding episode {k}…"));
+            }
         }
         if self.set.is_none() {
             return;

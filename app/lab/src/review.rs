@@ -75,64 +75,88 @@ pub struct ReviewSet {
     /// Per episode, in episode order.
     pub flags: Vec<EpisodeFlags>,
     /// Per episode: whether it succeeds when its goals are replayed in the simulator from
-    /// its recorded scene (`None`: not recorded in the simulator, or no simulator here).
+    /// its recorded scene (`None`: not recorded in the simulator, no simulator here, or not
+    /// replayed yet).
     pub success: Vec<Option<bool>>,
+    /// Per episode, in episode order: its recorded actions.
+    pub actions: Vec<pfp_lerobot::EpisodeActions>,
+}
+
+/// Replays recorded simulator episodes for their success, one simulator kept between them.
+#[derive(Default)]
+pub struct Replayer {
+    env: Option<pfp_sim::Env>,
+    /// The set's joints' units, read once.
+    units: Option<pfp_deploy::joint_units::DatasetUnits>,
+}
+
+impl Replayer {
+    /// Whether episode `k` of `set` succeeds when its goals are replayed in the simulator from
+    /// its recorded scene (`None`: not recorded in the simulator, or no simulator here).
+    pub fn success(&mut self, set: &ReviewSet, k: usize) -> Option<bool> {
+        let origin = set.summary.episodes.get(k)?.sim.as_ref()?;
+        if self.env.is_none() {
+            let paths = pfp_sim::SimPaths::under(&pfp_deploy::paths::repo_root());
+            self.env = paths
+                .check()
+                .ok()
+                .and_then(|()| pfp_sim::Env::new(&paths).ok());
+        }
+        if self.units.is_none() {
+            self.units = pfp_deploy::joint_units::dataset_units(Default::default(), &set.root).ok();
+        }
+        let units = self.units?;
+        let spans = pfp_deploy::joint_units::model_half_spans_rad();
+        let goals = crate::sim_replay::goals_rad(set.actions.get(k)?, units, &spans).ok()?;
+        let replay = crate::sim_replay::replay_in_sim(self.env.as_mut()?, origin, &goals);
+        replay.ok().map(|r| r.success)
+    }
 }
 
 impl ReviewSet {
-    /// Opens the data set at `root`, reads every episode's actions for its flags and replays
-    /// the simulator's episodes there for their success (a few ms per episode: no rendering).
-    pub fn open(root: &Path) -> anyhow::Result<Self> {
+    /// Opens the data set at `root` and reads every episode's actions for its flags; success
+    /// is left unknown (`None`) until [`Replayer::success`] fills it in.
+    pub fn open_listed(root: &Path) -> anyhow::Result<Self> {
         let summary = pfp_lerobot::summarize(root)?;
         let mut all = pfp_lerobot::read_all_episode_vectors(root, &["action"])?.into_iter();
-        let mut env = None;
-        let (mut flags, mut success) = (Vec::new(), Vec::new());
+        let (mut flags, mut actions) = (Vec::new(), Vec::new());
         for e in &summary.episodes {
             let action = match all.next() {
                 Some((episode, mut v)) if episode == e.episode => v.pop(),
                 _ => None,
             }
             .with_context(|| format!("reading the actions of episode {}", e.episode))?;
-            let actions = pfp_lerobot::EpisodeActions {
+            flags.push(EpisodeFlags::of(&action.frames));
+            actions.push(pfp_lerobot::EpisodeActions {
                 episode: e.episode,
                 fps: summary.fps,
                 names: action.names,
                 frames: action.frames,
-            };
-            flags.push(EpisodeFlags::of(&actions.frames));
-            success.push(e.sim.as_ref().and_then(|origin| {
-                if env.is_none() {
-                    let paths = pfp_sim::SimPaths::under(&pfp_deploy::paths::repo_root());
-                    env = paths
-                        .check()
-                        .ok()
-                        .and_then(|()| pfp_sim::Env::new(&paths).ok());
-                }
-                let units =
-                    pfp_deploy::joint_units::dataset_units(Default::default(), root).ok()?;
-                let spans = pfp_deploy::joint_units::model_half_spans_rad();
-                let goals = crate::sim_replay::goals_rad(&actions, units, &spans).ok()?;
-                let replay = crate::sim_replay::replay_in_sim(env.as_mut()?, origin, &goals);
-                replay.ok().map(|r| r.success)
-            }));
+            });
         }
+        let n = summary.episodes.len();
         Ok(Self {
             root: root.to_path_buf(),
             summary,
             flags,
-            success,
+            success: vec![None; n],
+            actions,
         })
+    }
+
+    /// Opens the data set at `root`, reads every episode's actions for its flags and replays
+    /// the simulator's episodes there for their success (a few ms per episode: no rendering).
+    pub fn open(root: &Path) -> anyhow::Result<Self> {
+        let mut set = Self::open_listed(root)?;
+        let mut replayer = Replayer::default();
+        for k in 0..set.success.len() {
+            set.success[k] = replayer.success(&set, k);
+        }
+        Ok(set)
     }
 
     pub fn episode(&self, k: usize) -> Option<&EpisodeSummaryRow> {
         self.summary.episodes.get(k)
-    }
-
-    /// Deletes `episodes` (crash-safe, see `pfp dataset delete-episodes`) and opens the set
-    /// again.
-    pub fn delete(&self, episodes: &[u64]) -> anyhow::Result<(Self, pfp_lerobot::DeleteReport)> {
-        let report = pfp_lerobot::delete_episodes(&self.root, episodes)?;
-        Ok((Self::open(&self.root)?, report))
     }
 }
 
