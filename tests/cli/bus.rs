@@ -369,6 +369,17 @@ fn teleop_on_the_hardware_path_records_a_lerobot_dataset() {
         "{summary}"
     );
     assert!(summary["bytes"].as_u64().unwrap() > 10_000);
+    // A reader that stops early (`| head`) ends the listing quietly, not in a panic.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_pfp"))
+        .args(["dataset", "info", &path(&ds)])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("panicked"));
     let o = pfp(&["dataset", "info", &path(&dir)]);
     assert!(
         !o.status.success() && text(&o).contains("meta/info.json is missing"),

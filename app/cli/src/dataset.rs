@@ -258,13 +258,29 @@ fn delete(args: DeleteArgs) -> anyhow::Result<()> {
 }
 
 fn info(args: InfoArgs) -> anyhow::Result<()> {
+    match write_info(args) {
+        // The reader stopped early (`pfp dataset info DIR | head`): nothing is wrong.
+        Err(e)
+            if e.downcast_ref::<std::io::Error>()
+                .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe) =>
+        {
+            Ok(())
+        }
+        other => other,
+    }
+}
+
+fn write_info(args: InfoArgs) -> anyhow::Result<()> {
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
     let s = pfp_lerobot::summarize(&args.dir)
         .with_context(|| format!("reading the data set {}", args.dir.display()))?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&s)?);
+        writeln!(out, "{}", serde_json::to_string_pretty(&s)?)?;
         return Ok(());
     }
-    println!(
+    writeln!(
+        out,
         "{}: LeRobot {} data set, robot {}, {} episodes, {} frames at {} fps ({:.1} s), {:.1} MB",
         args.dir.display(),
         s.codebase_version,
@@ -274,20 +290,21 @@ fn info(args: InfoArgs) -> anyhow::Result<()> {
         s.fps,
         s.total_frames as f64 / s.fps.max(1e-9),
         s.bytes as f64 / 1e6
-    );
-    println!("features:");
+    )?;
+    writeln!(out, "features:")?;
     for f in &s.features {
-        println!("  {:<34} {:<8} {:?}", f.key, f.dtype, f.shape);
+        writeln!(out, "  {:<34} {:<8} {:?}", f.key, f.dtype, f.shape)?;
     }
-    println!("episodes:");
+    writeln!(out, "episodes:")?;
     for e in &s.episodes {
-        println!(
+        writeln!(
+            out,
             "  {:>5}  {:>6} frames  {:>7.1} s  {}",
             e.episode,
             e.frames,
             e.frames as f64 / s.fps.max(1e-9),
             e.tasks.join("; ")
-        );
+        )?;
     }
     Ok(())
 }
