@@ -11,7 +11,9 @@ mkdir -p "$root/out"
 for domain in train target; do
   "$pfp" eval --policy oracle --domain "$domain" --episodes 200 --seed 0 --json "$root/out/eval-oracle-$domain.json"
   "$pfp" eval --policy nominal --domain "$domain" --episodes 200 --seed 0 --json "$root/out/eval-nominal-$domain.json"
-  "$pfp" eval --policy "$root/assets/models/pfp_int8.onnx" --domain "$domain" --episodes 200 --seed 0 \
-    --json "$root/out/eval-pfp-int8-$domain.json"
+  # On ONNX Runtime, the engine the README's PFP figures come from, on any CPU (`auto` would
+  # pick the native int8 engine where it is faster, whose episodes differ slightly).
+  "$pfp" eval --policy "$root/assets/models/pfp_int8.onnx" --engine ort --domain "$domain" \
+    --episodes 200 --seed 0 --json "$root/out/eval-pfp-int8-$domain.json"
   "$pfp" render --domain "$domain" --seed 0 --size 480 --out "$root/out/overview-$domain.png"
 done

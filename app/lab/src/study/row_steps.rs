@@ -281,6 +281,10 @@ pub fn eval_step(row: &Row, model: &Path, domain: &str, json: &Path) -> Step {
             "--act-engine",
             ACT_ENGINE,
         ]);
+    } else {
+        // The study's figures are ONNX Runtime's: keep every row on it, whichever engine is
+        // fastest on the machine that runs the row (the native one gives other episodes).
+        args.extend_from_slice(&["--engine", "ort"]);
     }
     step(json.to_path_buf(), &args)
 }
@@ -373,6 +377,10 @@ mod tests {
         let onnx = |args: &[String]| args.windows(2).any(|w| w == ["--act-engine", ACT_ENGINE]);
         assert!(onnx(&dagger.args) && onnx(&eval("act_s0").args));
         assert!(!onnx(&eval("pfp_s0").args));
+        // The PFP family's rows stay on ONNX Runtime, the engine their figures came from.
+        let ort = |args: &[String]| args.windows(2).any(|w| w == ["--engine", "ort"]);
+        assert!(ort(&eval("pfp_s0").args) && ort(&eval("quant_8").args));
+        assert!(!ort(&eval("act_s0").args));
         let (shipped, file) = model_steps(&row("quant_32"), work, Path::new("."));
         assert!(shipped.is_empty() && file.ends_with("assets/models/pfp_fp32.onnx"));
     }
