@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use arrow_array::cast::AsArray as _;
-use arrow_array::types::{Float64Type, Int64Type};
+use arrow_array::types::{Float32Type, Float64Type, Int64Type};
 use arrow_array::{Array, ArrayRef, RecordBatch};
 use arrow_schema::DataType;
 
@@ -66,6 +66,12 @@ pub(crate) fn floats(path: &Path, batch: &RecordBatch, name: &str) -> Result<Vec
 fn flatten(a: &dyn Array, out: &mut Vec<f64>) {
     match a.data_type() {
         DataType::Float64 => out.extend(a.as_primitive::<Float64Type>().values().iter()),
+        DataType::Float32 => out.extend(
+            a.as_primitive::<Float32Type>()
+                .values()
+                .iter()
+                .map(|&v| f64::from(v)),
+        ),
         DataType::Int64 => out.extend(
             a.as_primitive::<Int64Type>()
                 .values()
