@@ -135,7 +135,6 @@ pub fn merge_sets(sources: &[PathBuf], out: &Path) -> Result<MergeReport> {
                 root,
                 row,
                 tasks: map,
-                trim: None,
             })
         })
         .collect();

@@ -31,7 +31,7 @@ use crate::tables::{
 
 mod repack;
 
-use repack::{Filling, SourceFile, Trim, renumbered_frames, write_frames, write_video};
+use repack::{Filling, SourceFile, renumbered_frames, write_frames, write_video};
 
 /// The spec a data set was recorded with, from its `info.json`.
 fn spec_from_info(path: &Path, info: &serde_json::Value) -> Result<DatasetSpec> {
@@ -215,8 +215,6 @@ pub(crate) struct Part<'a> {
     pub root: &'a Path,
     pub row: &'a EpisodeRow,
     pub tasks: &'a [i64],
-    /// Only these frames of the episode (`None`: all of them).
-    pub trim: Option<(u64, u64)>,
 }
 
 /// `rows` of the set at `root`, whose task indices `tasks` maps.
@@ -225,14 +223,7 @@ pub(crate) fn parts_of<'a>(
     rows: &[&'a EpisodeRow],
     tasks: &'a [i64],
 ) -> Vec<Part<'a>> {
-    rows.iter()
-        .map(|&row| Part {
-            root,
-            row,
-            tasks,
-            trim: None,
-        })
-        .collect()
+    rows.iter().map(|&row| Part { root, row, tasks }).collect()
 }
 
 /// The tasks of the set at `root`, and the identity map of their indices.
@@ -242,9 +233,9 @@ pub(crate) fn own_tasks(root: &Path) -> Result<(Vec<String>, Vec<i64>)> {
     Ok((tasks, same))
 }
 
-/// An episode's statistics with those of the columns a rebuild renumbers or re-times
-/// (`episode_index`, `index`, `task_index`, `frame_index`, `timestamp`, `capture_time_s`)
-/// taken from its new frames; the others are the episode's own.
+/// An episode's statistics with those of its frame-number and time columns (`episode_index`,
+/// `index`, `task_index`, `frame_index`, `timestamp`, `capture_time_s`) taken from its new
+/// frames; the others are the episode's own.
 fn renumbered_stats(stats: &[FeatureStats], frames: &RecordBatch) -> Result<Vec<FeatureStats>> {
     let mut out = stats.to_vec();
     for s in &mut out {
@@ -303,14 +294,7 @@ pub(crate) fn write_subset(
         spec.cameras.iter().map(|_| Filling::new()).collect();
     for (k, part) in parts.iter().enumerate() {
         let (k, root, row) = (k as u64, part.root, part.row);
-        let trim = part.trim.map(|(start, len)| Trim {
-            start,
-            len,
-            fps: f64::from(spec.fps),
-        });
-        let length = part.trim.map_or(row.length, |(_, len)| len);
-        let (frames, bytes) =
-            renumbered_frames(root, &mut source, row, k, first, part.tasks, trim)?;
+        let (frames, bytes) = renumbered_frames(root, &mut source, row, k, first, part.tasks)?;
         let frames = without_columns(frames, dropped)?;
         let stats = renumbered_stats(&row.stats, &frames)?;
         if data.full(bytes, spec.limits.data_bytes) {
@@ -323,9 +307,8 @@ pub(crate) fn write_subset(
         for (c, (camera, v)) in spec.cameras.iter().zip(&row.videos).enumerate() {
             let src = video_file_path(root, &camera.key, v.chunk, v.file);
             let segment = segments.join(format!("camera{c}_{k:06}.mp4"));
-            let start = (v.from_s * f64::from(spec.fps)).round() as u64
-                + part.trim.map_or(0, |(s, _)| s);
-            video_segment(&src, start, length, spec.fps, &segment)?;
+            let start = (v.from_s * f64::from(spec.fps)).round() as u64;
+            video_segment(&src, start, row.length, spec.fps, &segment)?;
             let bytes = std::fs::metadata(&segment).at(&segment)?.len();
             let filling = &mut videos[c];
             if filling.full(bytes, spec.limits.video_bytes) {
@@ -333,14 +316,14 @@ pub(crate) fn write_subset(
                 write_video(work, &camera.key, n, &filling.next_file(), spec.fps)?;
             }
             let before: u64 = filling.parts.iter().map(|(_, f)| f).sum();
-            filling.push((segment, length), bytes);
+            filling.push((segment, row.length), bytes);
             let (chunk, file) = chunk_file(filling.n);
             let fps = f64::from(spec.fps);
             refs.push(VideoRef {
                 chunk,
                 file,
                 from_s: before as f64 / fps,
-                to_s: (before + length) as f64 / fps,
+                to_s: (before + row.length) as f64 / fps,
             });
         }
         let (meta_chunk, meta_file) = chunk_file(k / CHUNKS_SIZE);
@@ -349,15 +332,14 @@ pub(crate) fn write_subset(
             data_chunk,
             data_file,
             from_index: first,
-            to_index: first + length,
-            length,
+            to_index: first + row.length,
             videos: refs,
             meta_chunk,
             meta_file,
             stats,
             ..row.clone()
         });
-        first += length;
+        first += row.length;
     }
     write_frames(work, data.n, &data.parts)?;
     for (camera, filling) in spec.cameras.iter().zip(&videos) {

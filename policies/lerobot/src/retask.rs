@@ -129,7 +129,6 @@ pub fn modify_tasks(root: &Path, change: &TaskChange) -> Result<RetaskReport> {
             root,
             row,
             tasks: map,
-            trim: None,
         })
         .collect();
     write_subset(&parts, &used, &spec, &[], &work)?;

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use arrow_array::{ArrayRef, BooleanArray, Float32Array, Int64Array, RecordBatch};
+use arrow_array::{ArrayRef, BooleanArray, Int64Array, RecordBatch};
 
 use super::create_parent;
 use crate::error::{IoContext as _, LeRobotError, Result};
@@ -24,7 +24,6 @@ pub(super) fn renumbered_frames(
     new_index: u64,
     first: u64,
     tasks: &[i64],
-    trim: Option<Trim>,
 ) -> Result<(RecordBatch, u64)> {
     let path = data_file_path(root, row.data_chunk, row.data_file);
     if source.path != path {
@@ -56,19 +55,6 @@ pub(super) fn renumbered_frames(
             ),
         ));
     }
-    // A trimmed episode keeps its frames `start .. start + len`, re-timed from 0.
-    let batch = match trim {
-        Some(t) => batch.slice(t.start as usize, t.len as usize),
-        None => batch,
-    };
-    let n = batch.num_rows();
-    let first_capture = match trim {
-        Some(_) => crate::resume::floats(&path, &batch, crate::spec::CAPTURE_TIME)?
-            .first()
-            .copied()
-            .unwrap_or(0.0),
-        None => 0.0,
-    };
     let schema = batch.schema();
     let mut failed = None;
     let columns: Vec<ArrayRef> = schema
@@ -81,26 +67,6 @@ pub(super) fn renumbered_frames(
                 "index" => Arc::new(Int64Array::from_iter_values(
                     (0..n as i64).map(|i| first as i64 + i),
                 )),
-                "frame_index" if trim.is_some() => {
-                    Arc::new(Int64Array::from_iter_values(0..n as i64))
-                }
-                "timestamp" if trim.is_some() => {
-                    let fps = trim.map_or(1.0, |t| t.fps);
-                    Arc::new(Float32Array::from_iter_values(
-                        (0..n).map(|i| (i as f64 / fps) as f32),
-                    ))
-                }
-                crate::spec::CAPTURE_TIME if trim.is_some() => {
-                    match crate::resume::floats(&path, &batch, crate::spec::CAPTURE_TIME) {
-                        Ok(v) => Arc::new(Float32Array::from_iter_values(
-                            v.iter().map(|t| (t - first_capture) as f32),
-                        )),
-                        Err(e) => {
-                            failed = Some(e);
-                            c.clone()
-                        }
-                    }
-                }
                 "task_index" => match remap_tasks(&path, &batch, tasks) {
                     Ok(c) => c,
                     Err(e) => {
@@ -137,15 +103,6 @@ fn remap_tasks(path: &Path, batch: &RecordBatch, tasks: &[i64]) -> Result<ArrayR
         })
         .collect();
     Ok(Arc::new(Int64Array::from(new?)))
-}
-
-/// The frames of an episode a rebuild keeps, when not all: `len` frames from `start`, at
-/// `fps` (the first kept frame becomes frame 0).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Trim {
-    pub start: u64,
-    pub len: u64,
-    pub fps: f64,
 }
 
 /// The data file last read (episodes packed many to a file are read once).
