@@ -5,11 +5,14 @@
 mod arms;
 #[path = "../common/dataset.rs"]
 mod dataset;
+#[path = "../common/pfp.rs"]
+mod run_pfp;
 
 mod act;
 mod bus;
 mod policy;
 mod readme;
 mod record;
+mod recorded;
 mod run;
 mod sim;

@@ -32,6 +32,7 @@ mod teleop;
 mod train;
 mod train_act;
 mod train_args;
+mod train_data;
 
 use clap::{Parser, Subcommand};
 

@@ -99,10 +99,11 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         .as_deref()
         .map(pfp_deploy::policy::load_model)
         .transpose()?;
+    let data = super::train_data::episode_dirs(&args, true)?;
     ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed))
         .context("installing the Ctrl-C handler")?;
     let report = pfp_train::train(
-        &args.data,
+        &data,
         &args.out,
         &cfg,
         init.as_ref(),

@@ -88,7 +88,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         ),
         None => Start::Scratch,
     };
-    let ds = pfp_dataset::Dataset::open(&args.data)?;
+    let ds = pfp_dataset::Dataset::open(&super::train_data::episode_dirs(args, false)?)?;
     let without = ds.episodes().iter().filter(|e| !e.header.goals).count();
     if without > 0 {
         eprintln!(

@@ -11,9 +11,15 @@ use pfp_train::TrainConfig;
 
 #[derive(Debug, Args)]
 pub struct TrainArgs {
-    /// Data set folder(s) written by `pfp collect` or `pfp dagger` (repeatable).
+    /// Data set folder(s), repeatable and mixed: written by `pfp collect` or `pfp dagger`, or
+    /// LeRobot v3.0 sets recorded by `pfp run --record`, the app or LeRobot (read through
+    /// `observation.state`, `action` and one camera's video, imported once into
+    /// `OUT/imported/`; they carry no scene-state labels, so the PFP family learns their
+    /// actions only).
     #[arg(long, required = true)]
     pub data: Vec<PathBuf>,
+    #[command(flatten)]
+    pub recorded: RecordedArgs,
     /// Output folder: checkpoints, history and the final model.safetensors. Running the same
     /// command again resumes from its last checkpoint.
     #[arg(long)]
@@ -62,6 +68,24 @@ pub struct TrainArgs {
     pub arch: TrainArch,
     #[command(flatten)]
     pub act: ActArgs,
+}
+
+/// How recorded LeRobot sets among `--data` are read.
+#[derive(Debug, Clone, Args)]
+pub struct RecordedArgs {
+    /// The arm joints' units in recorded sets: read from each set (this app marks its own),
+    /// else told from its statistics; an ambiguous set is an error that asks for this flag.
+    #[arg(long, value_enum, default_value_t)]
+    pub units: pfp_deploy::joint_units::UnitsFlag,
+    /// For sets in LeRobot's range units: the follower's calibration (LeRobot JSON) that they
+    /// are relative to [default: the simulator model's ranges, as `pfp replay --sim` reads
+    /// them].
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+    /// The camera to learn from, where a recorded set has several (`front` or
+    /// `observation.images.front`).
+    #[arg(long)]
+    pub camera: Option<String>,
 }
 
 /// What `--arch` trains.

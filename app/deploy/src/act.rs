@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use pfp_act::{ActInput, ActNet, ActRunner, Checkpoint, ChunkModel, Ensembled};
 use pfp_api::MODEL_RANGES_RAD;
-use pfp_api::{ARM_JOINTS, Action, GRIPPER_CLOSED_RAD, GRIPPER_OPEN_RAD};
+use pfp_api::{ARM_JOINTS, Action};
 
 use super::act_worker::{Worker, input};
 use super::source::{JointState, Sample, Source};
@@ -375,7 +375,7 @@ fn toward(goal: &[f32], joints: &JointState, units: GripperUnits, arm: ArmJoints
         // A NaN goal keeps the gripper as it is.
         gripper_closed(joints)
     } else {
-        gripper_rad < (GRIPPER_CLOSED_RAD + GRIPPER_OPEN_RAD) / 2.0
+        pfp_api::gripper_goal_closes(gripper_rad)
     };
     Action {
         arm_delta_rad,
@@ -385,7 +385,7 @@ fn toward(goal: &[f32], joints: &JointState, units: GripperUnits, arm: ArmJoints
 }
 
 fn gripper_closed(joints: &JointState) -> bool {
-    joints.gripper_goal_rad < (GRIPPER_CLOSED_RAD + GRIPPER_OPEN_RAD) / 2.0
+    pfp_api::gripper_goal_closes(joints.gripper_goal_rad)
 }
 
 /// No arm motion, the gripper as it is.
@@ -457,7 +457,7 @@ mod tests {
     fn goals_become_clipped_deltas_from_the_last_goal() {
         let joints = JointState {
             goal_rad: [0.1, 0.0, 0.0, 0.0, 0.0],
-            gripper_goal_rad: GRIPPER_OPEN_RAD,
+            gripper_goal_rad: pfp_api::GRIPPER_OPEN_RAD,
             ..JointState::default()
         };
         let goal = [0.1f32.to_degrees() + 0.5, 0.0, -90.0, 0.0, 0.0, 0.0];

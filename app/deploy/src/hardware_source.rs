@@ -21,7 +21,7 @@ use pfp_api::{
     ARM_JOINTS, Action, GRIPPER_CLOSED_RAD, GRIPPER_OPEN_RAD, IMAGE_SIDE, MAX_GOAL_LEAD_RAD,
     Observation,
 };
-use pfp_camera::{CaptureThread, resize_rgb};
+use pfp_camera::{CaptureThread, centre_square};
 use pfp_feetech::teleop::{Approach, check_leader};
 use pfp_feetech::{ArmRole, MOTORS, Safety, So101Arm, TelemetryPoll, Verdict};
 
@@ -179,14 +179,7 @@ impl HardwareSource {
 
 /// The centre square of a frame, shrunk to the policy's image side.
 fn policy_image(rgb: &[u8], w: u32, h: u32) -> Vec<u8> {
-    let side = w.min(h);
-    let (x0, y0) = ((w - side) / 2, (h - side) / 2);
-    let mut square = Vec::with_capacity((side * side * 3) as usize);
-    for y in y0..y0 + side {
-        let start = ((y * w + x0) * 3) as usize;
-        square.extend_from_slice(&rgb[start..start + (side * 3) as usize]);
-    }
-    resize_rgb(&square, side, side, IMAGE_SIDE as u32, IMAGE_SIDE as u32)
+    centre_square(rgb, w, h, IMAGE_SIDE as u32)
 }
 
 impl Source for HardwareSource {

@@ -137,6 +137,7 @@ mod tests {
         let mut ep = Episode {
             steps: (0..10).map(|_| step(0.22, 0.0, 0.015, 0.5)).collect(),
             goals: vec![[0.0; 5]; 10],
+            ..Episode::default()
         };
         ep.steps[6] = step(0.45, 0.0, 0.015, 0.5); // knocked out of the area
         let c = f.apply(&task(), &mut ep, false);
@@ -146,6 +147,7 @@ mod tests {
         let mut ep = Episode {
             steps: (0..10).map(|_| step(0.22, 0.0, 0.015, 0.5)).collect(),
             goals: vec![[0.0; 5]; 10],
+            ..Episode::default()
         };
         ep.steps[8].proprio[7] = 40.0;
         let c = f.apply(&task(), &mut ep, true);
@@ -153,14 +155,14 @@ mod tests {
 
         let mut ep = Episode {
             steps: (0..300).map(|_| step(0.22, 0.0, 0.015, 0.5)).collect(),
-            goals: Vec::new(),
+            ..Episode::default()
         };
         let c = f.apply(&task(), &mut ep, false);
         assert_eq!((c.kept_steps, c.stalled_steps), (150, 150));
 
         let mut ep = Episode {
             steps: (0..10).map(|_| step(0.22, 0.0, -0.03, 0.5)).collect(),
-            goals: Vec::new(),
+            ..Episode::default()
         };
         let c = f.apply(&task(), &mut ep, false);
         assert_eq!((c.kept_steps, c.dropped_episodes), (0, 1));

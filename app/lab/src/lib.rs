@@ -2,7 +2,7 @@
 //! the long pipelines built on that. Evaluation ([`rollout`], with its [`tally`] and the
 //! lockstep batches), demonstrations ([`record`]) and DAgger ([`dagger`], [`act_dagger`]),
 //! adaptation to a desk ([`desk`], [`adapt`]), replays of recorded episodes ([`sim_replay`],
-//! [`review`]), the study, and the journals that let long runs resume.
+//! [`review`]), recorded sets as training data ([`import`]), the study, and the journals that let long runs resume.
 
 pub mod act_dagger;
 pub mod act_eval;
@@ -13,6 +13,7 @@ pub mod desk;
 pub mod desk_cube;
 pub mod eval_journal;
 pub mod image;
+pub mod import;
 pub mod parallel;
 pub mod progress;
 pub mod record;

@@ -23,7 +23,7 @@ use std::path::PathBuf;
 
 pub use capture::{CameraStats, CaptureThread, CapturedFrame};
 pub use pattern::TestPattern;
-pub use resize::resize_rgb;
+pub use resize::{centre_square, resize_rgb};
 pub use sequence::ImageSequence;
 pub use usb::UsbCamera;
 

@@ -34,9 +34,43 @@ pub fn resize_rgb(src: &[u8], w: u32, h: u32, out_w: u32, out_h: u32) -> Vec<u8>
     out
 }
 
+/// The centre square of a `w × h` RGB8 frame, resized to `side × side`: how a policy that
+/// sees a square image sees a camera's frame (live, and when a recording is read back).
+pub fn centre_square(rgb: &[u8], w: u32, h: u32, side: u32) -> Vec<u8> {
+    let s = w.min(h);
+    let (x0, y0) = ((w - s) / 2, (h - s) / 2);
+    let mut square = Vec::with_capacity((s * s * 3) as usize);
+    for y in y0..y0 + s {
+        let start = ((y * w + x0) * 3) as usize;
+        let Some(row) = rgb.get(start..start + (s * 3) as usize) else {
+            break;
+        };
+        square.extend_from_slice(row);
+    }
+    resize_rgb(&square, s, s, side, side)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_centre_square_drops_the_sides() {
+        // 4x2: columns 0 and 3 red, 1 and 2 green → the centre 2x2 is green.
+        let mut src = vec![0u8; 4 * 2 * 3];
+        for y in 0..2 {
+            for x in 0..4 {
+                let p = (y * 4 + x) * 3;
+                src[p..p + 3].copy_from_slice(if x == 0 || x == 3 {
+                    &[255, 0, 0]
+                } else {
+                    &[0, 255, 0]
+                });
+            }
+        }
+        assert_eq!(centre_square(&src, 4, 2, 1), vec![0, 255, 0]);
+        assert_eq!(centre_square(&src, 4, 2, 2).len(), 12);
+    }
 
     #[test]
     fn shrinking_averages_blocks() {

@@ -5,7 +5,9 @@
 //! is the goal the arm held when the step began plus the oracle's delta, limited as the
 //! simulator limits it. Episodes that recorded the held goals use them; for older ones the
 //! held goal is rebuilt from the labels, which is exact only where the labels were executed
-//! (no noise injection, not a DAgger rollout).
+//! (no noise injection, not a DAgger rollout). Episodes imported from a recording (a LeRobot
+//! data set: the operator's or a policy's goals) keep their recorded targets: ACT learns those
+//! as they are, gripper included, with no limit of the simulator applied to them.
 
 use pfp_api::{ARM_JOINTS, Action, GRIPPER_CLOSED_RAD, GRIPPER_OPEN_RAD, MAX_GOAL_LEAD_RAD};
 use pfp_dataset::Dataset;
@@ -108,6 +110,12 @@ impl ActData {
                     GRIPPER_OPEN_RAD
                 };
                 goal[i * JOINTS + 5] = percent(grip, gripper_range_rad);
+                if let Some(t) = ds.target(i) {
+                    for j in 0..ARM_JOINTS {
+                        goal[i * JOINTS + j] = t[j].to_degrees();
+                    }
+                    goal[i * JOINTS + 5] = percent(f64::from(t[5]), gripper_range_rad);
+                }
                 episode_end[i] = first + steps;
             }
         }

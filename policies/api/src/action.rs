@@ -11,6 +11,12 @@ pub const GRIPPER_OPEN_RAD: f64 = 0.7;
 /// gripper closes fully unless something is between its jaws.
 pub const GRIPPER_CLOSED_RAD: f64 = -0.17;
 
+/// A gripper goal (radians) that means "close": nearer the close command than the open one.
+/// How a continuous goal (ACT's, a leader arm's, a recording's) becomes the binary command.
+pub fn gripper_goal_closes(goal_rad: f64) -> bool {
+    goal_rad < (GRIPPER_CLOSED_RAD + GRIPPER_OPEN_RAD) / 2.0
+}
+
 /// An arm joint's target may lead its measured position by at most this much (anti-windup),
 /// radians: the simulator and the real arm both apply it.
 pub const MAX_GOAL_LEAD_RAD: f64 = 0.35;

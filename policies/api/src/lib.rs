@@ -9,6 +9,7 @@ mod scene_state;
 
 pub use action::{
     ARM_JOINTS, Action, GRIPPER_CLOSED_RAD, GRIPPER_OPEN_RAD, MAX_ARM_DELTA_RAD, MAX_GOAL_LEAD_RAD,
+    gripper_goal_closes,
 };
 pub use joints::MODEL_RANGES_RAD;
 pub use observation::{IMAGE_SIDE, Observation, PROPRIO_DIM, proprio};

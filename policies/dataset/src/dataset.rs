@@ -7,9 +7,7 @@ use std::sync::Arc;
 
 use pfp_api::{PROPRIO_DIM, SCENE_STATE_DIM};
 
-use crate::episode::{
-    ACTION_DIM, EpisodeHeader, FLOATS_PER_STEP, GOAL_DIM, HEADER_BYTES, IMAGE_BYTES,
-};
+use crate::episode::{ACTION_DIM, EpisodeHeader, GOAL_DIM, HEADER_BYTES, IMAGE_BYTES, TARGET_DIM};
 use crate::error::DatasetError;
 
 /// One episode file of an open data set.
@@ -41,6 +39,8 @@ pub struct Dataset {
     state: Vec<f32>,
     /// [`GOAL_DIM`] per sample, NaN for episodes recorded without goals.
     goal: Vec<f32>,
+    /// [`TARGET_DIM`] per sample, NaN for episodes recorded without targets.
+    target: Vec<f32>,
 }
 
 /// The episode files in `dir`, sorted by name (temporary files of unfinished episodes are
@@ -89,6 +89,7 @@ impl Dataset {
             action: Vec::new(),
             state: Vec::new(),
             goal: Vec::new(),
+            target: Vec::new(),
         };
         for dir in dirs {
             for path in episode_files(dir)? {
@@ -119,21 +120,32 @@ impl Dataset {
             })?;
         let header = EpisodeHeader::parse(&head, len, &path)?;
         let t = header.steps;
-        let goals = if header.goals { GOAL_DIM } else { 0 };
-        let mut tail = vec![0u8; t * (FLOATS_PER_STEP + goals) * 4];
+        let mut tail = vec![0u8; t * header.floats_per_step() * 4];
         file.read_exact_at(&mut tail, (HEADER_BYTES + t * IMAGE_BYTES) as u64)
             .map_err(DatasetError::io(&path))?;
         let (p, rest) = tail.split_at(t * PROPRIO_DIM * 4);
         let (a, rest) = rest.split_at(t * ACTION_DIM * 4);
-        let (s, g) = rest.split_at(t * SCENE_STATE_DIM * 4);
+        let (s, rest) = rest.split_at(t * SCENE_STATE_DIM * 4);
         self.proprio.extend(read_f32s(p));
         self.action.extend(read_f32s(a));
-        self.state.extend(read_f32s(s));
+        if header.unlabelled {
+            self.state
+                .extend(std::iter::repeat_n(f32::NAN, t * SCENE_STATE_DIM));
+        } else {
+            self.state.extend(read_f32s(s));
+        }
+        let (g, targets) = rest.split_at(if header.goals { t * GOAL_DIM * 4 } else { 0 });
         if header.goals {
             self.goal.extend(read_f32s(g));
         } else {
             self.goal
                 .extend(std::iter::repeat_n(f32::NAN, t * GOAL_DIM));
+        }
+        if header.targets {
+            self.target.extend(read_f32s(targets));
+        } else {
+            self.target
+                .extend(std::iter::repeat_n(f32::NAN, t * TARGET_DIM));
         }
         let episode = self.episodes.len() as u32;
         self.files
@@ -179,8 +191,22 @@ impl Dataset {
         (!g[0].is_nan()).then_some(g)
     }
 
+    /// The six joint targets (rad) commanded after sample `i`, where its episode recorded
+    /// them (a LeRobot recording imported for training).
+    pub fn target(&self, i: usize) -> Option<&[f32]> {
+        let g = &self.target[i * TARGET_DIM..(i + 1) * TARGET_DIM];
+        (!g[0].is_nan()).then_some(g)
+    }
+
+    /// Sample `i`'s scene-state labels (all NaN where its episode has none: see
+    /// [`Dataset::labelled`]).
     pub fn state(&self, i: usize) -> &[f32] {
         &self.state[i * SCENE_STATE_DIM..(i + 1) * SCENE_STATE_DIM]
+    }
+
+    /// Sample `i` has scene-state labels (it was made in the simulator).
+    pub fn labelled(&self, i: usize) -> bool {
+        !self.state[i * SCENE_STATE_DIM].is_nan()
     }
 
     fn image_offset(s: Sample) -> u64 {

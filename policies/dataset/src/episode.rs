@@ -15,8 +15,12 @@ pub(crate) const FLOATS_PER_STEP: usize = PROPRIO_DIM + ACTION_DIM + SCENE_STATE
 const FLAG_SUCCESS: u32 = 1;
 const FLAG_DAGGER: u32 = 2;
 const FLAG_GOALS: u32 = 4;
+const FLAG_UNLABELLED: u32 = 8;
+const FLAG_TARGETS: u32 = 16;
 /// Arm joints in a recorded goal.
 pub const GOAL_DIM: usize = 5;
+/// Joints in a recorded target: the five arm joints, then the gripper.
+pub const TARGET_DIM: usize = 6;
 
 /// One recorded control step.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,6 +42,20 @@ pub struct EpisodeHeader {
     pub domain: String,
     /// The file holds each step's arm goals.
     pub goals: bool,
+    /// The steps carry no scene-state labels (a recording of a real desk): their state block
+    /// is NaN and trainers leave the state loss out for them.
+    pub unlabelled: bool,
+    /// The file holds each step's recorded six joint targets.
+    pub targets: bool,
+}
+
+impl EpisodeHeader {
+    /// Floats per step after the image.
+    pub(crate) fn floats_per_step(&self) -> usize {
+        FLOATS_PER_STEP
+            + if self.goals { GOAL_DIM } else { 0 }
+            + if self.targets { TARGET_DIM } else { 0 }
+    }
 }
 
 /// An episode being recorded (kept in memory until [`Episode::write`]).
@@ -46,6 +64,12 @@ pub struct Episode {
     pub steps: Vec<Step>,
     /// The arm's joint goals (rad) when each step began: one per step, or none at all.
     pub goals: Vec<[f32; GOAL_DIM]>,
+    /// The six joint targets (rad: arm joints, then the gripper) that were commanded after
+    /// each step, as a recording stores them: one per step, or none at all. An absolute-goal
+    /// policy (ACT) learns these as they are; the PFP's `action` is their step from the goals.
+    pub targets: Vec<[f32; TARGET_DIM]>,
+    /// The steps' `state` is not known (NaN): recorded on a desk, not in the simulator.
+    pub unlabelled: bool,
 }
 
 /// File name of episode `index`.
@@ -69,18 +93,22 @@ impl Episode {
     pub fn truncate(&mut self, n: usize) {
         self.steps.truncate(n);
         self.goals.truncate(n);
+        self.targets.truncate(n);
     }
 
     /// Encodes the whole file.
     pub fn encode(&self, success: bool, dagger: bool, seed: u64, domain: &str) -> Vec<u8> {
         let t = self.steps.len();
         let goals = !self.goals.is_empty() && self.goals.len() == t;
+        let targets = !self.targets.is_empty() && self.targets.len() == t;
         let mut out = Vec::with_capacity(HEADER_BYTES + t * (IMAGE_BYTES + 4 * FLOATS_PER_STEP));
         out.extend_from_slice(MAGIC);
         out.extend_from_slice(&(t as u32).to_le_bytes());
         let flags = if success { FLAG_SUCCESS } else { 0 }
             | if dagger { FLAG_DAGGER } else { 0 }
-            | if goals { FLAG_GOALS } else { 0 };
+            | if goals { FLAG_GOALS } else { 0 }
+            | if self.unlabelled { FLAG_UNLABELLED } else { 0 }
+            | if targets { FLAG_TARGETS } else { 0 };
         out.extend_from_slice(&flags.to_le_bytes());
         out.extend_from_slice(&seed.to_le_bytes());
         let mut name = [0u8; 16];
@@ -102,12 +130,20 @@ impl Episode {
                 .for_each(|v| out.extend_from_slice(&v.to_le_bytes()));
         }
         for s in &self.steps {
-            s.state
+            let unknown = [f32::NAN; SCENE_STATE_DIM];
+            let state = if self.unlabelled { &unknown } else { &s.state };
+            state
                 .iter()
                 .for_each(|v| out.extend_from_slice(&v.to_le_bytes()));
         }
         if goals {
             for g in &self.goals {
+                g.iter()
+                    .for_each(|v| out.extend_from_slice(&v.to_le_bytes()));
+            }
+        }
+        if targets {
+            for g in &self.targets {
                 g.iter()
                     .for_each(|v| out.extend_from_slice(&v.to_le_bytes()));
             }
@@ -125,11 +161,13 @@ impl Episode {
         seed: u64,
         domain: &str,
     ) -> Result<PathBuf, DatasetError> {
-        if !self.goals.is_empty() && self.goals.len() != self.steps.len() {
-            return Err(DatasetError::GoalCount {
-                steps: self.steps.len(),
-                goals: self.goals.len(),
-            });
+        for n in [self.goals.len(), self.targets.len()] {
+            if n != 0 && n != self.steps.len() {
+                return Err(DatasetError::GoalCount {
+                    steps: self.steps.len(),
+                    goals: n,
+                });
+            }
         }
         let path = dir.join(file_name(index));
         let tmp = dir.join(format!("{}.tmp", file_name(index)));
@@ -163,21 +201,23 @@ impl EpisodeHeader {
             .copied()
             .take_while(|&b| b != 0)
             .collect();
-        let goals = flags & FLAG_GOALS != 0;
-        let per_step = IMAGE_BYTES + 4 * (FLOATS_PER_STEP + if goals { GOAL_DIM } else { 0 });
+        let header = Self {
+            steps,
+            success: flags & FLAG_SUCCESS != 0,
+            dagger: flags & FLAG_DAGGER != 0,
+            seed: u64::from_le_bytes(seed),
+            domain: String::from_utf8_lossy(&domain).into_owned(),
+            goals: flags & FLAG_GOALS != 0,
+            unlabelled: flags & FLAG_UNLABELLED != 0,
+            targets: flags & FLAG_TARGETS != 0,
+        };
+        let per_step = IMAGE_BYTES + 4 * header.floats_per_step();
         let want = (HEADER_BYTES + steps * per_step) as u64;
         if file_len != want {
             return Err(bad(format!(
                 "{file_len} bytes, but {steps} steps need {want} (truncated or damaged)"
             )));
         }
-        Ok(Self {
-            steps,
-            success: flags & FLAG_SUCCESS != 0,
-            dagger: flags & FLAG_DAGGER != 0,
-            seed: u64::from_le_bytes(seed),
-            domain: String::from_utf8_lossy(&domain).into_owned(),
-            goals,
-        })
+        Ok(header)
     }
 }

@@ -14,7 +14,7 @@ pub enum DatasetError {
     Empty { path: PathBuf },
     #[error("episode step has a {found}-byte image, expected {expected}")]
     ImageSize { found: usize, expected: usize },
-    #[error("an episode of {steps} steps has {goals} goals (one per step, or none)")]
+    #[error("an episode of {steps} steps has {goals} goals or targets (one per step, or none)")]
     GoalCount { steps: usize, goals: usize },
 }
 

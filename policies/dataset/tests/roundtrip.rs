@@ -100,3 +100,37 @@ fn goals_round_trip_beside_episodes_without_them() {
         "{err}"
     );
 }
+
+#[test]
+fn recorded_episodes_keep_targets_and_read_without_labels() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut rec = Episode {
+        unlabelled: true,
+        ..Episode::default()
+    };
+    for k in 0..2 {
+        rec.push(step(k)).unwrap();
+        rec.goals.push([0.1; 5]);
+        rec.targets.push([f32::from(k) * 0.3; 6]);
+    }
+    rec.write(dir.path(), 0, false, false, 0, "desk").unwrap();
+    let mut sim = Episode::default();
+    sim.push(step(4)).unwrap();
+    sim.write(dir.path(), 1, true, false, 5, "train").unwrap();
+    let ds = Dataset::open(&[dir.path().to_path_buf()]).unwrap();
+    let h = &ds.episodes()[0].header;
+    assert!(h.unlabelled && h.targets && h.goals);
+    assert!(!ds.labelled(0) && !ds.labelled(1) && ds.labelled(2));
+    assert!(
+        ds.state(1).iter().all(|v| v.is_nan()),
+        "no label is made up"
+    );
+    assert_eq!(ds.target(1), Some(&[0.3f32; 6][..]));
+    assert_eq!(ds.target(2), None);
+    assert_eq!(ds.goal(1), Some(&[0.1f32; 5][..]));
+    assert_eq!(ds.proprio(1), &[1.0; 11]);
+    assert!((ds.state(2)[0] - 0.4).abs() < 1e-7);
+    let mut img = vec![0; 96 * 96 * 3];
+    ds.read_image(2, &mut img).unwrap();
+    assert!(img.iter().all(|&v| v == 4));
+}

@@ -50,8 +50,8 @@ pub use episode::{EpisodeTiming, EpisodeWriter, FrameData, Pushed};
 pub use error::LeRobotError;
 pub use merge::{MergeReport, merge_sets};
 pub use read::{
-    EpisodeActions, EpisodeVector, read_all_episode_vectors, read_episode_actions,
-    read_episode_vectors,
+    EpisodeActions, EpisodeVector, episode_table_files, read_all_episode_vectors,
+    read_episode_actions, read_episode_vectors,
 };
 pub use recorder::{EpisodeSummary, PARTIAL_DIR, Recorder};
 pub use remove::remove_feature;

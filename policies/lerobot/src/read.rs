@@ -13,6 +13,11 @@ use crate::meta::{data_file_path, read_info};
 use crate::resume::{chunked_files, ints};
 use crate::tables::read_parquet;
 
+/// The episode table's files (`meta/episodes/chunk-*/file-*.parquet`), in order.
+pub fn episode_table_files(root: &Path) -> Vec<std::path::PathBuf> {
+    chunked_files(&root.join("meta/episodes"), "parquet")
+}
+
 /// One episode's actions.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EpisodeActions {

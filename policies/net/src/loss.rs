@@ -1,5 +1,7 @@
 //! The seed's loss: MSE on the continuous action + BCE on the gripper, plus
 //! λ_priv × (MSE on the continuous state + BCE on the grasp flag), on normalised targets.
+//! A sample without state labels (its grasp flag NaN: recorded on a desk, not in the
+//! simulator) has no state terms: its state gradients are zero.
 
 use crate::forward::{Activations, sigmoid};
 use crate::spec::{ACTION, ACTION_CONT, STATE, STATE_CONT};
@@ -9,7 +11,7 @@ use crate::spec::{ACTION, ACTION_CONT, STATE, STATE_CONT};
 pub struct Targets<'a> {
     /// `batch × 14` normalised continuous state.
     pub state: &'a [f32],
-    /// `batch` grasp flags (0 or 1).
+    /// `batch` grasp flags (0 or 1; NaN where the sample has no state labels).
     pub grasp: &'a [f32],
     /// `batch × 5` normalised arm deltas.
     pub action: &'a [f32],
@@ -25,6 +27,8 @@ pub struct LossSums {
     pub state_mse: f64,
     pub grasp_bce: f64,
     pub samples: usize,
+    /// Samples with state labels (the state terms' count).
+    pub labelled: usize,
 }
 
 impl LossSums {
@@ -34,6 +38,13 @@ impl LossSums {
         self.state_mse += o.state_mse;
         self.grasp_bce += o.grasp_bce;
         self.samples += o.samples;
+        self.labelled += o.labelled;
+    }
+
+    /// The mean state MSE and grasp BCE over the labelled samples (0 without any).
+    pub fn state_means(&self) -> (f64, f64) {
+        let n = self.labelled.max(1) as f64;
+        (self.state_mse / n, self.grasp_bce / n)
     }
 
     /// The mean total loss with weight `lambda` on the state terms.
@@ -91,6 +102,11 @@ pub fn loss_and_grads(
             &s[i * STATE..(i + 1) * STATE],
             &mut d_state[i * STATE..(i + 1) * STATE],
         );
+        if t.grasp[i].is_nan() {
+            dsi.fill(0.0);
+            continue;
+        }
+        sums.labelled += 1;
         let mut mse = 0.0;
         for j in 0..STATE_CONT {
             let e = si[j] - t.state[i * STATE_CONT + j];
@@ -108,6 +124,47 @@ pub fn loss_and_grads(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn unlabelled_samples_have_no_state_terms() {
+        use crate::{Arch, Inputs, Normalizer, Params, forward::forward};
+        let params = Params::init(Arch::Pfp, 3);
+        let norm = Normalizer::identity();
+        let images = vec![90u8; 2 * crate::IMAGE_BYTES];
+        let proprio = vec![0.1f32; 22];
+        let mut act = Activations::new(Arch::Pfp, 2);
+        forward(
+            &params,
+            &norm,
+            &Inputs {
+                images: &images,
+                augs: None,
+                proprio: &proprio,
+            },
+            &mut act,
+        );
+        let mut state = vec![0.5f32; 2 * STATE_CONT];
+        state[STATE_CONT..].fill(f32::NAN);
+        let t = Targets {
+            state: &state,
+            grasp: &[1.0, f32::NAN],
+            action: &[0.2; 2 * ACTION_CONT],
+            gripper: &[1.0, 0.0],
+        };
+        let (mut d_state, mut d_action) = (vec![9.0; 2 * STATE], vec![0.0; 2 * ACTION]);
+        let sums = loss_and_grads(&act, &t, 1.0, 2, &mut d_state, &mut d_action);
+        assert_eq!((sums.samples, sums.labelled), (2, 1));
+        assert!(sums.state_mse.is_finite() && sums.state_mse > 0.0);
+        assert!(
+            d_state[STATE..].iter().all(|&g| g == 0.0),
+            "no gradient from no label"
+        );
+        assert!(d_state[..STATE].iter().any(|&g| g != 0.0));
+        assert!(
+            d_action[ACTION..].iter().any(|&g| g != 0.0),
+            "the action still learns"
+        );
+    }
 
     #[test]
     fn bce_matches_the_textbook_formula() {

@@ -85,6 +85,11 @@ impl ColumnStats {
         }
     }
 
+    /// Rows pushed.
+    pub fn count(&self) -> u64 {
+        self.n
+    }
+
     pub fn mean(&self) -> Vec<f32> {
         self.mean.iter().map(|&m| m as f32).collect()
     }

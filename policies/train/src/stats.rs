@@ -21,7 +21,9 @@ pub fn normalizer_from(ds: &Dataset, indices: &[usize]) -> Result<Normalizer, Tr
     let mut action = ColumnStats::new(ACTION_CONT);
     for &i in indices {
         proprio.push(ds.proprio(i));
-        state.push(&ds.state(i)[..STATE_CONT]);
+        if ds.labelled(i) {
+            state.push(&ds.state(i)[..STATE_CONT]);
+        }
         action.push(&ds.action(i)[..ACTION_CONT]);
     }
     let mut image = ColumnStats::new(3);
@@ -38,13 +40,19 @@ pub fn normalizer_from(ds: &Dataset, indices: &[usize]) -> Result<Normalizer, Tr
         }
     }
 
+    // A set without any state labels trains no state loss: any finite scaling will do.
+    let (state_mean, state_std) = if state.count() == 0 {
+        ([0.0; STATE_CONT], [1.0; STATE_CONT])
+    } else {
+        (arr(state.mean())?, arr(state.std())?)
+    };
     Ok(Normalizer {
         image_mean: arr(image.mean())?,
         image_std: arr(image.std())?,
         proprio_mean: arr(proprio.mean())?,
         proprio_std: arr(proprio.std())?,
-        state_mean: arr(state.mean())?,
-        state_std: arr(state.std())?,
+        state_mean,
+        state_std,
         action_mean: arr(action.mean())?,
         action_std: arr(action.std())?,
         blind: false,

@@ -222,16 +222,17 @@ pub fn train(
             &mut workers,
         )?;
         let n = sums.samples.max(1) as f64;
+        let (val_state_mse, val_grasp_bce) = v.loss.state_means();
         let report = EpochReport {
             epoch: epoch + 1,
             train_loss: sums.total(cfg.lambda_priv),
             train_action_mse: sums.action_mse / n,
-            train_state_mse: sums.state_mse / n,
+            train_state_mse: sums.state_means().0,
             val_loss: v.loss.total(cfg.lambda_priv),
             val_action_mse: v.loss.action_mse / v.loss.samples.max(1) as f64,
             val_gripper_bce: v.loss.gripper_bce / v.loss.samples.max(1) as f64,
-            val_state_mse: v.loss.state_mse / v.loss.samples.max(1) as f64,
-            val_grasp_bce: v.loss.grasp_bce / v.loss.samples.max(1) as f64,
+            val_state_mse,
+            val_grasp_bce,
             val_cube_error_mm: v.cube_error_mm,
             val_target_error_mm: v.target_error_mm,
             samples_per_s: sums.samples as f64 / seconds.max(1e-9),

@@ -12,7 +12,8 @@ use crate::worker::Worker;
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Validation {
     pub loss: LossSums,
-    /// Mean distance between predicted and true cube positions, mm.
+    /// Mean distance between predicted and true cube positions over the samples with state
+    /// labels, mm.
     pub cube_error_mm: f64,
     /// The same for the target.
     pub target_error_mm: f64,
@@ -60,6 +61,9 @@ pub fn validate(
                                 let raw = &states[k * STATE..(k + 1) * STATE];
                                 let (_, pred) = pfp_net::decode(norm, Some(raw), &[0.0; 6]);
                                 let Some(pred) = pred else { continue };
+                                if !ds.labelled(idx[k]) {
+                                    continue;
+                                }
                                 let label = w.shard.state_label(k, norm);
                                 c += dist_mm(&pred[0..3], &label[0..3]);
                                 t += dist_mm(&pred[3..6], &label[3..6]);
@@ -85,7 +89,8 @@ pub fn validate(
             target += t;
         }
     }
-    let n = total.loss.samples.max(1) as f64;
+    // Over the samples with labels (none for a set recorded on a desk: 0).
+    let n = total.loss.labelled.max(1) as f64;
     total.cube_error_mm = cube / n;
     total.target_error_mm = target / n;
     Ok(total)

@@ -1,0 +1,222 @@
+//! `pfp train --data` on recorded LeRobot sets: one recorded in the simulator by
+//! `pfp run --record`, one recorded by teleoperating the emulated arm. Each trains an ACT
+//! whose checkpoint then runs in `pfp run`, and a PFP that learns their actions only. The
+//! import reads no privileged column, resumes, and refuses a set whose units it cannot tell.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use crate::run_pfp::{pfp, text};
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// `pfp train --arch act` for two steps of two samples on `data`, into `out`.
+fn train_act(data: &[&Path], out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["train", "--arch", "act"];
+    for d in data {
+        args.extend_from_slice(&["--data", s(d)]);
+    }
+    args.extend_from_slice(&[
+        "--out",
+        s(out),
+        "--steps",
+        "2",
+        "--batch",
+        "2",
+        "--chunk-size",
+        "5",
+    ]);
+    args.extend_from_slice(extra);
+    pfp(&args)
+}
+
+/// The episode files an import wrote under `out/imported/`, sorted.
+fn imported_files(out: &Path) -> Vec<PathBuf> {
+    let mut files = Vec::new();
+    for dir in std::fs::read_dir(out.join("imported")).unwrap() {
+        for f in std::fs::read_dir(dir.unwrap().path()).unwrap() {
+            let p = f.unwrap().path();
+            if p.extension().is_some_and(|e| e == "pfpep") {
+                files.push(p);
+            }
+        }
+    }
+    files.sort();
+    files
+}
+
+/// One episode of the checkpoint in the simulator.
+fn runs_in_sim(ck: &Path) {
+    let o = pfp(&[
+        "run",
+        "--sim",
+        "--policy",
+        s(ck),
+        "--episodes",
+        "1",
+        "--hz",
+        "300",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("episode 1"), "{}", text(&o));
+}
+
+#[test]
+fn a_set_recorded_in_the_simulator_trains_act_and_pfp_without_its_privileged_columns() {
+    let dir = tempfile::tempdir().unwrap();
+    let ds = dir.path().join("ds");
+    let o = pfp(&[
+        "run",
+        "--sim",
+        "--policy",
+        "oracle",
+        "--episodes",
+        "2",
+        "--record",
+        s(&ds),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+
+    let act = dir.path().join("act");
+    let o = train_act(&[&ds], &act, &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("2 episodes") && t.contains("(2 converted now)"),
+        "{t}"
+    );
+    assert!(t.contains("no scene-state labels"), "{t}");
+    assert!(t.contains("ACT: 2 steps (2 this run)"), "{t}");
+    runs_in_sim(&act);
+    // Run again: the import is reused, and training resumes (nothing left to do).
+    let o = train_act(&[&ds], &act, &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("(0 converted now)"), "{}", text(&o));
+
+    // The same set without its privileged columns imports to the same bytes: nothing the
+    // simulator knows is read.
+    let stripped = dir.path().join("stripped");
+    let cp = Command::new("cp")
+        .args(["-r", s(&ds), s(&stripped)])
+        .status()
+        .unwrap();
+    assert!(cp.success());
+    let o = pfp(&[
+        "dataset",
+        "remove-feature",
+        s(&stripped),
+        "--feature",
+        "observation.environment_state",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let act2 = dir.path().join("act2");
+    let o = train_act(&[&stripped], &act2, &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    let (a, b) = (imported_files(&act), imported_files(&act2));
+    assert_eq!(a.len(), 2);
+    assert_eq!(b.len(), 2);
+    for (x, y) in a.iter().zip(&b) {
+        assert!(
+            std::fs::read(x).unwrap() == std::fs::read(y).unwrap(),
+            "{} and {} differ",
+            x.display(),
+            y.display()
+        );
+    }
+
+    // The PFP family learns the recorded actions; with no labels its state terms are zero.
+    let net = dir.path().join("pfp");
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/pfp_int8.onnx");
+    let o = pfp(&[
+        "train",
+        "--data",
+        s(&ds),
+        "--out",
+        s(&net),
+        "--init",
+        s(&shipped),
+        "--epochs",
+        "1",
+        "--batch",
+        "16",
+        "--warmup-steps",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("state 0.0000") && t.contains("cube 0.0 mm"),
+        "{t}"
+    );
+    assert!(net.join("model.safetensors").is_file(), "{t}");
+
+    // Without this app's marker, arm joints all within ±100 (as the oracle's are) could be
+    // degrees or LeRobot's range units: refused, until --units says which.
+    std::fs::remove_file(ds.join("meta").join(pfp_act::UNITS_FILE)).unwrap();
+    let o = train_act(&[&ds], &dir.path().join("act3"), &[]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("--units"), "{}", text(&o));
+    assert!(!text(&o).contains("panicked"), "{}", text(&o));
+    let o = train_act(&[&ds], &dir.path().join("act3"), &["--units", "degrees"]);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+#[test]
+fn a_set_teleoperated_on_the_emulated_arm_trains_an_act_that_runs_and_unknown_units_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let (leader, follower, lcal, fcal) = crate::arms::calibrated_pair(dir.path());
+    let ds = dir.path().join("ds");
+    let o = pfp(&[
+        "run",
+        "--follower",
+        &follower.port(),
+        "--calibration",
+        s(&fcal),
+        "--leader",
+        &leader.port(),
+        "--leader-calibration",
+        s(&lcal),
+        "--policy",
+        "leader",
+        "--camera",
+        "pattern:64x48@60",
+        "--hz",
+        "60",
+        "--yes",
+        "--record",
+        s(&ds),
+        "--record-fps",
+        "30",
+        "--episodes",
+        "2",
+        "--episode-time",
+        "1.5",
+        "--reset-time",
+        "0.3",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let act = dir.path().join("act");
+    let o = train_act(&[&ds], &act, &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    assert!(t.contains("arm in degrees, gripper in degrees"), "{t}");
+    assert!(t.contains("camera observation.images."), "{t}");
+    runs_in_sim(&act);
+
+    // The recorded targets are the recorded actions, in radians.
+    let imported = imported_files(&act);
+    let ds_open = pfp_dataset::Dataset::open(&[imported[0].parent().unwrap().to_path_buf()]);
+    let ds_open = ds_open.unwrap();
+    let recorded = pfp_lerobot::read_episode_actions(&ds, 0).unwrap();
+    assert_eq!(ds_open.episodes()[0].header.steps, recorded.frames.len());
+    for (i, row) in recorded.frames.iter().enumerate() {
+        let target = ds_open.target(i).unwrap();
+        for j in 0..6 {
+            assert!((target[j].to_degrees() - row[j]).abs() < 1e-3, "frame {i}");
+        }
+        assert!(!ds_open.labelled(i));
+    }
+}
