@@ -17,6 +17,10 @@
 
   <asset>
     <material name="table" rgba="0.55 0.45 0.35 1"/>
+    <!-- Only the `real` stand-in domain (realism.table_texture) puts this on the table. -->
+    <texture name="table_cloth" type="2d" builtin="checker" width="256" height="256"
+             rgb1="1 1 1" rgb2="0.9 0.9 0.9" mark="random" random="0.1" markrgb="0.6 0.6 0.6"/>
+    <material name="table_textured" texture="table_cloth" texrepeat="9 9" rgba="0.55 0.45 0.35 1"/>
     <material name="cube" rgba="0.85 0.15 0.15 1"/>
     <material name="target" rgba="0.1 0.65 0.2 1"/>
   </asset>
@@ -34,6 +38,24 @@
     </body>
     <body name="target" mocap="true" pos="0.25 -0.1 0.0005">
       <geom name="target" type="cylinder" size="0.03 0.0005" material="target"
+            contype="0" conaffinity="0"/>
+    </body>
+    <!-- Distractors of the `real` stand-in domain (realism.distractors): they collide with
+         nothing, and wait under the table, out of every camera's sight, in the other domains. -->
+    <body name="distractor_0" mocap="true" pos="0.15 0 -0.3">
+      <geom name="distractor_0" type="box" size="0.035 0.025 0.012" rgba="0.5 0.5 0.5 1"
+            contype="0" conaffinity="0"/>
+    </body>
+    <body name="distractor_1" mocap="true" pos="0.15 0.05 -0.3">
+      <geom name="distractor_1" type="cylinder" size="0.022 0.03" rgba="0.5 0.5 0.5 1"
+            contype="0" conaffinity="0"/>
+    </body>
+    <body name="distractor_2" mocap="true" pos="0.15 -0.05 -0.3">
+      <geom name="distractor_2" type="sphere" size="0.02" rgba="0.5 0.5 0.5 1"
+            contype="0" conaffinity="0"/>
+    </body>
+    <body name="distractor_3" mocap="true" pos="0.2 0 -0.3">
+      <geom name="distractor_3" type="box" size="0.05 0.008 0.008" rgba="0.5 0.5 0.5 1"
             contype="0" conaffinity="0"/>
     </body>
   </worldbody>

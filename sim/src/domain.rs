@@ -33,6 +33,10 @@ pub struct Domain {
     pub cube_mass_kg: Range,
     /// Cube sliding friction coefficient (the cube's friction wins in its contacts).
     pub cube_friction: Range,
+    /// The stand-in for a real camera and desk (camera effects, a textured table,
+    /// distractors, a tinted arm); absent in the training domains.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub realism: Option<crate::realism::Realism>,
 }
 
 /// The overview camera of a domain: where it is, what it looks at, its field of view.
@@ -166,6 +170,9 @@ impl Domain {
         let axis: f64 = (0..3).map(|i| (c.pos_m[i] - c.lookat_m[i]).powi(2)).sum();
         if axis < 1e-6 {
             return Err("camera.pos_m and camera.lookat_m must differ".into());
+        }
+        if let Some(r) = &self.realism {
+            r.validate()?;
         }
         Ok(())
     }

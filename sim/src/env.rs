@@ -52,6 +52,11 @@ pub struct Env {
     held_jaw_rad: Option<f64>,
     pub(crate) home_rad: [f64; ARM_JOINTS],
     status: EpisodeStatus,
+    /// What the realism of a domain changes in the scene.
+    scene_parts: crate::realism::SceneParts,
+    /// This episode's camera effects (a domain with realism), and the frames rendered so far.
+    effects: Option<crate::camera_effects::CameraEffects>,
+    frames_rendered: u64,
 }
 
 impl std::fmt::Debug for Env {
@@ -73,6 +78,7 @@ impl Env {
         })?;
         let mut data = MjData::new(Box::new(model));
         let ids = Ids::find(&mut data)?;
+        let scene_parts = crate::realism::SceneParts::find(data.model())?;
         let mut env = Self {
             data,
             ids,
@@ -84,6 +90,9 @@ impl Env {
             held_jaw_rad: None,
             home_rad: [0.0; ARM_JOINTS],
             status: EpisodeStatus::default(),
+            scene_parts,
+            effects: None,
+            frames_rendered: 0,
         };
         env.home_rad = crate::ik::home_pose(&mut env.data, &env.ids);
         Ok(env)
@@ -137,6 +146,16 @@ impl Env {
             ctrl[ARM_JOINTS] = GRIPPER_OPEN_RAD;
         }
         self.data.mocap_pos_mut()[ids.target_mocap] = [s.target_xy[0], s.target_xy[1], 0.0005];
+        let table_rgba = [
+            s.table_rgb[0] as f32,
+            s.table_rgb[1] as f32,
+            s.table_rgb[2] as f32,
+            1.0,
+        ];
+        self.scene_parts
+            .apply(&mut self.data, s.realism.as_ref(), table_rgba);
+        self.effects = s.realism.as_ref().map(|r| r.effects);
+        self.frames_rendered = 0;
         self.data.eq_active_mut()[ids.grasp_weld] = false;
         self.data.forward();
         self.goal_rad = arm;

@@ -25,6 +25,8 @@ pub(crate) struct EpisodeSample {
     pub cube_half: f64,
     pub cube_mass: f64,
     pub cube_friction: f64,
+    /// The domain's realism, drawn after everything above.
+    pub realism: Option<crate::realism::RealismSample>,
 }
 
 pub(crate) fn sample(domain: &Domain, task: &Task, rng: &mut EpisodeRng) -> EpisodeSample {
@@ -61,6 +63,20 @@ pub(crate) fn sample(domain: &Domain, task: &Task, rng: &mut EpisodeRng) -> Epis
         cube_half: rng.uniform(domain.cube_half_size_m),
         cube_mass: rng.uniform(domain.cube_mass_kg),
         cube_friction: rng.uniform(domain.cube_friction),
+        realism: None,
+    }
+    .with_realism(domain, task, rng)
+}
+
+impl EpisodeSample {
+    /// Draws the domain's realism, if it has any, after every other knob: a domain without it
+    /// draws exactly what it drew before realism existed.
+    fn with_realism(mut self, domain: &Domain, task: &Task, rng: &mut EpisodeRng) -> Self {
+        self.realism = domain
+            .realism
+            .as_ref()
+            .map(|r| crate::realism::sample(r, task, domain.color_jitter, rng));
+        self
     }
 }
 

@@ -220,3 +220,81 @@ fn a_set_teleoperated_on_the_emulated_arm_trains_an_act_that_runs_and_unknown_un
         assert!(!ds_open.labelled(i));
     }
 }
+
+/// `pfp adapt --demos`: a tiny adaptation from a set recorded on the stand-in desk, end to end
+/// into an int8 model that `pfp eval` runs; run again, it resumes with nothing left to do.
+#[test]
+fn pfp_adapt_demos_fits_the_perception_to_a_recorded_set_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let ds = dir.path().join("demos");
+    let o = pfp(&[
+        "run",
+        "--sim",
+        "--domain",
+        "real",
+        "--policy",
+        "oracle",
+        "--episodes",
+        "2",
+        "--seed",
+        "9000000",
+        "--record",
+        s(&ds),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let out = dir.path().join("adapted");
+    let adapt_into = |out: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "adapt",
+            "--demos",
+            s(&ds),
+            "--out",
+            s(out),
+            "--episodes",
+            "1",
+            "--epochs",
+            "1",
+        ];
+        args.extend_from_slice(extra);
+        pfp(&args)
+    };
+    let adapt = |extra: &[&str]| adapt_into(&out, extra);
+    let o = adapt(&[]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    assert!(t.contains("--train-only perception"), "{t}");
+    let int8 = out.join("model_int8.onnx");
+    assert!(int8.is_file(), "{t}");
+    let o = pfp(&[
+        "eval",
+        "--policy",
+        s(&int8),
+        "--domain",
+        "real",
+        "--episodes",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = adapt(&[]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("(0 s this run"), "{}", text(&o));
+
+    for (extra, message) in [
+        (&["--dagger-rounds", "1"][..], "--dagger-rounds"),
+        (
+            &["--recipe", "bc", "--model", "no-such.onnx"][..],
+            "no-such.onnx",
+        ),
+    ] {
+        let o = adapt(extra);
+        assert!(!o.status.success());
+        assert!(text(&o).contains(message), "{}", text(&o));
+    }
+    let o = pfp(&["adapt", "--demos", s(dir.path()), "--out", s(&out)]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("not a LeRobot data set"), "{}", text(&o));
+    std::fs::remove_file(ds.join("meta").join(pfp_act::UNITS_FILE)).unwrap();
+    let o = adapt_into(&dir.path().join("again"), &[]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("--units"), "{}", text(&o));
+}

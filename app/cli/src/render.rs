@@ -4,9 +4,13 @@ use anyhow::Context as _;
 
 #[derive(Debug, clap::Args)]
 pub struct RenderArgs {
-    /// Domain name from assets/domains.toml (`train` or `target`), or a domain file (`.toml`).
+    /// Domain name from assets/domains.toml (`train`, `target`, `real`), or a domain file
+    /// (`.toml`). Repeated: one row of the image per domain.
     #[arg(long, default_value = "train")]
-    domain: String,
+    domain: Vec<String>,
+    /// Episodes per row, side by side: seeds `--seed`, `--seed + 1`, …
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=16))]
+    count: u64,
     /// Episode seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -65,24 +69,46 @@ fn pairs_toml(env: &pfp_sim::Env, side: u32, noise_px: f64, seed: u64) -> anyhow
 
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     let mut env = pfp_sim::Env::new(&pfp_sim::SimPaths::under(&pfp_deploy::paths::repo_root()))?;
-    env.reset(args.seed, &args.domain)?;
-    if args.nominal {
-        env.place_nominal();
+    let single = args.domain.len() == 1 && args.count == 1;
+    anyhow::ensure!(
+        single || args.pairs.is_none(),
+        "--pairs is for one image: one --domain and --count 1"
+    );
+    let (side, cols) = (args.size as usize, args.count as usize);
+    let width = side * cols;
+    let mut grid = vec![0u8; width * side * args.domain.len() * 3];
+    for (row, domain) in args.domain.iter().enumerate() {
+        for col in 0..cols {
+            let seed = args.seed + col as u64;
+            env.reset(seed, domain)?;
+            if args.nominal {
+                env.place_nominal();
+            }
+            let rgb = env.render_overview(args.size)?;
+            if let Some(path) = &args.pairs {
+                let text = pairs_toml(&env, args.size, args.click_noise_px, seed)?;
+                std::fs::write(path, text)
+                    .with_context(|| format!("writing {}", path.display()))?;
+            }
+            for y in 0..side {
+                let at = ((row * side + y) * width + col * side) * 3;
+                grid[at..at + side * 3].copy_from_slice(&rgb[y * side * 3..(y + 1) * side * 3]);
+            }
+        }
     }
-    let rgb = env.render_overview(args.size)?;
-    if let Some(path) = &args.pairs {
-        let text = pairs_toml(&env, args.size, args.click_noise_px, args.seed)?;
-        std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
-    }
-    pfp_lab::image::write_png(&args.out, args.size, args.size, &rgb)
+    let height = side * args.domain.len();
+    pfp_lab::image::write_png(&args.out, width as u32, height as u32, &grid)
         .with_context(|| format!("writing {}", args.out.display()))?;
     println!(
-        "wrote {} ({}×{} px, domain {}, seed {})",
+        "wrote {} ({width}×{height} px, domain {}, seed {}{})",
         args.out.display(),
-        args.size,
-        args.size,
-        args.domain,
-        args.seed
+        args.domain.join(" / "),
+        args.seed,
+        if cols > 1 {
+            format!("..{}", args.seed + args.count - 1)
+        } else {
+            String::new()
+        }
     );
     Ok(())
 }

@@ -81,6 +81,7 @@ pub fn config_from(args: &TrainArgs, arch: pfp_net::Arch) -> TrainConfig {
         batch: args.batch.unwrap_or(d.batch),
         blind: args.blind,
         arch,
+        train_only: args.train_only.map_or(d.train_only, |t| t.get()),
         ..d
     })
 }
@@ -94,6 +95,10 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         anyhow::bail!("{flag} is for --arch act");
     }
     let cfg = config_from(&args, arch);
+    anyhow::ensure!(
+        cfg.train_only == pfp_train::TrainOnly::All || args.init.is_some(),
+        "--train-only perception keeps the controller of the --init model: give --init"
+    );
     let init = args
         .init
         .as_deref()

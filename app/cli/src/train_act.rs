@@ -58,6 +58,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         (args.epochs.is_some(), "--epochs (ACT counts --steps)"),
         (args.lambda_priv.is_some(), "--lambda-priv"),
         (args.warmup_steps.is_some(), "--warmup-steps"),
+        (args.train_only.is_some(), "--train-only"),
     ] {
         anyhow::ensure!(!given, "{flag} is for the PFP family, not ACT");
     }

@@ -66,6 +66,10 @@ pub struct TrainArgs {
     /// with Transformers, written as a LeRobot checkpoint folder).
     #[arg(long, default_value = "pfp", value_parser = parse_arch)]
     pub arch: TrainArch,
+    /// Which layers learn: `all`, or `perception` (the PFP's image encoder, proprioception MLP
+    /// and state head; the controller keeps the `--init` model's weights) [default: all].
+    #[arg(long, value_enum)]
+    pub train_only: Option<TrainOnlyArg>,
     #[command(flatten)]
     pub act: ActArgs,
 }
@@ -86,6 +90,22 @@ pub struct RecordedArgs {
     /// `observation.images.front`).
     #[arg(long)]
     pub camera: Option<String>,
+}
+
+/// `--train-only`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TrainOnlyArg {
+    All,
+    Perception,
+}
+
+impl TrainOnlyArg {
+    pub fn get(self) -> pfp_train::TrainOnly {
+        match self {
+            Self::All => pfp_train::TrainOnly::All,
+            Self::Perception => pfp_train::TrainOnly::Perception,
+        }
+    }
 }
 
 /// What `--arch` trains.

@@ -39,12 +39,28 @@ impl AdamW {
     /// element is computed exactly as by a single thread, so the weights do not depend on
     /// `threads`.
     pub fn update_summed(&mut self, p: &mut Params, grads: &[&Params], lr: f32, threads: usize) {
+        self.update_layers(p, grads, lr, threads, |_| true);
+    }
+
+    /// [`AdamW::update_summed`] of the layers `l` for which `trains(l)`; the others (weights,
+    /// biases and moments) are left as they are: frozen.
+    pub fn update_layers(
+        &mut self,
+        p: &mut Params,
+        grads: &[&Params],
+        lr: f32,
+        threads: usize,
+        trains: impl Fn(usize) -> bool,
+    ) {
         self.step += 1;
         let k = Coefficients::new(self.beta1, self.beta2, self.eps, lr, self.step);
         // (range, shrink) of every weight and bias block, in order.
         let arch = p.arch;
         let mut segments = Vec::with_capacity(2 * arch.layers().len());
         for (l, spec) in arch.layers().iter().enumerate() {
+            if !trains(l) {
+                continue;
+            }
             let off = arch.layer_offset(l);
             segments.push((off..off + spec.weights(), 1.0 - lr * self.weight_decay));
             segments.push((off + spec.weights()..off + spec.params(), 1.0));

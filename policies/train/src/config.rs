@@ -41,6 +41,31 @@ pub struct TrainConfig {
     pub blind: bool,
     /// The network: `pfp` (default), `bypass` or `concat` (stored in the model file).
     pub arch: pfp_net::Arch,
+    /// Which layers learn (default: all); the others keep their initial weights.
+    pub train_only: TrainOnly,
+}
+
+/// Which layers of the network a run trains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TrainOnly {
+    /// Every layer.
+    #[default]
+    All,
+    /// The PFP's perception g (the image encoder, the proprioception MLP and the state head):
+    /// the controller h, which acts only on the predicted state and the proprioception, stays
+    /// as it was learned from the privileged teacher.
+    Perception,
+}
+
+impl TrainOnly {
+    /// Whether layer `l` (of `pfp_net::spec`) learns.
+    pub fn trains(self, l: usize) -> bool {
+        match self {
+            Self::All => true,
+            Self::Perception => l < pfp_net::spec::L_CTRL1,
+        }
+    }
 }
 
 impl Default for TrainConfig {
@@ -62,6 +87,7 @@ impl Default for TrainConfig {
             checkpoint_minutes: 5.0,
             blind: false,
             arch: pfp_net::Arch::Pfp,
+            train_only: TrainOnly::All,
         }
     }
 }
@@ -82,6 +108,12 @@ impl TrainConfig {
         }
         if !(self.lambda_priv >= 0.0 && self.lambda_priv.is_finite()) {
             return Err(format!("lambda_priv {} must be ≥ 0", self.lambda_priv));
+        }
+        if self.train_only == TrainOnly::Perception && self.arch != pfp_net::Arch::Pfp {
+            return Err(format!(
+                "training only the perception needs the state bottleneck (`pfp`), not `{}`",
+                self.arch.name()
+            ));
         }
         if !(0.0..0.9).contains(&self.val_fraction) {
             return Err(format!(

@@ -20,7 +20,7 @@ mod trainer;
 mod validate;
 mod worker;
 
-pub use config::TrainConfig;
+pub use config::{TrainConfig, TrainOnly};
 pub use error::TrainError;
 pub use report::{EpochReport, Progress, TrainReport};
 pub use stats::normalizer_from;

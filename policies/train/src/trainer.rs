@@ -317,11 +317,13 @@ fn train_step(
     // The shard gradients are summed inside the update, which runs on as many threads as
     // there are shards.
     let grads: Vec<&Params> = workers[..used].iter().map(|w| &w.grad).collect();
-    opt.update_summed(
+    let train_only = cfg.train_only;
+    opt.update_layers(
         &mut model.params,
         &grads,
         cfg.lr_at(global_step, total_steps),
         workers.len(),
+        |l| train_only.trains(l),
     );
     Ok(sums)
 }

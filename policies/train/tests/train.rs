@@ -239,3 +239,74 @@ fn bypass_and_concat_runs_learn_record_their_arch_and_export_without_the_bottlen
         assert!(err.to_string().contains("network"), "{err}");
     }
 }
+
+/// Training only the perception from a model keeps its controller bit for bit and moves the
+/// rest; on episodes without state labels (a recorded desk) it learns through the action alone.
+#[test]
+fn training_only_the_perception_keeps_the_controller_and_learns_without_labels() {
+    use pfp_net::spec::{L_CTRL1, L_CTRL3, L_FC};
+    let data = tempfile::tempdir().unwrap();
+    write_data(data.path(), 6, 16);
+    let dirs = [data.path().to_path_buf()];
+    let start = trained_model(&dirs, &config(1));
+    // The same episodes as a recording: no labels.
+    let recorded = tempfile::tempdir().unwrap();
+    let ds = pfp_dataset::Dataset::open(&[data.path().to_path_buf()]).unwrap();
+    for (e, info) in ds.episodes().iter().enumerate() {
+        let mut ep = Episode {
+            unlabelled: true,
+            ..Episode::default()
+        };
+        for i in info.first_sample..info.first_sample + info.header.steps {
+            let mut image = vec![0u8; 96 * 96 * 3];
+            ds.read_image(i, &mut image).unwrap();
+            ep.push(Step {
+                image,
+                proprio: ds.proprio(i).try_into().unwrap(),
+                action: ds.action(i).try_into().unwrap(),
+                state: [0.0; 15],
+            })
+            .unwrap();
+        }
+        ep.write(recorded.path(), e, false, false, 0, "recorded")
+            .unwrap();
+    }
+    let cfg = TrainConfig {
+        train_only: pfp_train::TrainOnly::Perception,
+        ..config(2)
+    };
+    let out = tempfile::tempdir().unwrap();
+    let report = train(
+        &[recorded.path().to_path_buf()],
+        out.path(),
+        &cfg,
+        Some(&start),
+        &AtomicBool::new(false),
+        &Quiet,
+    )
+    .unwrap();
+    let tuned = Model::load(&report.model.unwrap()).unwrap();
+    for l in L_CTRL1..=L_CTRL3 {
+        assert_eq!(tuned.params.weight(l), start.params.weight(l), "layer {l}");
+        assert_eq!(tuned.params.bias(l), start.params.bias(l), "layer {l}");
+    }
+    assert_ne!(tuned.params.weight(L_FC), start.params.weight(L_FC));
+    let last = report.history.last().unwrap();
+    assert_eq!((last.val_state_mse, last.val_cube_error_mm), (0.0, 0.0));
+    assert!(last.train_loss.is_finite() && last.val_loss.is_finite());
+
+    // A network without the bottleneck has no perception to train alone.
+    let concat = TrainConfig {
+        arch: pfp_net::Arch::Concat,
+        ..cfg
+    };
+    let err = train(
+        &dirs,
+        out.path(),
+        &concat,
+        None,
+        &AtomicBool::new(false),
+        &Quiet,
+    );
+    assert!(err.unwrap_err().to_string().contains("bottleneck"));
+}

@@ -142,7 +142,7 @@ impl Env {
                     .map(<[u8]>::to_vec)
                     .ok_or_else(|| SimError::Render("no RGB buffer".into()))
             };
-        if side as usize == IMAGE_SIDE {
+        let mut image = if side as usize == IMAGE_SIDE {
             if self.renderer.is_none() {
                 self.renderer = Some(self.build_renderer(side)?);
             }
@@ -158,7 +158,12 @@ impl Env {
                 Some((_, r)) => render(r, &mut self.data),
                 None => Err(SimError::Render("renderer unavailable".into())),
             }
+        }?;
+        if let Some(e) = &self.effects {
+            e.apply(&mut image, side, self.frames_rendered);
+            self.frames_rendered += 1;
         }
+        Ok(image)
     }
 
     /// A renderer whose offscreen buffer is exactly `side × side`: MuJoCo sizes the buffer from

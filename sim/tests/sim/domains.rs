@@ -129,3 +129,50 @@ fn a_domain_file_path_works_where_a_domain_name_does() {
         "{err}"
     );
 }
+
+/// The stand-in for a real camera and desk changes the images, and leaves nothing behind: a
+/// `train` episode after a `real` one renders as in a fresh environment, and its physics (the
+/// oracle's run) is the same as in `train`, so the seed's task is unchanged.
+#[test]
+#[allow(clippy::unwrap_used)]
+fn the_real_standin_changes_only_what_the_camera_sees() {
+    let mut fresh = common::env();
+    fresh.reset(5, "train").unwrap();
+    let train_image = fresh.render_overview(96).unwrap();
+
+    let mut env = common::env();
+    env.reset(5, "real").unwrap();
+    let real = env.render_overview(96).unwrap();
+    let differing = real
+        .iter()
+        .zip(&train_image)
+        .filter(|(a, b)| a.abs_diff(**b) > 12)
+        .count();
+    assert!(differing > real.len() / 4, "only {differing} values differ");
+    // The sensor noise differs from frame to frame.
+    assert_ne!(env.render_overview(96).unwrap(), real);
+
+    env.reset(5, "train").unwrap();
+    assert_eq!(
+        env.render_overview(96).unwrap(),
+        train_image,
+        "a real episode left its mark"
+    );
+
+    // The physics is the same in `real`: the oracle's privileged run gives the same steps.
+    let run = |env: &mut pfp_sim::Env, domain: &str| {
+        env.reset(5, domain).unwrap();
+        let mut steps = Vec::new();
+        loop {
+            let (action, _, _) = pfp_sim::Oracle.act(env);
+            let s = env.step(action);
+            steps.push((s, env.cube_pos()));
+            if s.done {
+                break steps;
+            }
+        }
+    };
+    let (a, b) = (run(&mut env, "train"), run(&mut env, "real"));
+    assert!(a.last().unwrap().0.success);
+    assert_eq!(a, b);
+}
