@@ -91,10 +91,51 @@ fn a_set_recorded_in_the_simulator_trains_act_and_pfp_without_its_privileged_col
     assert!(t.contains("no scene-state labels"), "{t}");
     assert!(t.contains("ACT: 2 steps (2 this run)"), "{t}");
     runs_in_sim(&act);
+    // The oracle closed the gripper on the cube in both episodes: the recorded gripper goal is
+    // the close command (not the jaw's angle on the cube), so the PFP's actions say "close".
+    let imported = imported_files(&act);
+    let ds_open = pfp_dataset::Dataset::open(&[imported[0].parent().unwrap().to_path_buf()]);
+    let ds_open = ds_open.unwrap();
+    for e in ds_open.episodes() {
+        let closes = (e.first_sample..e.first_sample + e.header.steps)
+            .filter(|&i| ds_open.action(i)[5] == 1.0)
+            .count();
+        assert!(
+            closes > 10,
+            "{closes} closing steps in {}",
+            e.path.display()
+        );
+    }
     // Run again: the import is reused, and training resumes (nothing left to do).
     let o = train_act(&[&ds], &act, &[]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(text(&o).contains("(0 converted now)"), "{}", text(&o));
+
+    // The data-set tools take folders named relative to where they run: a split into bare
+    // names, then an in-place rewrite of one of them.
+    let in_dir = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_pfp"))
+            .args(args)
+            .current_dir(dir.path())
+            .output()
+            .unwrap()
+    };
+    let o = in_dir(&[
+        "dataset",
+        "split",
+        "ds",
+        "--episodes",
+        "0",
+        "--out",
+        "a",
+        "--rest",
+        "b",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = in_dir(&["dataset", "recompute-stats", "a"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(crate::dataset::videos_match_rows(&dir.path().join("a")), 1);
+    assert_eq!(crate::dataset::videos_match_rows(&dir.path().join("b")), 1);
 
     // The same set without its privileged columns imports to the same bytes: nothing the
     // simulator knows is read.

@@ -170,7 +170,9 @@ impl Source for SimSource {
             position_rad: self.env.arm_qpos(),
             goal_rad: self.env.arm_goal(),
             gripper_rad: self.env.gripper_qpos(),
-            gripper_goal_rad: self.env.gripper_goal(),
+            // What the arm's servo would be sent (a held cube's jaw angle is the simulator's
+            // grasp assist), so that a simulator recording reads like an arm's.
+            gripper_goal_rad: self.env.gripper_command_rad(),
         }
     }
 

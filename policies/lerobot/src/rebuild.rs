@@ -117,8 +117,17 @@ fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
 }
 
 fn create_parent(path: &Path) -> Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
+    let dir = folder_of(path);
     std::fs::create_dir_all(dir).at(dir)
+}
+
+/// The folder that holds `path`: its parent, or `.` for a bare relative name (whose parent is
+/// the empty path, which cannot be opened).
+pub(crate) fn folder_of(path: &Path) -> &Path {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    }
 }
 
 /// The files of `meta/` that a rebuild writes itself.
@@ -138,9 +147,7 @@ pub(crate) fn swap_in(root: &Path, work: &Path) -> Result<()> {
         path: root.to_path_buf(),
         source: std::io::Error::from(e),
     })?;
-    if let Some(parent) = root.parent() {
-        sync_dir(parent)?;
-    }
+    sync_dir(folder_of(root))?;
     std::fs::remove_dir_all(work).at(work)
 }
 
@@ -148,10 +155,7 @@ pub(crate) fn swap_in(root: &Path, work: &Path) -> Result<()> {
 /// that holds it.
 pub(crate) fn rename_into_place(work: &Path, dest: &Path) -> Result<()> {
     std::fs::rename(work, dest).at(dest)?;
-    match dest.parent() {
-        Some(parent) => sync_dir(parent),
-        None => Ok(()),
-    }
+    sync_dir(folder_of(dest))
 }
 
 /// Every file of `meta/` that the rebuild does not write itself (a tool's own notes, such as

@@ -210,7 +210,7 @@ pub(crate) fn frames_at(to_s: f64, fps: u32) -> u64 {
 
 /// Renames `from` to `to` (creating `to`'s folder) and syncs the folder.
 pub(crate) fn rename_into(from: &Path, to: &Path) -> Result<()> {
-    let dir = to.parent().unwrap_or(Path::new("."));
+    let dir = crate::rebuild::folder_of(to);
     std::fs::create_dir_all(dir).at(dir)?;
     std::fs::rename(from, to).at(to)?;
     std::fs::File::open(dir).and_then(|d| d.sync_all()).at(dir)

@@ -32,6 +32,17 @@ impl Env {
         self.data.ctrl()[ARM_JOINTS]
     }
 
+    /// The gripper command now, radians: closed or open, what a real arm's servo is sent. (A
+    /// held cube keeps the jaw's target at the angle it closed to on the cube, which
+    /// [`Env::gripper_goal`] gives.)
+    pub fn gripper_command_rad(&self) -> f64 {
+        if self.gripper_goal() < pfp_api::GRIPPER_OPEN_RAD {
+            pfp_api::GRIPPER_CLOSED_RAD
+        } else {
+            pfp_api::GRIPPER_OPEN_RAD
+        }
+    }
+
     /// Cube centre, world frame.
     pub fn cube_pos(&self) -> [f64; 3] {
         self.data.xpos()[self.ids.cube_body]

@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Learning from the operator's demonstrations, measured on the `real` stand-in (app/README.md,
+# "Training on recorded sets"): 50 demonstrations recorded the way a user records them
+# (`pfp run --sim --domain real --policy oracle --record`, the oracle standing in for the
+# operator; seeds from 9 000 000, disjoint from the evaluation's 0..599), their first 10 and 20
+# split off with `pfp dataset split`, `pfp adapt --demos` of the shipped PFP with each recipe and
+# size, and every model evaluated on `real` (600 episodes, seeds 0..599, native int8 engine),
+# the shipped one too; the 20-demonstration co-trained model also on `train`.
+# Resumable: a finished recording, split, adaptation step or evaluation is not run again.
+# Usage: scripts/measure_demos.sh OUT_DIR [PFP_BINARY]
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+out=${1:?usage: scripts/measure_demos.sh OUT_DIR [PFP_BINARY]}
+pfp=${2:-$root/target/debug/pfp}
+mkdir -p "$out"
+cd "$out"
+export PFP_ROOT=$root
+if [ ! -f demos50.done ]; then
+  rm -rf demos50
+  "$pfp" run --sim --domain real --policy oracle --episodes 50 --seed 9000000 --record demos50
+  touch demos50.done
+fi
+for n in 10 20; do
+  [ -d "demos$n" ] || "$pfp" dataset split demos50 --episodes "0-$((n - 1))" --out "demos$n" \
+    --rest "rest$n"
+done
+evaluate() {
+  [ -f "eval_$1.json" ] || "$pfp" eval --policy "native:$2" --domain "${3:-real}" --episodes 600 \
+    --seed 0 --json "eval_$1.json"
+}
+evaluate shipped "$root/assets/models/pfp_int8.onnx"
+run() { # NAME RECIPE DEMOS
+  "$pfp" adapt --demos "demos$3" --recipe "$2" --out "adapt_$1"
+  evaluate "$1" "adapt_$1/model_int8.onnx"
+}
+run cotrain20 cotrain 20
+run bc20 bc 20
+run cotrain10 cotrain 10
+run cotrain50 cotrain 50
+run bc10 bc 10
+run bc50 bc 50
+evaluate cotrain20_train adapt_cotrain20/model_int8.onnx train
+evaluate shipped_train "$root/assets/models/pfp_int8.onnx" train
