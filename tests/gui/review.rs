@@ -116,3 +116,66 @@ fn a_recorded_set_is_listed_played_and_an_episode_deleted() {
     assert_eq!(flags, ["", "jerky"]);
     assert_eq!(dataset::videos_match_rows(&root), 2);
 }
+
+/// After a recording: "Adapt the policy to these demonstrations" runs `pfp adapt --demos` in
+/// the background with progress, and its model becomes the policy on a click.
+#[test]
+fn a_recorded_set_adapts_the_policy_in_the_background_and_offers_the_model() {
+    use pfp_gui::adapt_job::{ADAPT_LABEL, USE_ADAPTED_LABEL};
+    let dir = tempfile::tempdir().unwrap();
+    let ds = dir.path().join("demos");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_pfp"))
+        .args([
+            "run",
+            "--sim",
+            "--domain",
+            "real",
+            "--policy",
+            "oracle",
+            "--episodes",
+            "1",
+        ])
+        .args(["--seed", "9000000", "--record"])
+        .arg(&ds)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut settings = Settings {
+        pfp_binary: Some(env!("CARGO_BIN_EXE_pfp").into()),
+        adapt_flags: ["--episodes", "1", "--epochs", "1"]
+            .map(String::from)
+            .into(),
+        ..Settings::default()
+    };
+    settings.record.dir = ds.display().to_string();
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1400.0, 900.0))
+        .build_eframe(|_cc| PfpApp::new(settings));
+    h.step();
+    h.get_by_label(ADAPT_LABEL).click();
+    h.step();
+    assert!(h.state().adapt.is_some(), "the adaptation started");
+    let start = Instant::now();
+    while h
+        .state()
+        .adapt
+        .as_ref()
+        .is_some_and(|j| j.state().outcome.is_none())
+    {
+        assert!(
+            start.elapsed() < Duration::from_secs(180),
+            "the adaptation took too long"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+        h.step();
+    }
+    let job = h.state().adapt.as_ref().unwrap().state();
+    let model = job.outcome.unwrap().unwrap();
+    assert_eq!(job.steps_done, 4);
+    assert!(model.is_file(), "{}", model.display());
+    h.step();
+    h.get_by_label(USE_ADAPTED_LABEL).click();
+    h.step();
+    assert_eq!(h.state().settings.policy, model.display().to_string());
+    assert!(h.state().adapt.is_none());
+}

@@ -83,6 +83,7 @@ pub fn run(args: GuiArgs) -> anyhow::Result<()> {
         frame_side: args.frame_side,
         act: args.act.options(),
         engine: args.engine.engine,
+        pfp_binary: std::env::current_exe().ok(),
         ..Settings::default()
     };
     if let Some(p) = args.policy {

@@ -45,6 +45,8 @@ pub struct PfpApp {
     pub review: Option<ReviewWindow>,
     /// The Check arm window, while open.
     pub arm_check: Option<super::arm_check::ArmCheckWindow>,
+    /// The adaptation to the recorded set, while it runs or until its result is taken.
+    pub adapt: Option<super::adapt_job::AdaptJob>,
 }
 
 impl std::fmt::Debug for PfpApp {
@@ -70,6 +72,7 @@ impl PfpApp {
             calibration: None,
             review: None,
             arm_check: None,
+            adapt: None,
         }
     }
 

@@ -161,6 +161,7 @@ fn settings_ui(ui: &mut egui::Ui, app: &mut PfpApp) {
             }
         };
     }
+    super::adapt_job::adapt_ui(ui, app);
 
     ui.add_space(8.0);
     ui.heading("Camera calibration");

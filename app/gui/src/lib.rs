@@ -1,6 +1,7 @@
 //! The desktop app (egui/eframe). [`PfpApp`] lives in the library so tests can drive it
 //! headless with `egui_kittest`; [`run`] opens it in a window.
 
+pub mod adapt_job;
 mod app;
 pub mod arm_check;
 pub mod automation;
@@ -116,6 +117,12 @@ pub struct Settings {
     pub act: pfp_deploy::act_options::ActOptions,
     /// Which engine runs an ONNX model file (`auto`: the fastest here, timed at start).
     pub engine: pfp_deploy::engine::Engine,
+    /// The `pfp` binary, for the jobs the app runs in the background (adapting the policy to a
+    /// recorded set); none: those are not offered.
+    pub pfp_binary: Option<PathBuf>,
+    /// Extra `pfp adapt` flags of the adaptation the app offers after a recording (e.g.
+    /// `--recipe bc`, `--epochs 20`).
+    pub adapt_flags: Vec<String>,
 }
 
 impl Default for Settings {
@@ -132,6 +139,8 @@ impl Default for Settings {
             frame_side: 2 * pfp_api::IMAGE_SIDE as u32,
             act: pfp_deploy::act_options::ActOptions::default(),
             engine: pfp_deploy::engine::Engine::Auto,
+            pfp_binary: None,
+            adapt_flags: Vec::new(),
         }
     }
 }
