@@ -156,6 +156,19 @@ fn a_set_recorded_in_the_simulator_trains_act_and_pfp_without_its_privileged_col
     let act2 = dir.path().join("act2");
     let o = train_act(&[&stripped], &act2, &[]);
     assert!(o.status.success(), "{}", text(&o));
+    // And it adapts the PFP's perception as the whole set does.
+    let o = pfp(&[
+        "adapt",
+        "--demos",
+        s(&stripped),
+        "--recipe",
+        "bc",
+        "--epochs",
+        "1",
+        "--out",
+        s(&dir.path().join("adapted")),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
     let (a, b) = (imported_files(&act), imported_files(&act2));
     assert_eq!(a.len(), 2);
     assert_eq!(b.len(), 2);
@@ -206,7 +219,7 @@ fn a_set_recorded_in_the_simulator_trains_act_and_pfp_without_its_privileged_col
 }
 
 #[test]
-fn a_set_teleoperated_on_the_emulated_arm_trains_an_act_that_runs_and_unknown_units_are_refused() {
+fn a_set_teleoperated_on_the_emulated_arm_trains_an_act_and_adapts_the_pfp() {
     let dir = tempfile::tempdir().unwrap();
     let (leader, follower, lcal, fcal) = crate::arms::calibrated_pair(dir.path());
     let ds = dir.path().join("ds");
@@ -234,7 +247,7 @@ fn a_set_teleoperated_on_the_emulated_arm_trains_an_act_that_runs_and_unknown_un
         "--episodes",
         "2",
         "--episode-time",
-        "1.5",
+        "3",
         "--reset-time",
         "0.3",
     ]);
@@ -260,6 +273,22 @@ fn a_set_teleoperated_on_the_emulated_arm_trains_an_act_that_runs_and_unknown_un
         }
         assert!(!ds_open.labelled(i));
     }
+
+    // The same recording adapts the shipped PFP's perception (its actions only, no labels).
+    let adapted = dir.path().join("adapted");
+    let o = pfp(&[
+        "adapt",
+        "--demos",
+        s(&ds),
+        "--recipe",
+        "bc",
+        "--epochs",
+        "1",
+        "--out",
+        s(&adapted),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(adapted.join("model_int8.onnx").is_file(), "{}", text(&o));
 }
 
 /// `pfp adapt --demos`: a tiny adaptation from a set recorded on the stand-in desk, end to end
