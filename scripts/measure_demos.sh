@@ -5,7 +5,10 @@
 # operator; seeds from 9 000 000, disjoint from the evaluation's 0..599), their first 10 and 20
 # split off with `pfp dataset split`, `pfp adapt --demos` of the shipped PFP with each recipe and
 # size, and every model evaluated on `real` (600 episodes, seeds 0..599, native int8 engine),
-# the shipped one too; the 20-demonstration co-trained model also on `train`.
+# the shipped one too; the 20-demonstration co-trained model also on `train`. Recipe (c) and
+# today's simulator-only workflow use a domain made by `pfp domain from-camera` from one
+# snapshot of the stand-in desk (cube and target at their nominal places), its camera
+# calibrated from clicks 0.5 px off.
 # Resumable: a finished recording, split, adaptation step or evaluation is not run again.
 # Usage: scripts/measure_demos.sh OUT_DIR [PFP_BINARY]
 set -euo pipefail
@@ -29,15 +32,25 @@ evaluate() {
     --seed 0 --json "eval_$1.json"
 }
 evaluate shipped "$root/assets/models/pfp_int8.onnx"
-run() { # NAME RECIPE DEMOS
-  "$pfp" adapt --demos "demos$3" --recipe "$2" --out "adapt_$1"
+run() { # NAME RECIPE DEMOS [pfp adapt flags]
+  "$pfp" adapt --demos "demos$3" --recipe "$2" --out "adapt_$1" "${@:4}"
   evaluate "$1" "adapt_$1/model_int8.onnx"
 }
+[ -f snap.png ] || "$pfp" render --domain real --seed 9100000 --size 480 --nominal --out snap.png \
+  --pairs clicks.toml --click-noise-px 0.5
+[ -f camera.toml ] || "$pfp" camera-calibrate --pairs clicks.toml --out camera.toml
+[ -f desk.toml ] || "$pfp" domain from-camera --pose camera.toml --snapshot snap.png --base train \
+  --out desk.toml
 run cotrain20 cotrain 20
 run bc20 bc 20
-run cotrain10 cotrain 10
+run desk_cotrain20 cotrain 20 --domain desk.toml
 run cotrain50 cotrain 50
+run cotrain10 cotrain 10
+evaluate cotrain20_train adapt_cotrain20/model_int8.onnx train
 run bc10 bc 10
 run bc50 bc 50
-evaluate cotrain20_train adapt_cotrain20/model_int8.onnx train
+run desk_cotrain10 cotrain 10 --domain desk.toml
+run desk_cotrain50 cotrain 50 --domain desk.toml
 evaluate shipped_train "$root/assets/models/pfp_int8.onnx" train
+"$pfp" adapt --domain desk.toml --out adapt_desk
+evaluate desk adapt_desk/model_int8.onnx

@@ -178,4 +178,27 @@ fn a_recorded_set_adapts_the_policy_in_the_background_and_offers_the_model() {
     h.step();
     assert_eq!(h.state().settings.policy, model.display().to_string());
     assert!(h.state().adapt.is_none());
+
+    // The review window shows what the adapted model believes about each recorded frame.
+    let mut window = ReviewWindow::new(&ds.display().to_string());
+    window.beliefs.model = h.state().settings.policy.clone();
+    h.state_mut().review = Some(window);
+    for _ in 0..3 {
+        h.step();
+    }
+    h.get_by_label(OPEN_SET_LABEL).click();
+    step_until(&mut h, "the set", |a| review(a).set.is_some() && !review(a).is_busy());
+    h.step();
+    h.get_by_label(&episode_label(0)).click();
+    step_until(&mut h, "the beliefs", |a| {
+        review(a).beliefs.shown.is_some() || review(a).beliefs.error.is_some()
+    });
+    let beliefs = &review(h.state()).beliefs;
+    assert_eq!(beliefs.error, None);
+    let (k, _, states) = beliefs.shown.as_ref().unwrap();
+    let frames = review(h.state()).set.as_ref().unwrap().summary.episodes[0].frames;
+    assert_eq!((*k, states.len() as u64), (0, frames));
+    assert!(states.iter().all(|s| s.is_some_and(|s| s.0.iter().all(|v| v.is_finite()))));
+    h.step();
+    h.get_by_label(pfp_gui::belief::BELIEF_MAP_LABEL);
 }

@@ -193,6 +193,11 @@ pub fn adapt_ui(ui: &mut egui::Ui, app: &mut PfpApp) {
             ui.label(format!("Adapted model: {}", model.display()));
             if ui.button(USE_ADAPTED_LABEL).clicked() {
                 app.settings.policy = model.display().to_string();
+                // The review window shows what the new model believes about the recording.
+                if let Some(review) = app.review.as_mut() {
+                    review.beliefs.model = app.settings.policy.clone();
+                    review.beliefs.error = None;
+                }
                 app.adapt = None;
             }
         }

@@ -154,6 +154,7 @@ fn settings_ui(ui: &mut egui::Ui, app: &mut PfpApp) {
             Some(_) => None,
             None => {
                 let mut window = ReviewWindow::new(app.settings.record.dir.trim());
+                window.beliefs.model = app.settings.policy.clone();
                 if !window.folder.is_empty() {
                     window.open_set();
                 }

@@ -11,6 +11,7 @@ mod controls;
 pub mod overlay;
 mod plots;
 pub mod review;
+pub mod review_beliefs;
 mod review_worker;
 pub mod telemetry;
 pub mod view;

@@ -60,6 +60,8 @@ pub struct ReviewWindow {
     texture: Option<(egui::TextureHandle, (u64, usize))>,
     /// Opening the set and loading an episode, on their own threads.
     work: Workers,
+    /// A model's predicted state over the episode played.
+    pub beliefs: super::review_beliefs::Beliefs,
 }
 
 impl std::fmt::Debug for ReviewWindow {
@@ -340,6 +342,10 @@ impl ReviewWindow {
             }
             ui.label(format!("{:.2} s", self.frame as f64 / fps.max(1.0)));
         });
+        if let (Some(set), Some((k, _))) = (&self.set, &self.loaded) {
+            let (root, k) = (set.root.clone(), *k);
+            self.beliefs.ui(ui, &root, k, self.frame);
+        }
         if let Some((_, episode)) = &self.loaded {
             for v in &episode.vectors {
                 vector_plot(ui, id, v, self.frame);

@@ -29,10 +29,15 @@ use std::hash::{Hash as _, Hasher as _};
 use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
-use pfp_api::{ARM_JOINTS, IMAGE_SIDE, MAX_ARM_DELTA_RAD, gripper_goal_closes};
-use pfp_dataset::{Episode, Step, file_name};
-use pfp_deploy::joint_units::{DatasetUnits, UnitsFlag, dataset_units, gripper_range_rad};
-use pfp_lerobot::{DatasetSummary, SO101_POSITION_NAMES};
+use pfp_api::{ARM_JOINTS, IMAGE_SIDE};
+use pfp_camera::centre_square;
+use pfp_dataset::{Episode, file_name};
+use pfp_deploy::joint_units::{DatasetUnits, UnitsFlag, dataset_units};
+use pfp_lerobot::DatasetSummary;
+
+mod convert;
+
+use convert::{check_names, count_steps, episode_from, rows_rad};
 
 /// Bumped when the conversion changes, so that older caches are not reused.
 const IMPORT_VERSION: u32 = 1;
@@ -124,17 +129,6 @@ fn pick_camera(
     Ok((chosen.key.clone(), w as u32, h as u32))
 }
 
-/// Checks that `key` is the SO-101's six joints.
-fn check_names(summary_names: &[String], key: &str) -> anyhow::Result<()> {
-    let expected: Vec<String> = SO101_POSITION_NAMES.iter().map(|n| n.to_string()).collect();
-    anyhow::ensure!(
-        summary_names == expected,
-        "`{key}` holds {summary_names:?}, not the SO-101's six joints {expected:?}: only SO-101 \
-         recordings can be read"
-    );
-    Ok(())
-}
-
 /// The cache folder for `set` under `cache_root`, named after the set and a fingerprint of its
 /// metadata (info, episode table) and of the options.
 fn cache_dir(set: &Path, cache_root: &Path, key: &str) -> anyhow::Result<PathBuf> {
@@ -165,75 +159,91 @@ fn cache_dir(set: &Path, cache_root: &Path, key: &str) -> anyhow::Result<PathBuf
     Ok(cache_root.join(format!("{name}-{:016x}", h.finish())))
 }
 
-fn rows_rad(
-    rows: &[Vec<f32>],
-    key: &str,
-    units: &DatasetUnits,
-    half_spans: &[f64; ARM_JOINTS],
-) -> anyhow::Result<Vec<[f64; 6]>> {
-    rows.iter()
-        .enumerate()
-        .map(|(t, row)| {
-            anyhow::ensure!(
-                row.len() == 6 && row.iter().all(|v| v.is_finite()),
-                "frame {t} of `{key}` is not six finite values"
-            );
-            Ok(units.to_model_rad(row, half_spans, gripper_range_rad()))
+/// A recorded set opened for reading episodes in the policy's units.
+struct Reader<'a> {
+    set: &'a Path,
+    summary: DatasetSummary,
+    units: DatasetUnits,
+    camera: (String, u32, u32),
+    opts: &'a ImportOptions,
+}
+
+impl<'a> Reader<'a> {
+    fn open(set: &'a Path, opts: &'a ImportOptions) -> anyhow::Result<Self> {
+        let summary = pfp_lerobot::summarize(set)
+            .with_context(|| format!("reading the data set {}", set.display()))?;
+        let units = dataset_units(opts.units, set)?;
+        let camera = pick_camera(&summary, opts.camera.as_deref())?;
+        Ok(Self {
+            set,
+            summary,
+            units,
+            camera,
+            opts,
         })
-        .collect()
-}
+    }
 
-/// Counts the frames whose arm step is larger than the policy's largest.
-fn count_steps(states: &[[f64; 6]], goals: &[[f64; 6]], report: &mut ImportReport) {
-    for t in 0..goals.len() {
-        let held = if t == 0 { states[0] } else { goals[t - 1] };
-        let largest = (0..ARM_JOINTS)
-            .map(|j| (goals[t][j] - held[j]).abs())
-            .fold(0.0, f64::max);
-        report.largest_step_rad = report.largest_step_rad.max(largest);
-        // Recorded degrees are f32: a step of exactly the largest reads back a little over.
-        if largest > f64::from(MAX_ARM_DELTA_RAD) + STEP_TOLERANCE_RAD {
-            report.clipped_steps += 1;
-        }
+    /// Episode `k`'s recorded states and goals (model radians), from its vectors.
+    fn rows(&self, k: usize, v: &[pfp_lerobot::EpisodeVector]) -> anyhow::Result<Rows> {
+        let what = format!(
+            "episode {} of {}",
+            self.summary.episodes[k].episode,
+            self.set.display()
+        );
+        let (action, state) = (&v[0], &v[1]);
+        check_names(&action.names, "action")?;
+        check_names(&state.names, "observation.state")?;
+        let spans = &self.opts.half_spans_rad;
+        let goals = rows_rad(&action.frames, "action", &self.units, spans)?;
+        let states = rows_rad(&state.frames, "observation.state", &self.units, spans)?;
+        anyhow::ensure!(
+            goals.len() == states.len() && !goals.is_empty(),
+            "{what}: {} actions but {} states",
+            goals.len(),
+            states.len()
+        );
+        Ok(Rows { states, goals })
+    }
+
+    /// Episode `k` as training steps (its video decoded).
+    fn episode(&self, k: usize, rows: &Rows) -> anyhow::Result<Episode> {
+        let row = &self.summary.episodes[k];
+        let what = || format!("episode {} of {}", row.episode, self.set.display());
+        let (camera, width, height) = (&self.camera.0, self.camera.1, self.camera.2);
+        let video = row
+            .videos
+            .iter()
+            .find(|v| v.key == *camera)
+            .with_context(|| format!("{}: no `{camera}` video", what()))?;
+        let mut images = Vec::with_capacity(rows.goals.len());
+        pfp_lerobot::decode_frames(
+            &self.set.join(&video.file),
+            video.from_s,
+            rows.goals.len() as u64,
+            (width, height),
+            |f| images.push(centre_square(f, width, height, IMAGE_SIDE as u32)),
+        )
+        .with_context(what)?;
+        episode_from(&rows.states, &rows.goals, images, self.summary.fps)
     }
 }
 
-/// One episode's steps from its recorded rows and decoded 96 × 96 images.
-fn episode_from(
-    states: &[[f64; 6]],
-    goals: &[[f64; 6]],
-    images: Vec<Vec<u8>>,
-    fps: f64,
-) -> anyhow::Result<Episode> {
-    let mut ep = Episode {
-        unlabelled: true,
-        ..Episode::default()
-    };
-    let arm = |v: &[f64; 6]| -> [f64; ARM_JOINTS] { std::array::from_fn(|j| v[j]) };
-    for (t, image) in images.into_iter().enumerate() {
-        let (q, g) = (states[t], goals[t]);
-        let before = if t == 0 { q } else { states[t - 1] };
-        let velocity: [f64; ARM_JOINTS] = std::array::from_fn(|j| (q[j] - before[j]) * fps);
-        let held = if t == 0 { arm(&q) } else { arm(&goals[t - 1]) };
-        let mut action = [0.0f32; 6];
-        for j in 0..ARM_JOINTS {
-            action[j] = ((g[j] - held[j]) as f32).clamp(-MAX_ARM_DELTA_RAD, MAX_ARM_DELTA_RAD);
-        }
-        action[ARM_JOINTS] = if gripper_goal_closes(g[ARM_JOINTS]) {
-            1.0
-        } else {
-            0.0
-        };
-        ep.push(Step {
-            image,
-            proprio: pfp_api::proprio(arm(&q), velocity, q[ARM_JOINTS]),
-            action,
-            state: [f32::NAN; pfp_api::SCENE_STATE_DIM],
-        })?;
-        ep.goals.push(held.map(|v| v as f32));
-        ep.targets.push(g.map(|v| v as f32));
-    }
-    Ok(ep)
+struct Rows {
+    states: Vec<[f64; 6]>,
+    goals: Vec<[f64; 6]>,
+}
+
+/// Episode `k` (its place in the episode table) of the recorded set at `set`, as the steps a
+/// policy would have seen and done: for showing what a model believes about a recording.
+pub fn recorded_episode(set: &Path, k: usize, opts: &ImportOptions) -> anyhow::Result<Episode> {
+    let reader = Reader::open(set, opts)?;
+    let row = reader
+        .summary
+        .episodes
+        .get(k)
+        .with_context(|| format!("{} has no episode {k}", set.display()))?;
+    let v = pfp_lerobot::read_episode_vectors(set, row.episode, &["action", "observation.state"])?;
+    reader.episode(k, &reader.rows(k, &v)?)
 }
 
 /// Imports the recorded set at `set` into a cache folder under `cache_root`, calling
@@ -245,10 +255,8 @@ pub fn import_set(
     opts: &ImportOptions,
     mut progress: impl FnMut(usize, usize),
 ) -> anyhow::Result<ImportReport> {
-    let summary = pfp_lerobot::summarize(set)
-        .with_context(|| format!("reading the data set {}", set.display()))?;
-    let units = dataset_units(opts.units, set)?;
-    let (camera, width, height) = pick_camera(&summary, opts.camera.as_deref())?;
+    let reader = Reader::open(set, opts)?;
+    let (summary, units, camera) = (&reader.summary, reader.units, reader.camera.0.clone());
     let key = format!(
         "{} {} {camera} {:?}",
         units.arm.name(),
@@ -268,128 +276,28 @@ pub fn import_set(
         largest_step_rad: 0.0,
         arm_units: units.arm.name(),
         gripper_percent: units.gripper_percent,
-        camera: camera.clone(),
+        camera,
     };
     let total = summary.episodes.len();
     for (k, row) in summary.episodes.iter().enumerate() {
-        let what = || format!("episode {} of {}", row.episode, set.display());
         let (_, v) = vectors
             .iter()
             .find(|(e, _)| *e == row.episode)
-            .with_context(|| format!("{}: no frames", what()))?;
-        let (action, state) = (&v[0], &v[1]);
-        check_names(&action.names, "action")?;
-        check_names(&state.names, "observation.state")?;
-        let goals = rows_rad(&action.frames, "action", &units, &opts.half_spans_rad)?;
-        let states = rows_rad(
-            &state.frames,
-            "observation.state",
-            &units,
-            &opts.half_spans_rad,
-        )?;
-        anyhow::ensure!(
-            goals.len() == states.len() && !goals.is_empty(),
-            "{}: {} actions but {} states",
-            what(),
-            goals.len(),
-            states.len()
-        );
-        count_steps(&states, &goals, &mut report);
+            .with_context(|| format!("episode {} of {}: no frames", row.episode, set.display()))?;
+        let rows = reader.rows(k, v)?;
+        count_steps(&rows.states, &rows.goals, &mut report);
         // Episodes written before an interruption are complete (each is written atomically).
         if !dir.join(file_name(k)).is_file() {
-            let video = row
-                .videos
-                .iter()
-                .find(|v| v.key == camera)
-                .with_context(|| format!("{}: no `{camera}` video", what()))?;
-            let mut images = Vec::with_capacity(goals.len());
-            pfp_lerobot::decode_frames(
-                &set.join(&video.file),
-                video.from_s,
-                goals.len() as u64,
-                (width, height),
-                |f| {
-                    images.push(pfp_camera::centre_square(
-                        f,
-                        width,
-                        height,
-                        IMAGE_SIDE as u32,
-                    ))
-                },
-            )
-            .with_context(what)?;
-            let ep = episode_from(&states, &goals, images, summary.fps)?;
+            let ep = reader.episode(k, &rows)?;
             ep.write(&dir, k, false, false, row.episode, RECORDED_DOMAIN)?;
             report.converted += 1;
         }
         report.episodes += 1;
-        report.frames += goals.len();
+        report.frames += rows.goals.len();
         progress(k + 1, total);
     }
     let json = serde_json::to_string_pretty(&report)?;
     std::fs::write(dir.join("import.json"), json)
         .with_context(|| format!("writing {}", dir.join("import.json").display()))?;
     Ok(report)
-}
-
-#[cfg(test)]
-#[allow(clippy::unwrap_used)]
-mod tests {
-    use super::*;
-
-    fn report() -> ImportReport {
-        ImportReport {
-            dir: PathBuf::new(),
-            episodes: 0,
-            frames: 0,
-            fps: 30.0,
-            converted: 0,
-            clipped_steps: 0,
-            largest_step_rad: 0.0,
-            arm_units: "degrees",
-            gripper_percent: false,
-            camera: String::new(),
-        }
-    }
-
-    #[test]
-    fn actions_are_the_steps_between_recorded_goals() {
-        let q0 = [0.1, 0.2, 0.3, 0.4, 0.5, 0.7];
-        let states = [
-            q0,
-            [0.11, 0.2, 0.3, 0.4, 0.5, 0.7],
-            [0.12, 0.2, 0.3, 0.4, 0.5, 0.0],
-        ];
-        let goals = [
-            [0.12, 0.2, 0.3, 0.4, 0.5, 0.7],
-            [0.14, 0.2, 0.3, 0.4, 0.5, -0.1],
-            [0.34, 0.2, 0.3, 0.4, 0.5, -0.1],
-        ];
-        let images = vec![vec![7u8; IMAGE_SIDE * IMAGE_SIDE * 3]; 3];
-        let mut r = report();
-        count_steps(&states, &goals, &mut r);
-        let ep = episode_from(&states, &goals, images, 30.0).unwrap();
-        assert!(ep.unlabelled && ep.steps[0].state.iter().all(|v| v.is_nan()));
-        // From q_0, then from the goal before.
-        assert!((ep.steps[0].action[0] - 0.02).abs() < 1e-6);
-        assert!((ep.steps[1].action[0] - 0.02).abs() < 1e-6);
-        // 0.2 rad in one frame is more than the policy's largest step.
-        assert_eq!(ep.steps[2].action[0], MAX_ARM_DELTA_RAD);
-        assert_eq!(
-            (r.clipped_steps, (r.largest_step_rad * 100.0).round()),
-            (1, 20.0)
-        );
-        // Gripper: open at 0.7, "close" at −0.1.
-        assert_eq!([ep.steps[0].action[5], ep.steps[1].action[5]], [0.0, 1.0]);
-        // Velocity by finite difference: 0.01 rad per frame at 30 fps.
-        assert_eq!(ep.steps[0].proprio[5], 0.0);
-        assert!((ep.steps[1].proprio[5] - 0.3).abs() < 1e-5);
-        assert!(
-            (ep.steps[2].proprio[10] - 0.0).abs() < 1e-7,
-            "the gripper is last"
-        );
-        assert_eq!(ep.goals[1][0], 0.12);
-        assert_eq!(ep.targets[2][0], 0.34);
-        assert_eq!(ep.targets[1][5], -0.1);
-    }
 }

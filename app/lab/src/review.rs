@@ -259,6 +259,32 @@ fn decode(
     })
 }
 
+/// What the PFP-family model `model` (a file, as `--policy` takes it) believes about each frame
+/// of episode `k` of the set at `root`: its predicted scene state per frame, from the frames and
+/// joints as recorded (read as for training, [`crate::import`]).
+pub fn episode_beliefs(
+    model: &str,
+    root: &Path,
+    k: usize,
+) -> anyhow::Result<Vec<Option<pfp_api::SceneState>>> {
+    let choice = pfp_deploy::policy::PolicyChoice::parse(model)?;
+    let mut policy = pfp_deploy::policy::load_policy(&choice)?
+        .with_context(|| format!("`{model}` is not a model file"))?;
+    let episode = crate::import::recorded_episode(root, k, &Default::default())?;
+    policy.reset();
+    episode
+        .steps
+        .into_iter()
+        .map(|s| {
+            let observation = pfp_api::Observation {
+                image: s.image,
+                proprio: s.proprio,
+            };
+            Ok(policy.act(&observation)?.1)
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
