@@ -9,6 +9,7 @@
 # today's simulator-only workflow use a domain made by `pfp domain from-camera` from one
 # snapshot of the stand-in desk (cube and target at their nominal places), its camera
 # calibrated from clicks 0.5 px off.
+# Last, two variants of recipe (c) that were tried to reach the goals.
 # Resumable: a finished recording, split, adaptation step or evaluation is not run again.
 # Usage: scripts/measure_demos.sh OUT_DIR [PFP_BINARY]
 set -euo pipefail
@@ -44,9 +45,9 @@ run() { # NAME RECIPE DEMOS [pfp adapt flags]
 run cotrain20 cotrain 20
 run bc20 bc 20
 run desk_cotrain20 cotrain 20 --domain desk.toml
+evaluate cotrain20_train adapt_cotrain20/model_int8.onnx train
 run cotrain50 cotrain 50
 run cotrain10 cotrain 10
-evaluate cotrain20_train adapt_cotrain20/model_int8.onnx train
 run bc10 bc 10
 run bc50 bc 50
 run desk_cotrain10 cotrain 10 --domain desk.toml
@@ -54,3 +55,9 @@ run desk_cotrain50 cotrain 50 --domain desk.toml
 evaluate shipped_train "$root/assets/models/pfp_int8.onnx" train
 "$pfp" adapt --domain desk.toml --out adapt_desk
 evaluate desk adapt_desk/model_int8.onnx
+# Tried beyond the table: recipe (c) with 20 demonstrations given three times their weight (each
+# set passed three times), and with three times the epochs.
+"$pfp" adapt --demos demos20 --demos demos20 --demos demos20 --domain desk.toml \
+  --out adapt_desk_cotrain20_x3
+evaluate desk_cotrain20_x3 adapt_desk_cotrain20_x3/model_int8.onnx
+run desk_cotrain20_e30 cotrain 20 --domain desk.toml --epochs 30
