@@ -1,0 +1,51 @@
+#!/usr/bin/env python3
+"""The table of scripts/measure_demos.sh's results, as Markdown: one row per finished
+evaluation in OUT_DIR (eval_NAME.json), with the adaptation's wall time where it ran.
+
+Usage: scripts/demos_table.py OUT_DIR
+"""
+import json
+import sys
+from pathlib import Path
+
+ROWS = [
+    ("shipped", "shipped int8 PFP, not adapted", "0", "real"),
+    ("desk", "`from-camera` + `pfp adapt` (simulator only)", "0", "real"),
+    ("bc10", "(a) bc, through the frozen controller", "10", "real"),
+    ("bc20", "(a) bc", "20", "real"),
+    ("bc50", "(a) bc", "50", "real"),
+    ("cotrain10", "(b) cotrain with 50 `train` episodes", "10", "real"),
+    ("cotrain20", "(b) cotrain", "20", "real"),
+    ("cotrain50", "(b) cotrain", "50", "real"),
+    ("desk_cotrain10", "(c) cotrain with 50 episodes of the `from-camera` domain", "10", "real"),
+    ("desk_cotrain20", "(c)", "20", "real"),
+    ("desk_cotrain50", "(c)", "50", "real"),
+    ("desk_cotrain20_x3", "(c), the demonstrations weighted ×3", "20", "real"),
+    ("desk_cotrain20_e30", "(c), 30 epochs", "20", "real"),
+    ("shipped_train", "shipped int8 PFP", "0", "train"),
+    ("cotrain20_train", "(b) cotrain", "20", "train"),
+]
+
+
+def main() -> None:
+    out = Path(sys.argv[1])
+    print("| model | demos | domain | success [Wilson 95 %] | cube / target error (mm) | adaptation |")
+    print("|---|---|---|---|---|---|")
+    for name, label, demos, domain in ROWS:
+        path = out / f"eval_{name}.json"
+        if not path.exists():
+            continue
+        e = json.loads(path.read_text())
+        lo, hi = e["wilson95"]
+        p = e["perception"]
+        adapt = out / f"adapt_{name.removesuffix('_train')}" / "adapt.json"
+        wall = f"{json.loads(adapt.read_text())['wall_s']:.0f} s" if adapt.exists() else "–"
+        print(
+            f"| {label} | {demos} | {domain} | {e['successes']}/{e['episodes']} = "
+            f"{e['success_rate']:.3f} [{lo:.3f}, {hi:.3f}] | "
+            f"{p['cube_error_mm']['all']:.1f} / {p['target_error_mm']['all']:.1f} | {wall} |"
+        )
+
+
+if __name__ == "__main__":
+    main()
