@@ -187,7 +187,9 @@ fn a_recorded_set_adapts_the_policy_in_the_background_and_offers_the_model() {
         h.step();
     }
     h.get_by_label(OPEN_SET_LABEL).click();
-    step_until(&mut h, "the set", |a| review(a).set.is_some() && !review(a).is_busy());
+    step_until(&mut h, "the set", |a| {
+        review(a).set.is_some() && !review(a).is_busy()
+    });
     h.step();
     h.get_by_label(&episode_label(0)).click();
     step_until(&mut h, "the beliefs", |a| {
@@ -198,7 +200,11 @@ fn a_recorded_set_adapts_the_policy_in_the_background_and_offers_the_model() {
     let (k, _, states) = beliefs.shown.as_ref().unwrap();
     let frames = review(h.state()).set.as_ref().unwrap().summary.episodes[0].frames;
     assert_eq!((*k, states.len() as u64), (0, frames));
-    assert!(states.iter().all(|s| s.is_some_and(|s| s.0.iter().all(|v| v.is_finite()))));
+    assert!(
+        states
+            .iter()
+            .all(|s| s.is_some_and(|s| s.0.iter().all(|v| v.is_finite())))
+    );
     h.step();
     h.get_by_label(pfp_gui::belief::BELIEF_MAP_LABEL);
 }
