@@ -20,6 +20,8 @@ ROWS = [
     ("desk_cotrain10", "(c) cotrain with 50 episodes of the `from-camera` domain", "10", "real"),
     ("desk_cotrain20", "(c)", "20", "real"),
     ("desk_cotrain50", "(c)", "50", "real"),
+    ("sim_only", "control: (b)'s 50 `train` episodes alone, perception only", "0", "real"),
+    ("desk_sim_only", "control: (c)'s 50 `from-camera` episodes alone", "0", "real"),
     ("desk_cotrain20_x3", "(c), the demonstrations weighted ×3", "20", "real"),
     ("desk_cotrain20_e30", "(c), 30 epochs", "20", "real"),
     ("shipped_train", "shipped int8 PFP", "0", "train"),

@@ -49,9 +49,23 @@ evaluate cotrain20_train adapt_cotrain20/model_int8.onnx train
 run cotrain50 cotrain 50
 run cotrain10 cotrain 10
 run bc10 bc 10
-run bc50 bc 50
+# Controls: recipes (b) and (c) without any demonstration (their 50 simulator episodes alone,
+# the perception trained as there), to tell what the demonstrations add.
+sim_only() { # NAME SIM_DATA
+  if [ ! -f "adapt_$1/model_int8.onnx" ]; then
+    "$pfp" train --data "$2" --out "adapt_$1/finetune" --epochs 10 --lr 0.0001 --warmup-steps 50 \
+      --seed 0 --init "$root/assets/models/pfp_int8.onnx" --train-only perception --shift-px 6 \
+      --zoom 0.15 --color-jitter 0.4 --hue-mix 0.4
+    "$pfp" export --model "adapt_$1/finetune/model.safetensors" --out "adapt_$1/model_fp32.onnx"
+    "$pfp" quantize --model "adapt_$1/model_fp32.onnx" --bits 8 --out "adapt_$1/model_int8.onnx"
+  fi
+  evaluate "$1" "adapt_$1/model_int8.onnx"
+}
+sim_only sim_only adapt_cotrain20/sim
+sim_only desk_sim_only adapt_desk_cotrain20/sim
 run desk_cotrain10 cotrain 10 --domain desk.toml
 run desk_cotrain50 cotrain 50 --domain desk.toml
+run bc50 bc 50
 evaluate shipped_train "$root/assets/models/pfp_int8.onnx" train
 "$pfp" adapt --domain desk.toml --out adapt_desk
 evaluate desk adapt_desk/model_int8.onnx
