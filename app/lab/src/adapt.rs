@@ -4,9 +4,9 @@
 //! DAgger in the same domain, then export and 8-bit quantization. Each step is a `pfp`
 //! subcommand skipped once its output exists, so `pfp adapt` resumes where it stopped.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use crate::steps::{Step, step};
+use crate::steps::{Step, arg as s, step};
 
 /// What `pfp adapt` does.
 #[derive(Debug, Clone, PartialEq)]
@@ -28,10 +28,6 @@ pub struct AdaptPlan {
 }
 
 use crate::steps::STRONG_AUG as AUG;
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap_or_default()
-}
 
 impl AdaptPlan {
     /// The fine-tuned model, int8 (the last step's output).

@@ -13,9 +13,9 @@
 //! Then export and 8-bit quantization, as every model the app ships. Each step is a `pfp`
 //! subcommand skipped once its output exists, so an interrupted run resumes.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use crate::steps::{STRONG_AUG, Step, step};
+use crate::steps::{STRONG_AUG, Step, arg as s, step};
 
 /// How the perception learns from the recordings.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -55,10 +55,6 @@ pub struct DemoPlan {
     /// Extra `pfp train` flags for reading the recordings (`--units`, `--calibration`,
     /// `--camera`).
     pub read_flags: Vec<String>,
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap_or_default()
 }
 
 impl DemoPlan {

@@ -22,9 +22,14 @@ pub fn step(done_when: PathBuf, args: &[&str]) -> Step {
     }
 }
 
+/// A path as a step's argument (steps are `pfp` arguments; paths here are UTF-8).
+pub fn arg(p: &Path) -> &str {
+    p.to_str().unwrap_or_default()
+}
+
 /// Export of a trained `model` to `fp32` and its 8-bit quantization to `int8`.
 pub fn ship(model: &Path, fp32: &Path, int8: &Path) -> [Step; 2] {
-    let s = |p: &Path| p.to_str().unwrap_or_default().to_string();
+    let s = |p: &Path| arg(p).to_string();
     [
         Step {
             args: ["export", "--model", &s(model), "--out", &s(fp32)]

@@ -9,11 +9,7 @@ use super::plan::{
     DAGGER_ROUNDS, DAGGER_SEED, DEMO_EPISODES, EVAL_SEED, Recipe, Row, Source,
 };
 pub use crate::steps::Step;
-use crate::steps::{STRONG_AUG, step};
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap_or_default()
-}
+use crate::steps::{STRONG_AUG, arg as s, step};
 
 /// The folder a recipe trains into (shared by the rows that share it: a DAgger row starts
 /// from its plain row's network).
