@@ -17,3 +17,4 @@ mod recorded;
 mod run;
 mod sim;
 mod takeover;
+mod trim;

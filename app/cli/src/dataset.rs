@@ -1,4 +1,4 @@
-//! `pfp dataset …`: looking at a recorded LeRobot data set, deleting episodes from it.
+//! `pfp dataset …`: looking at a recorded LeRobot data set, and LeRobot's editing verbs on it.
 
 use std::path::PathBuf;
 
@@ -34,6 +34,9 @@ pub enum DatasetCommand {
     /// Recomputes every episode's statistics from its frames and videos, and `stats.json`
     /// from them (crash-safe).
     RecomputeStats(DirArgs),
+    /// Cuts the still frames off the start and end of each episode (the review's still rule;
+    /// the cut episodes' videos are re-encoded, crash-safe).
+    Trim(crate::dataset_trim::TrimArgs),
 }
 
 #[derive(Debug, Args)]
@@ -123,6 +126,7 @@ pub fn run(args: DatasetArgs) -> anyhow::Result<()> {
         DatasetCommand::Split(a) => split(a),
         DatasetCommand::Merge(a) => merge(a),
         DatasetCommand::ModifyTasks(a) => modify_tasks(a),
+        DatasetCommand::Trim(a) => crate::dataset_trim::run(a),
         DatasetCommand::RecomputeStats(a) => {
             let n = pfp_lerobot::recompute_stats(&a.dir)
                 .with_context(|| format!("recomputing the statistics of {}", a.dir.display()))?;
@@ -147,7 +151,7 @@ pub fn run(args: DatasetArgs) -> anyhow::Result<()> {
 }
 
 /// `0-39,45,50-52` as episode numbers, sorted and without repeats.
-fn episode_list(text: &str) -> anyhow::Result<Vec<u64>> {
+pub(crate) fn episode_list(text: &str) -> anyhow::Result<Vec<u64>> {
     let mut out = Vec::new();
     for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
         let number = |t: &str| {

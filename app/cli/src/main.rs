@@ -12,6 +12,7 @@ mod check_arm;
 mod collect;
 mod dagger;
 mod dataset;
+mod dataset_trim;
 mod domain;
 mod eval;
 mod export;

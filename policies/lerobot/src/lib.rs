@@ -43,6 +43,7 @@ mod split;
 mod stats;
 mod summary;
 mod tables;
+mod trim;
 mod video;
 
 pub use delete::{DeleteReport, delete_episodes};
@@ -64,4 +65,5 @@ pub use spec::{
 pub use split::{SplitReport, first_fraction, split_episodes};
 pub use stats::Stats;
 pub use summary::{DatasetSummary, EpisodeSummaryRow, EpisodeVideo, FeatureSummary, summarize};
+pub use trim::{EpisodeTrim, TrimRule, plan_episode, plan_trim, trim_episodes};
 pub use video::{count_video_frames, decode_frames};

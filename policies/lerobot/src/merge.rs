@@ -135,6 +135,7 @@ pub fn merge_sets(sources: &[PathBuf], out: &Path) -> Result<MergeReport> {
                 root,
                 row,
                 tasks: map,
+                keep: None,
             })
         })
         .collect();

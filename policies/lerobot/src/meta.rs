@@ -5,7 +5,10 @@ use std::path::{Path, PathBuf};
 use serde_json::{Value, json};
 
 use crate::error::{IoContext as _, LeRobotError, Result};
-use crate::spec::{CAPTURE_TIME, CHUNKS_SIZE, CODEBASE_VERSION, DatasetSpec, FileLimits};
+use crate::spec::{
+    CAPTURE_TIME, CHUNKS_SIZE, CODEBASE_VERSION, CameraFeature, DatasetSpec, FileLimits,
+    RESERVED_KEYS, VectorFeature, VideoCodec,
+};
 use crate::stats::Stats;
 use crate::tables::FeatureStats;
 use crate::video::{GOP, PIX_FMT};
@@ -248,5 +251,65 @@ pub(crate) fn read_json(path: &Path) -> Result<Value> {
     serde_json::from_str(&text).map_err(|e| LeRobotError::Json {
         path: path.to_path_buf(),
         message: e.to_string(),
+    })
+}
+
+/// The spec a data set was recorded with, from its `info.json`.
+pub(crate) fn spec_from_info(path: &Path, info: &serde_json::Value) -> Result<DatasetSpec> {
+    let fps = info["fps"]
+        .as_u64()
+        .and_then(|f| u32::try_from(f).ok())
+        .ok_or_else(|| LeRobotError::not_a_dataset(path, "no integer `fps`"))?;
+    let features = info["features"]
+        .as_object()
+        .ok_or_else(|| LeRobotError::not_a_dataset(path, "no `features`"))?;
+    let (mut vectors, mut cameras, mut codec) = (Vec::new(), Vec::new(), VideoCodec::default());
+    for (key, f) in features {
+        if RESERVED_KEYS.contains(&key.as_str()) {
+            continue;
+        }
+        match f["dtype"].as_str() {
+            Some("float32") => {
+                let names: Vec<&str> = f["names"]
+                    .as_array()
+                    .map(|n| n.iter().filter_map(|v| v.as_str()).collect())
+                    .unwrap_or_default();
+                vectors.push(VectorFeature::new(key, &names));
+            }
+            Some("video") => {
+                let shape: Vec<u64> = f["shape"]
+                    .as_array()
+                    .map(|s| s.iter().filter_map(serde_json::Value::as_u64).collect())
+                    .unwrap_or_default();
+                let [h, w, _] = shape[..] else {
+                    return Err(LeRobotError::not_a_dataset(
+                        path,
+                        format!("`{key}` has no [h, w, 3] shape"),
+                    ));
+                };
+                cameras.push(CameraFeature {
+                    key: key.clone(),
+                    width: w as u32,
+                    height: h as u32,
+                });
+                if let Some(c) = f["info"]["video.codec"].as_str() {
+                    codec = VideoCodec::parse(c)?;
+                }
+            }
+            _ => {
+                return Err(LeRobotError::not_a_dataset(
+                    path,
+                    format!("feature `{key}` is neither float32 nor video"),
+                ));
+            }
+        }
+    }
+    Ok(DatasetSpec {
+        fps,
+        robot_type: info["robot_type"].as_str().unwrap_or("").to_string(),
+        vectors,
+        cameras,
+        codec,
+        limits: crate::meta::limits_from_info(info),
     })
 }

@@ -19,6 +19,7 @@ use arrow_array::{BooleanArray, RecordBatch};
 
 use crate::error::{IoContext as _, LeRobotError, Result};
 use crate::resume::ints;
+use crate::spec::VideoCodec;
 use crate::tables::{read_parquet, write_parquet};
 use crate::video::count_video_frames;
 
@@ -49,11 +50,18 @@ fn seconds(frames: u64, fps: u32) -> String {
     format!("{:.6}", frames as f64 / f64::from(fps))
 }
 
+/// ffmpeg with `args`, stream-copied into the mp4 `out`.
 fn ffmpeg(args: &[String], out: &Path) -> Result<()> {
+    let copy = ["-c", "copy", "-f", "mp4"].map(String::from);
+    ffmpeg_to(args, &copy, out)
+}
+
+/// ffmpeg with the input `args` and the output options `output`, writing `out` (synced).
+fn ffmpeg_to(args: &[String], output: &[String], out: &Path) -> Result<()> {
     let result = Command::new("ffmpeg")
         .args(["-hide_banner", "-loglevel", "error", "-y"])
         .args(args)
-        .args(["-c", "copy", "-f", "mp4"])
+        .args(output)
         .arg(out)
         .output()
         .map_err(|source| LeRobotError::FfmpegMissing { source })?;
@@ -109,6 +117,19 @@ pub(crate) fn joined_video(parts: &[(&Path, u64)], fps: u32, out: &Path) -> Resu
     check_frames(out, parts.iter().map(|(_, n)| n).sum())
 }
 
+/// ffmpeg's input options for frames `first .. first + frames` of the video `src` at `fps`.
+fn cut_args(src: &Path, first: u64, frames: u64, fps: u32) -> Result<Vec<String>> {
+    Ok(vec![
+        "-ss".into(),
+        seconds(first, fps),
+        "-i".into(),
+        absolute(src)?.display().to_string(),
+        "-frames:v".into(),
+        frames.to_string(),
+        "-an".into(),
+    ])
+}
+
 /// Writes to `out` frames `first .. first + frames` of the video `src` (at `fps`), without
 /// re-encoding; `first` must be an episode's first frame (a key frame).
 pub(crate) fn video_segment(
@@ -118,16 +139,25 @@ pub(crate) fn video_segment(
     fps: u32,
     out: &Path,
 ) -> Result<()> {
-    let args: Vec<String> = vec![
-        "-ss".into(),
-        seconds(first, fps),
-        "-i".into(),
-        absolute(src)?.display().to_string(),
-        "-frames:v".into(),
-        frames.to_string(),
-        "-an".into(),
-    ];
-    ffmpeg(&args, out)?;
+    ffmpeg(&cut_args(src, first, frames, fps)?, out)?;
+    check_frames(out, frames)
+}
+
+/// Writes to `out` frames `first .. first + frames` of the video `src` (at `fps`), decoded and
+/// encoded again with the recorder's settings for `codec`: a cut that need not start on a key
+/// frame. (A stream copy from such a frame starts at the key frame before it, behind an edit
+/// list, which readers treat differently; a re-encoded cut starts exactly there.)
+pub(crate) fn reencoded_segment(
+    src: &Path,
+    first: u64,
+    frames: u64,
+    fps: u32,
+    codec: VideoCodec,
+    out: &Path,
+) -> Result<()> {
+    let mut output = vec!["-r".to_string(), fps.to_string()];
+    output.extend(crate::video::encoder_args(codec));
+    ffmpeg_to(&cut_args(src, first, frames, fps)?, &output, out)?;
     check_frames(out, frames)
 }
 

@@ -1,10 +1,11 @@
 //! Rebuilding a data set, crash-safe: the one writer behind `delete-episodes`, `split`,
-//! `merge`, `modify-tasks`, `remove-feature` and `recompute-stats`.
+//! `merge`, `modify-tasks`, `remove-feature`, `recompute-stats` and `trim`.
 //!
 //! The chosen episodes are written as a new data set in a sibling folder, packed again up to
 //! the set's file size limits: their frames with new episode and frame-global indices (and task
 //! indices, where the tasks change), their videos cut out of the old files and joined into new
-//! ones without re-encoding (each episode starts on a key frame), the episode table, tasks,
+//! ones without re-encoding (each episode starts on a key frame; only an episode cut short, by
+//! `trim`, is re-encoded with the recorder's settings), the episode table, tasks,
 //! statistics and, last, `info.json`. Then either one `renameat2(RENAME_EXCHANGE)` swaps the
 //! two folders atomically and the old set is removed ([`swap_in`]), or the new folder is
 //! renamed to a destination that did not exist ([`rename_into_place`]). A kill at any point
@@ -18,13 +19,12 @@ use arrow_array::RecordBatch;
 
 use crate::error::{IoContext as _, LeRobotError, Result};
 use crate::meta::{
-    chunk_file, dataset_stats_json, episodes_path, info_json, read_info, video_file_path,
+    chunk_file, dataset_stats_json, episodes_path, info_json, read_info, spec_from_info,
+    video_file_path,
 };
-use crate::pack::video_segment;
+use crate::pack::{reencoded_segment, video_segment};
 use crate::resume::{chunked_files, read_episode_rows, read_tasks};
-use crate::spec::{
-    CHUNKS_SIZE, CameraFeature, DatasetSpec, RESERVED_KEYS, VectorFeature, VideoCodec,
-};
+use crate::spec::{CHUNKS_SIZE, DatasetSpec};
 use crate::tables::{
     EpisodeRow, FeatureStats, VideoRef, episodes_batch, tasks_batch, write_parquet,
 };
@@ -32,66 +32,6 @@ use crate::tables::{
 mod repack;
 
 use repack::{Filling, SourceFile, renumbered_frames, write_frames, write_video};
-
-/// The spec a data set was recorded with, from its `info.json`.
-fn spec_from_info(path: &Path, info: &serde_json::Value) -> Result<DatasetSpec> {
-    let fps = info["fps"]
-        .as_u64()
-        .and_then(|f| u32::try_from(f).ok())
-        .ok_or_else(|| LeRobotError::not_a_dataset(path, "no integer `fps`"))?;
-    let features = info["features"]
-        .as_object()
-        .ok_or_else(|| LeRobotError::not_a_dataset(path, "no `features`"))?;
-    let (mut vectors, mut cameras, mut codec) = (Vec::new(), Vec::new(), VideoCodec::default());
-    for (key, f) in features {
-        if RESERVED_KEYS.contains(&key.as_str()) {
-            continue;
-        }
-        match f["dtype"].as_str() {
-            Some("float32") => {
-                let names: Vec<&str> = f["names"]
-                    .as_array()
-                    .map(|n| n.iter().filter_map(|v| v.as_str()).collect())
-                    .unwrap_or_default();
-                vectors.push(VectorFeature::new(key, &names));
-            }
-            Some("video") => {
-                let shape: Vec<u64> = f["shape"]
-                    .as_array()
-                    .map(|s| s.iter().filter_map(serde_json::Value::as_u64).collect())
-                    .unwrap_or_default();
-                let [h, w, _] = shape[..] else {
-                    return Err(LeRobotError::not_a_dataset(
-                        path,
-                        format!("`{key}` has no [h, w, 3] shape"),
-                    ));
-                };
-                cameras.push(CameraFeature {
-                    key: key.clone(),
-                    width: w as u32,
-                    height: h as u32,
-                });
-                if let Some(c) = f["info"]["video.codec"].as_str() {
-                    codec = VideoCodec::parse(c)?;
-                }
-            }
-            _ => {
-                return Err(LeRobotError::not_a_dataset(
-                    path,
-                    format!("feature `{key}` is neither float32 nor video"),
-                ));
-            }
-        }
-    }
-    Ok(DatasetSpec {
-        fps,
-        robot_type: info["robot_type"].as_str().unwrap_or("").to_string(),
-        vectors,
-        cameras,
-        codec,
-        limits: crate::meta::limits_from_info(info),
-    })
-}
 
 /// The sibling folder the new set is built in.
 fn work_dir(root: &Path) -> Result<PathBuf> {
@@ -219,6 +159,16 @@ pub(crate) struct Part<'a> {
     pub root: &'a Path,
     pub row: &'a EpisodeRow,
     pub tasks: &'a [i64],
+    /// Only these frames of the episode (`None`: all of them); their videos are re-encoded.
+    pub keep: Option<Keep>,
+}
+
+/// The frames of an episode a rebuild keeps when not all of them: `len` frames from `start`.
+/// The first kept frame becomes frame 0, and its time 0.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Keep {
+    pub start: u64,
+    pub len: u64,
 }
 
 /// `rows` of the set at `root`, whose task indices `tasks` maps.
@@ -227,7 +177,14 @@ pub(crate) fn parts_of<'a>(
     rows: &[&'a EpisodeRow],
     tasks: &'a [i64],
 ) -> Vec<Part<'a>> {
-    rows.iter().map(|&row| Part { root, row, tasks }).collect()
+    rows.iter()
+        .map(|&row| Part {
+            root,
+            row,
+            tasks,
+            keep: None,
+        })
+        .collect()
 }
 
 /// The tasks of the set at `root`, and the identity map of their indices.
@@ -298,7 +255,10 @@ pub(crate) fn write_subset(
         spec.cameras.iter().map(|_| Filling::new()).collect();
     for (k, part) in parts.iter().enumerate() {
         let (k, root, row) = (k as u64, part.root, part.row);
-        let (frames, bytes) = renumbered_frames(root, &mut source, row, k, first, part.tasks)?;
+        let keep = part.keep.map(|keep| (keep, spec.fps));
+        let length = part.keep.map_or(row.length, |keep| keep.len);
+        let (frames, bytes) =
+            renumbered_frames(root, &mut source, row, (k, first), part.tasks, keep)?;
         let frames = without_columns(frames, dropped)?;
         let stats = renumbered_stats(&row.stats, &frames)?;
         if data.full(bytes, spec.limits.data_bytes) {
@@ -312,7 +272,17 @@ pub(crate) fn write_subset(
             let src = video_file_path(root, &camera.key, v.chunk, v.file);
             let segment = segments.join(format!("camera{c}_{k:06}.mp4"));
             let start = (v.from_s * f64::from(spec.fps)).round() as u64;
-            video_segment(&src, start, row.length, spec.fps, &segment)?;
+            match part.keep {
+                None => video_segment(&src, start, length, spec.fps, &segment)?,
+                Some(keep) => reencoded_segment(
+                    &src,
+                    start + keep.start,
+                    length,
+                    spec.fps,
+                    spec.codec,
+                    &segment,
+                )?,
+            }
             let bytes = std::fs::metadata(&segment).at(&segment)?.len();
             let filling = &mut videos[c];
             if filling.full(bytes, spec.limits.video_bytes) {
@@ -320,14 +290,14 @@ pub(crate) fn write_subset(
                 write_video(work, &camera.key, n, &filling.next_file(), spec.fps)?;
             }
             let before: u64 = filling.parts.iter().map(|(_, f)| f).sum();
-            filling.push((segment, row.length), bytes);
+            filling.push((segment, length), bytes);
             let (chunk, file) = chunk_file(filling.n);
             let fps = f64::from(spec.fps);
             refs.push(VideoRef {
                 chunk,
                 file,
                 from_s: before as f64 / fps,
-                to_s: (before + row.length) as f64 / fps,
+                to_s: (before + length) as f64 / fps,
             });
         }
         let (meta_chunk, meta_file) = chunk_file(k / CHUNKS_SIZE);
@@ -336,14 +306,15 @@ pub(crate) fn write_subset(
             data_chunk,
             data_file,
             from_index: first,
-            to_index: first + row.length,
+            to_index: first + length,
+            length,
             videos: refs,
             meta_chunk,
             meta_file,
             stats,
             ..row.clone()
         });
-        first += row.length;
+        first += length;
     }
     write_frames(work, data.n, &data.parts)?;
     for (camera, filling) in spec.cameras.iter().zip(&videos) {

@@ -17,7 +17,7 @@ use crate::tables::EpisodeRow;
 
 /// One histogram per channel of the frames `from_s .. + frames` of `video`, sampled as the
 /// recorder samples.
-fn video_histograms(
+pub(crate) fn video_histograms(
     video: &Path,
     from_s: f64,
     frames: u64,

@@ -129,6 +129,7 @@ pub fn modify_tasks(root: &Path, change: &TaskChange) -> Result<RetaskReport> {
             root,
             row,
             tasks: map,
+            keep: None,
         })
         .collect();
     write_subset(&parts, &used, &spec, &[], &work)?;

@@ -37,14 +37,20 @@ fn ffmpeg_args(camera: &CameraFeature, fps: u32, codec: VideoCodec, out: &Path) 
     .collect();
     args.push(format!("{}x{}", camera.width, camera.height));
     args.extend(["-r".into(), fps.to_string(), "-i".into(), "-".into()]);
-    match codec {
-        VideoCodec::H264 => {
-            args.extend(["-c:v", "libx264", "-preset", "veryfast", "-crf", "23"].map(String::from))
-        }
-        VideoCodec::Av1 => {
-            args.extend(["-c:v", "libsvtav1", "-preset", "10", "-crf", "30"].map(String::from))
-        }
+    args.extend(encoder_args(codec));
+    args.push(out.display().to_string());
+    args
+}
+
+/// The recorder's encoder settings for `codec` (codec, quality, key-frame interval, pixel
+/// format, mp4), which every re-encoding of a recorded video uses too.
+pub(crate) fn encoder_args(codec: VideoCodec) -> Vec<String> {
+    let mut args: Vec<String> = match codec {
+        VideoCodec::H264 => ["-c:v", "libx264", "-preset", "veryfast", "-crf", "23"],
+        VideoCodec::Av1 => ["-c:v", "libsvtav1", "-preset", "10", "-crf", "30"],
     }
+    .map(String::from)
+    .to_vec();
     args.extend([
         "-g".into(),
         GOP.to_string(),
@@ -53,7 +59,6 @@ fn ffmpeg_args(camera: &CameraFeature, fps: u32, codec: VideoCodec, out: &Path) 
         "-f".into(),
         "mp4".into(),
     ]);
-    args.push(out.display().to_string());
     args
 }
 

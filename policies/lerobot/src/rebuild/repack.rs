@@ -5,25 +5,26 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use arrow_array::{ArrayRef, BooleanArray, Int64Array, RecordBatch};
+use arrow_array::{ArrayRef, BooleanArray, Float32Array, Int64Array, RecordBatch};
 
-use super::create_parent;
+use super::{Keep, create_parent};
 use crate::error::{IoContext as _, LeRobotError, Result};
 use crate::meta::{data_file_path, data_path, video_path};
 use crate::pack::joined_video;
-use crate::resume::ints;
+use crate::resume::{floats, ints};
+use crate::spec::CAPTURE_TIME;
 use crate::tables::{EpisodeRow, read_parquet, write_parquet};
 
-/// Episode `row`'s frames from its data file, renumbered as episode `new_index` starting at
-/// global frame `first`.
+/// Episode `row`'s frames from its data file (only `keep`'s, re-timed from 0 at `fps`, where
+/// given), renumbered as episode `new_index` starting at global frame `first`.
 /// Also returns the episode's share of its data file's bytes (the size it will add to a file).
 pub(super) fn renumbered_frames(
     root: &Path,
     source: &mut SourceFile,
     row: &EpisodeRow,
-    new_index: u64,
-    first: u64,
+    (new_index, first): (u64, u64),
     tasks: &[i64],
+    keep: Option<(Keep, u32)>,
 ) -> Result<(RecordBatch, u64)> {
     let path = data_file_path(root, row.data_chunk, row.data_file);
     if source.path != path {
@@ -55,6 +56,15 @@ pub(super) fn renumbered_frames(
             ),
         ));
     }
+    let (batch, share, retimed) = match keep {
+        Some((k, fps)) => {
+            let cut = batch.slice(k.start as usize, k.len as usize);
+            let retimed = retimed_columns(&path, &cut, fps)?;
+            (cut, share * k.len / row.length.max(1), retimed)
+        }
+        None => (batch, share, Vec::new()),
+    };
+    let n = batch.num_rows();
     let schema = batch.schema();
     let mut failed = None;
     let columns: Vec<ArrayRef> = schema
@@ -62,6 +72,9 @@ pub(super) fn renumbered_frames(
         .iter()
         .zip(batch.columns())
         .map(|(f, c)| -> ArrayRef {
+            if let Some((_, new)) = retimed.iter().find(|(name, _)| name == f.name()) {
+                return new.clone();
+            }
             match f.name().as_str() {
                 "episode_index" => Arc::new(Int64Array::from(vec![new_index as i64; n])),
                 "index" => Arc::new(Int64Array::from_iter_values(
@@ -82,6 +95,40 @@ pub(super) fn renumbered_frames(
         return Err(e);
     }
     Ok((RecordBatch::try_new(schema, columns)?, share))
+}
+
+/// The time columns of `batch` (a cut of an episode) starting again from 0: `frame_index`
+/// counting from 0, `timestamp` at `fps`, and `capture_time_s` (where the set has it: sets
+/// recorded elsewhere may not) less the first kept frame's.
+fn retimed_columns(
+    path: &Path,
+    batch: &RecordBatch,
+    fps: u32,
+) -> Result<Vec<(&'static str, ArrayRef)>> {
+    let n = batch.num_rows();
+    let mut columns: Vec<(&'static str, ArrayRef)> = vec![
+        (
+            "frame_index",
+            Arc::new(Int64Array::from_iter_values(0..n as i64)),
+        ),
+        (
+            "timestamp",
+            Arc::new(Float32Array::from_iter_values(
+                (0..n).map(|i| (i as f64 / f64::from(fps)) as f32),
+            )),
+        ),
+    ];
+    if batch.column_by_name(CAPTURE_TIME).is_some() {
+        let captured = floats(path, batch, CAPTURE_TIME)?;
+        let first = captured.first().copied().unwrap_or(0.0);
+        columns.push((
+            CAPTURE_TIME,
+            Arc::new(Float32Array::from_iter_values(
+                captured.iter().map(|t| (t - first) as f32),
+            )),
+        ));
+    }
+    Ok(columns)
 }
 
 /// The frames' `task_index` column through `tasks` (old index → index in the new set).

@@ -51,11 +51,11 @@ fn record(rec: &mut Recorder, frames: usize, task: &str) -> pfp_lerobot::Episode
     rec.finish_episode(ep).unwrap()
 }
 
-fn info(root: &Path) -> serde_json::Value {
+pub(crate) fn info(root: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(root.join("meta/info.json")).unwrap()).unwrap()
 }
 
-fn pyarrow_check(root: &Path) -> Option<serde_json::Value> {
+pub(crate) fn pyarrow_check(root: &Path) -> Option<serde_json::Value> {
     let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let python = repo.join("third_party/pycheck/bin/python");
     if !python.exists() {
