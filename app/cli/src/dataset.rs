@@ -150,35 +150,11 @@ pub fn run(args: DatasetArgs) -> anyhow::Result<()> {
     }
 }
 
-/// `0-39,45,50-52` as episode numbers, sorted and without repeats.
-pub(crate) fn episode_list(text: &str) -> anyhow::Result<Vec<u64>> {
-    let mut out = Vec::new();
-    for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-        let number = |t: &str| {
-            t.trim()
-                .parse::<u64>()
-                .with_context(|| format!("`{t}` in --episodes is not an episode number"))
-        };
-        match part.split_once('-') {
-            Some((a, b)) => {
-                let (a, b) = (number(a)?, number(b)?);
-                anyhow::ensure!(a <= b, "--episodes range `{part}` runs backwards");
-                out.extend(a..=b);
-            }
-            None => out.push(number(part)?),
-        }
-    }
-    anyhow::ensure!(!out.is_empty(), "--episodes names no episode");
-    out.sort_unstable();
-    out.dedup();
-    Ok(out)
-}
-
 fn modify_tasks(args: ModifyTasksArgs) -> anyhow::Result<()> {
     let change = match &args.task {
         Some(task) => pfp_lerobot::TaskChange::Set {
             episodes: match &args.episodes {
-                Some(list) => episode_list(list)?,
+                Some(list) => crate::episode_list::episode_list(list)?,
                 None => Vec::new(),
             },
             task: task.clone(),
@@ -221,7 +197,7 @@ fn merge(args: MergeArgs) -> anyhow::Result<()> {
 
 fn split(args: SplitArgs) -> anyhow::Result<()> {
     let first = match (&args.episodes, args.fraction) {
-        (Some(list), _) => episode_list(list)?,
+        (Some(list), _) => crate::episode_list::episode_list(list)?,
         (None, Some(f)) => {
             let s = pfp_lerobot::summarize(&args.dir)
                 .with_context(|| format!("reading the data set {}", args.dir.display()))?;

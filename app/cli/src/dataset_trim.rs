@@ -28,7 +28,7 @@ pub fn run(args: TrimArgs) -> anyhow::Result<()> {
         args.min_still_s
     );
     let only = match &args.episodes {
-        Some(list) => Some(crate::dataset::episode_list(list)?),
+        Some(list) => Some(crate::episode_list::episode_list(list)?),
         None => None,
     };
     let rule = pfp_lerobot::TrimRule {

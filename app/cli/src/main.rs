@@ -14,6 +14,7 @@ mod dagger;
 mod dataset;
 mod dataset_trim;
 mod domain;
+mod episode_list;
 mod eval;
 mod export;
 mod find_port;
