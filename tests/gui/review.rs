@@ -78,11 +78,18 @@ fn a_recorded_set_is_listed_played_and_an_episode_deleted() {
     h.get_by_label(&episode_label(2)).click();
     step_until(&mut h, "the episode", |a| review(a).loaded.is_some());
     h.run();
+    // The frames are streamed: the decoder goes to the frame asked for.
+    let frame = |a: &PfpApp, k: u64| {
+        let loaded = &review(a).loaded.as_ref().expect("episode loaded").1;
+        loaded.frames.as_ref().expect("a camera").get(k)
+    };
+    step_until(&mut h, "frame 10 decoded", |a| frame(a, 10).is_some());
     let loaded = &review(h.state()).loaded.as_ref().expect("episode loaded").1;
-    let frames = loaded.frames.as_ref().expect("decoded frames");
-    assert_eq!(frames.frames.len(), 24);
+    let frames = loaded.frames.as_ref().expect("a camera");
+    assert_eq!(frames.source.len, 24);
     let grey = |f: &[u8]| f.iter().map(|&v| f64::from(v)).sum::<f64>() / f.len() as f64;
-    assert!((grey(&frames.frames[10]) - 90.0).abs() < 5.0);
+    assert!((grey(&frames.get(10).expect("decoded")) - 90.0).abs() < 5.0);
+    assert!(frames.peak_held() <= pfp_lab::review::WINDOW_FRAMES);
     assert_eq!(loaded.vectors[1].frames[12][1], 24.0 + 40.0);
     h.get_by_label(PLAY_LABEL).click();
     step_until(&mut h, "playing on", |a| review(a).frame >= 6);

@@ -1,7 +1,7 @@
 //! Benchmark (not a test): the review window on a large recorded set, headless (egui_kittest).
 //! Times opening (the list on screen), replaying every simulator episode for its success (on
-//! the worker, while the window draws), and the first frame of an episode; the longest GUI
-//! frame throughout; and the process's peak memory. Then, for reference, the same opening done
+//! the worker, while the window draws), the first frame of an episode, and playing it to its
+//! end (its frames streamed); the longest GUI frame throughout; and the process's peak memory. Then, for reference, the same opening done
 //! in one call, as the window did it on its own thread before.
 //!
 //! Run: `cargo bench -p pfp-cli --bench review --profile dev -- DATASET_DIR` (for example a set
@@ -43,11 +43,11 @@ fn main() {
             .as_ref()
             .map(|r| (r.set.is_some(), r.is_busy(), r.loaded.is_some()))
     };
-    let mut longest = Duration::ZERO;
-    let mut step = |h: &mut Harness<'_, PfpApp>| {
+    let longest = std::cell::Cell::new(Duration::ZERO);
+    let step = |h: &mut Harness<'_, PfpApp>| {
         let t = Instant::now();
         h.step();
-        longest = longest.max(t.elapsed());
+        longest.set(longest.get().max(t.elapsed()));
         std::thread::sleep(Duration::from_millis(5));
     };
     let t0 = Instant::now();
@@ -79,13 +79,34 @@ fn main() {
         .total_episodes;
     let t1 = Instant::now();
     h.state_mut().review.as_mut().unwrap().select(0);
+    // The first frame is on screen once the episode is loaded and its frame 0 decoded.
+    let frame_shown = |h: &Harness<'_, PfpApp>| {
+        let r = h.state().review.as_ref()?;
+        let (_, e) = r.loaded.as_ref()?;
+        e.frames.as_ref()?.get(r.frame as u64)
+    };
     loop {
         step(&mut h);
-        if review(&h).unwrap().2 {
+        if review(&h).unwrap().2 && frame_shown(&h).is_some() {
             break;
         }
     }
     let first_frame = t1.elapsed();
+    // Played to its end: the longest GUI frame while the frames stream.
+    let before_play = longest.replace(Duration::ZERO);
+    h.state_mut().review.as_mut().unwrap().play();
+    let t2 = Instant::now();
+    while h.state().review.as_ref().unwrap().is_playing() {
+        step(&mut h);
+    }
+    let played = t2.elapsed();
+    let (peak_held, len) = {
+        let r = h.state().review.as_ref().unwrap();
+        let (_, e) = r.loaded.as_ref().unwrap();
+        (e.frames.as_ref().map_or(0, |f| f.peak_held()), e.len())
+    };
+    let playing_longest = longest.get();
+    let longest = longest.get().max(before_play);
     println!("review of {dir}: {episodes} episodes");
     println!(
         "  listed (on screen) after      {:>8.0} ms",
@@ -98,6 +119,12 @@ fn main() {
     println!(
         "  first frame of episode 0 after {:>7.0} ms",
         first_frame.as_secs_f64() * 1e3
+    );
+    println!(
+        "  episode 0 played: {len} frames in {:.1} s, longest GUI frame {:.1} ms, \
+         at most {peak_held} frames held",
+        played.as_secs_f64(),
+        playing_longest.as_secs_f64() * 1e3
     );
     println!(
         "  longest GUI frame throughout  {:>8.1} ms",

@@ -12,6 +12,7 @@ pub mod overlay;
 mod plots;
 pub mod review;
 pub mod review_beliefs;
+mod review_frame;
 mod review_worker;
 pub mod takeover_ui;
 pub mod telemetry;

@@ -6,7 +6,6 @@ use std::collections::BTreeSet;
 use std::time::Instant;
 
 use eframe::egui::{self, Color32};
-use egui_plot::{Line, Plot, PlotPoints, VLine};
 
 use pfp_lab::review::{LoadedEpisode, ReviewSet};
 
@@ -34,15 +33,6 @@ pub fn episode_label(episode: u64) -> String {
 pub fn mark_label(episode: u64) -> String {
     format!("Delete episode {episode}")
 }
-
-const COLOURS: [Color32; 6] = [
-    Color32::from_rgb(230, 80, 80),
-    Color32::from_rgb(80, 200, 80),
-    Color32::from_rgb(90, 140, 255),
-    Color32::from_rgb(230, 200, 60),
-    Color32::from_rgb(200, 90, 230),
-    Color32::from_rgb(120, 220, 220),
-];
 
 /// The review window's state.
 #[derive(Default)]
@@ -167,6 +157,14 @@ impl ReviewWindow {
         let (Some((start, from)), Some((_, e))) = (self.playing, &self.loaded) else {
             return;
         };
+        // A frame not decoded yet holds the playing until it is (it waits, it does not skip).
+        if let Some(f) = &e.frames
+            && f.get(self.frame as u64).is_none()
+            && f.error().is_none()
+        {
+            self.playing = Some((now, self.frame));
+            return;
+        }
         let at = from + (now.duration_since(start).as_secs_f64() * e.fps) as usize;
         let last = e.len().saturating_sub(1);
         self.frame = at.min(last);
@@ -300,31 +298,8 @@ impl ReviewWindow {
         };
         let len = episode.len();
         let (id, fps) = (episode.episode, episode.fps);
-        if let Some(frames) = &episode.frames
-            && let Some(rgb) = frames.frames.get(self.frame)
-        {
-            let size = [frames.width as usize, frames.height as usize];
-            let image = egui::ColorImage::from_rgb(size, rgb);
-            let key = (id, self.frame);
-            match &mut self.texture {
-                Some((tex, shown)) if *shown != key => {
-                    tex.set(image, egui::TextureOptions::LINEAR);
-                    *shown = key;
-                }
-                Some(_) => {}
-                None => {
-                    let tex = ui
-                        .ctx()
-                        .load_texture("review", image, egui::TextureOptions::LINEAR);
-                    self.texture = Some((tex, key));
-                }
-            }
-            if let Some((tex, _)) = &self.texture {
-                let width = ui.available_width().min(480.0);
-                let height = width * frames.height as f32 / frames.width.max(1) as f32;
-                let sized = egui::load::SizedTexture::new(tex.id(), egui::vec2(width, height));
-                ui.add(egui::Image::from_texture(sized));
-            }
+        if let Some(frames) = &episode.frames {
+            crate::review_frame::frame_ui(ui, &mut self.texture, frames, (id, self.frame));
         }
         ui.horizontal(|ui| {
             if self.playing.is_some() {
@@ -348,34 +323,8 @@ impl ReviewWindow {
         }
         if let Some((_, episode)) = &self.loaded {
             for v in &episode.vectors {
-                vector_plot(ui, id, v, self.frame);
+                crate::review_frame::vector_plot(ui, id, v, self.frame);
             }
         }
     }
-}
-
-/// One vector feature of the episode against frames, the shown frame marked.
-fn vector_plot(ui: &mut egui::Ui, episode: u64, v: &pfp_lerobot::EpisodeVector, frame: usize) {
-    ui.label(&v.key);
-    Plot::new(format!("review {} {episode}", v.key))
-        .height(110.0)
-        .allow_drag(false)
-        .allow_zoom(false)
-        .allow_scroll(false)
-        .allow_boxed_zoom(false)
-        .x_axis_label("frame")
-        .show(ui, |plot| {
-            let joints = v.frames.first().map_or(0, Vec::len);
-            for j in 0..joints {
-                let points: PlotPoints = v
-                    .frames
-                    .iter()
-                    .enumerate()
-                    .map(|(t, row)| [t as f64, f64::from(row[j])])
-                    .collect();
-                let name = v.names.get(j).cloned().unwrap_or_else(|| j.to_string());
-                plot.line(Line::new(name, points).color(COLOURS[j % COLOURS.len()]));
-            }
-            plot.vline(VLine::new("frame", frame as f64).color(Color32::WHITE));
-        });
 }

@@ -20,6 +20,7 @@ pub mod parallel;
 pub mod progress;
 pub mod record;
 pub mod review;
+mod review_frames;
 pub mod rollout;
 pub mod sim_replay;
 pub mod stats;

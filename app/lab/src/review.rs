@@ -1,12 +1,14 @@
 //! Reviewing a recorded data set: its episodes, flags computed from their actions (still,
 //! jerky), success where the episode came from the simulator (replayed there), one episode's
-//! joint states, actions and camera frames (decoded by ffmpeg, as the recorder encodes them),
-//! and deleting the episodes marked for it.
+//! joint states, actions and camera frames (decoded by ffmpeg, as the recorder encodes them,
+//! and streamed: `review_frames`), and deleting the episodes marked for it.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
 use pfp_lerobot::{DatasetSummary, EpisodeSummaryRow, EpisodeVector};
+
+pub use crate::review_frames::{BEHIND_FRAMES, FrameSource, FrameStream, WINDOW_FRAMES};
 
 /// An episode whose every joint's action spans less than this never moved (degrees).
 pub const STILL_RANGE_DEG: f32 = 2.0;
@@ -160,30 +162,23 @@ impl ReviewSet {
     }
 }
 
-/// One episode loaded for playing: joint states, actions and the first camera's frames.
-#[derive(Debug, Clone)]
+/// One episode loaded for playing: joint states, actions and the first camera's frames
+/// (streamed: [`FrameStream`]).
+#[derive(Debug)]
 pub struct LoadedEpisode {
     pub episode: u64,
     pub fps: f64,
     /// `observation.state` then `action`, where the set has them.
     pub vectors: Vec<EpisodeVector>,
-    pub frames: Option<DecodedFrames>,
+    pub frames: Option<FrameStream>,
 }
 
-/// Decoded RGB frames of one episode, top row first.
-#[derive(Debug, Clone)]
-pub struct DecodedFrames {
-    pub width: u32,
-    pub height: u32,
-    pub frames: Vec<Vec<u8>>,
-}
-
-/// Frames wider than this are decoded scaled down (memory: a 30 s episode at 320 × 240 is
-/// about 200 MB).
+/// Frames wider than this are decoded scaled down.
 pub const MAX_DECODE_WIDTH: u32 = 320;
 
 impl LoadedEpisode {
-    /// Loads episode `k` of `set` (the vectors and, where it has a camera, its frames).
+    /// Loads episode `k` of `set`: its vectors, and where it has a camera, its frames start
+    /// decoding on their own thread.
     pub fn load(set: &ReviewSet, k: usize) -> anyhow::Result<Self> {
         let row = set
             .episode(k)
@@ -205,12 +200,15 @@ impl LoadedEpisode {
                 let [h, w, _] = shape[..] else {
                     anyhow::bail!("`{}` has no [height, width, 3] shape", video.key);
                 };
-                Some(decode(
-                    &set.root.join(&video.file),
-                    video.from_s,
-                    row.frames,
-                    (w as u32, h as u32),
-                )?)
+                let (width, height) = decoded_size(w as u32, h as u32);
+                Some(FrameStream::open(FrameSource {
+                    video: set.root.join(&video.file),
+                    from_s: video.from_s,
+                    fps: set.summary.fps,
+                    len: row.frames,
+                    width,
+                    height,
+                }))
             }
             None => None,
         };
@@ -238,25 +236,6 @@ fn decoded_size(width: u32, height: u32) -> (u32, u32) {
     }
     let h = (u64::from(height) * u64::from(MAX_DECODE_WIDTH) / u64::from(width)) as u32;
     (MAX_DECODE_WIDTH, (h / 2 * 2).max(2))
-}
-
-/// Decodes `frames` frames of `video` from `from_s` seconds (an episode's span).
-fn decode(
-    video: &Path,
-    from_s: f64,
-    frames: u64,
-    size: (u32, u32),
-) -> anyhow::Result<DecodedFrames> {
-    let (width, height) = decoded_size(size.0, size.1);
-    let mut out = Vec::with_capacity(frames as usize);
-    pfp_lerobot::decode_frames(video, from_s, frames, (width, height), |f| {
-        out.push(f.to_vec());
-    })?;
-    Ok(DecodedFrames {
-        width,
-        height,
-        frames: out,
-    })
 }
 
 /// What the PFP-family model `model` (a file, as `--policy` takes it) believes about each frame

@@ -66,4 +66,4 @@ pub use split::{SplitReport, first_fraction, split_episodes};
 pub use stats::Stats;
 pub use summary::{DatasetSummary, EpisodeSummaryRow, EpisodeVideo, FeatureSummary, summarize};
 pub use trim::{EpisodeTrim, TrimRule, plan_episode, plan_trim, trim_episodes};
-pub use video::{count_video_frames, decode_frames};
+pub use video::{count_video_frames, decode_frames, decode_frames_while};

@@ -246,8 +246,23 @@ pub fn decode_frames(
     video: &Path,
     from_s: f64,
     frames: u64,
-    (width, height): (u32, u32),
+    size: (u32, u32),
     mut each: impl FnMut(&[u8]),
+) -> Result<u64> {
+    decode_frames_while(video, from_s, frames, size, |f| {
+        each(f);
+        true
+    })
+}
+
+/// As [`decode_frames`], but `each` may end the decoding early by returning false (ffmpeg is
+/// stopped; what was decoded so far is counted, and that is no error).
+pub fn decode_frames_while(
+    video: &Path,
+    from_s: f64,
+    frames: u64,
+    (width, height): (u32, u32),
+    mut each: impl FnMut(&[u8]) -> bool,
 ) -> Result<u64> {
     let mut child = Command::new("ffmpeg")
         .args([
@@ -270,8 +285,13 @@ pub fn decode_frames(
     let mut decoded = 0u64;
     if let Some(out) = child.stdout.as_mut() {
         while decoded < frames && out.read_exact(&mut frame).is_ok() {
-            each(&frame);
             decoded += 1;
+            if !each(&frame) {
+                // Asked to stop: ffmpeg's exit status no longer says anything.
+                child.kill().ok();
+                child.wait().at(video)?;
+                return Ok(decoded);
+            }
         }
         // Drain what is left so that ffmpeg can exit.
         std::io::copy(out, &mut std::io::sink()).at(video)?;
