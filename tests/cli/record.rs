@@ -94,7 +94,14 @@ fn recorded_sim_episodes_agree_across_tables_videos_and_metadata() {
     assert_eq!(summary["episodes"][1]["sim"]["domain"], "train");
     for (episode, seed) in [(0usize, 0), (2, 7)] {
         let n = episode.to_string();
-        let replay = pfp(&["replay", "--dataset", ds_arg, "--episode", &n, "--sim"]);
+        // Episode 2 also goes to a live view's file.
+        let view = ds.with_file_name(format!("replay{episode}.rrd"));
+        let display = format!("rerun={}", view.display());
+        let mut args = vec!["replay", "--dataset", ds_arg, "--episode", &n, "--sim"];
+        if episode == 2 {
+            args.extend(["--display", &display]);
+        }
+        let replay = pfp(&args);
         let said = text(&replay.stdout);
         assert!(replay.status.success(), "{}", text(&replay.stderr));
         assert!(
@@ -108,6 +115,19 @@ fn recorded_sim_episodes_agree_across_tables_videos_and_metadata() {
             said.contains(&format!("success after {frames} steps")),
             "{said}"
         );
+        if episode == 2 {
+            // Every step was logged or, where the queue was full, counted as dropped.
+            let counts: Vec<u64> = said
+                .split("Rerun view: ")
+                .nth(1)
+                .expect("the view's line")
+                .split(|c: char| !c.is_ascii_digit())
+                .filter_map(|w| w.parse().ok())
+                .take(2)
+                .collect();
+            assert_eq!(counts.iter().sum::<u64>(), frames, "{said}");
+            assert!(counts[0] > 0 && std::fs::metadata(&view).expect("the .rrd").len() > 0);
+        }
     }
     // The app's review replays them too: every oracle episode succeeds.
     let review = pfp_lab::review::ReviewSet::open(&ds).expect("review");

@@ -18,8 +18,9 @@ pub struct ReplayArgs {
     /// The recorded LeRobot data set folder.
     #[arg(long)]
     pub dataset: PathBuf,
-    /// Stream each frame's recorded goal (degrees) and the goal written (ticks) to a Rerun
-    /// viewer (`rerun`, `rerun=ADDR`) or file (`rerun=FILE.rrd`).
+    /// Stream each frame's recorded goal (degrees) and the goal written (ticks; with `--sim`:
+    /// the simulator's goals and joints, degrees) to a Rerun viewer (`rerun`, `rerun=ADDR`) or
+    /// file (`rerun=FILE.rrd`).
     #[arg(long, value_parser = pfp_rerun::Target::parse)]
     pub display: Option<pfp_rerun::Target>,
     /// The episode to replay (numbered from 0).
@@ -87,6 +88,7 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
             episode: args.episode,
             domain: args.domain.as_deref(),
             seed: args.seed,
+            display: args.display.as_ref(),
         };
         return super::replay_sim::run(&replay, &goals);
     };

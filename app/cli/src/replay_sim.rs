@@ -5,7 +5,7 @@
 use pfp_lerobot::SimOrigin;
 use pfp_sim::SimPaths;
 
-use pfp_lab::sim_replay::replay_in_sim;
+use pfp_lab::sim_replay::replay_in_sim_each;
 
 /// Which recorded episode to replay, and the scene to replay it from where it is not the
 /// recorded one.
@@ -15,6 +15,9 @@ pub struct SimReplay<'a> {
     pub episode: u64,
     pub domain: Option<&'a str>,
     pub seed: Option<u64>,
+    /// Where the live view goes, if anywhere: the recorded goals, the simulator's goals and
+    /// its joints, per step (degrees).
+    pub display: Option<&'a pfp_rerun::Target>,
 }
 
 pub fn run(args: &SimReplay, goals: &[[f64; 6]]) -> anyhow::Result<()> {
@@ -39,7 +42,29 @@ pub fn run(args: &SimReplay, goals: &[[f64; 6]]) -> anyhow::Result<()> {
     let paths = SimPaths::under(&pfp_deploy::paths::repo_root());
     paths.check()?;
     pfp_sim::DomainSet::load(&paths.domains)?.resolve(&origin.domain)?;
-    let r = replay_in_sim(&mut pfp_sim::Env::new(&paths)?, &origin, goals)?;
+    let mut view = args
+        .display
+        .map(|t| pfp_rerun::CycleView::spawn(t, "replay"))
+        .transpose()?;
+    let deg = |v: [f64; 6]| Some(v.map(f64::to_degrees));
+    let r = replay_in_sim_each(&mut pfp_sim::Env::new(&paths)?, &origin, goals, |s| {
+        if let Some(v) = view.as_mut() {
+            v.cycle(pfp_rerun::Cycle {
+                series: [
+                    ("recorded", deg(s.recorded)),
+                    ("goal", deg(s.goal)),
+                    ("joints", deg(s.joints)),
+                ],
+            });
+        }
+    })?;
+    if let Some(v) = view {
+        let s = v.finish();
+        println!(
+            "Rerun view: {} frames logged, {} dropped, {} failed",
+            s.logged, s.skipped, s.failed
+        );
+    }
     let from = match &recorded {
         Some(o) if *o == origin => "as recorded",
         Some(_) => "given instead of the recorded one",

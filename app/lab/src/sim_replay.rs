@@ -54,12 +54,35 @@ pub struct SimReplay {
     pub max_goal_error_deg: f64,
 }
 
+/// One step of a replay in the simulator, as [`replay_in_sim_each`] hands it on (radians).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReplayStep {
+    /// The recorded frame stepped.
+    pub frame: usize,
+    /// Its recorded goals.
+    pub recorded: [f64; 6],
+    /// The simulator's goals after the step (the gripper: its command).
+    pub goal: [f64; 6],
+    /// The joints' positions after the step.
+    pub joints: [f64; 6],
+}
+
 /// Steps `goals` (radians: five arm joints, then the gripper) in `env` from a reset to
 /// `origin`.
 pub fn replay_in_sim(
     env: &mut Env,
     origin: &SimOrigin,
     goals: &[[f64; 6]],
+) -> anyhow::Result<SimReplay> {
+    replay_in_sim_each(env, origin, goals, |_| {})
+}
+
+/// As [`replay_in_sim`], handing each step to `each` (for a live view).
+pub fn replay_in_sim_each(
+    env: &mut Env,
+    origin: &SimOrigin,
+    goals: &[[f64; 6]],
+    mut each: impl FnMut(&ReplayStep),
 ) -> anyhow::Result<SimReplay> {
     let mut status = env.reset(origin.seed, &origin.domain)?;
     let mut max_error = 0.0f64;
@@ -85,6 +108,15 @@ pub fn replay_in_sim(
         for j in 0..ARM_JOINTS {
             max_error = max_error.max((after[j] - goal[j]).abs().to_degrees());
         }
+        let q = env.arm_qpos();
+        each(&ReplayStep {
+            frame: frames - 1,
+            recorded: *goal,
+            goal: std::array::from_fn(|j| {
+                after.get(j).copied().unwrap_or(env.gripper_command_rad())
+            }),
+            joints: std::array::from_fn(|j| q.get(j).copied().unwrap_or(env.gripper_qpos())),
+        });
     }
     Ok(SimReplay {
         frames,
