@@ -78,7 +78,7 @@ pub struct GuiArgs {
     #[arg(long)]
     takeover: bool,
     /// Stream the loop live to a Rerun viewer (`rerun`, `rerun=ADDR`) or file
-    /// (`rerun=FILE.rrd`), as `pfp run --display`.
+    /// (`rerun-save=FILE.rrd`, or `rerun=FILE.rrd`), as `pfp run --display`.
     #[arg(long, value_parser = pfp_rerun::Target::parse)]
     display: Option<pfp_rerun::Target>,
     /// Simulator: the stand-in operator (the oracle) takes over by its rule.

@@ -20,7 +20,7 @@ pub struct ReplayArgs {
     pub dataset: PathBuf,
     /// Stream each frame's recorded goal (degrees) and the goal written (ticks; with `--sim`:
     /// the simulator's goals and joints, degrees) to a Rerun viewer (`rerun`, `rerun=ADDR`) or
-    /// file (`rerun=FILE.rrd`).
+    /// file (`rerun-save=FILE.rrd`, or `rerun=FILE.rrd`).
     #[arg(long, value_parser = pfp_rerun::Target::parse)]
     pub display: Option<pfp_rerun::Target>,
     /// The episode to replay (numbered from 0).

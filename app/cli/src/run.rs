@@ -52,7 +52,7 @@ pub struct RunArgs {
     #[arg(long, value_enum)]
     takeover: Option<TakeoverMode>,
     /// Stream the loop live to a Rerun viewer: `rerun` (the local viewer), `rerun=ADDR` (a
-    /// viewer's gRPC address, `rerun+http://HOST:9876/proxy`) or `rerun=FILE.rrd` (a file).
+    /// viewer's gRPC address, `rerun+http://HOST:9876/proxy`) or `rerun-save=FILE.rrd` (a file; `rerun=FILE.rrd` for short).
     #[arg(long, value_parser = pfp_rerun::Target::parse)]
     display: Option<pfp_rerun::Target>,
     #[command(flatten)]

@@ -15,7 +15,7 @@ pub struct TeleopArgs {
     #[arg(long)]
     pub leader: String,
     /// Stream each cycle's leader and follower positions and goals to a Rerun viewer
-    /// (`rerun`, `rerun=ADDR`) or file (`rerun=FILE.rrd`).
+    /// (`rerun`, `rerun=ADDR`) or file (`rerun-save=FILE.rrd`, or `rerun=FILE.rrd`).
     #[arg(long, value_parser = pfp_rerun::Target::parse)]
     pub display: Option<pfp_rerun::Target>,
     /// Serial port of the follower arm.

@@ -47,16 +47,20 @@ pub enum Target {
 }
 
 impl Target {
-    /// `rerun`, `rerun=ADDR` (a viewer's address) or `rerun=FILE.rrd`.
+    /// `rerun`, `rerun=ADDR` (a viewer's address), `rerun-save=FILE` (LeRobot-style: a
+    /// recording to open later) or its shorthand `rerun=FILE.rrd`.
     pub fn parse(text: &str) -> anyhow::Result<Self> {
-        let rest = text.strip_prefix("rerun").with_context(|| {
-            format!("unknown display `{text}`: give rerun, rerun=ADDR or rerun=FILE.rrd")
-        })?;
+        const FORMS: &str = "give rerun, rerun=ADDR, rerun-save=FILE.rrd or rerun=FILE.rrd";
+        let rest = text
+            .strip_prefix("rerun")
+            .with_context(|| format!("unknown display `{text}`: {FORMS}"))?;
+        if let Some(file) = rest.strip_prefix("-save=") {
+            anyhow::ensure!(!file.is_empty(), "`rerun-save=` needs a file name");
+            return Ok(Self::Save(PathBuf::from(file)));
+        }
         match rest.strip_prefix('=') {
             None if rest.is_empty() => Ok(Self::Connect(None)),
-            None => {
-                anyhow::bail!("unknown display `{text}`: give rerun, rerun=ADDR or rerun=FILE.rrd")
-            }
+            None => anyhow::bail!("unknown display `{text}`: {FORMS}"),
             Some(value) if value.ends_with(".rrd") => Ok(Self::Save(PathBuf::from(value))),
             Some(value) if !value.is_empty() => Ok(Self::Connect(Some(value.to_string()))),
             Some(_) => anyhow::bail!("`rerun=` needs an address or a file ending in .rrd"),

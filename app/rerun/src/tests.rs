@@ -23,7 +23,11 @@ fn targets_parse_and_bad_ones_are_named() {
         Target::parse("rerun=run.rrd").unwrap(),
         Target::Save("run.rrd".into())
     );
-    for bad in ["rerunx", "rviz", "rerun="] {
+    assert_eq!(
+        Target::parse("rerun-save=runs/monday").unwrap(),
+        Target::Save("runs/monday".into())
+    );
+    for bad in ["rerunx", "rviz", "rerun=", "rerun-save=", "rerun-save"] {
         assert!(Target::parse(bad).is_err(), "{bad}");
     }
 }
