@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The table of scripts/measure_demos.sh's results, as Markdown: one row per finished
+"""The table of scripts/measure_demos.sh's (and measure_demos_baselines.sh's) results, as Markdown: one row per finished
 evaluation in OUT_DIR (eval_NAME.json), with the adaptation's wall time where it ran.
 
 Usage: scripts/demos_table.py OUT_DIR
@@ -24,6 +24,8 @@ ROWS = [
     ("desk_sim_only", "control: (c)'s 50 `from-camera` episodes alone", "0", "real"),
     ("desk_cotrain20_x3", "(c), the demonstrations weighted ×3", "20", "real"),
     ("desk_cotrain20_e30", "(c), 30 epochs", "20", "real"),
+    ("act50", "ACT from scratch (chunks of 20, temporal ensembling)", "50", "real"),
+    ("concat20", "Concat (simulator-trained) fine-tuned end to end", "20", "real"),
     ("shipped_train", "shipped int8 PFP", "0", "train"),
     ("cotrain20_train", "(b) cotrain", "20", "train"),
 ]
@@ -39,13 +41,16 @@ def main() -> None:
             continue
         e = json.loads(path.read_text())
         lo, hi = e["wilson95"]
-        p = e["perception"]
+        p = e.get("perception")  # none for policies without a state head (ACT, Concat)
+        errors = (
+            f"{p['cube_error_mm']['all']:.1f} / {p['target_error_mm']['all']:.1f}" if p else "–"
+        )
         adapt = out / f"adapt_{name.removesuffix('_train')}" / "adapt.json"
         wall = f"{json.loads(adapt.read_text())['wall_s']:.0f} s" if adapt.exists() else "–"
         print(
             f"| {label} | {demos} | {domain} | {e['successes']}/{e['episodes']} = "
             f"{e['success_rate']:.3f} [{lo:.3f}, {hi:.3f}] | "
-            f"{p['cube_error_mm']['all']:.1f} / {p['target_error_mm']['all']:.1f} | {wall} |"
+            f"{errors} | {wall} |"
         )
 
 
