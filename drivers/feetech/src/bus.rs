@@ -47,6 +47,10 @@ pub struct BusStats {
     /// did what was asked and reported a fault (overheat, overload, …) beside it.
     pub flagged_acks: u64,
     pub failures: u64,
+    /// Timeouts after which the bus was brought back in step by a marker read, and the late
+    /// replies dropped on the way (each would have answered a later request).
+    pub resyncs: u64,
+    pub stale_replies: u64,
 }
 
 impl BusStats {
@@ -85,6 +89,11 @@ pub struct Bus {
     rx: Vec<u8>,
     tx: Vec<u8>,
     abort: AbortHandle,
+    /// A reply timed out: the next attempt brings the bus back in step first.
+    unsettled: bool,
+    /// A resync heard nothing, and nothing was heard since: the servo is not answering, so a
+    /// timeout leaves nothing on its way.
+    silent: bool,
 }
 
 impl std::fmt::Debug for Bus {
@@ -113,6 +122,8 @@ impl Bus {
             rx: Vec::new(),
             tx: Vec::new(),
             abort: AbortHandle::default(),
+            unsettled: false,
+            silent: false,
         }
     }
 

@@ -64,6 +64,15 @@ fn ok(id: u8, params: &[u8]) -> Vec<u8> {
     encode_status(id, StatusErrors(0), params)
 }
 
+/// The packets sent with instruction `code`.
+fn sent_with(sent: &Mutex<Vec<Vec<u8>>>, code: u8) -> Vec<Vec<u8>> {
+    let sent = sent.lock().unwrap();
+    sent.iter()
+        .filter(|p| p.get(4) == Some(&code))
+        .cloned()
+        .collect()
+}
+
 #[test]
 fn timeout_follows_lerobots_formula() {
     let (bus, _) = bus(vec![]);
@@ -120,9 +129,42 @@ fn silence_fails_after_the_retries_with_a_timeout() {
         ),
         "{err}"
     );
-    assert_eq!(sent.lock().unwrap().len(), 3);
+    // Before the first retry one marker read listens for a late reply and hears nothing: the
+    // servo is silent, and its later timeouts need no marker until it is heard from again.
+    assert_eq!(sent_with(&sent, protocol::PING).len(), 3);
+    let markers = sent_with(&sent, protocol::READ);
+    assert_eq!(markers.len(), 1);
+    assert_eq!(markers[0][5..7], [0, 3], "{markers:?}");
     assert_eq!(bus.stats().timeouts, 3);
     assert_eq!(bus.stats().failures, 1);
+    assert!(bus.ping(3).is_err());
+    assert_eq!(sent_with(&sent, protocol::READ).len(), 1);
+    assert_eq!(bus.stats().resyncs, 0);
+}
+
+#[test]
+fn after_a_timeout_a_late_reply_is_dropped_before_the_marker_and_the_retry_gets_its_own() {
+    // A read of Goal_Position gets nothing; its reply comes late, after the marker read went
+    // out, followed by the marker's answer; the retry then reads its own value, not the late
+    // one (a status packet does not say which request it answers).
+    let late_then_marker = [ok(1, &[0x00, 0x08]), ok(1, &[1, 2, 3])].concat();
+    let script = vec![vec![], late_then_marker, ok(1, &[0x10, 0x00])];
+    let (mut bus, sent) = bus(script);
+    assert_eq!(bus.read_register(1, GOAL_POSITION).unwrap(), 16);
+    let stats = bus.stats();
+    assert_eq!(
+        (
+            stats.timeouts,
+            stats.resyncs,
+            stats.stale_replies,
+            stats.retries
+        ),
+        (1, 1, 1, 1)
+    );
+    // The first attempt, the marker (3 bytes from address 0), the retry.
+    let reads = sent_with(&sent, protocol::READ);
+    assert_eq!(reads.len(), 3);
+    assert_eq!(reads[1][5..7], [0, 3]);
 }
 
 #[test]
@@ -200,5 +242,5 @@ fn an_aborted_bus_gives_up_at_once_and_works_again_once_cleared() {
     assert!(sent.lock().unwrap().is_empty(), "nothing sent, no retries");
     abort.clear();
     assert!(bus.ping(1).is_err(), "no reply scripted: a timeout now");
-    assert_eq!(sent.lock().unwrap().len(), 3);
+    assert_eq!(sent_with(&sent, protocol::PING).len(), 3);
 }

@@ -1,6 +1,7 @@
 //! One transaction on the servo bus: the instruction sent, each status packet read back
-//! within its deadline (noise skipped, the abort flag polled), a damaged reply drained, and
-//! bounded retries with every failed attempt counted in [`BusStats`](super::BusStats).
+//! within its deadline (noise skipped, the abort flag polled), a damaged reply drained, the
+//! bus brought back in step after a timeout, and bounded retries with every failed attempt
+//! counted in [`BusStats`](super::BusStats).
 
 use std::time::{Duration, Instant};
 
@@ -8,8 +9,29 @@ use super::Bus;
 use crate::error::{Error, Result};
 use crate::protocol::{self, Frame, FrameError, OVERHEAD, StatusErrors};
 
+/// How a resync ended.
+enum Settled {
+    /// The marker was answered: nothing older can come.
+    Answered,
+    /// Nothing came at all: the servo is silent.
+    Silent,
+    /// Late packets kept coming and the markers ran out: the next attempt tries again.
+    Not,
+}
+
 /// How often a transaction waiting for its reply looks at the abort flag.
 const ABORT_POLL: Duration = Duration::from_millis(2);
+/// The resync marker after a timeout: a read from this read-only address (the firmware's
+/// version bytes), of these lengths in turn, less those the timed-out transaction expected
+/// (no register of the bus is 3, 5 or 6 bytes long).
+const MARKER_ADDR: u8 = 0;
+const MARKER_LENGTHS: [usize; 3] = [3, 5, 6];
+/// The first marker waits this many packet timeouts for its answer (late replies come first),
+/// the ones after it this many.
+const FIRST_PATIENCE: u32 = 4;
+const PATIENCE: u32 = 2;
+/// Markers sent at most before one attempt.
+const MARKER_ATTEMPTS: usize = 4;
 
 impl Bus {
     pub(super) fn with_retries<T>(
@@ -54,6 +76,17 @@ impl Bus {
         params: &[u8],
         expect: &[(u8, usize)],
     ) -> Result<Vec<Frame>> {
+        if self.unsettled {
+            let marker_id = match id {
+                protocol::BROADCAST_ID => expect.first().map_or(id, |(i, _)| *i),
+                _ => id,
+            };
+            match self.resync(marker_id, expect)? {
+                Settled::Answered => (self.unsettled, self.silent) = (false, false),
+                Settled::Silent => (self.unsettled, self.silent) = (false, true),
+                Settled::Not => {}
+            }
+        }
         self.send(id, code, params)?;
         let reply_bytes: usize = expect.iter().map(|(_, n)| OVERHEAD + n).sum();
         let timeout = self.packet_timeout(reply_bytes);
@@ -97,11 +130,21 @@ impl Bus {
                     if frame.code != 0 {
                         self.stats.flagged_acks += 1;
                     }
+                    self.silent = false;
                     frames.push(frame);
                 }
                 Err(e) => {
-                    if !matches!(e, Error::Timeout { .. }) {
-                        self.drain()?;
+                    match e {
+                        // Its reply may still come: the next attempt settles the bus first,
+                        // unless the servo has been silent since a marker heard nothing.
+                        Error::Timeout { received, .. } => {
+                            self.silent &= received == 0;
+                            self.unsettled |= !self.silent;
+                        }
+                        _ => {
+                            self.silent = false;
+                            self.drain()?;
+                        }
                     }
                     return Err(e);
                 }
@@ -175,6 +218,61 @@ impl Bus {
                 .map_err(|e| self.io_error(e))?;
             self.rx.extend_from_slice(&buf[..n]);
         }
+    }
+
+    /// Before the first attempt after a timeout. The timed-out reply may still be on its way,
+    /// and a status packet names the servo but not the request it answers: taken by the next
+    /// read of the same servo and length, it would give that read another register's value,
+    /// and every read after it the one before its own. So a marker is sent to `id` (a read
+    /// from the read-only address 0, of a length this attempt does not expect), and every
+    /// packet before the marker's answer is dropped: replies come back in the order of their
+    /// requests, so nothing older can follow it. A marker that times out while late packets
+    /// were still coming in is followed by another of a different length; one that hears
+    /// nothing at all ends it: the servo is silent, nothing is on its way, and until it is
+    /// heard from again its timeouts need no marker. Unsettled, the attempt after this one
+    /// tries again.
+    fn resync(&mut self, id: u8, expect: &[(u8, usize)]) -> Result<Settled> {
+        if id == protocol::BROADCAST_ID {
+            return Ok(Settled::Not);
+        }
+        let mut lengths = MARKER_LENGTHS
+            .into_iter()
+            .filter(|l| expect.iter().all(|(_, n)| n != l))
+            .cycle();
+        for attempt in 0..MARKER_ATTEMPTS {
+            let len = lengths.next().unwrap_or(MARKER_LENGTHS[0]);
+            self.send(id, protocol::READ, &[MARKER_ADDR, len as u8])?;
+            let patience = if attempt == 0 {
+                FIRST_PATIENCE
+            } else {
+                PATIENCE
+            };
+            let timeout = self.packet_timeout(OVERHEAD + len) * patience;
+            let deadline = Instant::now() + timeout;
+            let mut heard = false;
+            loop {
+                match self.next_frame(deadline, id, (protocol::READ, timeout)) {
+                    Ok(frame) if frame.id == id && frame.params.len() == len => {
+                        self.stats.resyncs += 1;
+                        return Ok(Settled::Answered);
+                    }
+                    Ok(_) => {
+                        self.stats.stale_replies += 1;
+                        heard = true;
+                    }
+                    Err(Error::Corrupt { .. }) => heard = true,
+                    Err(Error::Timeout { received, .. }) => {
+                        heard |= received > 0;
+                        break;
+                    }
+                    Err(e) => return Err(e),
+                }
+            }
+            if !heard {
+                return Ok(Settled::Silent);
+            }
+        }
+        Ok(Settled::Not)
     }
 
     fn check_abort(&self) -> Result<()> {

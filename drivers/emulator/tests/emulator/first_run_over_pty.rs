@@ -421,3 +421,51 @@ fn teleop_stops_after_ten_failed_telemetry_reads_in_a_row_and_the_broadcast_lets
     // The torque off at the end gets no replies either; its broadcast still reaches every servo.
     assert!(follower_emu.bus().servos.iter().all(|s| !s.torque_on()));
 }
+
+#[test]
+fn a_reply_that_comes_after_its_timeout_is_never_taken_for_the_next_reads_answer() {
+    // A third of the replies come 30 ms late, past the bus's 10 ms of slack: the read gives up
+    // (and retries) before its reply arrives. A status packet names the servo but not the
+    // register, so a reply still on its way must not answer a later read.
+    let emu = with_faults(Faults {
+        late: 0.33,
+        late_ms: 30,
+        seed: 7,
+        ..Faults::default()
+    });
+    let transport = SerialTransport::open(&emu.port(), 1_000_000).unwrap();
+    let mut bus = Bus::new(
+        Box::new(transport),
+        BusConfig {
+            latency: Duration::from_millis(10),
+            ..BusConfig::default()
+        },
+    );
+    // Two registers of the same length that hold different values.
+    let registers = [reg::MIN_POSITION_LIMIT, reg::MAX_POSITION_LIMIT];
+    let held: Vec<i32> = registers
+        .iter()
+        .map(|&r| emu.bus().servos[0].get(r))
+        .collect();
+    assert_ne!(held[0], held[1]);
+    let (mut answered, mut wrong) = (0, Vec::new());
+    for i in 0..80 {
+        let k = i % 2;
+        if let Ok(v) = bus.read_register(1, registers[k]) {
+            answered += 1;
+            if v != held[k] {
+                wrong.push((i, registers[k].name, v));
+            }
+        }
+    }
+    assert!(emu.stats().late > 5, "{:?}", emu.stats());
+    assert!(answered > 20, "{answered} of 80 reads answered");
+    assert!(
+        wrong.is_empty(),
+        "reads answered with another register's value: {wrong:?}"
+    );
+    // The late replies were dropped on the way back in step, and counted.
+    let stats = bus.stats();
+    assert!(stats.resyncs > 0 && stats.stale_replies > 0, "{stats:?}");
+    eprintln!("{answered} of 80 answered; {stats:?}; {:?}", emu.stats());
+}
