@@ -46,7 +46,14 @@ def main() -> None:
             f"{p['cube_error_mm']['all']:.1f} / {p['target_error_mm']['all']:.1f}" if p else "–"
         )
         adapt = out / f"adapt_{name.removesuffix('_train')}" / "adapt.json"
-        wall = f"{json.loads(adapt.read_text())['wall_s']:.0f} s" if adapt.exists() else "–"
+        wall = "–"
+        if adapt.exists():
+            record = json.loads(adapt.read_text())
+            commands = [step["command"] for step in record["steps"]]
+            # A run that resumed records only the steps it ran: its time is not the whole.
+            resumed = not commands[0].startswith("pfp collect") and "--data" in commands[0] and (
+                name.startswith(("cotrain", "desk_cotrain")))
+            wall = "resumed, not timed" if resumed else f"{record['wall_s']:.0f} s"
         print(
             f"| {label} | {demos} | {domain} | {e['successes']}/{e['episodes']} = "
             f"{e['success_rate']:.3f} [{lo:.3f}, {hi:.3f}] | "

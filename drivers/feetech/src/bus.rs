@@ -91,9 +91,9 @@ pub struct Bus {
     abort: AbortHandle,
     /// A reply timed out: the next attempt brings the bus back in step first.
     unsettled: bool,
-    /// A resync heard nothing, and nothing was heard since: the servo is not answering, so a
-    /// timeout leaves nothing on its way.
-    silent: bool,
+    /// The servo of a resync that heard nothing, while nothing was heard since: it is not
+    /// answering, so its timeouts leave nothing on the way.
+    silent: Option<u8>,
 }
 
 impl std::fmt::Debug for Bus {
@@ -123,7 +123,7 @@ impl Bus {
             tx: Vec::new(),
             abort: AbortHandle::default(),
             unsettled: false,
-            silent: false,
+            silent: None,
         }
     }
 

@@ -22,8 +22,8 @@ enum Settled {
 /// How often a transaction waiting for its reply looks at the abort flag.
 const ABORT_POLL: Duration = Duration::from_millis(2);
 /// The resync marker after a timeout: a read from this read-only address (the firmware's
-/// version bytes), of these lengths in turn, less those the timed-out transaction expected
-/// (no register of the bus is 3, 5 or 6 bytes long).
+/// version bytes), of these lengths in turn, less those the next attempt expects (no register
+/// of the bus is 3, 5 or 6 bytes long).
 const MARKER_ADDR: u8 = 0;
 const MARKER_LENGTHS: [usize; 3] = [3, 5, 6];
 /// The first marker waits this many packet timeouts for its answer (late replies come first),
@@ -82,8 +82,8 @@ impl Bus {
                 _ => id,
             };
             match self.resync(marker_id, expect)? {
-                Settled::Answered => (self.unsettled, self.silent) = (false, false),
-                Settled::Silent => (self.unsettled, self.silent) = (false, true),
+                Settled::Answered => (self.unsettled, self.silent) = (false, None),
+                Settled::Silent => (self.unsettled, self.silent) = (false, Some(marker_id)),
                 Settled::Not => {}
             }
         }
@@ -130,19 +130,19 @@ impl Bus {
                     if frame.code != 0 {
                         self.stats.flagged_acks += 1;
                     }
-                    self.silent = false;
+                    self.silent = None;
                     frames.push(frame);
                 }
                 Err(e) => {
                     match e {
                         // Its reply may still come: the next attempt settles the bus first,
-                        // unless the servo has been silent since a marker heard nothing.
+                        // unless this servo has been silent since a marker heard nothing.
                         Error::Timeout { received, .. } => {
-                            self.silent &= received == 0;
-                            self.unsettled |= !self.silent;
+                            self.silent = self.silent.filter(|&s| s == want_id && received == 0);
+                            self.unsettled |= self.silent.is_none();
                         }
                         _ => {
-                            self.silent = false;
+                            self.silent = None;
                             self.drain()?;
                         }
                     }
