@@ -18,6 +18,7 @@ use std::path::Path;
 
 use crate::error::Result;
 use crate::meta::video_file_path;
+use crate::read::EpisodeVector;
 use crate::rebuild::{Keep, Part, check_episodes, fresh_work_dir, own_tasks, read_set};
 use crate::rebuild::{swap_in, write_subset};
 use crate::stats::Stats;
@@ -106,16 +107,29 @@ pub fn plan_episode(episode: u64, actions: &[Vec<f32>], fps: f64, rule: &TrimRul
 /// in `only`), in episode order.
 pub fn plan_trim(root: &Path, rule: &TrimRule, only: Option<&[u64]>) -> Result<Vec<EpisodeTrim>> {
     let (spec, rows) = read_set(root)?;
-    if let Some(only) = only {
-        check_episodes(root, &rows, only)?;
-    }
     let actions = crate::read::read_all_episode_vectors(root, &["action"])?;
-    let fps = f64::from(spec.fps);
-    Ok(actions
+    plan_from(root, &rows, f64::from(spec.fps), &actions, rule, only)
+}
+
+/// The plan of [`plan_trim`] from the set's rows and its episodes' vectors (`action` among
+/// them), read once by the caller.
+fn plan_from(
+    root: &Path,
+    rows: &[EpisodeRow],
+    fps: f64,
+    episodes: &[(u64, Vec<EpisodeVector>)],
+    rule: &TrimRule,
+    only: Option<&[u64]>,
+) -> Result<Vec<EpisodeTrim>> {
+    if let Some(only) = only {
+        check_episodes(root, rows, only)?;
+    }
+    Ok(episodes
         .iter()
         .filter(|(e, _)| only.is_none_or(|o| o.contains(e)))
-        .map(|(e, v)| {
-            let frames = v.first().map_or(&[][..], |a| a.frames.as_slice());
+        .map(|(e, vs)| {
+            let action = vs.iter().find(|v| v.key == "action");
+            let frames = action.map_or(&[][..], |a| a.frames.as_slice());
             plan_episode(*e, frames, fps, rule)
         })
         .collect())
@@ -128,13 +142,13 @@ pub fn trim_episodes(
     rule: &TrimRule,
     only: Option<&[u64]>,
 ) -> Result<Vec<EpisodeTrim>> {
-    let plan = plan_trim(root, rule, only)?;
-    if !plan.iter().any(EpisodeTrim::cut) {
-        return Ok(plan);
-    }
     let (spec, rows) = read_set(root)?;
     let keys: Vec<&str> = spec.vectors.iter().map(|v| v.key.as_str()).collect();
     let vectors = crate::read::read_all_episode_vectors(root, &keys)?;
+    let plan = plan_from(root, &rows, f64::from(spec.fps), &vectors, rule, only)?;
+    if !plan.iter().any(EpisodeTrim::cut) {
+        return Ok(plan);
+    }
     let fps = f64::from(spec.fps);
     let mut new_rows: Vec<(EpisodeRow, Option<Keep>)> = Vec::with_capacity(rows.len());
     for row in &rows {
@@ -150,9 +164,9 @@ pub fn trim_episodes(
             len: t.kept(),
         };
         let kept = keep.start as usize..(keep.start + keep.len) as usize;
+        let own = vectors.iter().find(|(e, _)| *e == row.episode_index);
         let mut stats = row.stats.clone();
         for s in &mut stats {
-            let own = vectors.iter().find(|(e, _)| *e == row.episode_index);
             if let Some(v) = own.and_then(|(_, vs)| vs.iter().find(|v| v.key == s.key)) {
                 let dim = v.names.len().max(1);
                 let flat: Vec<f64> = v.frames[kept.clone()]
