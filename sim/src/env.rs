@@ -10,7 +10,10 @@ use crate::knobs;
 use crate::rng::EpisodeRng;
 use crate::{DomainSet, SUBSTEPS, SimError, SimPaths, Task};
 
+mod kinematics;
 mod observe;
+
+pub use kinematics::GraspPose;
 
 use crate::ids::Ids;
 

@@ -28,7 +28,7 @@ mod task;
 
 pub use camera_effects::CameraEffects;
 pub use domain::{CameraKnobs, Domain, DomainSet, is_domain_file};
-pub use env::{Env, EpisodeStatus};
+pub use env::{Env, EpisodeStatus, GraspPose};
 pub use error::SimError;
 pub use oracle::{NominalProbe, Oracle, OraclePhase, reach};
 pub use paths::SimPaths;

@@ -184,21 +184,14 @@ fn a_set_recorded_in_the_simulator_trains_act_and_pfp_without_its_privileged_col
     // The PFP family learns the recorded actions; with no labels its state terms are zero.
     let net = dir.path().join("pfp");
     let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/pfp_int8.onnx");
-    let o = pfp(&[
-        "train",
-        "--data",
-        s(&ds),
-        "--out",
-        s(&net),
-        "--init",
-        s(&shipped),
-        "--epochs",
-        "1",
-        "--batch",
-        "16",
-        "--warmup-steps",
-        "2",
-    ]);
+    let train_pfp = |data: &Path, out: &Path, extra: &[&str]| {
+        let mut args = vec!["train", "--init", s(&shipped)];
+        args.extend(["--data", s(data), "--out", s(out)]);
+        args.extend(["--epochs", "1", "--batch", "16", "--warmup-steps", "2"]);
+        args.extend(extra);
+        pfp(&args)
+    };
+    let o = train_pfp(&ds, &net, &[]);
     assert!(o.status.success(), "{}", text(&o));
     let t = text(&o);
     assert!(
@@ -206,6 +199,17 @@ fn a_set_recorded_in_the_simulator_trains_act_and_pfp_without_its_privileged_col
         "{t}"
     );
     assert!(net.join("model.safetensors").is_file(), "{t}");
+    // With hindsight labels (from the joints alone: the set without its privileged columns),
+    // both episodes are labelled and the state loss has terms.
+    let labelled = dir.path().join("pfp-hindsight");
+    let o = train_pfp(&stripped, &labelled, &["--hindsight-labels"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    assert!(t.contains("hindsight labels on 2 episodes"), "{t}");
+    assert!(
+        !t.contains("state 0.0000") && !t.contains("cube 0.0 mm"),
+        "{t}"
+    );
 
     // Without this app's marker, arm joints all within ±100 (as the oracle's are) could be
     // degrees or LeRobot's range units: refused, until --units says which.

@@ -79,6 +79,9 @@ fn read_flags(r: &crate::train_args::RecordedArgs) -> Vec<String> {
     if let Some(c) = &r.camera {
         flags.extend(["--camera".to_string(), c.clone()]);
     }
+    if r.hindsight_labels {
+        flags.push("--hindsight-labels".to_string());
+    }
     flags
 }
 

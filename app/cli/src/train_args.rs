@@ -90,6 +90,11 @@ pub struct RecordedArgs {
     /// `observation.images.front`).
     #[arg(long)]
     pub camera: Option<String>,
+    /// Label recorded frames with the scene state that each episode's grasp and release show
+    /// through the arm's forward kinematics: the cube where the gripper closed on it, the
+    /// target where it opened (from the recorded joints only; see `app/README.md`).
+    #[arg(long)]
+    pub hindsight_labels: bool,
 }
 
 /// `--train-only`.

@@ -24,6 +24,7 @@ pub fn episode_dirs(args: &TrainArgs, per_step: bool) -> anyhow::Result<Vec<Path
         units: r.units,
         half_spans_rad,
         camera: r.camera.clone(),
+        hindsight: r.hindsight_labels,
     };
     let mut dirs = Vec::with_capacity(args.data.len());
     for dir in &args.data {
@@ -51,7 +52,7 @@ pub fn episode_dirs(args: &TrainArgs, per_step: bool) -> anyhow::Result<Vec<Path
         println!(
             "recorded set {}: {} episodes, {} frames ({} converted now), arm in {}, gripper in {}, \
              camera {}; {} frames step further than the policy's largest step (clipped in the \
-             PFP's actions; largest {:.1}°); no scene-state labels",
+             PFP's actions; largest {:.1}°); {}",
             dir.display(),
             report.episodes,
             report.frames,
@@ -65,6 +66,14 @@ pub fn episode_dirs(args: &TrainArgs, per_step: bool) -> anyhow::Result<Vec<Path
             report.camera,
             report.clipped_steps,
             report.largest_step_rad.to_degrees(),
+            match &report.labelled {
+                None => "no scene-state labels".to_string(),
+                Some(l) => format!(
+                    "hindsight labels on {} episodes (none on {} without a grasp, {} without a \
+                     release, {} with empty jaws)",
+                    l.episodes, l.no_grasp, l.no_release, l.empty_jaws
+                ),
+            },
         );
         if let Some(recorded) = report.recorded_frames {
             println!(

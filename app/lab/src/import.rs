@@ -30,11 +30,10 @@
 //! metadata and of these options; episodes already there are kept, so an interrupted import
 //! resumes, and a changed set or option imports afresh.
 
-use std::hash::{Hash as _, Hasher as _};
 use std::path::{Path, PathBuf};
 
 use anyhow::Context as _;
-use pfp_api::{ARM_JOINTS, IMAGE_SIDE};
+use pfp_api::{ARM_JOINTS, IMAGE_SIDE, SCENE_STATE_DIM};
 use pfp_camera::centre_square;
 use pfp_dataset::{Episode, file_name};
 use pfp_deploy::INTERVENTION;
@@ -42,8 +41,12 @@ use pfp_deploy::joint_units::{DatasetUnits, UnitsFlag, dataset_units};
 use pfp_lerobot::DatasetSummary;
 
 mod convert;
+pub mod hindsight;
+mod set_files;
 
 use convert::{check_names, count_steps, episode_from, rows_rad};
+use hindsight::NoLabels;
+use set_files::{cache_dir, pick_camera};
 
 /// Bumped when the conversion changes, so that older caches are not reused.
 const IMPORT_VERSION: u32 = 1;
@@ -63,6 +66,9 @@ pub struct ImportOptions {
     pub half_spans_rad: [f64; ARM_JOINTS],
     /// The camera (`observation.images.<name>`, or just `<name>`) where the set has several.
     pub camera: Option<String>,
+    /// Label the frames with the scene state that each episode's grasp and release show
+    /// ([`hindsight`], `--hindsight-labels`).
+    pub hindsight: bool,
 }
 
 impl Default for ImportOptions {
@@ -71,6 +77,7 @@ impl Default for ImportOptions {
             units: UnitsFlag::Auto,
             half_spans_rad: pfp_deploy::joint_units::model_half_spans_rad(),
             camera: None,
+            hindsight: false,
         }
     }
 }
@@ -98,6 +105,40 @@ pub struct ImportReport {
     /// this many recorded frames.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub recorded_frames: Option<usize>,
+    /// With hindsight labels: how many recorded episodes got them, and why the others did not.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub labelled: Option<Labelled>,
+}
+
+/// The recorded episodes that got hindsight labels, and the reasons of those that did not.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct Labelled {
+    pub episodes: usize,
+    pub no_grasp: usize,
+    pub no_release: usize,
+    pub empty_jaws: usize,
+}
+
+impl Labelled {
+    fn count(&mut self, labels: &Result<Vec<[f32; SCENE_STATE_DIM]>, NoLabels>) {
+        match labels {
+            Ok(_) => self.episodes += 1,
+            Err(NoLabels::NoGrasp) => self.no_grasp += 1,
+            Err(NoLabels::NoRelease) => self.no_release += 1,
+            Err(NoLabels::EmptyJaws) => self.empty_jaws += 1,
+        }
+    }
+}
+
+/// The grasp point at each recorded frame, by the forward kinematics of its joints.
+fn grasp_points(kin: &mut pfp_sim::Env, states: &[[f64; 6]]) -> Vec<[f64; 3]> {
+    states
+        .iter()
+        .map(|q| {
+            let arm = std::array::from_fn(|j| q[j]);
+            kin.grasp_pose_at(arm, q[ARM_JOINTS]).point
+        })
+        .collect()
 }
 
 /// The runs of frames (start..end) where the operator drove.
@@ -148,70 +189,6 @@ pub fn is_lerobot_set(dir: &Path) -> bool {
     dir.join("meta/info.json").is_file()
 }
 
-/// The camera to read: the one asked for, else the set's only one.
-fn pick_camera(
-    summary: &DatasetSummary,
-    asked: Option<&str>,
-) -> anyhow::Result<(String, u32, u32)> {
-    let cameras: Vec<_> = summary
-        .features
-        .iter()
-        .filter(|f| f.dtype == "video")
-        .collect();
-    let names: Vec<&str> = cameras.iter().map(|f| f.key.as_str()).collect();
-    let chosen = match asked {
-        Some(a) => cameras
-            .iter()
-            .find(|f| f.key == a || f.key.strip_prefix("observation.images.") == Some(a))
-            .with_context(|| format!("the data set has no camera `{a}` (it has {names:?})"))?,
-        None => match cameras[..] {
-            [only] => only,
-            [] => anyhow::bail!("the data set has no camera video: a policy needs images"),
-            _ => anyhow::bail!(
-                "the data set has several cameras {names:?}: choose one with --camera"
-            ),
-        },
-    };
-    let [h, w, 3] = chosen.shape[..] else {
-        anyhow::bail!(
-            "`{}` is not [height, width, 3] (shape {:?})",
-            chosen.key,
-            chosen.shape
-        );
-    };
-    Ok((chosen.key.clone(), w as u32, h as u32))
-}
-
-/// The cache folder for `set` under `cache_root`, named after the set and a fingerprint of its
-/// metadata (info, episode table) and of the options.
-fn cache_dir(set: &Path, cache_root: &Path, key: &str) -> anyhow::Result<PathBuf> {
-    let mut h = std::hash::DefaultHasher::new();
-    IMPORT_VERSION.hash(&mut h);
-    key.hash(&mut h);
-    let meta = set.join("meta");
-    let mut files = vec![meta.join("info.json")];
-    files.extend(pfp_lerobot::episode_table_files(set));
-    for f in files {
-        std::fs::read(&f)
-            .with_context(|| format!("reading {}", f.display()))?
-            .hash(&mut h);
-    }
-    let name: String = set
-        .file_name()
-        .and_then(|n| n.to_str())
-        .unwrap_or("set")
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    Ok(cache_root.join(format!("{name}-{:016x}", h.finish())))
-}
-
 /// A recorded set opened for reading episodes in the policy's units.
 struct Reader<'a> {
     set: &'a Path,
@@ -258,8 +235,13 @@ impl<'a> Reader<'a> {
         Ok(Rows { states, goals })
     }
 
-    /// Episode `k` as training steps (its video decoded).
-    fn episode(&self, k: usize, rows: &Rows) -> anyhow::Result<Episode> {
+    /// Episode `k` as training steps (its video decoded), with the state labels if given.
+    fn episode(
+        &self,
+        k: usize,
+        rows: &Rows,
+        labels: Option<Vec<[f32; SCENE_STATE_DIM]>>,
+    ) -> anyhow::Result<Episode> {
         let row = &self.summary.episodes[k];
         let what = || format!("episode {} of {}", row.episode, self.set.display());
         let (camera, width, height) = (&self.camera.0, self.camera.1, self.camera.2);
@@ -277,7 +259,7 @@ impl<'a> Reader<'a> {
             |f| images.push(centre_square(f, width, height, IMAGE_SIDE as u32)),
         )
         .with_context(what)?;
-        episode_from(&rows.states, &rows.goals, images, self.summary.fps)
+        episode_from(&rows.states, &rows.goals, images, self.summary.fps, labels)
     }
 }
 
@@ -296,7 +278,7 @@ pub fn recorded_episode(set: &Path, k: usize, opts: &ImportOptions) -> anyhow::R
         .get(k)
         .with_context(|| format!("{} has no episode {k}", set.display()))?;
     let v = pfp_lerobot::read_episode_vectors(set, row.episode, &["action", "observation.state"])?;
-    reader.episode(k, &reader.rows(k, &v)?)
+    reader.episode(k, &reader.rows(k, &v)?, None)
 }
 
 /// Imports the recorded set at `set` into a cache folder under `cache_root`, calling
@@ -317,10 +299,15 @@ pub fn import_set(
         opts.half_spans_rad.map(f64::to_bits)
     );
     let takeovers = summary.features.iter().any(|f| f.key == INTERVENTION);
-    let key = if takeovers {
-        format!("{key} operator segments")
-    } else {
-        key
+    let key = match (takeovers, opts.hindsight) {
+        (false, false) => key,
+        (t, h) => format!("{key} operator segments {t} hindsight {h}"),
+    };
+    let mut kin = match opts.hindsight {
+        true => Some(pfp_sim::Env::new(&pfp_sim::SimPaths::under(
+            &pfp_deploy::paths::repo_root(),
+        ))?),
+        false => None,
     };
     let dir = cache_dir(set, cache_root, &key)?;
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -341,6 +328,7 @@ pub fn import_set(
         gripper_percent: units.gripper_percent,
         camera,
         recorded_frames: takeovers.then_some(0),
+        labelled: opts.hindsight.then(Labelled::default),
     };
     let total = summary.episodes.len();
     let mut written = 0;
@@ -351,6 +339,13 @@ pub fn import_set(
             .with_context(|| format!("episode {} of {}: no frames", row.episode, set.display()))?;
         let rows = reader.rows(k, v)?;
         count_steps(&rows.states, &rows.goals, &mut report);
+        let labels = kin.as_mut().map(|kin| {
+            let points = grasp_points(kin, &rows.states);
+            hindsight::hindsight_states(&rows.states, &rows.goals, &points)
+        });
+        if let (Some(l), Some(counts)) = (&labels, report.labelled.as_mut()) {
+            counts.count(l);
+        }
         let whole = 0..rows.goals.len();
         let parts = match v.get(2) {
             Some(i) => operator_segments(&i.frames),
@@ -359,7 +354,7 @@ pub fn import_set(
         // Episodes written before an interruption are complete (each is written atomically).
         let missing = (written..written + parts.len()).any(|n| !dir.join(file_name(n)).is_file());
         if missing {
-            let ep = reader.episode(k, &rows)?;
+            let ep = reader.episode(k, &rows, labels.and_then(Result::ok))?;
             for (n, part) in (written..).zip(&parts) {
                 ep.slice(part.clone()).write(
                     &dir,

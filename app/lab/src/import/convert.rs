@@ -1,7 +1,7 @@
 //! The conversion of recorded rows into the policy's units and training steps (see the
 //! module above for the rules).
 
-use pfp_api::{ARM_JOINTS, MAX_ARM_DELTA_RAD, gripper_goal_closes};
+use pfp_api::{ARM_JOINTS, MAX_ARM_DELTA_RAD, SCENE_STATE_DIM, gripper_goal_closes};
 use pfp_dataset::{Episode, Step};
 use pfp_deploy::joint_units::{DatasetUnits, gripper_range_rad};
 use pfp_lerobot::SO101_POSITION_NAMES;
@@ -58,9 +58,10 @@ pub(super) fn episode_from(
     goals: &[[f64; 6]],
     images: Vec<Vec<u8>>,
     fps: f64,
+    labels: Option<Vec<[f32; SCENE_STATE_DIM]>>,
 ) -> anyhow::Result<Episode> {
     let mut ep = Episode {
-        unlabelled: true,
+        unlabelled: labels.is_none(),
         ..Episode::default()
     };
     let arm = |v: &[f64; 6]| -> [f64; ARM_JOINTS] { std::array::from_fn(|j| v[j]) };
@@ -82,7 +83,10 @@ pub(super) fn episode_from(
             image,
             proprio: pfp_api::proprio(arm(&q), velocity, q[ARM_JOINTS]),
             action,
-            state: [f32::NAN; pfp_api::SCENE_STATE_DIM],
+            state: labels
+                .as_ref()
+                .and_then(|l| l.get(t).copied())
+                .unwrap_or([f32::NAN; SCENE_STATE_DIM]),
         })?;
         ep.goals.push(held.map(|v| v as f32));
         ep.targets.push(g.map(|v| v as f32));
@@ -110,6 +114,7 @@ mod tests {
             gripper_percent: false,
             camera: String::new(),
             recorded_frames: None,
+            labelled: None,
         }
     }
 
@@ -129,7 +134,7 @@ mod tests {
         let images = vec![vec![7u8; IMAGE_SIDE * IMAGE_SIDE * 3]; 3];
         let mut r = report();
         count_steps(&states, &goals, &mut r);
-        let ep = episode_from(&states, &goals, images, 30.0).unwrap();
+        let ep = episode_from(&states, &goals, images, 30.0, None).unwrap();
         assert!(ep.unlabelled && ep.steps[0].state.iter().all(|v| v.is_nan()));
         // From q_0, then from the goal before.
         assert!((ep.steps[0].action[0] - 0.02).abs() < 1e-6);
