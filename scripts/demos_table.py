@@ -24,10 +24,14 @@ ROWS = [
     ("desk_sim_only", "control: (c)'s 50 `from-camera` episodes alone", "0", "real"),
     ("desk_cotrain20_x3", "(c), the demonstrations weighted ×3", "20", "real"),
     ("desk_cotrain20_e30", "(c), 30 epochs", "20", "real"),
+    ("desk_hs10", "(d) (c) with the recordings' hindsight labels (`--hindsight-labels`)", "10", "real"),
+    ("desk_hs20", "(d)", "20", "real"),
+    ("desk_hs50", "(d)", "50", "real"),
     ("act50", "ACT from scratch (chunks of 20, temporal ensembling)", "50", "real"),
     ("concat20", "Concat (simulator-trained) fine-tuned end to end", "20", "real"),
     ("shipped_train", "shipped int8 PFP", "0", "train"),
     ("cotrain20_train", "(b) cotrain", "20", "train"),
+    ("desk_hs20_train", "(d)", "20", "train"),
 ]
 
 
@@ -52,7 +56,7 @@ def main() -> None:
             commands = [step["command"] for step in record["steps"]]
             # A run that resumed records only the steps it ran: its time is not the whole.
             resumed = not commands[0].startswith("pfp collect") and "--data" in commands[0] and (
-                name.startswith(("cotrain", "desk_cotrain")))
+                name.startswith(("cotrain", "desk_cotrain", "desk_hs")))
             wall = "resumed, not timed" if resumed else f"{record['wall_s']:.0f} s"
         print(
             f"| {label} | {demos} | {domain} | {e['successes']}/{e['episodes']} = "

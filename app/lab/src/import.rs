@@ -130,14 +130,11 @@ impl Labelled {
     }
 }
 
-/// The grasp point at each recorded frame, by the forward kinematics of its joints.
-fn grasp_points(kin: &mut pfp_sim::Env, states: &[[f64; 6]]) -> Vec<[f64; 3]> {
+/// The grasp pose at each recorded frame, by the forward kinematics of its joints.
+fn grasp_poses(kin: &mut pfp_sim::Env, states: &[[f64; 6]]) -> Vec<pfp_sim::GraspPose> {
     states
         .iter()
-        .map(|q| {
-            let arm = std::array::from_fn(|j| q[j]);
-            kin.grasp_pose_at(arm, q[ARM_JOINTS]).point
-        })
+        .map(|q| kin.grasp_pose_at(std::array::from_fn(|j| q[j]), q[ARM_JOINTS]))
         .collect()
 }
 
@@ -340,8 +337,8 @@ pub fn import_set(
         let rows = reader.rows(k, v)?;
         count_steps(&rows.states, &rows.goals, &mut report);
         let labels = kin.as_mut().map(|kin| {
-            let points = grasp_points(kin, &rows.states);
-            hindsight::hindsight_states(&rows.states, &rows.goals, &points)
+            let poses = grasp_poses(kin, &rows.states);
+            hindsight::hindsight_states(&rows.states, &rows.goals, &poses)
         });
         if let (Some(l), Some(counts)) = (&labels, report.labelled.as_mut()) {
             counts.count(l);

@@ -10,9 +10,9 @@
 //!   closes less than [`STALL_RAD`] more by the next frame), at `k`; the release `r` is the
 //!   first frame after the run, whose goal opens (it still holds the cube: the goal comes after
 //!   the frame);
-//! - the cube lies at `p_k` until `k`, at the lowest height the grasp point had while the jaws
-//!   closed (they lift the cube a little by the time they hold it), moves with the grasp point
-//!   from `k` to `r` (held), and lies at `p_r` after `r`, at that same height;
+//! - the cube lies where the closing jaw pushed it from until `k`, [`CUBE_BEFORE_GRASP_M`] from
+//!   `p_k` in the gripper's frame; it moves with the grasp point from `k` to `r` (held), and
+//!   lies at `p_r` after `r`, at the height it lay at before;
 //! - the target is `p_r` on the table (height 0);
 //! - the rest of the state follows from these and `p_t` ([`SceneState::from_positions`]).
 //!
@@ -21,11 +21,16 @@
 //!
 //! An episode without such a grasp and release, or whose gripper closes fully while it holds
 //! the cube (nothing in its jaws: a missed grasp or a dropped cube), gets no labels. The labels
-//! are what an operator's demonstration shows, not the simulator's truth: the cube's centre is
-//! taken to be the grasp point, and the target to be where the cube was let go.
+//! are what an operator's demonstration shows, not the simulator's truth: the held cube's centre
+//! is taken to be the grasp point, and the target to be where the cube was let go.
 
 use pfp_api::{ARM_JOINTS, GRIPPER_CLOSED_RAD, SCENE_STATE_DIM, SceneState, gripper_goal_closes};
+use pfp_sim::GraspPose;
 
+/// Where the cube lay before the jaws closed on it, relative to the grasp point once they are
+/// on it, in the gripper site's frame (metres): the closing jaw pushes the cube against the
+/// fixed one. The median over 40 oracle grasps in `train` (`measured_offsets` below).
+pub const CUBE_BEFORE_GRASP_M: [f64; 3] = [0.0055, 0.0009, 0.0034];
 /// Fewest frames of a closed gripper goal that count as a grasp (shorter runs are flickers).
 pub const MIN_CLOSED_FRAMES: usize = 10;
 /// A gripper joint closing less than this in one frame (radians) has stopped closing.
@@ -48,13 +53,14 @@ pub enum NoLabels {
 }
 
 /// The state labels of one episode's frames, from its recorded joints `states` (model radians,
-/// the gripper last), its goals `goals` and the grasp point at each frame `points`.
+/// the gripper last), its goals `goals` and the grasp pose at each frame `poses`.
 pub fn hindsight_states(
     states: &[[f64; 6]],
     goals: &[[f64; 6]],
-    points: &[[f64; 3]],
+    poses: &[GraspPose],
 ) -> Result<Vec<[f32; SCENE_STATE_DIM]>, NoLabels> {
-    let n = goals.len().min(states.len()).min(points.len());
+    let n = goals.len().min(states.len()).min(poses.len());
+    let points: Vec<[f64; 3]> = poses.iter().map(|p| p.point).collect();
     let closes: Vec<bool> = goals[..n]
         .iter()
         .map(|g| gripper_goal_closes(g[ARM_JOINTS]))
@@ -71,14 +77,10 @@ pub fn hindsight_states(
     }
     // The frame whose goal opens the gripper still holds the cube (the goal comes after it).
     let held = on_cube..=release;
-    // The cube rests as low as the grasp point went while the jaws closed on it (they lift it a
-    // little by the time they hold it).
-    let low = (start..=on_cube)
-        .map(|t| points[t][2])
-        .fold(f64::INFINITY, f64::min);
-    let grasped = [points[on_cube][0], points[on_cube][1], low];
+    // Where the cube lay: where the closing jaws pushed it from, in the gripper's frame.
+    let grasped = in_world(&poses[on_cube], CUBE_BEFORE_GRASP_M);
     let placed = points[release];
-    let rest = [placed[0], placed[1], low];
+    let rest = [placed[0], placed[1], grasped[2]];
     let target = [placed[0] as f32, placed[1] as f32, 0.0];
     // A shorter closing before the grasp (a missed try) may have pushed the cube: where it lay
     // before that is not known.
@@ -116,6 +118,14 @@ fn grasp_run(closes: &[bool]) -> Result<(usize, usize), NoLabels> {
     Err(NoLabels::NoGrasp)
 }
 
+/// The point at `local` in the gripper site's frame of `pose`, world frame.
+fn in_world(pose: &GraspPose, local: [f64; 3]) -> [f64; 3] {
+    let r = pose.rot;
+    std::array::from_fn(|i| {
+        pose.point[i] + r[3 * i] * local[0] + r[3 * i + 1] * local[1] + r[3 * i + 2] * local[2]
+    })
+}
+
 fn f32s(p: [f64; 3]) -> [f32; 3] {
     p.map(|v| v as f32)
 }
@@ -125,10 +135,11 @@ fn f32s(p: [f64; 3]) -> [f32; 3] {
 mod tests {
     use super::*;
 
-    type Recorded = (Vec<[f64; 6]>, Vec<[f64; 6]>, Vec<[f64; 3]>);
+    type Recorded = (Vec<[f64; 6]>, Vec<[f64; 6]>, Vec<GraspPose>);
 
     /// An episode of 40 frames: open until 10, a flicker at 12, closed 15..30 (the jaws on the
-    /// cube from 18), open again from 30; the grasp point moves 1 cm in x per frame.
+    /// cube from 18), open again from 30; the grasp point moves 1 cm in x per frame, and the
+    /// gripper's frame is turned a quarter about z (its x is the world's y).
     fn episode() -> Recorded {
         let mut states = Vec::new();
         let mut goals = Vec::new();
@@ -144,7 +155,10 @@ mod tests {
             };
             states.push([0.0, 0.0, 0.0, 0.0, 0.0, grip]);
             goals.push([0.0, 0.0, 0.0, 0.0, 0.0, if close { -0.17 } else { 0.7 }]);
-            points.push([0.01 * t as f64, 0.1, 0.02 + 0.001 * t as f64]);
+            points.push(GraspPose {
+                point: [0.01 * t as f64, 0.1, 0.02 + 0.001 * t as f64],
+                rot: [0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+            });
         }
         (states, goals, points)
     }
@@ -157,25 +171,28 @@ mod tests {
         let at = |t: usize| SceneState(labels[t]);
         // The flicker at 12 may have pushed the cube: no labels up to it.
         assert!(labels[..13].iter().all(|l| l.iter().all(|v| v.is_nan())));
-        // Before the jaws are on the cube (frame 18): the cube at frame 18's grasp point, as
-        // low as the grasp point went from the closing (frame 15) on.
+        // Before the jaws are on the cube (frame 18): the cube where they pushed it from, off
+        // frame 18's grasp point in the gripper's frame.
+        let [ox, oy, oz] = CUBE_BEFORE_GRASP_M;
+        let before = [0.18 - oy, 0.1 + ox, 0.038 + oz].map(|v| v as f32);
+        let near = |a: [f32; 3], b: [f32; 3]| (0..3).all(|i| (a[i] - b[i]).abs() < 1e-6);
         for t in [13, 17] {
-            assert_eq!(at(t).cube_pos(), [0.18, 0.1, 0.035], "frame {t}");
+            assert!(near(at(t).cube_pos(), before), "frame {t}");
             assert_eq!(at(t).grasp(), 0.0);
         }
         // Held from 18 to 30 (whose goal opens): the cube is the grasp point.
-        assert_eq!(at(25).cube_pos(), f32s(points[25]));
+        assert_eq!(at(25).cube_pos(), f32s(points[25].point));
         assert_eq!(
             (at(18).grasp(), at(30).grasp(), at(31).grasp()),
             (1.0, 1.0, 0.0)
         );
-        // After the release at 30: where it was let go, at the same height.
-        assert_eq!(at(35).cube_pos(), [0.3, 0.1, 0.035]);
+        // After the release at 30: where it was let go, at the height it lay at before.
+        assert!(near(at(35).cube_pos(), [0.3, 0.1, before[2]]));
         assert_eq!(at(13).target_pos(), [0.3, 0.1, 0.0]);
         // The derived entries: the grasp point minus the cube, and the distance.
         let d = at(13).ee_minus_cube();
-        assert!((d[0] + 0.05).abs() < 1e-6 && (d[2] + 0.002).abs() < 1e-6);
-        assert!((at(13).0[12] - d[0].hypot(d[2])).abs() < 1e-6);
+        assert!((d[0] - (0.13 - before[0])).abs() < 1e-6);
+        assert!((at(13).0[12] - (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()).abs() < 1e-6);
     }
 
     #[test]
@@ -209,47 +226,103 @@ mod against_the_simulator {
     use super::*;
     use pfp_sim::{Env, Oracle, SimPaths};
 
-    #[test]
-    fn the_labels_are_within_8_mm_of_the_truth_on_oracle_episodes_of_the_stand_in() {
-        let mut env = Env::new(&SimPaths::under(&pfp_deploy::paths::repo_root())).unwrap();
-        let mut kin = Env::new(&SimPaths::under(&pfp_deploy::paths::repo_root())).unwrap();
-        let (mut cube_mm, mut target_mm, mut frames, mut grasp_agree) = (0.0, 0.0, 0, 0);
+    struct Recorded {
+        states: Vec<[f64; 6]>,
+        goals: Vec<[f64; 6]>,
+        poses: Vec<GraspPose>,
+        truth: Vec<SceneState>,
+    }
 
-        for seed in 0..4 {
-            env.reset(9_100_000 + seed, "real").unwrap();
-            let (mut states, mut goals, mut truth) = (Vec::new(), Vec::new(), Vec::new());
-            loop {
-                let q = env.arm_qpos();
-                states.push([q[0], q[1], q[2], q[3], q[4], env.gripper_qpos()]);
-                truth.push(env.scene_state());
-                let (action, _, _) = Oracle.act(&env);
-                let status = env.step(action);
-                let g = env.arm_goal();
-                goals.push([g[0], g[1], g[2], g[3], g[4], env.gripper_command_rad()]);
-                if status.done {
-                    assert!(status.success, "seed {seed}");
-                    break;
-                }
+    fn envs() -> (Env, Env) {
+        let paths = SimPaths::under(&pfp_deploy::paths::repo_root());
+        (Env::new(&paths).unwrap(), Env::new(&paths).unwrap())
+    }
+
+    /// One oracle episode of `domain`, and the grasp poses `kin` gives for its joints.
+    fn oracle_episode(env: &mut Env, kin: &mut Env, seed: u64, domain: &str) -> Recorded {
+        env.reset(seed, domain).unwrap();
+        let (mut states, mut goals, mut truth) = (Vec::new(), Vec::new(), Vec::new());
+        loop {
+            let q = env.arm_qpos();
+            states.push([q[0], q[1], q[2], q[3], q[4], env.gripper_qpos()]);
+            truth.push(env.scene_state());
+            let (action, _, _) = Oracle.act(env);
+            let status = env.step(action);
+            let g = env.arm_goal();
+            goals.push([g[0], g[1], g[2], g[3], g[4], env.gripper_command_rad()]);
+            if status.done {
+                assert!(status.success, "seed {seed}");
+                break;
             }
-            let points: Vec<[f64; 3]> = states
-                .iter()
-                .map(|q| {
-                    kin.grasp_pose_at([q[0], q[1], q[2], q[3], q[4]], q[5])
-                        .point
-                })
-                .collect();
-            let labels = hindsight_states(&states, &goals, &points).unwrap();
-            for (l, t) in labels.iter().zip(&truth) {
+        }
+        let poses = states
+            .iter()
+            .map(|q| kin.grasp_pose_at([q[0], q[1], q[2], q[3], q[4]], q[5]))
+            .collect();
+        Recorded {
+            states,
+            goals,
+            poses,
+            truth,
+        }
+    }
+
+    /// `world` in the gripper site's frame of `pose`.
+    fn in_site(pose: &GraspPose, world: [f32; 3]) -> [f64; 3] {
+        let (r, g) = (pose.rot, pose.point);
+        let d: [f64; 3] = std::array::from_fn(|i| f64::from(world[i]) - g[i]);
+        std::array::from_fn(|j| r[j] * d[0] + r[3 + j] * d[1] + r[6 + j] * d[2])
+    }
+
+    #[test]
+    fn the_cube_before_the_grasp_is_where_the_median_oracle_grasp_in_train_puts_it() {
+        let (mut env, mut kin) = envs();
+        let mut offsets: [Vec<f64>; 3] = Default::default();
+        for seed in 0..40 {
+            let r = oracle_episode(&mut env, &mut kin, 5_000_000 + seed, "train");
+            let Ok(labels) = hindsight_states(&r.states, &r.goals, &r.poses) else {
+                continue;
+            };
+            let Some(k) = labels.iter().position(|l| l[14] == 1.0) else {
+                continue;
+            };
+            let first = labels.iter().position(|l| !l[0].is_nan()).unwrap();
+            let o = in_site(&r.poses[k], r.truth[first].cube_pos());
+            for (v, x) in offsets.iter_mut().zip(o) {
+                v.push(x);
+            }
+        }
+        assert!(
+            offsets[0].len() >= 35,
+            "{} grasps labelled",
+            offsets[0].len()
+        );
+        for (axis, v) in offsets.iter_mut().enumerate() {
+            v.sort_by(f64::total_cmp);
+            let median = v[v.len() / 2];
+            assert!(
+                (median - CUBE_BEFORE_GRASP_M[axis]).abs() < 0.001,
+                "axis {axis}: median {median:.4} m"
+            );
+        }
+    }
+
+    #[test]
+    fn the_labels_are_within_a_few_mm_of_the_truth_on_oracle_episodes_of_the_stand_in() {
+        let (mut env, mut kin) = envs();
+        let (mut cube_mm, mut target_mm, mut frames, mut grasp_agree) = (0.0, 0.0, 0, 0);
+        for seed in 0..8 {
+            let r = oracle_episode(&mut env, &mut kin, 9_100_000 + seed, "real");
+            let labels = hindsight_states(&r.states, &r.goals, &r.poses).unwrap();
+            for (l, t) in labels.iter().zip(&r.truth) {
                 if l[0].is_nan() {
                     continue;
                 }
-                let (l, t) = (SceneState(*l), t);
-
+                let l = SceneState(*l);
                 let d = |a: [f32; 3], b: [f32; 3]| {
                     (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f32>().sqrt() * 1e3
                 };
                 cube_mm += d(l.cube_pos(), t.cube_pos());
-
                 target_mm += d(l.target_pos(), t.target_pos());
                 grasp_agree += usize::from(l.grasp() == t.grasp());
                 frames += 1;
@@ -261,7 +334,7 @@ mod against_the_simulator {
         eprintln!(
             "{frames} frames: cube {cube_mm:.1} mm, target {target_mm:.1} mm, grasp {agree:.3}"
         );
-        assert!(cube_mm < 8.0 && target_mm < 8.0 && agree > 0.97);
-        assert!(frames > 250, "only {frames} of 390 frames labelled");
+        assert!(cube_mm < 6.0 && target_mm < 8.0 && agree > 0.97);
+        assert!(frames > 500, "only {frames} frames labelled");
     }
 }
