@@ -9,7 +9,7 @@
 # today's simulator-only workflow use a domain made by `pfp domain from-camera` from one
 # snapshot of the stand-in desk (cube and target at their nominal places), its camera
 # calibrated from clicks 0.5 px off.
-# Last, two variants of recipe (c) that were tried to reach the goals.
+# Last, recipe (d): (c) with the recordings' hindsight labels, and a variant of it.
 # Resumable: a finished recording, split, adaptation step or evaluation is not run again.
 # Usage: scripts/measure_demos.sh OUT_DIR [PFP_BINARY]
 set -euo pipefail
@@ -37,18 +37,21 @@ run() { # NAME RECIPE DEMOS [pfp adapt flags]
   "$pfp" adapt --demos "demos$3" --recipe "$2" --out "adapt_$1" "${@:4}"
   evaluate "$1" "adapt_$1/model_int8.onnx"
 }
+# Recipes (a) to (c) learn from the recorded actions alone; (d) adds the hindsight labels,
+# `pfp adapt --demos`'s default.
+plain=--no-hindsight-labels
 [ -f snap.png ] || "$pfp" render --domain real --seed 9100000 --size 480 --nominal --out snap.png \
   --pairs clicks.toml --click-noise-px 0.5
 [ -f camera.toml ] || "$pfp" camera-calibrate --pairs clicks.toml --out camera.toml
 [ -f desk.toml ] || "$pfp" domain from-camera --pose camera.toml --snapshot snap.png --base train \
   --out desk.toml
-run cotrain20 cotrain 20
-run bc20 bc 20
-run desk_cotrain20 cotrain 20 --domain desk.toml
+run cotrain20 cotrain 20 $plain
+run bc20 bc 20 $plain
+run desk_cotrain20 cotrain 20 --domain desk.toml $plain
 evaluate cotrain20_train adapt_cotrain20/model_int8.onnx train
-run cotrain50 cotrain 50
-run cotrain10 cotrain 10
-run bc10 bc 10
+run cotrain50 cotrain 50 $plain
+run cotrain10 cotrain 10 $plain
+run bc10 bc 10 $plain
 # Controls: recipes (b) and (c) without any demonstration (their 50 simulator episodes alone,
 # the perception trained as there), to tell what the demonstrations add.
 sim_only() { # NAME SIM_DATA
@@ -63,15 +66,18 @@ sim_only() { # NAME SIM_DATA
 }
 sim_only sim_only adapt_cotrain20/sim
 sim_only desk_sim_only adapt_desk_cotrain20/sim
-run desk_cotrain10 cotrain 10 --domain desk.toml
-run desk_cotrain50 cotrain 50 --domain desk.toml
-run bc50 bc 50
+run desk_cotrain10 cotrain 10 --domain desk.toml $plain
+run desk_cotrain50 cotrain 50 --domain desk.toml $plain
+run bc50 bc 50 $plain
 evaluate shipped_train "$root/assets/models/pfp_int8.onnx" train
 "$pfp" adapt --domain desk.toml --out adapt_desk
 evaluate desk adapt_desk/model_int8.onnx
-# Tried beyond the table: recipe (c) with 20 demonstrations given three times their weight (each
-# set passed three times), and with three times the epochs.
+# (d): recipe (c) with the recordings' hindsight labels, then tried beyond it: the 20
+# demonstrations given three times their weight (the set passed three times).
+run desk_hs20 cotrain 20 --domain desk.toml
+run desk_hs50 cotrain 50 --domain desk.toml
+run desk_hs10 cotrain 10 --domain desk.toml
 "$pfp" adapt --demos demos20 --demos demos20 --demos demos20 --domain desk.toml \
-  --out adapt_desk_cotrain20_x3
-evaluate desk_cotrain20_x3 adapt_desk_cotrain20_x3/model_int8.onnx
-run desk_cotrain20_e30 cotrain 20 --domain desk.toml --epochs 30
+  --out adapt_desk_hs20_x3
+evaluate desk_hs20_x3 adapt_desk_hs20_x3/model_int8.onnx
+evaluate desk_hs20_train adapt_desk_hs20/model_int8.onnx train

@@ -278,7 +278,8 @@ fn a_set_teleoperated_on_the_emulated_arm_trains_an_act_and_adapts_the_pfp() {
         assert!(!ds_open.labelled(i));
     }
 
-    // The same recording adapts the shipped PFP's perception (its actions only, no labels).
+    // The same recording adapts the shipped PFP's perception (hindsight labels where its grasps
+    // give them).
     let adapted = dir.path().join("adapted");
     let o = pfp(&[
         "adapt",
@@ -337,6 +338,11 @@ fn pfp_adapt_demos_fits_the_perception_to_a_recorded_set_and_resumes() {
     assert!(o.status.success(), "{}", text(&o));
     let t = text(&o);
     assert!(t.contains("--train-only perception"), "{t}");
+    // The recordings' hindsight labels are on by default.
+    assert!(
+        t.contains("--train-only perception --hindsight-labels"),
+        "{t}"
+    );
     let int8 = out.join("model_int8.onnx");
     assert!(int8.is_file(), "{t}");
     let o = pfp(&[
@@ -358,6 +364,10 @@ fn pfp_adapt_demos_fits_the_perception_to_a_recorded_set_and_resumes() {
         (
             &["--recipe", "bc", "--model", "no-such.onnx"][..],
             "no-such.onnx",
+        ),
+        (
+            &["--no-hindsight-labels", "--hindsight-labels"][..],
+            "cannot be used with",
         ),
     ] {
         let o = adapt(extra);

@@ -19,9 +19,14 @@ pub struct AdaptArgs {
     #[arg(long, required_unless_present = "demos")]
     domain: Option<String>,
     /// Recorded LeRobot sets of the desk (repeatable): fit the perception to their camera
-    /// through the frozen controller, from their actions alone (no state labels are read).
+    /// through the frozen controller, from their actions and the state labels that their
+    /// grasps and releases give in hindsight (no state the simulator knows is read).
     #[arg(long)]
     demos: Vec<PathBuf>,
+    /// With `--demos`: learn from the recorded actions alone, without the hindsight labels
+    /// (`pfp train --hindsight-labels`, on by default here).
+    #[arg(long, conflicts_with = "hindsight_labels")]
+    no_hindsight_labels: bool,
     /// With `--demos`: `cotrain` (beside the recordings, `--episodes` oracle episodes of
     /// `--domain` keep the state loss, so the predicted state keeps its meaning) or `bc` (the
     /// recordings alone).
@@ -64,8 +69,8 @@ enum RecipeArg {
     Cotrain,
 }
 
-/// `pfp train` flags that read the recordings as `args` asks.
-fn read_flags(r: &crate::train_args::RecordedArgs) -> Vec<String> {
+/// `pfp train` flags that read the recordings as `args` asks, with hindsight labels or not.
+fn read_flags(r: &crate::train_args::RecordedArgs, hindsight: bool) -> Vec<String> {
     use clap::ValueEnum as _;
     let mut flags = Vec::new();
     if let Some(units) = r.units.to_possible_value()
@@ -79,7 +84,7 @@ fn read_flags(r: &crate::train_args::RecordedArgs) -> Vec<String> {
     if let Some(c) = &r.camera {
         flags.extend(["--camera".to_string(), c.clone()]);
     }
-    if r.hindsight_labels {
+    if hindsight {
         flags.push("--hindsight-labels".to_string());
     }
     flags
@@ -146,7 +151,7 @@ pub fn run(args: AdaptArgs) -> anyhow::Result<()> {
             epochs: args.epochs.unwrap_or(10),
             lr: args.lr,
             seed: args.seed,
-            read_flags: read_flags(&args.recorded),
+            read_flags: read_flags(&args.recorded, !args.no_hindsight_labels),
         };
         (plan.steps(), plan.out.clone(), plan.int8())
     };

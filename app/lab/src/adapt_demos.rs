@@ -1,7 +1,9 @@
 //! Fitting the PFP's perception to the camera in an operator's recordings (`pfp adapt
 //! --demos`): the controller h, learned in simulation from the privileged teacher, stays as
 //! it is; only the perception g learns, through the frozen controller, from the recorded
-//! actions (the recordings carry no scene-state labels).
+//! actions, and from the scene-state labels that the recordings' grasps and releases give in
+//! hindsight (`--hindsight-labels`, on unless `--no-hindsight-labels`; see
+//! [`crate::import::hindsight`]).
 //!
 //! Recipes:
 //! - `bc`: behaviour cloning through the frozen controller on the recordings alone;

@@ -5,7 +5,8 @@
 //! It reads only what a recording of a real desk has: `observation.state`, `action`, one
 //! camera's video and the frame rate. It never reads `observation.environment_state`, the
 //! `sim/*` columns or anything else a simulator knows, so the episodes carry no scene-state
-//! labels (trainers leave the state loss out for them).
+//! labels (trainers leave the state loss out for them), unless [`ImportOptions::hindsight`]
+//! asks for the labels that the recorded joints give in hindsight ([`hindsight`]).
 //!
 //! Per frame `t` (goals `g_t`: the recorded `action`, the six joint targets sent after the
 //! frame; `q_t`: the recorded `observation.state`), in the policy's units (model radians, as the
