@@ -26,6 +26,8 @@ ROWS = [
     ("desk_hs20", "(d)", "20", "real"),
     ("desk_hs50", "(d)", "50", "real"),
     ("desk_hs20_x3", "(d), the demonstrations weighted ×3", "20", "real"),
+    ("clutter_hs20", "(e) (d) with clutter in its simulator episodes (the stand-in's own distractor "
+     "generator: an upper bound, not a fair test)", "20", "real"),
     ("act50", "ACT from scratch (chunks of 20, temporal ensembling)", "50", "real"),
     ("concat20", "Concat (simulator-trained) fine-tuned end to end", "20", "real"),
     ("shipped_train", "shipped int8 PFP", "0", "train"),
@@ -34,14 +36,30 @@ ROWS = [
 ]
 
 
+def labels():
+    """Each row's label, the first of a recipe's rows carrying its description: a row whose
+    label is the bare recipe, e.g. "(c)", takes the description of the row above it."""
+    described = {}
+    for name, label, demos, domain in ROWS:
+        key = label.split(" ", 1)[0]
+        if label != key:
+            described.setdefault((key, domain), label)
+        yield name, label, described.get((key, domain), label), demos, domain
+
+
 def main() -> None:
     out = Path(sys.argv[1])
+    shown = set()
     print("| model | demos | domain | success [Wilson 95 %] | cube / target error (mm) | adaptation |")
     print("|---|---|---|---|---|---|")
-    for name, label, demos, domain in ROWS:
+    for name, label, description, demos, domain in labels():
         path = out / f"eval_{name}.json"
         if not path.exists():
             continue
+        key = (label.split(" ", 1)[0], domain)
+        if key not in shown and label.startswith("("):
+            label = description
+        shown.add(key)
         e = json.loads(path.read_text())
         lo, hi = e["wilson95"]
         p = e.get("perception")  # none for policies without a state head (ACT, Concat)
