@@ -13,9 +13,8 @@
 //! deployment loop converts an arm's joints):
 //! - image: the video frame decoded at its size, its centre square shrunk to 96 × 96 (what the
 //!   deployment loop does to a camera frame);
-//! - proprioception: `q_t`'s five arm joints, their velocities `(3 q_t − 4 q_{t−1} + q_{t−2}) ·
-//!   fps / 2` (the second-order backward difference, the velocity at the frame as the simulator
-//!   and the servos report it; first order at the second frame, 0 at the first), the gripper;
+//! - proprioception: `q_t`'s five arm joints, their velocities `(q_t − q_{t−1}) · fps` (0 at the
+//!   first frame), the gripper;
 //! - the PFP's action: the arm step `g_t − g_{t−1}` (from `q_0` at the first frame, where the
 //!   loop starts with the goals at the joints), clipped to the largest step the policy may take
 //!   (the clipped steps are counted), and "close" where the gripper goal is nearer closed than
@@ -51,7 +50,7 @@ use hindsight::NoLabels;
 use set_files::{cache_dir, pick_camera};
 
 /// Bumped when the conversion changes, so that older caches are not reused.
-const IMPORT_VERSION: u32 = 2;
+const IMPORT_VERSION: u32 = 1;
 /// How far over the policy's largest step a recorded step may read and still count as within
 /// it (degrees stored as f32 and converted back).
 const STEP_TOLERANCE_RAD: f64 = 1e-5;

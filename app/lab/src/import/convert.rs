@@ -68,13 +68,7 @@ pub(super) fn episode_from(
     for (t, image) in images.into_iter().enumerate() {
         let (q, g) = (states[t], goals[t]);
         let before = if t == 0 { q } else { states[t - 1] };
-        let velocity: [f64; ARM_JOINTS] = std::array::from_fn(|j| match t {
-            0 => 0.0,
-            1 => (q[j] - before[j]) * fps,
-            // Second order, as the joint's velocity at the frame rather than half a frame
-            // before it (what the simulator and the servos report).
-            _ => (3.0 * q[j] - 4.0 * before[j] + states[t - 2][j]) * 0.5 * fps,
-        });
+        let velocity: [f64; ARM_JOINTS] = std::array::from_fn(|j| (q[j] - before[j]) * fps);
         let held = if t == 0 { arm(&q) } else { arm(&goals[t - 1]) };
         let mut action = [0.0f32; 6];
         for j in 0..ARM_JOINTS {
@@ -153,11 +147,9 @@ mod tests {
         );
         // Gripper: open at 0.7, "close" at −0.1.
         assert_eq!([ep.steps[0].action[5], ep.steps[1].action[5]], [0.0, 1.0]);
-        // Velocity by finite difference: 0.01 rad per frame at 30 fps (first order at frame 1,
-        // second order from frame 2: a steady 0.01 rad per frame reads the same).
+        // Velocity by finite difference: 0.01 rad per frame at 30 fps.
         assert_eq!(ep.steps[0].proprio[5], 0.0);
         assert!((ep.steps[1].proprio[5] - 0.3).abs() < 1e-5);
-        assert!((ep.steps[2].proprio[5] - 0.3).abs() < 1e-5);
         assert!(
             (ep.steps[2].proprio[10] - 0.0).abs() < 1e-7,
             "the gripper is last"
