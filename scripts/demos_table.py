@@ -26,6 +26,8 @@ ROWS = [
     ("desk_hs20", "(d)", "20", "real"),
     ("desk_hs50", "(d)", "50", "real"),
     ("desk_hs20_x3", "(d), the demonstrations weighted ×3", "20", "real"),
+    ("desk_hs50_l10", "(d), the state terms weighted ×10 (`pfp train --lambda-priv 10`)", "50", "real"),
+    ("desk_hs20v2", "(d), velocities by the second-order difference (tried, not kept)", "20", "real"),
     ("clutter_hs20", "(e) (d) with clutter in its simulator episodes (the stand-in's own distractor "
      "generator: an upper bound, not a fair test)", "20", "real"),
     ("act50", "ACT from scratch (chunks of 20, temporal ensembling)", "50", "real"),
@@ -57,7 +59,7 @@ def main() -> None:
         if not path.exists():
             continue
         key = (label.split(" ", 1)[0], domain)
-        if key not in shown and label.startswith("("):
+        if key not in shown and " " not in label:
             label = description
         shown.add(key)
         e = json.loads(path.read_text())

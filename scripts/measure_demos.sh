@@ -81,3 +81,16 @@ run desk_hs10 cotrain 10 --domain desk.toml
   --out adapt_desk_hs20_x3
 evaluate desk_hs20_x3 adapt_desk_hs20_x3/model_int8.onnx
 evaluate desk_hs20_train adapt_desk_hs20/model_int8.onnx train
+# (d) with 50 demonstrations and the state terms weighted ten times (its steps by hand: `pfp
+# adapt` has no flag for the weight).
+o=adapt_desk_hs50_l10
+[ -f $o/sim/collect.done ] || { rm -rf $o/sim; "$pfp" collect --domain desk.toml --episodes 50 \
+  --seed 8000000 --action-noise 0.5 --out $o/sim && touch $o/sim/collect.done; }
+[ -f $o/finetune/model.safetensors ] || "$pfp" train --data demos50 --data $o/sim \
+  --out $o/finetune --epochs 10 --lr 0.0001 --warmup-steps 50 --seed 0 \
+  --init "$root/assets/models/pfp_int8.onnx" --train-only perception --hindsight-labels \
+  --lambda-priv 10 --shift-px 6 --zoom 0.15 --color-jitter 0.4 --hue-mix 0.4
+[ -f $o/model_int8.onnx ] || { "$pfp" export --model $o/finetune/model.safetensors \
+  --out $o/model_fp32.onnx && "$pfp" quantize --model $o/model_fp32.onnx --bits 8 \
+  --out $o/model_int8.onnx; }
+evaluate desk_hs50_l10 $o/model_int8.onnx
