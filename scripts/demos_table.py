@@ -28,8 +28,6 @@ ROWS = [
     ("desk_hs20_x3", "(d), the demonstrations weighted ×3", "20", "real"),
     ("desk_hs50_l10", "(d), the state terms weighted ×10 (`pfp train --lambda-priv 10`)", "50", "real"),
     ("desk_hs20v2", "(d), velocities by the second-order difference (tried, not kept)", "20", "real"),
-    ("clutter_hs20", "(e) (d) with clutter in its simulator episodes (the stand-in's own distractor "
-     "generator: an upper bound, not a fair test)", "20", "real"),
     ("act50", "ACT from scratch (chunks of 20, temporal ensembling)", "50", "real"),
     ("concat20", "Concat (simulator-trained) fine-tuned end to end", "20", "real"),
     ("shipped_train", "shipped int8 PFP", "0", "train"),

@@ -30,6 +30,7 @@ TOML
   [ -f "$1.json" ] || "$pfp" eval --policy "native:$model" --domain "$1.toml" --episodes 150 \
     --seed 0 --json "$1.json"
 }
-variant real_copy "[-0.14, -0.04]" "[2, 4]"
-variant real_nodist "[0.0, 0.0]" "[2, 4]"
 variant real_nodistract "[-0.14, -0.04]" "[0, 0]"
+variant real_nodist "[0.0, 0.0]" "[2, 4]"
+# The stand-in itself, written the same way (its seeds give the same episodes as `real`'s).
+variant real_copy "[-0.14, -0.04]" "[2, 4]"
