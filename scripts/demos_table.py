@@ -28,11 +28,17 @@ ROWS = [
     ("desk_hs20_x3", "(d), the demonstrations weighted ×3", "20", "real"),
     ("desk_hs50_l10", "(d), the state terms weighted ×10 (`pfp train --lambda-priv 10`)", "50", "real"),
     ("desk_hs20v2", "(d), velocities by the second-order difference (tried, not kept)", "20", "real"),
+    ("desk_hs50_e125", "(d), 125 co-training episodes (the simulator's share as with 20)", "50", "real"),
+    ("desk_clutter_hs10",
+     "(e) (d), the co-training domain with the stand-in's distractors (an upper bound)", "10", "real"),
+    ("desk_clutter_hs20", "(e)", "20", "real"),
+    ("desk_clutter_hs50", "(e)", "50", "real"),
     ("act50", "ACT from scratch (chunks of 20, temporal ensembling)", "50", "real"),
     ("concat20", "Concat (simulator-trained) fine-tuned end to end", "20", "real"),
     ("shipped_train", "shipped int8 PFP", "0", "train"),
     ("cotrain20_train", "(b) cotrain", "20", "train"),
     ("desk_hs20_train", "(d)", "20", "train"),
+    ("desk_clutter_hs20_train", "(e)", "20", "train"),
 ]
 
 
@@ -73,7 +79,7 @@ def main() -> None:
             commands = [step["command"] for step in record["steps"]]
             # A run that resumed records only the steps it ran: its time is not the whole.
             resumed = not commands[0].startswith("pfp collect") and "--data" in commands[0] and (
-                name.startswith(("cotrain", "desk_cotrain", "desk_hs")))
+                name.startswith(("cotrain", "desk_cotrain", "desk_hs", "desk_clutter")))
             wall = "resumed, not timed" if resumed else f"{record['wall_s']:.0f} s"
         print(
             f"| {label} | {demos} | {domain} | {e['successes']}/{e['episodes']} = "

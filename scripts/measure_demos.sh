@@ -9,7 +9,9 @@
 # today's simulator-only workflow use a domain made by `pfp domain from-camera` from one
 # snapshot of the stand-in desk (cube and target at their nominal places), its camera
 # calibrated from clicks 0.5 px off.
-# Last, recipe (d): (c) with the recordings' hindsight labels, and a variant of it.
+# Then recipe (d): (c) with the recordings' hindsight labels, and variants of it. Last, (e): (d)
+# with clutter on the co-training domain's table, the stand-in's own distractor generator
+# (`realism = { distractors = [2, 4] }`): an upper bound for what clutter in training can give.
 # Resumable: a finished recording, split, adaptation step or evaluation is not run again.
 # Usage: scripts/measure_demos.sh OUT_DIR [PFP_BINARY]
 set -euo pipefail
@@ -94,3 +96,12 @@ o=adapt_desk_hs50_l10
   --out $o/model_fp32.onnx && "$pfp" quantize --model $o/model_fp32.onnx --bits 8 \
   --out $o/model_int8.onnx; }
 evaluate desk_hs50_l10 $o/model_int8.onnx
+# (d) with 50 demonstrations and 125 co-training episodes: the simulator's share as with 20.
+run desk_hs50_e125 cotrain 50 --domain desk.toml --episodes 125
+# (e): the from-camera domain with the stand-in's distractors on its table.
+[ -f desk_clutter.toml ] || { echo 'realism = { distractors = [2, 4] }'; cat desk.toml; } \
+  >desk_clutter.toml
+run desk_clutter_hs20 cotrain 20 --domain desk_clutter.toml
+run desk_clutter_hs50 cotrain 50 --domain desk_clutter.toml
+evaluate desk_clutter_hs20_train adapt_desk_clutter_hs20/model_int8.onnx train
+run desk_clutter_hs10 cotrain 10 --domain desk_clutter.toml

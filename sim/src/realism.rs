@@ -25,9 +25,11 @@ const BASE_CLEARANCE_M: f64 = 0.14;
 const AREA_X_M: Range = [0.02, 0.42];
 const AREA_Y_M: Range = [-0.27, 0.27];
 
-/// A domain's `realism` knobs (each range sampled per episode).
+/// A domain's `realism` knobs (each range sampled per episode). A knob left out of a domain
+/// file is neutral (no noise, blur or distortion, gains of 1, a plain table, no distractor,
+/// no tint), so that a file may set one effect alone, e.g. `realism = { distractors = [2, 4] }`.
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct Realism {
     /// Standard deviation of per-pixel sensor noise, grey levels of 255.
     pub noise_std: Range,
@@ -49,6 +51,22 @@ pub struct Realism {
     /// The arm's printed parts' colour is multiplied by this tint (per channel, plus the
     /// domain's colour jitter).
     pub arm_tint_rgb: [f64; 3],
+}
+
+impl Default for Realism {
+    fn default() -> Self {
+        Self {
+            noise_std: [0.0, 0.0],
+            blur_px: [0.0, 0.0],
+            exposure: [1.0, 1.0],
+            gamma: [1.0, 1.0],
+            white_balance: [1.0, 1.0],
+            distortion_k1: [0.0, 0.0],
+            table_texture: false,
+            distractors: [0, 0],
+            arm_tint_rgb: [1.0, 1.0, 1.0],
+        }
+    }
 }
 
 impl Realism {
@@ -308,6 +326,21 @@ mod tests {
             distractors: [2, 4],
             arm_tint_rgb: [0.9, 0.6, 0.9],
         }
+    }
+
+    #[test]
+    fn a_knob_left_out_is_neutral() {
+        let r: Realism = toml::from_str("distractors = [2, 4]").unwrap();
+        assert_eq!(r.distractors, [2, 4]);
+        assert_eq!(
+            Realism {
+                distractors: [0, 0],
+                ..r
+            },
+            Realism::default()
+        );
+        assert!(Realism::default().validate().is_ok());
+        assert!(toml::from_str::<Realism>("distractor = [2, 4]").is_err());
     }
 
     #[test]
