@@ -32,6 +32,7 @@ ROWS = [
     ("desk_clutter_hs10",
      "(e) (d), the co-training domain with the stand-in's distractors (an upper bound)", "10", "real"),
     ("desk_clutter_hs20", "(e)", "20", "real"),
+    ("desk_clutter_held_hs20", "(e) with the box and the ball only: the mug and the pen unseen", "20", "real"),
     ("desk_clutter_hs50", "(e)", "50", "real"),
     ("act50", "ACT from scratch (chunks of 20, temporal ensembling)", "50", "real"),
     ("concat20", "Concat (simulator-trained) fine-tuned end to end", "20", "real"),

@@ -102,6 +102,13 @@ run desk_hs50_e125 cotrain 50 --domain desk.toml --episodes 125
 [ -f desk_clutter.toml ] || { echo 'realism = { distractors = [2, 4] }'; cat desk.toml; } \
   >desk_clutter.toml
 run desk_clutter_hs20 cotrain 20 --domain desk_clutter.toml
+# (e) with two of the four shapes (the box and the ball), so that the mug and the pen on the
+# stand-in's table are shapes that training never showed.
+[ -f desk_clutter_held.toml ] || {
+  echo 'realism = { distractors = [2, 4], distractor_kinds = [0, 2] }'
+  cat desk.toml
+} >desk_clutter_held.toml
+run desk_clutter_held_hs20 cotrain 20 --domain desk_clutter_held.toml
 run desk_clutter_hs50 cotrain 50 --domain desk_clutter.toml
 evaluate desk_clutter_hs20_train adapt_desk_clutter_hs20/model_int8.onnx train
 run desk_clutter_hs10 cotrain 10 --domain desk_clutter.toml

@@ -48,6 +48,11 @@ pub struct Realism {
     pub table_texture: bool,
     /// How many distractor objects stand on the table, `[min, max]`, at most 4.
     pub distractors: [u32; 2],
+    /// Which distractors may stand there, in this order: 0 the box, 1 the mug, 2 the ball, 3
+    /// the pen (empty: all four). A training domain can leave some out, to measure clutter
+    /// that training never showed.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub distractor_kinds: Vec<u32>,
     /// The arm's printed parts' colour is multiplied by this tint (per channel, plus the
     /// domain's colour jitter).
     pub arm_tint_rgb: [f64; 3],
@@ -64,6 +69,7 @@ impl Default for Realism {
             distortion_k1: [0.0, 0.0],
             table_texture: false,
             distractors: [0, 0],
+            distractor_kinds: Vec::new(),
             arm_tint_rgb: [1.0, 1.0, 1.0],
         }
     }
@@ -98,6 +104,16 @@ impl Realism {
                 "realism.distractors must be [min, max] with min ≤ max ≤ {DISTRACTORS}"
             ));
         }
+        let kinds = &self.distractor_kinds;
+        if kinds
+            .iter()
+            .enumerate()
+            .any(|(i, &k)| k as usize >= DISTRACTORS || kinds[..i].contains(&k))
+        {
+            return Err(format!(
+                "realism.distractor_kinds must list distinct distractors below {DISTRACTORS}"
+            ));
+        }
         if self.arm_tint_rgb.iter().any(|c| !(0.0..=1.5).contains(c)) {
             return Err("realism.arm_tint_rgb must be within [0, 1.5]".into());
         }
@@ -108,6 +124,8 @@ impl Realism {
 /// One distractor's place on the table.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Placed {
+    /// Which distractor body (`distractor_K`).
+    pub kind: usize,
     pub xy: [f64; 2],
     pub yaw_rad: f64,
     pub rgb: [f64; 3],
@@ -154,9 +172,14 @@ pub(crate) fn sample(
         ])
         .floor() as usize;
     let half = task.position_range_m + CLEARANCE_M;
+    let kinds: Vec<usize> = if r.distractor_kinds.is_empty() {
+        (0..DISTRACTORS).collect()
+    } else {
+        r.distractor_kinds.iter().map(|&k| k as usize).collect()
+    };
     let mut distractors: Vec<Placed> = Vec::new();
     for _ in 0..200 {
-        if distractors.len() >= count.min(DISTRACTORS) {
+        if distractors.len() >= count.min(kinds.len()) {
             break;
         }
         let xy = [rng.uniform(AREA_X_M), rng.uniform(AREA_Y_M)];
@@ -173,7 +196,13 @@ pub(crate) fn sample(
                 .iter()
                 .all(|d| (d.xy[0] - xy[0]).hypot(d.xy[1] - xy[1]) > 0.08);
         if ok {
-            distractors.push(Placed { xy, yaw_rad, rgb });
+            let kind = kinds[distractors.len()];
+            distractors.push(Placed {
+                kind,
+                xy,
+                yaw_rad,
+                rgb,
+            });
         }
     }
     let arm_tint = r
@@ -289,15 +318,15 @@ impl SceneParts {
                 ];
             }
             if let Some(s) = sample {
-                for (k, d) in s.distractors.iter().enumerate() {
-                    let g = self.distractor_geoms[k];
+                for d in &s.distractors {
+                    let g = self.distractor_geoms[d.kind];
                     model.geom_rgba_mut()[g] =
                         [d.rgb[0] as f32, d.rgb[1] as f32, d.rgb[2] as f32, 1.0];
                 }
             }
         }
         for k in 0..DISTRACTORS {
-            let placed = sample.and_then(|s| s.distractors.get(k));
+            let placed = sample.and_then(|s| s.distractors.iter().find(|d| d.kind == k));
             let (pos, yaw) = match placed {
                 Some(d) => ([d.xy[0], d.xy[1], self.heights[k]], d.yaw_rad),
                 None => (self.parked[k], 0.0),
@@ -310,66 +339,4 @@ impl SceneParts {
 }
 
 #[cfg(test)]
-#[allow(clippy::unwrap_used)]
-mod tests {
-    use super::*;
-
-    fn standin() -> Realism {
-        Realism {
-            noise_std: [2.0, 4.0],
-            blur_px: [0.3, 0.6],
-            exposure: [0.85, 1.15],
-            gamma: [0.85, 1.2],
-            white_balance: [0.9, 1.1],
-            distortion_k1: [-0.12, -0.04],
-            table_texture: true,
-            distractors: [2, 4],
-            arm_tint_rgb: [0.9, 0.6, 0.9],
-        }
-    }
-
-    #[test]
-    fn a_knob_left_out_is_neutral() {
-        let r: Realism = toml::from_str("distractors = [2, 4]").unwrap();
-        assert_eq!(r.distractors, [2, 4]);
-        assert_eq!(
-            Realism {
-                distractors: [0, 0],
-                ..r
-            },
-            Realism::default()
-        );
-        assert!(Realism::default().validate().is_ok());
-        assert!(toml::from_str::<Realism>("distractor = [2, 4]").is_err());
-    }
-
-    #[test]
-    fn distractors_keep_clear_of_the_cube_target_and_base() {
-        let task = Task::default();
-        let half = task.position_range_m + CLEARANCE_M;
-        for seed in 0..200 {
-            let s = sample(&standin(), &task, 0.05, &mut EpisodeRng::new(seed));
-            assert!((2..=4).contains(&s.distractors.len()), "seed {seed}");
-            for d in &s.distractors {
-                assert!(clear_of(d.xy, task.cube_nominal_xy_m, half), "seed {seed}");
-                assert!(
-                    clear_of(d.xy, task.target_nominal_xy_m, half),
-                    "seed {seed}"
-                );
-                assert!(d.xy[0].hypot(d.xy[1]) > BASE_CLEARANCE_M);
-            }
-            assert!(s.effects.k1 < 0.0 && s.effects.noise_std >= 2.0);
-        }
-    }
-
-    #[test]
-    fn bad_knobs_are_named() {
-        let mut r = standin();
-        r.distractors = [3, 5];
-        assert!(r.validate().unwrap_err().contains("distractors"));
-        let mut r = standin();
-        r.gamma = [0.0, 1.0];
-        assert!(r.validate().unwrap_err().contains("gamma"));
-        assert!(standin().validate().is_ok());
-    }
-}
+mod tests;
