@@ -48,7 +48,13 @@ fn a_domain_can_leave_distractors_out_without_changing_the_draws() {
         let two = sample(&some, &task, 0.05, &mut EpisodeRng::new(seed));
         assert_eq!(two.distractors.len(), 2, "seed {seed}");
         assert_eq!([two.distractors[0].kind, two.distractors[1].kind], [2, 0]);
-        assert_eq!(two.distractors[0].xy, all.distractors[0].xy, "seed {seed}");
+        for k in 0..2 {
+            assert_eq!(two.distractors[k].xy, all.distractors[k].xy, "seed {seed}");
+            assert_eq!(
+                two.distractors[k].rgb, all.distractors[k].rgb,
+                "seed {seed}"
+            );
+        }
     }
     for bad in [vec![4], vec![1, 1]] {
         let r = Realism {
