@@ -32,7 +32,10 @@ ROWS = [
     ("desk_clutter_hs10",
      "(e) (d), the co-training domain with the stand-in's distractors (an upper bound)", "10", "real"),
     ("desk_clutter_hs20", "(e)", "20", "real"),
-    ("desk_clutter_held_hs20", "(e) with the box and the ball only: the mug and the pen unseen", "20", "real"),
+    ("desk_clutter_held_hs20", "(e), the box and the ball only: the mug and the pen unseen", "20", "real"),
+    ("desk_clutter_strict_hs10", "(e') (e) with the ball and the pen only: the box and the mug unseen", "10", "real"),
+    ("desk_clutter_strict_hs20", "(e')", "20", "real"),
+    ("desk_clutter_strict_hs50", "(e')", "50", "real"),
     ("desk_clutter_hs50", "(e)", "50", "real"),
     ("act50", "ACT from scratch (chunks of 20, temporal ensembling)", "50", "real"),
     ("concat20", "Concat (simulator-trained) fine-tuned end to end", "20", "real"),
@@ -40,6 +43,7 @@ ROWS = [
     ("cotrain20_train", "(b) cotrain", "20", "train"),
     ("desk_hs20_train", "(d)", "20", "train"),
     ("desk_clutter_hs20_train", "(e)", "20", "train"),
+    ("desk_clutter_strict_hs20_train", "(e')", "20", "train"),
 ]
 
 
@@ -79,8 +83,8 @@ def main() -> None:
             record = json.loads(adapt.read_text())
             commands = [step["command"] for step in record["steps"]]
             # A run that resumed records only the steps it ran: its time is not the whole.
-            resumed = not commands[0].startswith("pfp collect") and "--data" in commands[0] and (
-                name.startswith(("cotrain", "desk_cotrain", "desk_hs", "desk_clutter")))
+            resumed = not commands[0].startswith("pfp collect") and name.startswith(
+                ("cotrain", "desk_cotrain", "desk_hs", "desk_clutter"))
             wall = "resumed, not timed" if resumed else f"{record['wall_s']:.0f} s"
         print(
             f"| {label} | {demos} | {domain} | {e['successes']}/{e['episodes']} = "

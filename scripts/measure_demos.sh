@@ -10,8 +10,9 @@
 # snapshot of the stand-in desk (cube and target at their nominal places), its camera
 # calibrated from clicks 0.5 px off.
 # Then recipe (d): (c) with the recordings' hindsight labels, and variants of it. Last, (e): (d)
-# with clutter on the co-training domain's table, the stand-in's own distractor generator
-# (`realism = { distractors = [2, 4] }`): an upper bound for what clutter in training can give.
+# with clutter on the co-training domain's table (`pfp domain from-camera --distractors 2-4`):
+# with all four shapes the stand-in's own generator, an upper bound; with two shapes held back,
+# clutter that training never showed.
 # Resumable: a finished recording, split, adaptation step or evaluation is not run again.
 # Usage: scripts/measure_demos.sh OUT_DIR [PFP_BINARY]
 set -euo pipefail
@@ -99,16 +100,25 @@ evaluate desk_hs50_l10 $o/model_int8.onnx
 # (d) with 50 demonstrations and 125 co-training episodes: the simulator's share as with 20.
 run desk_hs50_e125 cotrain 50 --domain desk.toml --episodes 125
 # (e): the from-camera domain with the stand-in's distractors on its table.
-[ -f desk_clutter.toml ] || { echo 'realism = { distractors = [2, 4] }'; cat desk.toml; } \
-  >desk_clutter.toml
+[ -f desk_clutter.toml ] || "$pfp" domain from-camera --pose camera.toml --snapshot snap.png \
+  --base train --distractors 2-4 --out desk_clutter.toml
 run desk_clutter_hs20 cotrain 20 --domain desk_clutter.toml
-# (e) with two of the four shapes (the box and the ball), so that the mug and the pen on the
-# stand-in's table are shapes that training never showed.
-[ -f desk_clutter_held.toml ] || {
-  echo 'realism = { distractors = [2, 4], distractor_kinds = [0, 2] }'
-  cat desk.toml
-} >desk_clutter_held.toml
+# (e) with two of the four shapes, so that the stand-in's table shows shapes that training never
+# showed: the box and the ball (the mug and the pen unseen), then the ball and the pen (the box
+# and the mug, which stand in every stand-in episode, unseen).
+held() { # NAME KINDS
+  [ -f "$1.toml" ] || {
+    echo "realism = { distractors = [2, 4], distractor_kinds = $2 }"
+    cat desk.toml
+  } >"$1.toml"
+}
+held desk_clutter_held "[0, 2]"
+held desk_clutter_strict "[2, 3]"
 run desk_clutter_held_hs20 cotrain 20 --domain desk_clutter_held.toml
+run desk_clutter_strict_hs20 cotrain 20 --domain desk_clutter_strict.toml
 run desk_clutter_hs50 cotrain 50 --domain desk_clutter.toml
+evaluate desk_clutter_strict_hs20_train adapt_desk_clutter_strict_hs20/model_int8.onnx train
+run desk_clutter_strict_hs10 cotrain 10 --domain desk_clutter_strict.toml
+run desk_clutter_strict_hs50 cotrain 50 --domain desk_clutter_strict.toml
 evaluate desk_clutter_hs20_train adapt_desk_clutter_hs20/model_int8.onnx train
 run desk_clutter_hs10 cotrain 10 --domain desk_clutter.toml

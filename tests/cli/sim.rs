@@ -383,6 +383,23 @@ fn a_domain_made_from_a_calibrated_view_runs_like_a_named_one() {
         stderr(&bad)
     );
     assert!(!dir.join("desk/bad.toml").exists());
+    // A cluttered desk: the simulator's distractors on the table, every other effect neutral.
+    let out = p("desk/clutter.toml");
+    let o = from_camera(&out, &["--distractors", "2-4"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let d = pfp_sim::Domain::load_file(Path::new(&out)).expect("domain file");
+    let expected = pfp_sim::Realism {
+        distractors: [2, 4],
+        ..Default::default()
+    };
+    assert_eq!(d.realism, Some(expected));
+    assert_eq!(d.camera, estimated.camera);
+    let bad = from_camera(&p("desk/bad.toml"), &["--distractors", "3-5"]);
+    assert!(
+        !bad.status.success() && stderr(&bad).contains("MIN-MAX"),
+        "{}",
+        stderr(&bad)
+    );
     // A snapshot that is not a PNG is a clear error.
     let bad = pfp(&[
         "domain",

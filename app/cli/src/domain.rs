@@ -55,6 +55,22 @@ pub struct FromCameraArgs {
     /// base domain's.
     #[arg(long, value_name = "G", allow_negative_numbers = true)]
     pub cube_mass_g: Option<f64>,
+    /// Put MIN to MAX of the simulator's distractor objects (a box, a mug, a ball, a pen) on
+    /// the table of each episode, for a desk with other things on it (`2-4`; at most 4).
+    /// Adapting to recordings of a cluttered desk needs them: see app/README.md.
+    #[arg(long, value_name = "MIN-MAX", value_parser = parse_distractors)]
+    pub distractors: Option<[u32; 2]>,
+}
+
+/// `MIN-MAX` (or one number) of distractors, at most 4.
+fn parse_distractors(s: &str) -> Result<[u32; 2], String> {
+    let bad = || format!("expected MIN-MAX with 0 ≤ MIN ≤ MAX ≤ 4, such as 2-4, not `{s}`");
+    let (lo, hi) = s.split_once('-').unwrap_or((s, s));
+    let [lo, hi] = [lo, hi].map(|n| n.trim().parse::<u32>().ok());
+    match (lo, hi) {
+        (Some(lo), Some(hi)) if lo <= hi && hi <= 4 => Ok([lo, hi]),
+        _ => Err(bad()),
+    }
 }
 
 pub fn run(args: DomainArgs) -> anyhow::Result<()> {
@@ -72,6 +88,7 @@ fn from_camera(args: FromCameraArgs) -> anyhow::Result<()> {
             edge_mm: args.cube_edge_mm,
             mass_g: args.cube_mass_g,
         },
+        distractors: args.distractors,
     };
     let desk = desk::make_domain(&args.pose, &snapshot, &args.base, &args.out, options)?;
     let c = &desk.domain.camera;

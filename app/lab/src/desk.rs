@@ -287,6 +287,9 @@ pub struct Options {
     pub keep_colours: bool,
     /// The cube's size and mass as the operator measured them.
     pub cube: MeasuredCube,
+    /// `[min, max]` of the simulator's distractor objects on the table (a desk with other
+    /// things on it): the domain's `realism.distractors`, the other realism knobs neutral.
+    pub distractors: Option<[u32; 2]>,
 }
 
 /// `from-camera` end to end: the pose file, the scene's lights and the base domain (a name
@@ -342,7 +345,21 @@ pub fn make_domain(
         )
     };
     let cube = options.cube.note(base);
-    let note = format!("{camera}; {colours}; {cube}; other knobs from `{base}`.");
+    let clutter = match options.distractors {
+        Some(distractors) => {
+            let realism = desk.domain.realism.take().unwrap_or_default();
+            desk.domain.realism = Some(pfp_sim::Realism {
+                distractors,
+                ..realism
+            });
+            format!(
+                "; {}–{} distractors on the table",
+                distractors[0], distractors[1]
+            )
+        }
+        None => String::new(),
+    };
+    let note = format!("{camera}; {colours}; {cube}{clutter}; other knobs from `{base}`.");
     let text = domain_toml(&desk, &note)?;
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
