@@ -12,21 +12,14 @@ pfp=${3:-$root/target/debug/pfp}
 mkdir -p "$out"
 cd "$out"
 export PFP_ROOT=$root
+# The stand-in's own table of assets/domains.toml, so that the variants follow it.
+real=$(awk '/^\[real\]/ { on = 1; next } /^\[/ { on = 0 } on' "$root/assets/domains.toml")
 variant() { # NAME DISTORTION DISTRACTORS
-  cat > "$1.toml" <<TOML
-# The real stand-in (assets/domains.toml) with one effect off.
-camera = { pos_m = [0.55, -0.04, 0.48], lookat_m = [0.19, 0.0, 0.0], pos_jitter_m = 0.01, fovy_deg = [50.0, 54.0] }
-light_diffuse = [0.45, 0.75]
-light_ambient = [0.20, 0.40]
-cube_rgb = [0.85, 0.15, 0.15]
-table_rgb = [0.56, 0.50, 0.44]
-target_rgb = [0.10, 0.65, 0.20]
-color_jitter = 0.06
-cube_half_size_m = [0.014, 0.016]
-cube_mass_kg = [0.04, 0.06]
-cube_friction = [0.8, 1.2]
-realism = { noise_std = [2.0, 5.0], blur_px = [0.3, 0.7], exposure = [0.85, 1.15], gamma = [0.85, 1.2], white_balance = [0.88, 1.12], distortion_k1 = $2, table_texture = true, distractors = $3, arm_tint_rgb = [0.95, 0.6, 0.95] }
-TOML
+  {
+    echo "# The real stand-in (assets/domains.toml) with one effect off."
+    sed -E "s/distortion_k1 = \[[^]]*\]/distortion_k1 = $2/; s/distractors = \[[^]]*\]/distractors = $3/" \
+      <<<"$real"
+  } >"$1.toml"
   [ -f "$1.json" ] || "$pfp" eval --policy "native:$model" --domain "$1.toml" --episodes 150 \
     --seed 0 --json "$1.json"
 }
