@@ -358,6 +358,17 @@ fn pfp_adapt_demos_fits_the_perception_to_a_recorded_set_and_resumes() {
     let o = adapt(&[]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(text(&o).contains("(0 s this run"), "{}", text(&o));
+    // The recordings may teach through their hindsight labels alone.
+    let o = adapt_into(
+        &dir.path().join("labels-only"),
+        &["--recorded-action-weight", "0"],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("--hindsight-labels --recorded-action-weight 0"),
+        "{}",
+        text(&o)
+    );
 
     for (extra, message) in [
         (&["--dagger-rounds", "1"][..], "--dagger-rounds"),
@@ -368,6 +379,10 @@ fn pfp_adapt_demos_fits_the_perception_to_a_recorded_set_and_resumes() {
         (
             &["--no-hindsight-labels", "--hindsight-labels"][..],
             "cannot be used with",
+        ),
+        (
+            &["--no-hindsight-labels", "--recorded-action-weight", "0"][..],
+            "nothing to teach",
         ),
     ] {
         let o = adapt(extra);

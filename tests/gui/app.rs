@@ -10,7 +10,9 @@ use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable as _;
 use pfp_deploy::RunState;
-use pfp_gui::calibration::{CALIBRATE_LABEL, CUBE_EDGE_LABEL, MAKE_DOMAIN_LABEL};
+use pfp_gui::calibration::{
+    CALIBRATE_LABEL, CLUTTER_LABEL, CLUTTER_RANGE, CUBE_EDGE_LABEL, MAKE_DOMAIN_LABEL,
+};
 use pfp_gui::overlay::{Mark, MarkKind};
 use pfp_gui::view::CAMERA_IMAGE_LABEL;
 use pfp_gui::{ESTOP_LABEL, POLICY_LABEL, PfpApp, Settings};
@@ -236,8 +238,10 @@ fn the_camera_is_calibrated_by_clicking_known_points_on_the_live_image() {
     assert_eq!(saved.points.len(), points.len());
 
     // Saved: the tool offers a training domain from this view, written beside the pose,
-    // with the cube's edge as measured (the check box starts at 30 mm, so 29–31 mm).
+    // with the cube's edge as measured (the check box starts at 30 mm, so 29–31 mm) and
+    // distractors on its table.
     h.get_by_label(CUBE_EDGE_LABEL).click();
+    h.get_by_label(CLUTTER_LABEL).click();
     h.run_ok();
     h.get_by_label(MAKE_DOMAIN_LABEL).click();
     h.run_ok();
@@ -256,6 +260,10 @@ fn the_camera_is_calibrated_by_clicking_known_points_on_the_live_image() {
         (half[0] - 0.0145).abs() < 1e-9 && (half[1] - 0.0155).abs() < 1e-9,
         "{half:?}"
     );
+    let realism = domain
+        .realism
+        .expect("the clutter check box sets the realism table");
+    assert_eq!(realism.distractors, CLUTTER_RANGE);
     assert_eq!(made.desk.surfaces.len(), 3);
     assert_eq!(
         made.masks_rgb.len(),

@@ -27,6 +27,11 @@ pub struct AdaptArgs {
     /// (`pfp train --hindsight-labels`, on by default here).
     #[arg(long, conflicts_with = "hindsight_labels")]
     no_hindsight_labels: bool,
+    /// With `--demos`: the weight of the recordings' action terms against the co-training
+    /// episodes' (`pfp train --recorded-action-weight`) [default: 1]. 0: the recordings teach
+    /// through their hindsight labels alone.
+    #[arg(long, value_name = "W")]
+    recorded_action_weight: Option<f32>,
     /// With `--demos`: `cotrain` (beside the recordings, `--episodes` oracle episodes of
     /// `--domain` keep the state loss, so the predicted state keeps its meaning) or `bc` (the
     /// recordings alone).
@@ -69,8 +74,13 @@ enum RecipeArg {
     Cotrain,
 }
 
-/// `pfp train` flags that read the recordings as `args` asks, with hindsight labels or not.
-fn read_flags(r: &crate::train_args::RecordedArgs, hindsight: bool) -> Vec<String> {
+/// `pfp train` flags that read the recordings as `args` asks, with hindsight labels or not,
+/// and weigh their actions by `action_weight`.
+fn read_flags(
+    r: &crate::train_args::RecordedArgs,
+    hindsight: bool,
+    action_weight: Option<f32>,
+) -> Vec<String> {
     use clap::ValueEnum as _;
     let mut flags = Vec::new();
     if let Some(units) = r.units.to_possible_value()
@@ -86,6 +96,9 @@ fn read_flags(r: &crate::train_args::RecordedArgs, hindsight: bool) -> Vec<Strin
     }
     if hindsight {
         flags.push("--hindsight-labels".to_string());
+    }
+    if let Some(w) = action_weight {
+        flags.extend(["--recorded-action-weight".to_string(), w.to_string()]);
     }
     flags
 }
@@ -103,6 +116,10 @@ pub fn run(args: AdaptArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let (steps, out, int8): (Vec<Step>, PathBuf, PathBuf) = if args.demos.is_empty() {
+        anyhow::ensure!(
+            args.recorded_action_weight.is_none(),
+            "--recorded-action-weight is for --demos"
+        );
         let plan = AdaptPlan {
             domain,
             model,
@@ -128,6 +145,11 @@ pub fn run(args: AdaptArgs) -> anyhow::Result<()> {
             "--dagger-rounds is not for --demos: in the simulator the oracle would relabel \
              the states, and on a desk only the operator knows the right action"
         );
+        anyhow::ensure!(
+            args.recorded_action_weight != Some(0.0) || !args.no_hindsight_labels,
+            "--recorded-action-weight 0 with --no-hindsight-labels leaves the recordings \
+             nothing to teach"
+        );
         for d in &args.demos {
             anyhow::ensure!(
                 pfp_lab::import::is_lerobot_set(d),
@@ -151,7 +173,11 @@ pub fn run(args: AdaptArgs) -> anyhow::Result<()> {
             epochs: args.epochs.unwrap_or(10),
             lr: args.lr,
             seed: args.seed,
-            read_flags: read_flags(&args.recorded, !args.no_hindsight_labels),
+            read_flags: read_flags(
+                &args.recorded,
+                !args.no_hindsight_labels,
+                args.recorded_action_weight,
+            ),
         };
         (plan.steps(), plan.out.clone(), plan.int8())
     };

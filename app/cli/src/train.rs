@@ -75,6 +75,9 @@ pub fn config_from(args: &TrainArgs, arch: pfp_net::Arch) -> TrainConfig {
     args.aug.apply(TrainConfig {
         epochs: args.epochs.unwrap_or(d.epochs),
         lambda_priv: args.lambda_priv.unwrap_or(d.lambda_priv),
+        recorded_action_weight: args
+            .recorded_action_weight
+            .unwrap_or(d.recorded_action_weight),
         warmup_steps: args.warmup_steps.unwrap_or(d.warmup_steps),
         seed: args.seed,
         lr: args.lr.unwrap_or(d.lr),

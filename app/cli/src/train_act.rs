@@ -57,6 +57,10 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
     for (given, flag) in [
         (args.epochs.is_some(), "--epochs (ACT counts --steps)"),
         (args.lambda_priv.is_some(), "--lambda-priv"),
+        (
+            args.recorded_action_weight.is_some(),
+            "--recorded-action-weight",
+        ),
         (args.warmup_steps.is_some(), "--warmup-steps"),
         (args.train_only.is_some(), "--train-only"),
     ] {

@@ -27,6 +27,11 @@ pub struct TrainArgs {
     /// λ_priv, the weight of the privileged-state loss [default: 1] (the PFP family).
     #[arg(long)]
     pub lambda_priv: Option<f32>,
+    /// The weight of the recorded sets' action terms, against 1 for simulator episodes
+    /// [default: 1] (the PFP family). 0: the recordings teach only through their state labels
+    /// (`--hindsight-labels`), not through their actions.
+    #[arg(long, value_name = "W")]
+    pub recorded_action_weight: Option<f32>,
     /// Passes over the training split (may be raised when resuming) [default: 20] (the PFP
     /// family; ACT counts `--steps`).
     #[arg(long)]

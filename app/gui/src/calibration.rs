@@ -24,6 +24,12 @@ pub const CUBE_EDGE_LABEL: &str = "Cube edge measured (mm)";
 pub const CUBE_MASS_LABEL: &str = "Cube mass weighed (g)";
 /// The values the two check boxes start from: a 30 mm, 50 g cube.
 const CUBE_START: (f64, f64) = (30.0, 50.0);
+/// Label of the check box that puts the simulator's distractor objects on the made domain's
+/// table, for a desk with other things on it.
+pub const CLUTTER_LABEL: &str = "Other things on the table";
+/// How many distractors the clutter check box asks for, `[min, max]` per episode: the
+/// recipe measured in `app/README.md` ("Training on recorded sets", row (e)).
+pub const CLUTTER_RANGE: [u32; 2] = [2, 4];
 
 /// The domain made from the calibrated view: where it was written, what it estimated, the
 /// frame with the masks drawn over it.
@@ -61,6 +67,8 @@ pub struct CalibrationTool {
     pub made: Option<MadeDomain>,
     /// The cube as measured, for the made domain (none: the base domain's cube).
     pub cube: pfp_lab::desk::MeasuredCube,
+    /// Whether the made domain puts distractors on its table (`CLUTTER_RANGE`).
+    pub clutter: bool,
     masks_texture: MasksTexture,
 }
 
@@ -86,6 +94,7 @@ impl CalibrationTool {
             saved: None,
             made: None,
             cube: Default::default(),
+            clutter: false,
             masks_texture: MasksTexture::default(),
         }
     }
@@ -172,6 +181,7 @@ impl CalibrationTool {
         let file = domain_file_for(&pose);
         let options = pfp_lab::desk::Options {
             cube: self.cube,
+            distractors: self.clutter.then_some(CLUTTER_RANGE),
             ..Default::default()
         };
         let desk = pfp_lab::desk::make_domain(&pose, frame, base, &file, options)?;
@@ -253,6 +263,11 @@ impl CalibrationTool {
                     1.0,
                 );
             });
+            ui.checkbox(&mut self.clutter, CLUTTER_LABEL)
+                .on_hover_text(format!(
+                    "The simulator's training scenes get {}–{} other objects on the table",
+                    CLUTTER_RANGE[0], CLUTTER_RANGE[1]
+                ));
         }
         if self.saved.is_some() && ui.button(MAKE_DOMAIN_LABEL).clicked() {
             let made = match frame {

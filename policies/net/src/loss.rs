@@ -1,7 +1,9 @@
 //! The seed's loss: MSE on the continuous action + BCE on the gripper, plus
 //! λ_priv × (MSE on the continuous state + BCE on the grasp flag), on normalised targets.
 //! A sample without state labels (its grasp flag NaN: recorded on a desk, not in the
-//! simulator) has no state terms: its state gradients are zero.
+//! simulator) has no state terms: its state gradients are zero. Each sample's action terms
+//! may carry a weight (`Targets::action_weight`), so that a recorded demonstration can teach
+//! through its state labels alone.
 
 use crate::forward::{Activations, sigmoid};
 use crate::spec::{ACTION, ACTION_CONT, STATE, STATE_CONT};
@@ -17,6 +19,8 @@ pub struct Targets<'a> {
     pub action: &'a [f32],
     /// `batch` gripper commands (1 closes).
     pub gripper: &'a [f32],
+    /// `batch` weights of each sample's action terms (none: 1 for every sample).
+    pub action_weight: Option<&'a [f32]>,
 }
 
 /// Loss terms summed over the samples of a batch (divide by the sample count for means).
@@ -83,16 +87,17 @@ pub fn loss_and_grads(
             &a[i * ACTION..(i + 1) * ACTION],
             &mut d_action[i * ACTION..(i + 1) * ACTION],
         );
+        let w = t.action_weight.map_or(1.0, |w| w[i]);
         let mut mse = 0.0;
         for j in 0..ACTION_CONT {
             let e = ai[j] - t.action[i * ACTION_CONT + j];
             mse += e * e;
-            ds_i[j] = 2.0 * e / (ACTION_CONT as f32 * n);
+            ds_i[j] = w * 2.0 * e / (ACTION_CONT as f32 * n);
         }
-        sums.action_mse += f64::from(mse / ACTION_CONT as f32);
+        sums.action_mse += f64::from(w * mse / ACTION_CONT as f32);
         let (x, y) = (ai[ACTION_CONT], t.gripper[i]);
-        sums.gripper_bce += f64::from(bce_logit(x, y));
-        ds_i[ACTION_CONT] = (sigmoid(x) - y) / n;
+        sums.gripper_bce += f64::from(w * bce_logit(x, y));
+        ds_i[ACTION_CONT] = w * (sigmoid(x) - y) / n;
 
         // Without a state head there is no state loss.
         let Some(s) = s else {
@@ -150,6 +155,7 @@ mod tests {
             grasp: &[1.0, f32::NAN],
             action: &[0.2; 2 * ACTION_CONT],
             gripper: &[1.0, 0.0],
+            action_weight: None,
         };
         let (mut d_state, mut d_action) = (vec![9.0; 2 * STATE], vec![0.0; 2 * ACTION]);
         let sums = loss_and_grads(&act, &t, 1.0, 2, &mut d_state, &mut d_action);
@@ -164,6 +170,49 @@ mod tests {
             d_action[ACTION..].iter().any(|&g| g != 0.0),
             "the action still learns"
         );
+    }
+
+    #[test]
+    fn an_action_weight_scales_that_samples_action_terms_only() {
+        use crate::{Arch, Inputs, Normalizer, Params, forward::forward};
+        let params = Params::init(Arch::Pfp, 5);
+        let images = vec![120u8; 2 * crate::IMAGE_BYTES];
+        let proprio = vec![0.2f32; 22];
+        let mut act = Activations::new(Arch::Pfp, 2);
+        let inputs = Inputs {
+            images: &images,
+            augs: None,
+            proprio: &proprio,
+        };
+        forward(&params, &Normalizer::identity(), &inputs, &mut act);
+        let state = vec![0.5f32; 2 * STATE_CONT];
+        let run = |w: Option<&[f32]>| {
+            let t = Targets {
+                state: &state,
+                grasp: &[1.0, 0.0],
+                action: &[0.3; 2 * ACTION_CONT],
+                gripper: &[1.0, 0.0],
+                action_weight: w,
+            };
+            let (mut d_state, mut d_action) = (vec![0.0; 2 * STATE], vec![0.0; 2 * ACTION]);
+            let sums = loss_and_grads(&act, &t, 1.0, 2, &mut d_state, &mut d_action);
+            (sums, d_state, d_action)
+        };
+        let (full, s1, a1) = run(None);
+        let (part, s2, a2) = run(Some(&[0.0, 0.5]));
+        assert!(
+            a2[..ACTION].iter().all(|&g| g == 0.0),
+            "weight 0: no action gradient"
+        );
+        for (x, y) in a1[ACTION..].iter().zip(&a2[ACTION..]) {
+            assert!((0.5 * x - y).abs() <= 1e-6 * x.abs().max(1e-6), "{x} {y}");
+        }
+        assert_eq!(s1, s2, "the state terms do not depend on the action weight");
+        assert_eq!(
+            (full.state_mse, full.grasp_bce),
+            (part.state_mse, part.grasp_bce)
+        );
+        assert!(part.action_mse < full.action_mse && part.action_mse > 0.0);
     }
 
     #[test]

@@ -76,6 +76,7 @@ fn loss(
         grasp: &f.grasp,
         action: &f.action,
         gripper: &f.gripper,
+        action_weight: None,
     };
     let (mut ds, mut da) = (vec![0.0; B * 15], vec![0.0; B * 6]);
     let sums = loss_and_grads(act, &t, 0.7, B, &mut ds, &mut da);

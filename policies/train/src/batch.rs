@@ -19,10 +19,15 @@ pub struct Shard {
     grasp: Vec<f32>,
     action: Vec<f32>,
     gripper: Vec<f32>,
+    action_weight: Vec<f32>,
+    /// The weight of a recorded sample's action terms (a simulator sample's is 1).
+    recorded_action_weight: f32,
 }
 
 impl Shard {
-    pub fn new(capacity: usize) -> Self {
+    /// Room for `capacity` samples; a sample from a recorded set (one with recorded joint
+    /// targets) has its action terms weighted by `recorded_action_weight`.
+    pub fn new(capacity: usize, recorded_action_weight: f32) -> Self {
         Self {
             len: 0,
             images: vec![0; capacity * IMAGE_BYTES],
@@ -32,6 +37,8 @@ impl Shard {
             grasp: vec![0.0; capacity],
             action: vec![0.0; capacity * ACTION_CONT],
             gripper: vec![0.0; capacity],
+            action_weight: vec![1.0; capacity],
+            recorded_action_weight,
         }
     }
 
@@ -58,6 +65,11 @@ impl Shard {
                     (a[j] - norm.action_mean[j]) / norm.action_std[j];
             }
             self.gripper[k] = a[ACTION_CONT];
+            self.action_weight[k] = if ds.target(i).is_some() {
+                self.recorded_action_weight
+            } else {
+                1.0
+            };
         }
         match aug {
             Some((rng, strength)) => {
@@ -84,6 +96,7 @@ impl Shard {
             grasp: &self.grasp[..self.len],
             action: &self.action[..self.len * ACTION_CONT],
             gripper: &self.gripper[..self.len],
+            action_weight: Some(&self.action_weight[..self.len]),
         }
     }
 

@@ -19,6 +19,10 @@ pub struct TrainConfig {
     pub weight_decay: f32,
     /// λ_priv, the weight of the privileged-state terms (default 1).
     pub lambda_priv: f32,
+    /// The weight of the action terms of samples from recorded sets (LeRobot recordings
+    /// imported for training), against 1 for simulator samples (default 1). 0: a recording
+    /// teaches only through its state labels (`--hindsight-labels`).
+    pub recorded_action_weight: f32,
     /// Seed of initialisation, shuffling, augmentation and the validation split (default 0).
     pub seed: u64,
     /// Fraction of episodes held out for validation (default 0.05).
@@ -78,6 +82,7 @@ impl Default for TrainConfig {
             warmup_steps: 300,
             weight_decay: 1e-4,
             lambda_priv: 1.0,
+            recorded_action_weight: 1.0,
             seed: 0,
             val_fraction: 0.05,
             shift_px: 2.0,
@@ -108,6 +113,12 @@ impl TrainConfig {
         }
         if !(self.lambda_priv >= 0.0 && self.lambda_priv.is_finite()) {
             return Err(format!("lambda_priv {} must be ≥ 0", self.lambda_priv));
+        }
+        if !(self.recorded_action_weight >= 0.0 && self.recorded_action_weight.is_finite()) {
+            return Err(format!(
+                "recorded_action_weight {} must be ≥ 0",
+                self.recorded_action_weight
+            ));
         }
         if self.train_only == TrainOnly::Perception && self.arch != pfp_net::Arch::Pfp {
             return Err(format!(

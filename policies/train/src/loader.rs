@@ -38,6 +38,8 @@ pub(crate) struct LoadJob<'a> {
     pub first_global_step: usize,
     pub seed: u64,
     pub aug: AugStrength,
+    /// The weight of recorded samples' action terms (`TrainConfig::recorded_action_weight`).
+    pub recorded_action_weight: f32,
 }
 
 impl LoadJob<'_> {
@@ -101,7 +103,9 @@ impl Loader {
                     job.announce(step + LOOKAHEAD);
                     let mut shards = if fresh > 0 {
                         fresh -= 1;
-                        (0..job.shards).map(|_| Shard::new(per)).collect()
+                        (0..job.shards)
+                            .map(|_| Shard::new(per, job.recorded_action_weight))
+                            .collect()
                     } else {
                         match empty_rx.recv() {
                             Ok(s) => s,
@@ -196,13 +200,14 @@ mod tests {
                     first_global_step: 41,
                     seed: 9,
                     aug: cfg.aug_strength(),
+                    recorded_action_weight: 1.0,
                 },
             );
             for step in 1..steps - 2 {
                 let got = loader.next().unwrap();
                 let idx = &order[step * batch..(step + 1) * batch];
                 for (k, part) in idx.chunks(6).enumerate() {
-                    let mut want = Shard::new(6);
+                    let mut want = Shard::new(6, 1.0);
                     let mut rng = ChaCha8Rng::seed_from_u64(shard_seed(9, 40 + step, k));
                     want.fill(&ds, &norm, part, Some((&mut rng, &cfg.aug_strength())))
                         .unwrap();

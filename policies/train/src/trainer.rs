@@ -142,7 +142,7 @@ pub fn train(
     let total_steps = steps_per_epoch * cfg.epochs;
     let per_shard = cfg.batch.div_ceil(cfg.shards);
     let mut workers: Vec<Worker> = (0..cfg.shards)
-        .map(|_| Worker::new(cfg.arch, per_shard))
+        .map(|_| Worker::new(cfg.arch, per_shard, cfg.recorded_action_weight))
         .collect();
     let mut interrupted = false;
     let mut last_ckpt = Instant::now();
@@ -171,6 +171,7 @@ pub fn train(
                     first_global_step: state.global_step,
                     seed: cfg.seed,
                     aug: cfg.aug_strength(),
+                    recorded_action_weight: cfg.recorded_action_weight,
                 },
             );
             for step in first_step..steps_per_epoch {

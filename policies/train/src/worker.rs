@@ -17,9 +17,9 @@ pub(crate) struct Worker {
 }
 
 impl Worker {
-    pub fn new(arch: Arch, capacity: usize) -> Self {
+    pub fn new(arch: Arch, capacity: usize, recorded_action_weight: f32) -> Self {
         Self {
-            shard: Shard::new(capacity),
+            shard: Shard::new(capacity, recorded_action_weight),
             act: Activations::new(arch, capacity),
             scratch: Scratch::new(arch, capacity),
             grad: Params::zeros(arch),
