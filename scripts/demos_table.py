@@ -37,6 +37,14 @@ ROWS = [
     ("desk_clutter_strict_hs20", "(e')", "20", "real"),
     ("desk_clutter_strict_hs50", "(e')", "50", "real"),
     ("desk_clutter_hs50", "(e)", "50", "real"),
+    ("desk_clutter_strict_hs50_ep5", "(e'), 5 epochs instead of 10 (tried, not kept)", "50", "real"),
+    ("desk_clutter_strict_hs20_w0",
+     "(f) (e') with the recordings' actions weighted 0 (`--recorded-action-weight 0`): they teach through their hindsight labels alone",
+     "20", "real"),
+    ("desk_clutter_strict_hs50_w0", "(f)", "50", "real"),
+    ("desk_clutter_strict_hs50_w0.3", "(e'), the recordings' actions weighted 0.3", "50", "real"),
+    ("desk_clutter_strict_hs20_keep",
+     "(g) (e') with 25 `train` episodes beside the desk's 50 (`--keep-train-episodes 25`)", "20", "real"),
     ("act50", "ACT from scratch (chunks of 20, temporal ensembling)", "50", "real"),
     ("concat20", "Concat (simulator-trained) fine-tuned end to end", "20", "real"),
     ("shipped_train", "shipped int8 PFP", "0", "train"),
@@ -44,6 +52,8 @@ ROWS = [
     ("desk_hs20_train", "(d)", "20", "train"),
     ("desk_clutter_hs20_train", "(e)", "20", "train"),
     ("desk_clutter_strict_hs20_train", "(e')", "20", "train"),
+    ("desk_clutter_strict_hs20_keep_train", "(g)", "20", "train"),
+    ("desk_clutter_strict_hs50_w0_train", "(f)", "50", "train"),
 ]
 
 

@@ -122,3 +122,30 @@ run desk_clutter_strict_hs10 cotrain 10 --domain desk_clutter_strict.toml
 run desk_clutter_strict_hs50 cotrain 50 --domain desk_clutter_strict.toml
 evaluate desk_clutter_hs20_train adapt_desk_clutter_hs20/model_int8.onnx train
 run desk_clutter_hs10 cotrain 10 --domain desk_clutter.toml
+# (e') with 50 demonstrations in 5 epochs: fewer steps, as with 20 (tried, not kept).
+run desk_clutter_strict_hs50_ep5 cotrain 50 --domain desk_clutter_strict.toml --epochs 5
+# (f): (e') with the recordings' action terms weighted 0 (they teach through their hindsight
+# labels alone), and with 50 demonstrations weighted 0.3.
+run desk_clutter_strict_hs50_w0 cotrain 50 --domain desk_clutter_strict.toml \
+  --recorded-action-weight 0
+run desk_clutter_strict_hs20_w0 cotrain 20 --domain desk_clutter_strict.toml \
+  --recorded-action-weight 0
+run desk_clutter_strict_hs50_w0.3 cotrain 50 --domain desk_clutter_strict.toml \
+  --recorded-action-weight 0.3
+evaluate desk_clutter_strict_hs50_w0_train adapt_desk_clutter_strict_hs50_w0/model_int8.onnx train
+# (g): (e') with 20 demonstrations and 25 `train` episodes beside the desk's 50, against the
+# forgetting. Its steps by hand, as they ran before `pfp adapt --keep-train-episodes 25`
+# existed; the flag runs the same steps (the same seeds and flags).
+o=adapt_desk_clutter_strict_hs20_keep
+[ -f $o/train_sim/collect.done ] || { rm -rf $o/train_sim; "$pfp" collect --domain train \
+  --episodes 25 --seed 8100000 --action-noise 0.5 --out $o/train_sim && touch $o/train_sim/collect.done; }
+[ -f $o/finetune/model.safetensors ] || "$pfp" train --data demos20 \
+  --data adapt_desk_clutter_strict_hs20/sim --data $o/train_sim --out $o/finetune --epochs 10 \
+  --lr 0.0001 --warmup-steps 50 --seed 0 --init "$root/assets/models/pfp_int8.onnx" \
+  --train-only perception --hindsight-labels --shift-px 6 --zoom 0.15 --color-jitter 0.4 \
+  --hue-mix 0.4
+[ -f $o/model_int8.onnx ] || { "$pfp" export --model $o/finetune/model.safetensors \
+  --out $o/model_fp32.onnx && "$pfp" quantize --model $o/model_fp32.onnx --bits 8 \
+  --out $o/model_int8.onnx; }
+evaluate desk_clutter_strict_hs20_keep $o/model_int8.onnx
+evaluate desk_clutter_strict_hs20_keep_train $o/model_int8.onnx train

@@ -361,11 +361,21 @@ fn pfp_adapt_demos_fits_the_perception_to_a_recorded_set_and_resumes() {
     // The recordings may teach through their hindsight labels alone.
     let o = adapt_into(
         &dir.path().join("labels-only"),
-        &["--recorded-action-weight", "0"],
+        &[
+            "--recorded-action-weight",
+            "0",
+            "--keep-train-episodes",
+            "1",
+        ],
     );
     assert!(o.status.success(), "{}", text(&o));
     assert!(
         text(&o).contains("--hindsight-labels --recorded-action-weight 0"),
+        "{}",
+        text(&o)
+    );
+    assert!(
+        text(&o).contains("collect --domain train --episodes 1 --seed 8100000"),
         "{}",
         text(&o)
     );
@@ -383,6 +393,10 @@ fn pfp_adapt_demos_fits_the_perception_to_a_recorded_set_and_resumes() {
         (
             &["--no-hindsight-labels", "--recorded-action-weight", "0"][..],
             "nothing to teach",
+        ),
+        (
+            &["--recipe", "bc", "--keep-train-episodes", "2"][..],
+            "not for --recipe bc",
         ),
     ] {
         let o = adapt(extra);

@@ -50,6 +50,11 @@ pub struct AdaptArgs {
     /// Oracle demonstrations to collect in the domain [default: 300; with `--demos`, 50].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     episodes: Option<u64>,
+    /// With `--demos` (`cotrain`): also this many oracle episodes of `train` beside
+    /// `--domain`'s, so that the model keeps more of what it did in the simulator (seeds from
+    /// `--seed` + 100 000) [default: 0].
+    #[arg(long, value_name = "N")]
+    keep_train_episodes: Option<u64>,
     /// Fine-tuning epochs [default: 2; with `--demos`, 10].
     #[arg(long)]
     epochs: Option<usize>,
@@ -117,8 +122,8 @@ pub fn run(args: AdaptArgs) -> anyhow::Result<()> {
         .with_context(|| format!("creating {}", args.out.display()))?;
     let (steps, out, int8): (Vec<Step>, PathBuf, PathBuf) = if args.demos.is_empty() {
         anyhow::ensure!(
-            args.recorded_action_weight.is_none(),
-            "--recorded-action-weight is for --demos"
+            args.recorded_action_weight.is_none() && args.keep_train_episodes.is_none(),
+            "--recorded-action-weight and --keep-train-episodes are for --demos"
         );
         let plan = AdaptPlan {
             domain,
@@ -146,6 +151,10 @@ pub fn run(args: AdaptArgs) -> anyhow::Result<()> {
              the states, and on a desk only the operator knows the right action"
         );
         anyhow::ensure!(
+            args.recipe == RecipeArg::Cotrain || args.keep_train_episodes.is_none(),
+            "--keep-train-episodes co-trains: it is not for --recipe bc"
+        );
+        anyhow::ensure!(
             args.recorded_action_weight != Some(0.0) || !args.no_hindsight_labels,
             "--recorded-action-weight 0 with --no-hindsight-labels leaves the recordings \
              nothing to teach"
@@ -170,6 +179,7 @@ pub fn run(args: AdaptArgs) -> anyhow::Result<()> {
             model,
             out: args.out,
             sim_episodes: args.episodes.unwrap_or(50),
+            train_episodes: args.keep_train_episodes.unwrap_or(0),
             epochs: args.epochs.unwrap_or(10),
             lr: args.lr,
             seed: args.seed,

@@ -10,7 +10,8 @@
 //! - `cotrain`: the same, with oracle episodes of a simulator domain beside them, whose state
 //!   labels keep the predicted state meaning what it meant (the overlay stays truthful). With
 //!   `--domain` a file made by `pfp domain from-camera` from one frame of the recordings, the
-//!   simulator samples look like the desk.
+//!   simulator samples look like the desk. `train_episodes` oracle episodes of `train` may
+//!   join them, so that the model keeps more of what it did in the simulator.
 //!
 //! Then export and 8-bit quantization, as every model the app ships. Each step is a `pfp`
 //! subcommand skipped once its output exists, so an interrupted run resumes.
@@ -18,6 +19,10 @@
 use std::path::PathBuf;
 
 use crate::steps::{STRONG_AUG, Step, arg as s, step};
+
+/// The `train` episodes' seeds start this far above the plan's seed, apart from the
+/// co-training domain's.
+pub const TRAIN_SEED_OFFSET: u64 = 100_000;
 
 /// How the perception learns from the recordings.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -50,6 +55,8 @@ pub struct DemoPlan {
     pub out: PathBuf,
     /// Oracle episodes to collect for co-training.
     pub sim_episodes: u64,
+    /// Oracle episodes of `train` to collect beside them (0: none), against forgetting.
+    pub train_episodes: u64,
     pub epochs: usize,
     pub lr: f32,
     /// Seed of the collection (keep it apart from the evaluation's seeds).
@@ -94,12 +101,39 @@ impl DemoPlan {
                 ],
             ));
         }
+        let kept = self.out.join("train_sim");
+        let keep = self.recipe == Recipe::Cotrain && self.train_episodes > 0;
+        let (kept_episodes, kept_seed) = (
+            self.train_episodes.to_string(),
+            (self.seed + TRAIN_SEED_OFFSET).to_string(),
+        );
+        if keep {
+            steps.push(step(
+                kept.join("collect.done"),
+                &[
+                    "collect",
+                    "--domain",
+                    "train",
+                    "--episodes",
+                    &kept_episodes,
+                    "--seed",
+                    &kept_seed,
+                    "--action-noise",
+                    "0.5",
+                    "--out",
+                    s(&kept),
+                ],
+            ));
+        }
         let mut train = vec!["train"];
         for d in &self.demos {
             train.extend(["--data", s(d)]);
         }
         if self.recipe == Recipe::Cotrain {
             train.extend(["--data", s(&sim)]);
+        }
+        if keep {
+            train.extend(["--data", s(&kept)]);
         }
         train.extend([
             "--out",
@@ -141,6 +175,7 @@ mod tests {
             model: "assets/models/pfp_int8.onnx".into(),
             out: "runs/desk".into(),
             sim_episodes: 50,
+            train_episodes: 0,
             epochs: 10,
             lr: 1e-4,
             seed: 9_000_000,
@@ -167,5 +202,21 @@ mod tests {
         assert_eq!(names, ["collect", "train", "export", "quantize"]);
         assert!(has(&co[0], "--domain", "train") && has(&co[0], "--episodes", "50"));
         assert!(has(&co[1], "--data", "runs/desk/sim"));
+        assert!(!co[1].args.iter().any(|a| a.contains("train_sim")));
+
+        // `train` episodes beside the domain's: collected at their own seeds, trained on.
+        let kept = DemoPlan {
+            domain: "runs/desk.toml".into(),
+            train_episodes: 25,
+            ..plan(Recipe::Cotrain)
+        }
+        .steps();
+        let names: Vec<&str> = kept.iter().map(|s| s.args[0].as_str()).collect();
+        assert_eq!(names, ["collect", "collect", "train", "export", "quantize"]);
+        assert!(has(&kept[0], "--domain", "runs/desk.toml"));
+        assert!(has(&kept[1], "--domain", "train") && has(&kept[1], "--episodes", "25"));
+        assert!(has(&kept[1], "--seed", "9100000"));
+        assert!(has(&kept[2], "--data", "runs/desk/sim"));
+        assert!(has(&kept[2], "--data", "runs/desk/train_sim"));
     }
 }
