@@ -149,3 +149,9 @@ o=adapt_desk_clutter_strict_hs20_keep
   --out $o/model_int8.onnx; }
 evaluate desk_clutter_strict_hs20_keep $o/model_int8.onnx
 evaluate desk_clutter_strict_hs20_keep_train $o/model_int8.onnx train
+# (f) and (g) together with 50 demonstrations: the recordings' actions weighted 0 and 25
+# `train` episodes kept.
+run desk_clutter_strict_hs50_w0_keep cotrain 50 --domain desk_clutter_strict.toml \
+  --recorded-action-weight 0 --keep-train-episodes 25
+evaluate desk_clutter_strict_hs50_w0_keep_train adapt_desk_clutter_strict_hs50_w0_keep/model_int8.onnx \
+  train
