@@ -155,3 +155,8 @@ run desk_clutter_strict_hs50_w0_keep cotrain 50 --domain desk_clutter_strict.tom
   --recorded-action-weight 0 --keep-train-episodes 25
 evaluate desk_clutter_strict_hs50_w0_keep_train adapt_desk_clutter_strict_hs50_w0_keep/model_int8.onnx \
   train
+# (g) again, through `pfp adapt --keep-train-episodes` (timed).
+run desk_clutter_strict_hs20_keepflag cotrain 20 --domain desk_clutter_strict.toml \
+  --keep-train-episodes 25
+evaluate desk_clutter_strict_hs20_keepflag_train \
+  adapt_desk_clutter_strict_hs20_keepflag/model_int8.onnx train
