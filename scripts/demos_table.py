@@ -45,7 +45,6 @@ ROWS = [
     ("desk_clutter_strict_hs50_w0.3", "(e'), the recordings' actions weighted 0.3", "50", "real"),
     ("desk_clutter_strict_hs20_keep",
      "(g) (e') with 25 `train` episodes beside the desk's 50 (`--keep-train-episodes 25`)", "20", "real"),
-    ("desk_clutter_strict_hs20_keepflag", "(g), run again through the flag", "20", "real"),
     ("desk_clutter_strict_hs50_w0_keep", "(f) and (g) together: actions weighted 0, 25 `train` episodes kept (tried, not kept)", "50", "real"),
     ("act50", "ACT from scratch on the same 50 (chunks of 20, temporal ensembling 0.01, 8 000 steps)", "50", "real"),
     ("concat20", "Concat (simulator-trained) fine-tuned end to end", "20", "real"),
@@ -55,7 +54,6 @@ ROWS = [
     ("desk_clutter_hs20_train", "(e)", "20", "train"),
     ("desk_clutter_strict_hs20_train", "(e')", "20", "train"),
     ("desk_clutter_strict_hs20_keep_train", "(g)", "20", "train"),
-    ("desk_clutter_strict_hs20_keepflag_train", "(g), run again through the flag", "20", "train"),
     ("desk_clutter_strict_hs50_w0_train", "(f)", "50", "train"),
     ("desk_clutter_strict_hs50_w0_keep_train", "(f) and (g) together", "50", "train"),
 ]

@@ -134,29 +134,14 @@ run desk_clutter_strict_hs50_w0.3 cotrain 50 --domain desk_clutter_strict.toml \
   --recorded-action-weight 0.3
 evaluate desk_clutter_strict_hs50_w0_train adapt_desk_clutter_strict_hs50_w0/model_int8.onnx train
 # (g): (e') with 20 demonstrations and 25 `train` episodes beside the desk's 50, against the
-# forgetting. Its steps by hand, as they ran before `pfp adapt --keep-train-episodes 25`
-# existed; the flag runs the same steps (the same seeds and flags).
-o=adapt_desk_clutter_strict_hs20_keep
-[ -f $o/train_sim/collect.done ] || { rm -rf $o/train_sim; "$pfp" collect --domain train \
-  --episodes 25 --seed 8100000 --action-noise 0.5 --out $o/train_sim && touch $o/train_sim/collect.done; }
-[ -f $o/finetune/model.safetensors ] || "$pfp" train --data demos20 \
-  --data adapt_desk_clutter_strict_hs20/sim --data $o/train_sim --out $o/finetune --epochs 10 \
-  --lr 0.0001 --warmup-steps 50 --seed 0 --init "$root/assets/models/pfp_int8.onnx" \
-  --train-only perception --hindsight-labels --shift-px 6 --zoom 0.15 --color-jitter 0.4 \
-  --hue-mix 0.4
-[ -f $o/model_int8.onnx ] || { "$pfp" export --model $o/finetune/model.safetensors \
-  --out $o/model_fp32.onnx && "$pfp" quantize --model $o/model_fp32.onnx --bits 8 \
-  --out $o/model_int8.onnx; }
-evaluate desk_clutter_strict_hs20_keep $o/model_int8.onnx
-evaluate desk_clutter_strict_hs20_keep_train $o/model_int8.onnx train
+# forgetting.
+run desk_clutter_strict_hs20_keep cotrain 20 --domain desk_clutter_strict.toml \
+  --keep-train-episodes 25
+evaluate desk_clutter_strict_hs20_keep_train adapt_desk_clutter_strict_hs20_keep/model_int8.onnx \
+  train
 # (f) and (g) together with 50 demonstrations: the recordings' actions weighted 0 and 25
 # `train` episodes kept.
 run desk_clutter_strict_hs50_w0_keep cotrain 50 --domain desk_clutter_strict.toml \
   --recorded-action-weight 0 --keep-train-episodes 25
 evaluate desk_clutter_strict_hs50_w0_keep_train adapt_desk_clutter_strict_hs50_w0_keep/model_int8.onnx \
   train
-# (g) again, through `pfp adapt --keep-train-episodes` (timed).
-run desk_clutter_strict_hs20_keepflag cotrain 20 --domain desk_clutter_strict.toml \
-  --keep-train-episodes 25
-evaluate desk_clutter_strict_hs20_keepflag_train \
-  adapt_desk_clutter_strict_hs20_keepflag/model_int8.onnx train
