@@ -28,6 +28,11 @@ pub(crate) struct Rig {
     pub config: HardwareConfig,
 }
 
+/// The reply window's latency term in the tests' rigs: a USB adapter's default latency timer
+/// (16 ms) and a little slack. The emulator answers on threads that share the machine with
+/// every other test, and a 5 ms window let a busy machine time out three tries in a row.
+pub(crate) const RIG_LATENCY_MS: u64 = 20;
+
 pub(crate) fn rig(faults: Faults, camera: &str) -> Rig {
     let emu = Emulator::start(EmulatorConfig {
         faults,
@@ -42,7 +47,7 @@ pub(crate) fn rig(faults: Faults, camera: &str) -> Rig {
         ArmConfig {
             port: emu.port(),
             calibration: cal,
-            latency_ms: 5,
+            latency_ms: RIG_LATENCY_MS,
         },
     );
     // The emulated servos start with a factory EEPROM: the file is written to them.
@@ -275,17 +280,26 @@ fn a_stalled_bus_is_torqued_off_within_300_ms_through_a_usb_adapters_latency() {
 
 #[test]
 fn a_bus_failure_halts_the_reachable_servos() {
-    let r = rig(
-        Faults {
-            dead: Some(2),
-            dead_after: Duration::from_millis(1500),
-            ..Faults::default()
-        },
-        "pattern:64x48@60",
-    );
-    let (handle, _) = spawn(r.config.clone(), LoopConfig::default(), 0);
+    let r = rig(Faults::default(), "pattern:64x48@60");
+    let (handle, calls) = spawn(r.config.clone(), LoopConfig::default(), 0);
+    // Servo 2 dies once the loop runs, not after a set time: opening the arm on a busy
+    // machine can take longer than any fixed delay.
+    wait_for(&handle, "the loop running", |_| {
+        calls.load(Ordering::SeqCst) >= 10
+    });
+    r.emu.set_faults(Faults {
+        dead: Some(2),
+        ..Faults::default()
+    });
     let s = wait_for(&handle, "the failure", |s| s.error.is_some());
-    assert_eq!(s.state, RunState::Stopped);
+    // The reads' timeouts and retries end the loop; on a busy machine they can outlast the
+    // watchdog's limit, which then halts it first. Either way the follower stops acting.
+    assert!(
+        matches!(s.state, RunState::Stopped | RunState::EmergencyStopped),
+        "{:?}: {:?}",
+        s.state,
+        s.error
+    );
     std::thread::sleep(Duration::from_millis(100));
     let bus = r.emu.bus();
     for s in bus.servos.iter().filter(|s| s.id() != 2) {

@@ -10,7 +10,7 @@ use pfp_feetech::limits::TICKS_PER_DEG;
 use pfp_feetech::registers::GOAL_POSITION;
 use pfp_servo_emulator::{ArmKind, Emulator, EmulatorConfig, Faults, matching_calibration};
 
-use super::hardware_tests::{rig, spawn, torque_off_at};
+use super::hardware_tests::{RIG_LATENCY_MS, rig, spawn, torque_off_at};
 use super::takeover::{Driver, TakeoverConfig};
 use super::tests::wait_for;
 use super::*;
@@ -31,7 +31,7 @@ fn a_takeover_follows_the_leader_within_the_speed_limit_and_the_estop_halts_it()
     r.config.leader = Some(ArmConfig {
         port: leader.port(),
         calibration: cal,
-        latency_ms: 5,
+        latency_ms: RIG_LATENCY_MS,
     });
     {
         let mut bus = leader.bus();
