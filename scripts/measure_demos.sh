@@ -145,3 +145,16 @@ run desk_clutter_strict_hs50_w0_keep cotrain 50 --domain desk_clutter_strict.tom
   --recorded-action-weight 0 --keep-train-episodes 25
 evaluate desk_clutter_strict_hs50_w0_keep_train adapt_desk_clutter_strict_hs50_w0_keep/model_int8.onnx \
   train
+# (e') with more epochs (20 instead of 10) with 10 and with 50 demonstrations, (f) with 50 in
+# 20 epochs, and (e') with 50 beside 150 co-training episodes instead of 50 (tried, not kept).
+run desk_clutter_strict_hs50_ep20 cotrain 50 --domain desk_clutter_strict.toml --epochs 20
+run desk_clutter_strict_hs10_ep20 cotrain 10 --domain desk_clutter_strict.toml --epochs 20
+run desk_clutter_strict_hs50_e150 cotrain 50 --domain desk_clutter_strict.toml --episodes 150
+run desk_clutter_strict_hs50_w0_ep20 cotrain 50 --domain desk_clutter_strict.toml \
+  --recorded-action-weight 0 --epochs 20
+# (e') with 10 demonstrations in 20 epochs, the same command a second time, and on `train`;
+# (e') with 20 in 20 epochs.
+run desk_clutter_strict_hs10_ep20_again cotrain 10 --domain desk_clutter_strict.toml --epochs 20
+evaluate desk_clutter_strict_hs10_ep20_train adapt_desk_clutter_strict_hs10_ep20/model_int8.onnx \
+  train
+run desk_clutter_strict_hs20_ep20 cotrain 20 --domain desk_clutter_strict.toml --epochs 20
