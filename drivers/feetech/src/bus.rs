@@ -94,6 +94,8 @@ pub struct Bus {
     /// The servo of a resync that heard nothing, while nothing was heard since: it is not
     /// answering, so its timeouts leave nothing on the way.
     silent: Option<u8>,
+    /// Resync markers sent so far: the next one's length follows on from the last one's.
+    marker_turn: usize,
 }
 
 impl std::fmt::Debug for Bus {
@@ -124,6 +126,7 @@ impl Bus {
             abort: AbortHandle::default(),
             unsettled: false,
             silent: None,
+            marker_turn: 0,
         }
     }
 

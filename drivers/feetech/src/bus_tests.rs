@@ -168,6 +168,37 @@ fn after_a_timeout_a_late_reply_is_dropped_before_the_marker_and_the_retry_gets_
 }
 
 #[test]
+fn a_servo_taken_for_silent_that_answers_is_brought_in_step_before_its_reply_counts() {
+    // A read of Goal_Position hears nothing, nor does the marker after it: the servo is taken
+    // for silent. But it was only slow: its reply to the first read arrives during the next
+    // read, of Homing_Offset (same length). Taken as that read's answer it would give
+    // Homing_Offset Goal_Position's value; instead a marker goes first and the retry gets its
+    // own reply.
+    let script = vec![
+        vec![],
+        vec![],
+        vec![],
+        vec![],
+        ok(1, &[0x00, 0x08]),
+        ok(1, &[1, 2, 3, 4, 5]),
+        ok(1, &[0x10, 0x00]),
+    ];
+    let (mut bus, sent) = bus(script);
+    assert!(bus.read_register(1, GOAL_POSITION).is_err());
+    assert_eq!(bus.stats().resyncs, 0);
+    assert_eq!(bus.read_register(1, HOMING_OFFSET).unwrap(), 16);
+    let stats = bus.stats();
+    assert_eq!((stats.resyncs, stats.stale_replies), (1, 1));
+    // The second marker's length follows on from the first's (3, then 5).
+    let markers: Vec<_> = sent_with(&sent, protocol::READ)
+        .into_iter()
+        .filter(|p| p[5] == 0)
+        .collect();
+    assert_eq!(markers.len(), 2, "{markers:?}");
+    assert_eq!((markers[0][6], markers[1][6]), (3, 5));
+}
+
+#[test]
 fn a_reply_from_another_servo_is_a_wrong_id() {
     let (mut bus, _) = bus(vec![ok(2, &[]), ok(2, &[]), ok(2, &[])]);
     let err = bus.ping(1).unwrap_err();

@@ -126,6 +126,14 @@ impl Bus {
                     }
                 });
             match result {
+                Ok(frame) if self.silent == Some(frame.id) => {
+                    // A servo taken for silent answers. Its silence may have been a reply
+                    // slower than the marker's wait, still on its way then: this packet may
+                    // answer an older request. The next attempt brings the bus in step first.
+                    self.stats.stale_replies += 1;
+                    (self.silent, self.unsettled) = (None, true);
+                    return Err(Error::Unmatched { id: frame.id });
+                }
                 Ok(frame) => {
                     if frame.code != 0 {
                         self.stats.flagged_acks += 1;
@@ -140,6 +148,14 @@ impl Bus {
                         Error::Timeout { received, .. } => {
                             self.silent = self.silent.filter(|&s| s == want_id && received == 0);
                             self.unsettled |= self.silent.is_none();
+                        }
+                        // A reply of another length answers another request of this servo:
+                        // the bus is out of step, and the reply this attempt waited for may
+                        // come after the line went quiet. The next attempt settles it first.
+                        Error::WrongLength { .. } => {
+                            self.silent = None;
+                            self.drain()?;
+                            self.unsettled = true;
                         }
                         _ => {
                             self.silent = None;
@@ -235,12 +251,18 @@ impl Bus {
         if id == protocol::BROADCAST_ID {
             return Ok(Settled::Not);
         }
-        let mut lengths = MARKER_LENGTHS
+        // The lengths go on from the last resync's, so that a late answer to its last
+        // marker cannot pass for this one's.
+        let usable: Vec<usize> = MARKER_LENGTHS
             .into_iter()
             .filter(|l| expect.iter().all(|(_, n)| n != l))
-            .cycle();
+            .collect();
         for attempt in 0..MARKER_ATTEMPTS {
-            let len = lengths.next().unwrap_or(MARKER_LENGTHS[0]);
+            let len = match usable.len() {
+                0 => MARKER_LENGTHS[0],
+                n => usable[self.marker_turn % n],
+            };
+            self.marker_turn = self.marker_turn.wrapping_add(1);
             self.send(id, protocol::READ, &[MARKER_ADDR, len as u8])?;
             let patience = if attempt == 0 {
                 FIRST_PATIENCE

@@ -25,6 +25,10 @@ pub enum Error {
         timeout_ms: f64,
         received: usize,
     },
+    #[error(
+        "servo {id} answered after it had fallen silent: the reply cannot be matched to its request"
+    )]
+    Unmatched { id: u8 },
     #[error("corrupted reply from servo {id}: {reason}")]
     Corrupt { id: u8, reason: String },
     #[error("expected a reply from servo {expected}, got one from {got}")]
@@ -121,6 +125,7 @@ impl Error {
                 | Error::Corrupt { .. }
                 | Error::WrongId { .. }
                 | Error::WrongLength { .. }
+                | Error::Unmatched { .. }
         )
     }
 

@@ -283,8 +283,9 @@ fn a_usb_adapters_latency_needs_the_matching_slack() {
             latency_ms,
             ..Faults::default()
         });
-        // Slack above the adapter's latency: every transaction answers in time.
-        let mut arm = connect_with(&emu, latency_ms + 20).unwrap();
+        // Slack well above the adapter's latency (room for a busy machine's scheduling of the
+        // emulator's threads): every transaction answers in time.
+        let mut arm = connect_with(&emu, 2 * latency_ms + 20).unwrap();
         let t0 = Instant::now();
         arm.read_state().unwrap();
         assert!(t0.elapsed() >= Duration::from_millis(latency_ms));

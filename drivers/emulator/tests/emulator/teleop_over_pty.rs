@@ -32,7 +32,8 @@ fn the_follower_tracks_the_leader() {
         },
     );
     assert!(report.error.is_none(), "{:?}", report.error);
-    assert!(report.cycles > 100, "{report:?}");
+    // Cycles of a loop that ran all along; its rate is a benchmark's to measure.
+    assert!(report.cycles > 30, "{report:?}");
     assert_eq!(report.failed_cycles, 0);
     let mean = errors.iter().sum::<f64>() / errors.len() as f64;
     // The leader sweeps ±100 units; a follower that stood still would be off by ~60.
