@@ -6,7 +6,7 @@
 
 use std::path::PathBuf;
 
-use crate::steps::{Step, arg as s, step};
+use crate::steps::{Step, arg as s, collect, step};
 
 /// What `pfp adapt` does.
 #[derive(Debug, Clone, PartialEq)]
@@ -39,28 +39,8 @@ impl AdaptPlan {
     pub fn steps(&self) -> Vec<Step> {
         let data = self.out.join("data");
         let tuned = self.out.join("finetune");
-        let (episodes, epochs, lr, seed) = (
-            self.episodes.to_string(),
-            self.epochs.to_string(),
-            self.lr.to_string(),
-            self.seed.to_string(),
-        );
-        let mut steps = vec![step(
-            data.join("collect.done"),
-            &[
-                "collect",
-                "--domain",
-                &self.domain,
-                "--episodes",
-                &episodes,
-                "--seed",
-                &seed,
-                "--action-noise",
-                "0.5",
-                "--out",
-                s(&data),
-            ],
-        )];
+        let (epochs, lr) = (self.epochs.to_string(), self.lr.to_string());
+        let mut steps = vec![collect(&self.domain, self.episodes, self.seed, &data)];
         let mut train = vec![
             "train",
             "--data",

@@ -18,7 +18,7 @@
 
 use std::path::PathBuf;
 
-use crate::steps::{STRONG_AUG, Step, arg as s, step};
+use crate::steps::{STRONG_AUG, Step, arg as s, collect, step};
 
 /// The `train` episodes' seeds start this far above the plan's seed, apart from the
 /// co-training domain's.
@@ -76,54 +76,16 @@ impl DemoPlan {
     pub fn steps(&self) -> Vec<Step> {
         let sim = self.out.join("sim");
         let tuned = self.out.join("finetune");
-        let (episodes, epochs, lr, seed) = (
-            self.sim_episodes.to_string(),
-            self.epochs.to_string(),
-            self.lr.to_string(),
-            self.seed.to_string(),
-        );
-        let mut steps = Vec::new();
-        if self.recipe == Recipe::Cotrain {
-            steps.push(step(
-                sim.join("collect.done"),
-                &[
-                    "collect",
-                    "--domain",
-                    &self.domain,
-                    "--episodes",
-                    &episodes,
-                    "--seed",
-                    &seed,
-                    "--action-noise",
-                    "0.5",
-                    "--out",
-                    s(&sim),
-                ],
-            ));
-        }
+        let (epochs, lr) = (self.epochs.to_string(), self.lr.to_string());
         let kept = self.out.join("train_sim");
         let keep = self.recipe == Recipe::Cotrain && self.train_episodes > 0;
-        let (kept_episodes, kept_seed) = (
-            self.train_episodes.to_string(),
-            (self.seed + TRAIN_SEED_OFFSET).to_string(),
-        );
+        let mut steps = Vec::new();
+        if self.recipe == Recipe::Cotrain {
+            steps.push(collect(&self.domain, self.sim_episodes, self.seed, &sim));
+        }
         if keep {
-            steps.push(step(
-                kept.join("collect.done"),
-                &[
-                    "collect",
-                    "--domain",
-                    "train",
-                    "--episodes",
-                    &kept_episodes,
-                    "--seed",
-                    &kept_seed,
-                    "--action-noise",
-                    "0.5",
-                    "--out",
-                    s(&kept),
-                ],
-            ));
+            let seed = self.seed + TRAIN_SEED_OFFSET;
+            steps.push(collect("train", self.train_episodes, seed, &kept));
         }
         let mut train = vec!["train"];
         for d in &self.demos {

@@ -27,6 +27,28 @@ pub fn arg(p: &Path) -> &str {
     p.to_str().unwrap_or_default()
 }
 
+/// Collection of `episodes` oracle demonstrations of `domain` from `seed` into `out`, with
+/// the action noise that shows the student states off the oracle's path.
+pub fn collect(domain: &str, episodes: u64, seed: u64, out: &Path) -> Step {
+    let (episodes, seed) = (episodes.to_string(), seed.to_string());
+    step(
+        out.join("collect.done"),
+        &[
+            "collect",
+            "--domain",
+            domain,
+            "--episodes",
+            &episodes,
+            "--seed",
+            &seed,
+            "--action-noise",
+            "0.5",
+            "--out",
+            arg(out),
+        ],
+    )
+}
+
 /// Export of a trained `model` to `fp32` and its 8-bit quantization to `int8`.
 pub fn ship(model: &Path, fp32: &Path, int8: &Path) -> [Step; 2] {
     let s = |p: &Path| arg(p).to_string();

@@ -167,22 +167,7 @@ pub fn model_steps(row: &Row, work: &Path, repo: &Path) -> (Vec<Step>, PathBuf) 
 
 /// The demonstrations: the oracle with noise injected, in the train domain.
 fn collect_step(data: &Path) -> Step {
-    step(
-        data.join("collect.done"),
-        &[
-            "collect",
-            "--domain",
-            "train",
-            "--episodes",
-            &DEMO_EPISODES.to_string(),
-            "--seed",
-            &COLLECT_SEED.to_string(),
-            "--action-noise",
-            "0.5",
-            "--out",
-            s(data),
-        ],
-    )
+    crate::steps::collect("train", DEMO_EPISODES, COLLECT_SEED, data)
 }
 
 /// ACT's steps and its checkpoint folder: the stages of [`ACT_STAGES`], in
