@@ -149,17 +149,14 @@ impl Bus {
                             self.silent = self.silent.filter(|&s| s == want_id && received == 0);
                             self.unsettled |= self.silent.is_none();
                         }
-                        // A reply of another length answers another request of this servo:
-                        // the bus is out of step, and the reply this attempt waited for may
-                        // come after the line went quiet. The next attempt settles it first.
-                        Error::WrongLength { .. } => {
-                            self.silent = None;
-                            self.drain()?;
-                            self.unsettled = true;
-                        }
                         _ => {
                             self.silent = None;
                             self.drain()?;
+                            // A reply of another length answers another request of this
+                            // servo: the bus is out of step, and the reply this attempt waited
+                            // for may come after the line went quiet. The next attempt
+                            // settles it first.
+                            self.unsettled |= matches!(e, Error::WrongLength { .. });
                         }
                     }
                     return Err(e);
