@@ -22,7 +22,10 @@ pub struct EmulateArgs {
     /// Which arm to emulate.
     #[arg(long, value_enum, default_value = "follower")]
     pub arm: EmulatedArm,
-    /// Faults, e.g. `drop=0.05,corrupt=0.01,late=0.01,dead=3,unplug_after=2.5,seed=1`.
+    /// Faults, e.g. `drop=0.05,corrupt=0.01,late=0.01,dead=3,unplug_after=2.5,seed=1`, or a
+    /// preset: `typical` (what a user's bus shows: latency_ms=4, drop=0.01, corrupt=0.005,
+    /// lose=0.005, miss_sync=0.005) or `harsh` (those rates times four), followed by changes
+    /// (`typical,seed=3`).
     #[arg(long, default_value = "")]
     pub faults: Faults,
     /// Move the joints by a scripted "hand" while torque is off (always on for a leader).

@@ -36,9 +36,10 @@ pub struct CheckArmArgs {
     /// Keep reading for this many seconds (move the joints by hand and watch them).
     #[arg(long, default_value_t = 0.0)]
     pub seconds: f64,
-    /// Reply timeout slack per packet, ms (USB latency).
-    #[arg(long, default_value_t = 50)]
-    pub latency_ms: u64,
+    /// The reply window's slack over wire time, ms (the USB adapter's latency; LeRobot
+    /// uses 50); by default measured at connect from ping round trips.
+    #[arg(long)]
+    pub latency_ms: Option<u64>,
 }
 
 pub fn run(args: CheckArmArgs) -> anyhow::Result<()> {

@@ -13,7 +13,8 @@ pub struct ProtectionArgs {
     /// gets torque off either way.
     #[arg(long, default_value = "torque-off")]
     pub halt: String,
-    /// The watchdog halts the arm when a control tick is this late, ms.
+    /// The watchdog halts the arm when a control tick is this late past its period, or no
+    /// read of the arm has succeeded for this long past a period, ms.
     #[arg(long, default_value_t = 150)]
     pub watchdog_ms: u64,
     /// Do not read motor telemetry (no overheat/overload protection).

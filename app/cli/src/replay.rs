@@ -62,9 +62,10 @@ pub struct ReplayArgs {
     /// slowly, degrees.
     #[arg(long, default_value_t = LeaderCheck::default().max_mismatch_deg)]
     pub max_mismatch_deg: f64,
-    /// Reply timeout slack per packet, ms (USB latency; LeRobot uses 50).
-    #[arg(long, default_value_t = 50)]
-    pub latency_ms: u64,
+    /// The reply window's slack over wire time, ms (the USB adapter's latency; LeRobot
+    /// uses 50); by default measured at connect from ping round trips.
+    #[arg(long)]
+    pub latency_ms: Option<u64>,
 }
 
 /// Set by Ctrl-C: the replay ends and the follower's torque goes off.

@@ -296,6 +296,26 @@ fn print_summary(policy: &str, r: &RunReport) {
         r.watchdog_trips,
         r.held_ticks
     );
+    println!(
+        "ticks: {} run, {} skipped (more than a period late), {} cycles held on a failed read",
+        r.ticks, r.skipped_ticks, r.missed_cycles
+    );
+    if let Some(b) = &r.bus {
+        println!(
+            "follower bus: {} transactions, {} retries ({} timeouts, {} corrupt, {} out of \
+             order), {} resyncs, {} late replies dropped, {} failed after their retries; \
+             leader reads missed: {}",
+            b.transactions,
+            b.retries,
+            b.timeouts,
+            b.corrupt,
+            b.wrong_id + b.wrong_length,
+            b.resyncs,
+            b.stale_replies,
+            b.failures,
+            b.missed_leader_reads
+        );
+    }
     if let Some(a) = &r.act {
         println!(
             "ACT: {} chunks, {:.1} ms each on average, on the {}; {} steps held waiting for a \
@@ -368,6 +388,13 @@ pub fn print_recorded(r: &RunReport) {
                 t.off_time_frames, t.max_offset_ms
             );
         }
+    }
+    if r.repeated_frames > 0 {
+        println!(
+            "warning: {} recorded frames repeat the frame before, for ticks skipped while the \
+             loop ran more than a period late",
+            r.repeated_frames
+        );
     }
     if r.dropped_frames > 0 {
         println!(

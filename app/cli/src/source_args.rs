@@ -95,9 +95,10 @@ pub struct HardwareArgs {
     max_mismatch_deg: f64,
     #[command(flatten)]
     speed: super::speed_args::SpeedArgs,
-    /// Reply timeout slack per packet, ms (USB latency).
-    #[arg(long, default_value_t = 50)]
-    latency_ms: u64,
+    /// The reply window's slack over wire time, ms (the USB adapter's latency); by default
+    /// measured at connect from ping round trips.
+    #[arg(long)]
+    latency_ms: Option<u64>,
     /// The camera pose file of the calibration tool (draws the overlay on the real camera).
     #[arg(long)]
     camera_pose: Option<PathBuf>,

@@ -39,9 +39,10 @@ pub struct TeleopArgs {
     pub speed: super::speed_args::SpeedArgs,
     #[command(flatten)]
     pub protection: super::protection_args::ProtectionArgs,
-    /// Reply timeout slack per packet, ms (USB latency; LeRobot uses 50).
-    #[arg(long, default_value_t = 50)]
-    pub latency_ms: u64,
+    /// The reply window's slack over wire time, ms (the USB adapter's latency; LeRobot
+    /// uses 50); by default measured at connect from ping round trips.
+    #[arg(long)]
+    pub latency_ms: Option<u64>,
     /// Refuse to start when leader and follower disagree by more than --max-mismatch-deg
     /// (instead of moving the follower there slowly).
     #[arg(long)]
@@ -78,6 +79,11 @@ pub fn run(args: TeleopArgs) -> anyhow::Result<()> {
         args.latency_ms,
         writes,
     )?;
+    for (name, arm) in [("leader", &leader), ("follower", &follower)] {
+        if let Some(fit) = arm.bus().latency_fit() {
+            println!("{name} bus: {fit}");
+        }
+    }
     follower.set_safety(Safety {
         limits: args.speed.limits()?,
         halt: args.protection.halt_mode()?,
@@ -126,11 +132,12 @@ pub fn run(args: TeleopArgs) -> anyhow::Result<()> {
         );
     }
     println!(
-        "teleop: {} cycles in {:.2} s = {:.1} Hz (target {}); failed cycles {} (leader reads {}, follower reads {}, follower writes {})",
+        "teleop: {} cycles in {:.2} s = {:.1} Hz (target {}), {} skipped; failed cycles {} (leader reads {}, follower reads {}, follower writes {})",
         report.cycles,
         report.elapsed.as_secs_f64(),
         report.rate_hz(),
         args.fps,
+        report.skipped_cycles,
         report.failed_cycles,
         report.leader_read_errors,
         report.follower_read_errors,
@@ -141,8 +148,8 @@ pub fn run(args: TeleopArgs) -> anyhow::Result<()> {
         ("follower", report.follower_bus),
     ] {
         println!(
-            "{name} bus: {} transactions, {} retries, {} timeouts, {} corrupt, {} wrong id, {} failed",
-            s.transactions, s.retries, s.timeouts, s.corrupt, s.wrong_id, s.failures
+            "{name} bus: {} transactions, {} retries, {} timeouts, {} corrupt, {} wrong id, {} resyncs, {} failed",
+            s.transactions, s.retries, s.timeouts, s.corrupt, s.wrong_id, s.resyncs, s.failures
         );
     }
     print!("follower motors:");

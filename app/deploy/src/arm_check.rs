@@ -3,7 +3,6 @@
 //! servos hold (the other arm's: swapped ports), the supply against the arm's rating, heat.
 
 use std::path::Path;
-use std::time::Duration;
 
 use anyhow::Context as _;
 use pfp_feetech::inspect::{self, JointReading};
@@ -73,17 +72,20 @@ impl ArmChecker {
         calibration: &Path,
         other: Option<Calibration>,
         supply_v: Option<f64>,
-        latency_ms: u64,
+        latency_ms: Option<u64>,
     ) -> anyhow::Result<Self> {
         let calibration = Calibration::load(calibration)?;
         let transport = SerialTransport::open(port, pfp_feetech::registers::DEFAULT_BAUD)?;
         let mut bus = Bus::new(
             Box::new(transport),
             BusConfig {
-                latency: Duration::from_millis(latency_ms),
+                latency: pfp_feetech::Latency::from_ms(latency_ms),
                 ..BusConfig::default()
             },
         );
+        // The servos' return delay is whatever they hold: the window keeps the most for it.
+        bus.fit_latency(&pfp_feetech::so101::IDS)
+            .with_context(|| format!("on {port}"))?;
         pfp_feetech::arm::check_motors(&mut bus).with_context(|| format!("on {port}"))?;
         Ok(Self {
             bus,

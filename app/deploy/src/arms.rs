@@ -3,10 +3,9 @@
 
 use std::io::{BufRead as _, IsTerminal as _};
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
 use anyhow::Context as _;
-use pfp_feetech::{ArmRole, Bus, BusConfig, Calibration, SerialTransport, So101Arm};
+use pfp_feetech::{ArmRole, Bus, BusConfig, Calibration, Latency, SerialTransport, So101Arm};
 
 /// The calibration file given, or LeRobot's place for the role's default one
 /// (`robots/so101_follower/follower.json`, `teleoperators/so101_leader/leader.json`).
@@ -55,13 +54,13 @@ pub fn open_arm(
     port: &str,
     role: ArmRole,
     calibration_path: &Path,
-    latency_ms: u64,
+    latency_ms: Option<u64>,
     writes: EepromWrites,
 ) -> anyhow::Result<So101Arm> {
     let calibration = Calibration::load(calibration_path)?;
     let transport = SerialTransport::open(port, pfp_feetech::registers::DEFAULT_BAUD)?;
     let config = BusConfig {
-        latency: Duration::from_millis(latency_ms),
+        latency: Latency::from_ms(latency_ms),
         ..BusConfig::default()
     };
     let mut arm = So101Arm::connect(Bus::new(Box::new(transport), config), role)

@@ -2,6 +2,12 @@
 //! frame's age, infer, apply, publish, sleep to the next deadline. It never waits for a reader
 //! or for the disk (episodes are committed on the writer thread; the loop holds meanwhile).
 //!
+//! The deadlines keep to the wall clock: tick *k* is due at start + *k* periods. A late tick
+//! is followed by a shorter wait; a tick more than a period late skips the ticks whose time
+//! has passed (counted, never queued), and a recording repeats its last frame for each, so
+//! that frame *i* stays at *i* / fps. A cycle whose arm read failed after its retries holds
+//! the last goals and counts as missed; it is not an error.
+//!
 //! Every way out of running ends in the source's configured halt (torque off or hold): Stop, a
 //! failure (source, policy, bus, recording), a stale camera, the emergency stop, the watchdog
 //! and shutdown.
@@ -16,7 +22,7 @@ use super::controller::Controller;
 use super::episodes::EpisodeBook;
 use super::recording::Recording;
 use super::shared::Shared;
-use super::snapshot::{Command, RunReport, RunState, Snapshot};
+use super::snapshot::{BusReport, Command, RunReport, RunState, Snapshot};
 use super::source::{Sample, Source, SourceStatus};
 use super::stats::LoopStats;
 use crate::takeover::Driver;
@@ -98,11 +104,13 @@ impl ControlLoop {
             let done = Instant::now();
             if done > deadline {
                 self.stats.missed_deadlines += 1;
-                tracing::trace!(
-                    late_ms = (done - deadline).as_secs_f64() * 1e3,
-                    "missed deadline"
-                );
-                deadline = done;
+                let behind = done - deadline;
+                tracing::trace!(late_ms = behind.as_secs_f64() * 1e3, "missed deadline");
+                if behind >= period {
+                    let skipped = (behind.as_nanos() / period.as_nanos().max(1)) as u32;
+                    deadline += period * skipped;
+                    self.skipped(u64::from(skipped));
+                }
             } else {
                 std::thread::sleep(deadline - done);
             }
@@ -132,6 +140,9 @@ impl ControlLoop {
         }
         match self.source.observe() {
             Ok(sample) => {
+                if !sample.held {
+                    self.shared.good_read();
+                }
                 if self.snap.state == RunState::Running {
                     if self.recording.as_ref().is_some_and(Recording::committing) {
                         self.snap.held_ticks += 1;
@@ -182,6 +193,9 @@ impl ControlLoop {
         if self.book.resetting() {
             return self.reset_window(sample);
         }
+        if sample.held {
+            return self.hold(sample);
+        }
         if matches!(self.controller, Controller::Teleop) {
             return self.teleop(sample);
         }
@@ -210,6 +224,30 @@ impl ControlLoop {
                 self.applied(sample, status);
             }
             Err(e) => self.fail(e.context("sending the action failed")),
+        }
+    }
+
+    /// A cycle whose arm read failed after its retries: the last goals stay in force, and an
+    /// episode in progress records the tick with them.
+    fn hold(&mut self, sample: &Sample) {
+        self.snap.missed_cycles += 1;
+        if self.book.started.is_some() {
+            self.applied(sample, self.source.status());
+        }
+    }
+
+    /// Ticks whose time passed while the loop ran late: counted, and repeated in a recording
+    /// whose episode is in progress.
+    fn skipped(&mut self, ticks: u64) {
+        self.snap.skipped_ticks += ticks;
+        let recording = self.snap.state == RunState::Running
+            && !self.book.resetting()
+            && self.book.started.is_some();
+        if recording
+            && let Some(r) = self.recording.as_mut()
+            && let Err(e) = r.repeat_last(ticks)
+        {
+            self.fail(e.context("recording the skipped ticks failed"));
         }
     }
 
@@ -301,6 +339,10 @@ impl ControlLoop {
             jitter_ms,
             inference_ms,
             missed_deadlines: self.stats.missed_deadlines,
+            skipped_ticks: self.snap.skipped_ticks,
+            missed_cycles: self.snap.missed_cycles,
+            repeated_frames: self.recording.as_ref().map_or(0, |r| r.repeated),
+            bus: self.source.connection().as_ref().map(BusReport::of),
             stale_frames: self.snap.stale_frames,
             watchdog_trips: self.shared.watchdog_trips.load(Ordering::Acquire),
             held_ticks: self.snap.held_ticks,

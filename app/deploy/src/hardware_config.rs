@@ -15,8 +15,8 @@ use crate::arms::EepromWrites;
 pub struct ArmConfig {
     pub port: String,
     pub calibration: PathBuf,
-    /// Reply timeout slack per packet, ms (USB latency).
-    pub latency_ms: u64,
+    /// The reply window's slack, ms (the USB adapter's latency); `None`: measured at connect.
+    pub latency_ms: Option<u64>,
 }
 
 #[derive(Debug, Clone, PartialEq)]

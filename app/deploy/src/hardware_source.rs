@@ -23,7 +23,7 @@ use pfp_api::{
 };
 use pfp_camera::{CaptureThread, centre_square};
 use pfp_feetech::teleop::{Approach, check_leader};
-use pfp_feetech::{ArmRole, MOTORS, Safety, So101Arm, TelemetryPoll, Verdict};
+use pfp_feetech::{ArmRole, MOTORS, Safety, So101Arm};
 
 use super::hardware_arm::{ArmHalter, SharedArm, lock};
 use super::hardware_config::HardwareConfig;
@@ -32,8 +32,13 @@ use super::source::{
 };
 use crate::arms::open_arm;
 
+mod reads;
+
 /// Failed telemetry reads in a row that stop the loop (no protection without telemetry).
 const MAX_TELEMETRY_FAILURES: u32 = 10;
+/// Failed leader reads in a row that the follower rides through holding its goals (about
+/// 170 ms at 30 Hz); one more is an error.
+const MAX_LEADER_MISSES: u32 = 5;
 
 pub struct HardwareSource {
     config: HardwareConfig,
@@ -52,6 +57,14 @@ pub struct HardwareSource {
     telemetry_failures: u32,
     steps: u32,
     applied: u64,
+    /// When the follower was last read.
+    read_at: Instant,
+    /// Follower reads that failed after their retries (the cycle held), leader reads that
+    /// did, the leader's last good reading and its failures in a row.
+    missed_reads: u64,
+    missed_leader_reads: u64,
+    leader_last: Option<[f64; 6]>,
+    leader_misses: u32,
 }
 
 impl HardwareSource {
@@ -99,8 +112,13 @@ impl HardwareSource {
             telemetry_failures: 0,
             steps: 0,
             applied: 0,
+            read_at: Instant::now(),
+            missed_reads: 0,
+            missed_leader_reads: 0,
+            leader_last: None,
+            leader_misses: 0,
         };
-        me.read_follower()?;
+        me.read_follower().context("reading the follower arm")?;
         if me.config.telemetry {
             for _ in 0..MOTORS.len() {
                 me.poll_telemetry()?;
@@ -113,50 +131,14 @@ impl HardwareSource {
         lock(&self.follower)
     }
 
-    fn read_follower(&mut self) -> anyhow::Result<()> {
+    fn read_follower(&mut self) -> pfp_feetech::Result<()> {
         let mut arm = self.arm();
-        let state = arm.read_state().context("reading the follower arm")?;
+        let state = arm.read_state()?;
         let map = *arm.joint_map()?;
         drop(arm);
         self.position_rad = map.positions_rad(state.position);
         self.velocity_rad_s = map.velocities_rad_s(state.velocity);
-        Ok(())
-    }
-
-    /// One telemetry read (the next motor); a halt verdict becomes an error, and so do
-    /// [`MAX_TELEMETRY_FAILURES`] failed reads in a row (a single lost reply is only counted).
-    fn poll_telemetry(&mut self) -> anyhow::Result<()> {
-        let mut arm = lock(&self.follower);
-        let poll = arm.poll_telemetry();
-        self.telemetry.grip_limited = arm.is_grip_limited();
-        self.telemetry.protection = arm.protection().map(str::to_owned);
-        drop(arm);
-        let TelemetryPoll {
-            motor,
-            sample,
-            verdict,
-        } = match poll {
-            Ok(p) => {
-                self.telemetry_failures = 0;
-                p
-            }
-            Err(e) if !e.is_fatal() && self.telemetry_failures + 1 < MAX_TELEMETRY_FAILURES => {
-                self.telemetry_failures += 1;
-                tracing::debug!("telemetry read failed: {e}");
-                return Ok(());
-            }
-            Err(e) => return Err(anyhow::Error::new(e).context("reading the motors' telemetry")),
-        };
-        if sample.is_some() {
-            self.telemetry.motors[motor] = sample;
-        }
-        match verdict {
-            Verdict::Ok => {}
-            Verdict::Warn(w) | Verdict::LimitGrip(w) => self.telemetry.warning = Some(w),
-            Verdict::Halt(reason) => {
-                anyhow::bail!("motor protection halted the arm: {reason}")
-            }
-        }
+        self.read_at = Instant::now();
         Ok(())
     }
 
@@ -189,8 +171,14 @@ impl Source for HardwareSource {
             .leader
             .as_ref()
             .map_or(String::new(), |l| format!(", leader on {}", l.port));
+        let window = self.arm().bus().latency_fit().map_or(String::new(), |f| {
+            format!(
+                " (reply windows: wire time + {:.1} ms)",
+                f.slack.as_secs_f64() * 1e3
+            )
+        });
         format!(
-            "follower on {}{leader}, camera {}",
+            "follower on {}{window}{leader}, camera {}",
             self.config.follower.port,
             self.camera.stats().description
         )
@@ -207,9 +195,24 @@ impl Source for HardwareSource {
             "the camera stopped: {}",
             self.camera.stats().last_error.unwrap_or_default()
         );
-        self.read_follower()?;
-        let joints_read_at = Instant::now();
-        if self.config.telemetry {
+        // A read that fails after its retries is a missed cycle, not an error: the loop holds
+        // the last goals, and the safety thread halts the arm when no read succeeds for longer
+        // than the watchdog's limit (a servo that stopped answering).
+        let retries = self.arm().bus().stats().retries;
+        let held = match self.read_follower() {
+            Ok(()) => false,
+            Err(e) if e.is_retryable() => {
+                self.missed_reads += 1;
+                tracing::debug!("follower read failed, the cycle holds: {e}");
+                true
+            }
+            Err(e) => return Err(anyhow::Error::new(e).context("reading the follower arm")),
+        };
+        let joints_read_at = self.read_at;
+        // A read that needed retries spent the cycle's slack: the telemetry read (one motor a
+        // cycle, in turn) waits for the next cycle.
+        let retried = self.arm().bus().stats().retries > retries;
+        if self.config.telemetry && !held && !retried {
             self.poll_telemetry()?;
         }
         let (p, v) = (self.position_rad, self.velocity_rad_s);
@@ -233,6 +236,7 @@ impl Source for HardwareSource {
             truth: None,
             camera: self.config.camera_model,
             joints_read_at,
+            held,
             telemetry: self.config.telemetry.then_some(self.telemetry.motors),
             sim_episode: None,
         })
@@ -274,8 +278,7 @@ impl Source for HardwareSource {
                 Err(e) => return Some(Err(anyhow::Error::new(e))),
             }
         }
-        let leader = self.leader.as_mut()?;
-        Some(leader.read_normalized().context("reading the leader arm"))
+        self.read_leader()
     }
 
     fn begin_takeover(&mut self) {
@@ -328,6 +331,7 @@ impl Source for HardwareSource {
     fn connection(&self) -> Option<ConnectionStatus> {
         let camera = self.camera.stats();
         let leader_failures = self.leader.as_ref().map_or(0, |l| l.bus().stats().failures);
+        let follower_bus = self.arm().bus().stats();
         Some(ConnectionStatus {
             follower_port: self.config.follower.port.clone(),
             leader_port: self.config.leader.as_ref().map(|l| l.port.clone()),
@@ -335,7 +339,10 @@ impl Source for HardwareSource {
             camera: camera.description,
             camera_fps: camera.achieved_fps,
             camera_errors: camera.errors,
-            bus_failures: self.arm().bus().stats().failures + leader_failures,
+            bus_failures: follower_bus.failures + leader_failures,
+            follower_bus,
+            missed_reads: self.missed_reads,
+            missed_leader_reads: self.missed_leader_reads,
         })
     }
 

@@ -47,7 +47,7 @@ pub(crate) fn rig(faults: Faults, camera: &str) -> Rig {
         ArmConfig {
             port: emu.port(),
             calibration: cal,
-            latency_ms: RIG_LATENCY_MS,
+            latency_ms: Some(RIG_LATENCY_MS),
         },
     );
     // The emulated servos start with a factory EEPROM: the file is written to them.
@@ -78,11 +78,21 @@ pub(crate) fn spawn(
     lc: LoopConfig,
     stall_at: u64,
 ) -> (LoopHandle, Arc<AtomicU64>) {
+    spawn_stalling(config, lc, stall_at, Duration::from_millis(700))
+}
+
+/// [`spawn`] with a stall of `stall` at the policy's call `stall_at`.
+pub(crate) fn spawn_stalling(
+    config: HardwareConfig,
+    lc: LoopConfig,
+    stall_at: u64,
+    stall: Duration,
+) -> (LoopHandle, Arc<AtomicU64>) {
     let calls = Arc::new(AtomicU64::new(0));
     let policy = Still {
         calls: Arc::clone(&calls),
         stall_at,
-        stall: Duration::from_millis(700),
+        stall,
     };
     let handle = LoopHandle::spawn_controlled(
         move || SourceChoice::Hardware(Box::new(config)).open(),
@@ -245,7 +255,7 @@ fn a_stalled_bus_is_torqued_off_within_300_ms_through_a_usb_adapters_latency() {
             },
             "pattern:64x48@60",
         );
-        r.config.follower.latency_ms = usb_ms + 20;
+        r.config.follower.latency_ms = None;
         r.config.telemetry = false;
         let (handle, calls) = spawn(r.config.clone(), LoopConfig::default(), 0);
         wait_for(&handle, "the loop running", |_| {

@@ -49,6 +49,8 @@ mod writer;
 #[cfg(test)]
 mod act_tests;
 #[cfg(test)]
+mod fault_tests;
+#[cfg(test)]
 mod hardware_tests;
 #[cfg(test)]
 mod takeover_tests;
@@ -66,7 +68,7 @@ pub use pfp_feetech::HaltMode;
 pub use pinhole::PinholeCamera;
 pub use recording::{INTERVENTION, RecordConfig, RecordingStatus};
 pub use sim_source::{OVERVIEW_CAMERA, SimConfig, SimSource, overview_camera};
-pub use snapshot::{ActStats, Command, EpisodeReport, RunReport, RunState, Snapshot};
+pub use snapshot::{ActStats, BusReport, Command, EpisodeReport, RunReport, RunState, Snapshot};
 pub use source::{
     ConnectionStatus, Frame, Halter, JointState, Sample, Source, SourceStatus, TelemetryStatus,
 };

@@ -24,13 +24,9 @@ use pfp_lerobot::{
 use super::source::Sample;
 use super::writer::Committer;
 
-/// The telemetry features: key and the quantity in each entry's name.
-const TELEMETRY_FEATURES: [(&str, &str); 4] = [
-    ("observation.temperature", "temperature"),
-    ("observation.effort", "load"),
-    ("observation.current", "current"),
-    ("observation.voltage", "voltage"),
-];
+mod features;
+
+use features::{TELEMETRY_FEATURES, refuse_other_units, telemetry_columns};
 
 /// The per-frame feature that says who drove: 1 where the operator did (a takeover), 0 where
 /// the policy did. A one-entry float32 vector, so that every data-set tool carries it as it
@@ -106,28 +102,17 @@ pub(crate) struct Recording {
     pub summaries: Vec<EpisodeSummary>,
     pub dropped: u64,
     discarded: u64,
+    /// The last frame pushed in the episode in progress (repeated for skipped ticks), and
+    /// the frames repeated over the session.
+    last: Option<LastFrame>,
+    pub repeated: u64,
 }
 
-/// This app records degrees (arm and gripper); appending to a set in other units would leave
-/// one set whose rows mean two things. A set without this app's marker is LeRobot's (whose
-/// gripper is in percent, whatever its arm joints are in) or its units cannot be told.
-fn refuse_other_units(root: &std::path::Path) -> anyhow::Result<()> {
-    use crate::joint_units::{ArmUnits, UnitsFlag, dataset_units};
-    let units = dataset_units(UnitsFlag::Auto, root)
-        .with_context(|| format!("resuming {}: its joints' units", root.display()))?;
-    anyhow::ensure!(
-        units.arm == ArmUnits::Degrees && !units.gripper_percent,
-        "cannot resume {}: it holds the arm in {} and the gripper in {}, and this app records \
-         both in degrees; record into a new folder instead",
-        root.display(),
-        units.arm.name(),
-        if units.gripper_percent {
-            "percent"
-        } else {
-            "degrees"
-        },
-    );
-    Ok(())
+/// A pushed frame's rows and image, kept to repeat it.
+struct LastFrame {
+    vectors: Vec<Vec<f32>>,
+    image: Arc<Vec<u8>>,
+    capture_time_s: f64,
 }
 
 impl Recording {
@@ -208,6 +193,8 @@ impl Recording {
             summaries: Vec::new(),
             dropped: 0,
             discarded: 0,
+            last: None,
+            repeated: 0,
         })
     }
 
@@ -265,6 +252,39 @@ impl Recording {
         if pushed == Pushed::Dropped {
             self.dropped += 1;
         }
+        self.last = Some(LastFrame {
+            vectors: vectors.iter().map(|v| v.to_vec()).collect(),
+            image: sample.frame.rgb.clone(),
+            capture_time_s,
+        });
+        Ok(())
+    }
+
+    /// `ticks` ticks were skipped (their time had passed): each one that would have been
+    /// recorded repeats the last frame of the episode in progress, with its capture time, so
+    /// that the frames after it keep their timestamps (the repeats count as off time).
+    pub fn repeat_last(&mut self, ticks: u64) -> anyhow::Result<()> {
+        for _ in 0..ticks {
+            let tick = self.ticks;
+            self.ticks += 1;
+            if !tick.is_multiple_of(u64::from(self.config.every)) || self.committer.in_flight() {
+                continue;
+            }
+            let (Some(episode), Some(last)) = (self.current.as_mut(), self.last.as_ref()) else {
+                return Ok(());
+            };
+            let vectors: Vec<&[f32]> = last.vectors.iter().map(Vec::as_slice).collect();
+            let images = [last.image.clone()];
+            let pushed = episode.push(FrameData {
+                vectors: &vectors,
+                images: &images,
+                capture_time_s: last.capture_time_s,
+            })?;
+            match pushed {
+                Pushed::Recorded => self.repeated += 1,
+                Pushed::Dropped => self.dropped += 1,
+            }
+        }
         Ok(())
     }
 
@@ -275,6 +295,7 @@ impl Recording {
     /// Hands the episode in progress, if it has frames, to the writer thread.
     pub fn finish(&mut self) -> anyhow::Result<()> {
         self.ticks = 0;
+        self.last = None;
         let Some(episode) = self.current.take() else {
             return Ok(());
         };
@@ -333,6 +354,7 @@ impl Recording {
     /// Throws the episode in progress away (re-record).
     pub fn discard(&mut self) {
         self.ticks = 0;
+        self.last = None;
         if let Some(episode) = self.current.take() {
             self.lock().discard_episode(episode);
             self.discarded += 1;
@@ -349,21 +371,4 @@ impl Recording {
             committing: self.committer.in_flight(),
         }
     }
-}
-
-/// Temperature (°C), load (%), current (mA) and voltage (V) per motor, from the latest
-/// telemetry samples (the hardware source reads every motor once when it opens).
-fn telemetry_columns(sample: &Sample) -> [[f32; 6]; 4] {
-    let mut out = [[0.0f32; 6]; 4];
-    if let Some(motors) = &sample.telemetry {
-        for (i, t) in motors.iter().enumerate() {
-            if let Some(t) = t {
-                out[0][i] = t.temperature_c as f32;
-                out[1][i] = t.load_pct as f32;
-                out[2][i] = t.current_ma as f32;
-                out[3][i] = t.voltage_v as f32;
-            }
-        }
-    }
-    out
 }

@@ -5,7 +5,9 @@
 //! The safety thread (`pfp-safety`) wakes every 5 ms and at once on an emergency stop. It
 //! halts the arm itself when the e-stop is pressed (whatever the control thread is doing)
 //! and, as the watchdog, when an armed loop's tick is later than its deadline by more than
-//! the configured limit.
+//! the configured limit (a control thread that blocks), or when no read of the arm has
+//! succeeded for as long (a servo that stopped answering: each failed read only holds its
+//! cycle). One slow cycle within the limit trips neither.
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
@@ -22,12 +24,16 @@ pub(crate) struct Shared {
     pub quit: AtomicBool,
     /// The loop may move the arm (running): the watchdog watches only then.
     pub armed: AtomicBool,
-    /// Microseconds from `epoch` to the start of the loop's latest tick.
+    /// Microseconds from `epoch` to the start of the loop's latest tick, and to its latest
+    /// tick that read the arm.
     heartbeat_us: AtomicU64,
+    good_read_us: AtomicU64,
     epoch: Instant,
     /// The watchdog halted the arm (the loop turns it into an emergency stop).
     pub watchdog_tripped: AtomicBool,
     pub watchdog_trips: AtomicU64,
+    /// The last trip was for reads that kept failing, not for a stalled tick.
+    pub watchdog_unread: AtomicBool,
     /// When the safety thread's last e-stop halt reached the bus, µs from `epoch` (0: none).
     pub estop_halted_us: AtomicU64,
 }
@@ -40,9 +46,11 @@ impl Default for Shared {
             quit: AtomicBool::new(false),
             armed: AtomicBool::new(false),
             heartbeat_us: AtomicU64::new(0),
+            good_read_us: AtomicU64::new(0),
             epoch: Instant::now(),
             watchdog_tripped: AtomicBool::new(false),
             watchdog_trips: AtomicU64::new(0),
+            watchdog_unread: AtomicBool::new(false),
             estop_halted_us: AtomicU64::new(0),
         }
     }
@@ -66,9 +74,15 @@ impl Shared {
             .store(self.us_since_epoch(Instant::now()), Ordering::Release);
     }
 
-    fn since_beat(&self, now: Instant) -> Duration {
-        let beat = self.heartbeat_us.load(Ordering::Acquire);
-        Duration::from_micros(self.us_since_epoch(now).saturating_sub(beat))
+    /// The loop read the arm now.
+    pub fn good_read(&self) {
+        self.good_read_us
+            .store(self.us_since_epoch(Instant::now()), Ordering::Release);
+    }
+
+    fn since(&self, mark: &AtomicU64, now: Instant) -> Duration {
+        let at = mark.load(Ordering::Acquire);
+        Duration::from_micros(self.us_since_epoch(now).saturating_sub(at))
     }
 
     /// When the safety thread's e-stop halt was sent, if it was.
@@ -110,16 +124,30 @@ pub(crate) fn safety_thread(
             estop_served = false;
         }
         // Without a halter (the simulator) nothing moves unless the loop steps it.
-        let late = shared.since_beat(Instant::now());
-        let stalled =
-            halter.is_some() && shared.armed.load(Ordering::Acquire) && late > period + limit;
+        let now = Instant::now();
+        let late = shared.since(&shared.heartbeat_us, now);
+        let unread = shared.since(&shared.good_read_us, now);
+        let stalled = halter.is_some()
+            && shared.armed.load(Ordering::Acquire)
+            && (late > period + limit || unread > period + limit);
         if stalled && !tripped {
             tripped = true;
             shared.watchdog_trips.fetch_add(1, Ordering::AcqRel);
-            tracing::error!(
-                late_ms = late.as_secs_f64() * 1e3,
-                "watchdog: the control loop stalled; halting the arm"
-            );
+            shared
+                .watchdog_unread
+                .store(late <= period + limit, Ordering::Release);
+            if late > period + limit {
+                tracing::error!(
+                    late_ms = late.as_secs_f64() * 1e3,
+                    "watchdog: the control loop stalled; halting the arm"
+                );
+            } else {
+                tracing::error!(
+                    unread_ms = unread.as_secs_f64() * 1e3,
+                    "watchdog: no read of the arm succeeded (a servo not answering?); halting \
+                     the arm"
+                );
+            }
             // Tripped before the halt: the loop must not turn torque on again in between.
             shared.watchdog_tripped.store(true, Ordering::Release);
             if let Some(h) = &halter

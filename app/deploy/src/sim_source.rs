@@ -141,6 +141,7 @@ impl Source for SimSource {
             truth: Some(self.env.scene_state()),
             camera: Some(self.camera()),
             joints_read_at: captured_at,
+            held: false,
             telemetry: None,
             sim_episode: Some(pfp_lerobot::SimOrigin {
                 domain: self.config.domain.clone(),

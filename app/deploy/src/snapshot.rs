@@ -117,6 +117,10 @@ pub struct Snapshot {
     pub jitter_p99_ms: Option<f64>,
     /// Ticks whose work ran past the next deadline.
     pub missed_deadlines: u64,
+    /// Ticks skipped because their time had passed (the loop ran more than a period late).
+    pub skipped_ticks: u64,
+    /// Cycles whose arm read failed after its retries: the last goals held.
+    pub missed_cycles: u64,
     /// Frames older than the maximum age, not fed to the policy.
     pub stale_frames: u64,
     pub episode_steps: u32,
@@ -181,6 +185,46 @@ pub struct ActStats {
     pub held_steps: u64,
 }
 
+/// What the follower's bus went through over a run: the driver's counters and the reads that
+/// failed after their retries.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct BusReport {
+    pub transactions: u64,
+    pub retries: u64,
+    pub timeouts: u64,
+    pub corrupt: u64,
+    pub wrong_id: u64,
+    pub wrong_length: u64,
+    /// Timeouts after which a marker brought the bus back in step, and the late replies
+    /// dropped on the way.
+    pub resyncs: u64,
+    pub stale_replies: u64,
+    /// Transactions that failed after their retries.
+    pub failures: u64,
+    /// Follower reads (held cycles) and leader reads that failed after their retries.
+    pub missed_reads: u64,
+    pub missed_leader_reads: u64,
+}
+
+impl BusReport {
+    pub fn of(c: &ConnectionStatus) -> Self {
+        let b = c.follower_bus;
+        Self {
+            transactions: b.transactions,
+            retries: b.retries,
+            timeouts: b.timeouts,
+            corrupt: b.corrupt,
+            wrong_id: b.wrong_id,
+            wrong_length: b.wrong_length,
+            resyncs: b.resyncs,
+            stale_replies: b.stale_replies,
+            failures: b.failures,
+            missed_reads: c.missed_reads,
+            missed_leader_reads: c.missed_leader_reads,
+        }
+    }
+}
+
 /// Summary of a whole run, returned when the loop is shut down.
 #[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct RunReport {
@@ -198,6 +242,15 @@ pub struct RunReport {
     /// Inference time statistics over all acting ticks, milliseconds.
     pub inference_ms: Option<Percentiles>,
     pub missed_deadlines: u64,
+    /// Ticks skipped because their time had passed, never queued.
+    pub skipped_ticks: u64,
+    /// Cycles whose arm read failed after its retries (the last goals held).
+    pub missed_cycles: u64,
+    /// Recorded frames repeated for skipped ticks (frame *i* stays at *i* / fps).
+    pub repeated_frames: u64,
+    /// The follower's bus over the run, where the source has one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bus: Option<BusReport>,
     pub stale_frames: u64,
     pub watchdog_trips: u64,
     /// Ticks held while an episode was committed on the writer thread.

@@ -70,6 +70,9 @@ pub struct Sample {
     /// When the joints were read (the frame has its own capture time; the difference is the
     /// frame/joint skew).
     pub joints_read_at: Instant,
+    /// The joints could not be read this tick (the read failed after its retries): `joints`
+    /// and the proprioception are the last reading, and the loop holds the last goals.
+    pub held: bool,
     /// The latest telemetry sample of each motor, where the source has motors.
     pub telemetry: Option<[Option<MotorTelemetry>; 6]>,
     /// The simulator episode (domain and seed), where the source is the simulator; recorded
@@ -113,6 +116,12 @@ pub struct ConnectionStatus {
     pub camera_errors: u64,
     /// Bus transactions that failed after their retries (follower, leader).
     pub bus_failures: u64,
+    /// The follower's bus counters (retries, resyncs, late replies dropped, …).
+    pub follower_bus: pfp_feetech::BusStats,
+    /// Cycles whose follower read failed after its retries (held), and leader reads that
+    /// did (the follower kept its goals).
+    pub missed_reads: u64,
+    pub missed_leader_reads: u64,
 }
 
 /// Episode progress as the source sees it. Sources without success detection (hardware)

@@ -46,6 +46,7 @@ impl Source for Scripted {
             truth: None,
             camera: None,
             joints_read_at: captured_at,
+            held: false,
             telemetry: None,
             sim_episode: None,
         })

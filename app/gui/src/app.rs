@@ -334,7 +334,8 @@ fn hardware_config(h: &HardwareSettings) -> anyhow::Result<HardwareConfig> {
         !h.follower_port.trim().is_empty(),
         "give the follower arm's serial port (`pfp find-port` finds it)"
     );
-    let latency_ms = 50;
+    // Measured at connect.
+    let latency_ms = None;
     let leader = if h.leader_port.trim().is_empty() {
         None
     } else {

@@ -92,7 +92,7 @@ impl ArmCheckWindow {
                     std::path::Path::new(&calibration),
                     other,
                     None,
-                    50,
+                    None,
                 );
                 let mut checker = match opened {
                     Ok(c) => c,

@@ -27,7 +27,10 @@ pub fn status_ui(ui: &mut egui::Ui, app: &PfpApp) {
             f(s.inference_ms, "ms"),
             f(s.inference_window_ms.map(|p| p.p99), "ms")
         ));
-        ui.label(format!("Missed deadlines: {}", s.missed_deadlines));
+        ui.label(format!(
+            "Missed deadlines: {} ({} ticks skipped, {} cycles held on a failed read)",
+            s.missed_deadlines, s.skipped_ticks, s.missed_cycles
+        ));
         ui.label(format!(
             "Episodes: {} ({} succeeded), step {}",
             s.episodes_done, s.successes, s.episode_steps
@@ -40,8 +43,8 @@ pub fn status_ui(ui: &mut egui::Ui, app: &PfpApp) {
                 .as_deref()
                 .map_or(String::new(), |p| format!(", leader {p}"));
             ui.label(format!(
-                "Arm: follower {} ({} motors){leader}, {} bus failures",
-                c.follower_port, c.motors, c.bus_failures
+                "Arm: follower {} ({} motors){leader}, {} bus retries, {} failures",
+                c.follower_port, c.motors, c.follower_bus.retries, c.bus_failures
             ));
             ui.label(format!(
                 "Camera: {} at {}, {} errors",

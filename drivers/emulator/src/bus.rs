@@ -117,6 +117,10 @@ pub struct VirtualBus {
     dice: Dice,
     start: Instant,
     last: Instant,
+    /// Requests still to be lost on purpose ([`VirtualBus::lose_next`]), and of which
+    /// instruction (any where `None`).
+    lose_next: u32,
+    lose_code: Option<u8>,
 }
 
 impl VirtualBus {
@@ -131,7 +135,15 @@ impl VirtualBus {
             dice,
             start: now,
             last: now,
+            lose_next: 0,
+            lose_code: None,
         }
+    }
+
+    /// Loses the next `n` requests with instruction `code` (any instruction where `None`), as
+    /// a wire would, whatever the dice say: a test's one lost packet at a chosen moment.
+    pub fn lose_next(&mut self, code: Option<u8>, n: u32) {
+        (self.lose_next, self.lose_code) = (n, code);
     }
 
     pub fn elapsed(&self) -> Duration {
@@ -189,7 +201,11 @@ impl VirtualBus {
     pub fn handle(&mut self, frame: &Frame, now: Instant) -> Vec<Reply> {
         self.stats.requests += 1;
         self.advance(now);
-        if self.dice.roll(self.faults.lose) {
+        let chosen = self.lose_next > 0 && self.lose_code.is_none_or(|c| c == frame.code);
+        if chosen {
+            self.lose_next -= 1;
+        }
+        if chosen || self.dice.roll(self.faults.lose) {
             self.stats.lost_requests += 1;
             return Vec::new();
         }

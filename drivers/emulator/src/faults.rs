@@ -61,10 +61,17 @@ impl Default for Faults {
     }
 }
 
+/// The fault rates a user's bus shows (`--faults typical`): an adapter with 4 ms of latency,
+/// 1 % of replies dropped, 0.5 % damaged, 0.5 % of requests lost and 0.5 % of SYNC_WRITE
+/// parts missed.
+pub const TYPICAL: &str = "latency_ms=4,drop=0.01,corrupt=0.005,lose=0.005,miss_sync=0.005";
+/// `--faults harsh`: the typical rates times four, the same latency.
+pub const HARSH: &str = "latency_ms=4,drop=0.04,corrupt=0.02,lose=0.02,miss_sync=0.02";
+
 /// A fault list that does not parse.
 #[derive(Debug, thiserror::Error)]
 #[error(
-    "bad fault `{item}`: {reason} (known: lose, miss_sync, latency_ms, drop, corrupt, late, late_ms, dead, dead_after, unplug_after, seed, stall, hot, hot_rate, supply)"
+    "bad fault `{item}`: {reason} (known: the presets typical and harsh, lose, miss_sync, latency_ms, drop, corrupt, late, late_ms, dead, dead_after, unplug_after, seed, stall, hot, hot_rate, supply)"
 )]
 pub struct FaultsError {
     pub item: String,
@@ -76,7 +83,17 @@ impl std::str::FromStr for Faults {
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let mut faults = Faults::default();
-        for item in s.split(',').map(str::trim).filter(|i| !i.is_empty()) {
+        // A preset stands for its list, and the items after it change it.
+        let expanded: Vec<&str> = s
+            .split(',')
+            .map(str::trim)
+            .flat_map(|item| match item {
+                "typical" => TYPICAL.split(',').collect(),
+                "harsh" => HARSH.split(',').collect(),
+                other => vec![other],
+            })
+            .collect();
+        for item in expanded.into_iter().filter(|i| !i.is_empty()) {
             let bad = |reason: &str| FaultsError {
                 item: item.to_owned(),
                 reason: reason.to_owned(),
@@ -173,6 +190,28 @@ mod tests {
         let f: Faults = "lose=0.1,miss_sync=0.5,latency_ms=16".parse().unwrap();
         assert_eq!((f.lose, f.miss_sync, f.latency_ms), (0.1, 0.5, 16));
         assert_eq!("".parse::<Faults>().unwrap(), Faults::default());
+    }
+
+    #[test]
+    fn the_presets_are_the_rates_users_see_and_four_times_them() {
+        let typical: Faults = "typical".parse().unwrap();
+        assert_eq!(
+            (typical.latency_ms, typical.drop, typical.corrupt),
+            (4, 0.01, 0.005)
+        );
+        assert_eq!((typical.lose, typical.miss_sync), (0.005, 0.005));
+        let harsh: Faults = "harsh".parse().unwrap();
+        assert_eq!(harsh.latency_ms, typical.latency_ms);
+        for (h, t) in [
+            (harsh.drop, typical.drop),
+            (harsh.corrupt, typical.corrupt),
+            (harsh.lose, typical.lose),
+            (harsh.miss_sync, typical.miss_sync),
+        ] {
+            assert!((h - 4.0 * t).abs() < 1e-12, "{h} vs {t}");
+        }
+        let seeded: Faults = "typical,seed=9".parse().unwrap();
+        assert_eq!((seeded.seed, seeded.drop), (9, 0.01));
     }
 
     #[test]

@@ -25,7 +25,7 @@ mod server;
 mod servo;
 
 pub use bus::{EmulatorStats, GoalLog, LOG_RECENT, Reply, Timed, TorqueChange, VirtualBus};
-pub use faults::{Dice, Faults, FaultsError};
+pub use faults::{Dice, Faults, FaultsError, HARSH, TYPICAL};
 pub use server::{
     ArmKind, Emulator, EmulatorConfig, EmulatorError, arm_servos, hand_script, matching_calibration,
 };

@@ -145,11 +145,17 @@ pub fn check_motors(bus: &mut Bus) -> Result<()> {
 }
 
 impl So101Arm {
-    /// Checks that motors 1..6 answer as STS3215 and writes LeRobot's connect-time settings.
-    /// Torque is off afterwards.
+    /// Checks that motors 1..6 answer as STS3215, writes LeRobot's connect-time settings and
+    /// fits the bus's reply window to its measured latency ([`Bus::fit_latency`]). Torque is
+    /// off afterwards.
     pub fn connect(mut bus: Bus, role: ArmRole) -> Result<Self> {
+        // First the reply window is fitted to the adapter (the pings wait the longest), then
+        // every transaction of the set-up uses it.
+        bus.fit_latency(&IDS)?;
         check_motors(&mut bus)?;
         so101::configure(&mut bus, role)?;
+        // The servos answer at once from here on.
+        bus.set_return_delay(std::time::Duration::ZERO);
         Ok(Self {
             bus,
             role,
@@ -289,9 +295,18 @@ impl So101Arm {
         if let Some(restore) = self.grip_limited
             && self.opening(goals[GRIPPER])
         {
-            self.bus
-                .write_register(MOTORS[GRIPPER].id, reg::TORQUE_LIMIT, restore)?;
-            self.grip_limited = None;
+            // A lost packet only delays the release: the next goal tries again.
+            match self
+                .bus
+                .write_register(MOTORS[GRIPPER].id, reg::TORQUE_LIMIT, restore)
+            {
+                Ok(()) => self.grip_limited = None,
+                Err(e) if e.is_retryable() => tracing::debug!(
+                    port = self.bus.port(),
+                    "restoring the gripper's torque limit failed, again next goal: {e}"
+                ),
+                Err(e) => return Err(e),
+            }
         }
         self.sync_write_goals(&goals)?;
         self.last_goal = Some(goals);

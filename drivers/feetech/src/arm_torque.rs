@@ -5,9 +5,9 @@
 use std::time::Instant;
 
 use super::{GOAL_SET_ATTEMPTS, HaltMode, So101Arm, TORQUE_ON_RANGE_SLACK_TICKS};
-use crate::bus::{AbortHandle, decode_value};
+use crate::bus::{AbortHandle, decode_value, encode_value};
 use crate::error::{Error, Result};
-use crate::registers as reg;
+use crate::registers::{self as reg, Register};
 use crate::so101::{IDS, MOTORS};
 
 /// How recent the last reading must be for a hold that cannot read the arm now.
@@ -31,9 +31,11 @@ impl So101Arm {
         // From the first Torque_Enable on, some motor may hold torque: Drop and halts must
         // turn every one off even if a later write fails.
         self.torque_on = true;
-        for id in IDS {
-            self.bus.write_register(id, reg::TORQUE_ENABLE, 1)?;
-            self.bus.write_register(id, reg::LOCK, 1)?;
+        for register in [reg::TORQUE_ENABLE, reg::LOCK] {
+            let unconfirmed = self.set_all(register, 1)?;
+            for id in unconfirmed {
+                self.bus.write_register(id, register, 1)?;
+            }
         }
         self.last_goal = Some(state.position);
         self.last_goal_at = Some(Instant::now());
@@ -146,9 +148,37 @@ impl So101Arm {
         })
     }
 
+    /// Writes `value` into `register` of every motor with one SYNC_WRITE and reads it back
+    /// with one SYNC_READ (a SYNC_WRITE is never acknowledged): two round trips instead of six
+    /// acknowledged writes. Returns the motors that did not read back `value` (all of them
+    /// where the read-back failed), for the caller to write one by one.
+    fn set_all(&mut self, register: Register, value: i32) -> Result<Vec<u8>> {
+        let data = encode_value(register, value)?;
+        let items: Vec<(u8, &[u8])> = IDS.iter().map(|id| (*id, data.as_slice())).collect();
+        self.bus.sync_write(register.addr, register.len, &items)?;
+        match self.bus.sync_read(register.addr, register.len, &IDS) {
+            Ok(held) => Ok(IDS
+                .iter()
+                .zip(&held)
+                .filter(|(_, b)| decode_value(register, b) != value)
+                .map(|(id, _)| *id)
+                .collect()),
+            Err(e) if e.is_fatal() => Err(e),
+            Err(e) => {
+                tracing::debug!(
+                    port = self.bus.port(),
+                    "reading {} back: {e}",
+                    register.name
+                );
+                Ok(IDS.to_vec())
+            }
+        }
+    }
+
     /// Torque off (Torque_Enable = 0, Lock = 0) on every motor: first one broadcast that every
-    /// servo hearing it obeys at once (it has no reply to wait for), then each motor in turn,
-    /// confirmed; tries all six even if one fails.
+    /// servo hearing it obeys at once (it has no reply to wait for), then Lock = 0 to all and
+    /// both read back; a motor that does not read back off is written in turn, confirmed.
+    /// Tries all six even if one fails.
     pub fn torque_off(&mut self) -> Result<()> {
         if let Err(e) =
             self.bus
@@ -156,8 +186,11 @@ impl So101Arm {
         {
             tracing::warn!(port = self.bus.port(), "broadcast torque off failed: {e}");
         }
+        let mut unconfirmed = self.read_back_off()?;
+        unconfirmed.sort_unstable();
+        unconfirmed.dedup();
         let mut first_error = None;
-        for id in IDS {
+        for id in unconfirmed {
             let r = self
                 .bus
                 .write_register(id, reg::TORQUE_ENABLE, 0)
@@ -181,6 +214,25 @@ impl So101Arm {
                 Ok(())
             }
         }
+    }
+
+    /// After the broadcast torque off: Lock = 0 to all, then both registers read back. The
+    /// motors that do not read back 0 in either (all where a read-back failed).
+    fn read_back_off(&mut self) -> Result<Vec<u8>> {
+        let torque = match self.bus.sync_read(reg::TORQUE_ENABLE.addr, 1, &IDS) {
+            Ok(held) => held,
+            Err(e) if e.is_fatal() => return Err(e),
+            // A motor that does not answer (a dead servo) gets its own writes, as before.
+            Err(_) => return Ok(IDS.to_vec()),
+        };
+        let mut out: Vec<u8> = IDS
+            .iter()
+            .zip(&torque)
+            .filter(|(_, b)| b.first() != Some(&0))
+            .map(|(id, _)| *id)
+            .collect();
+        out.extend(self.set_all(reg::LOCK, 0)?);
+        Ok(out)
     }
 
     /// Explicit stop: torque off.

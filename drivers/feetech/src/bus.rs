@@ -10,27 +10,54 @@ use crate::protocol::{self, BROADCAST_ID, OVERHEAD};
 use crate::registers::Register;
 use crate::transport::{SerialTransport, Transport};
 
+#[path = "bus_latency.rs"]
+mod latency;
 #[path = "bus_transaction.rs"]
 mod transaction;
+
+pub use latency::LatencyFit;
 
 /// Knobs of the bus.
 #[derive(Debug, Clone, Copy)]
 pub struct BusConfig {
     /// Extra attempts after a failed read or write (LeRobot: 2).
     pub retries: u8,
-    /// Slack added to every reply's wire time: the USB adapter's latency and the servo's
-    /// return delay (LeRobot: 50 ms).
-    pub latency: Duration,
+    /// The reply window's slack over the wire time and the servos' return delay: the USB
+    /// adapter's latency and the host's scheduling.
+    pub latency: Latency,
 }
 
 impl Default for BusConfig {
     fn default() -> Self {
         Self {
             retries: 2,
-            latency: Duration::from_millis(50),
+            latency: Latency::Measured,
         }
     }
 }
+
+/// Where the reply window's slack comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Latency {
+    /// Fitted to ping round trips when the arm connects ([`Bus::fit_latency`]); until then
+    /// LeRobot's fixed 50 ms.
+    Measured,
+    /// This slack, whatever the bus measures (`--latency-ms`).
+    Fixed(Duration),
+}
+
+impl Latency {
+    /// `--latency-ms`: a fixed slack where given, else measured.
+    pub fn from_ms(ms: Option<u64>) -> Self {
+        ms.map_or(Self::Measured, |ms| Self::Fixed(Duration::from_millis(ms)))
+    }
+}
+
+/// The slack used until the bus is measured: LeRobot's fixed figure.
+pub const UNMEASURED_SLACK: Duration = Duration::from_millis(50);
+/// The most return delay a servo can be set to (Return_Delay_Time 255 × 2 µs): what the
+/// reply window allows for until the arm's connect-time settings set it to 0.
+pub const MAX_RETURN_DELAY: Duration = Duration::from_micros(510);
 
 /// Counters of what happened on the bus. Every failed attempt is counted once by kind;
 /// `failures` counts transactions that failed after all retries.
@@ -94,8 +121,21 @@ pub struct Bus {
     /// The servo of a resync that heard nothing, while nothing was heard since: it is not
     /// answering, so its timeouts leave nothing on the way.
     silent: Option<u8>,
-    /// Resync markers sent so far: the next one's length follows on from the last one's.
+    /// Resync markers sent so far: the next one's length follows on from the last one's; the
+    /// markers sent since the last one answered.
     marker_turn: usize,
+    pending_markers: Vec<transaction::Marker>,
+    /// The reply window's slack in use ([`BusConfig::latency`], or what was measured).
+    slack: Duration,
+    /// Each servo's return delay, as the reply window allows for it.
+    return_delay: Duration,
+    /// What the connect-time measurement found, where it ran.
+    fit: Option<LatencyFit>,
+    /// The slack fitted or given: a slack widened by late replies comes back to it.
+    fitted_slack: Duration,
+    /// When the last request went out, and when the last one that timed out did.
+    sent_at: Instant,
+    timed_out_at: Option<Instant>,
 }
 
 impl std::fmt::Debug for Bus {
@@ -127,6 +167,19 @@ impl Bus {
             unsettled: false,
             silent: None,
             marker_turn: 0,
+            pending_markers: Vec::new(),
+            slack: match config.latency {
+                Latency::Measured => UNMEASURED_SLACK,
+                Latency::Fixed(d) => d,
+            },
+            return_delay: MAX_RETURN_DELAY,
+            fit: None,
+            fitted_slack: match config.latency {
+                Latency::Measured => UNMEASURED_SLACK,
+                Latency::Fixed(d) => d,
+            },
+            sent_at: Instant::now(),
+            timed_out_at: None,
         }
     }
 
@@ -162,9 +215,40 @@ impl Bus {
         Duration::from_nanos(10_000_000_000 / u64::from(self.baud_rate().max(1)))
     }
 
-    /// How long to wait for `reply_bytes`: their wire time, three bytes of slack and the latency.
+    /// How long to wait for one status packet of `reply_bytes`: its wire time and three bytes
+    /// more, the servo's return delay and the slack.
     pub fn packet_timeout(&self, reply_bytes: usize) -> Duration {
-        self.byte_time() * (reply_bytes as u32 + 3) + self.config.latency
+        self.reply_window(0, reply_bytes, 1)
+    }
+
+    /// How long to wait, from the end of sending, for `replies` status packets of
+    /// `reply_bytes` in all after a request of `request_bytes`: the request's and the replies'
+    /// wire time and three bytes more, each servo's return delay, and the slack (the adapter's
+    /// latency, fitted at connect or given).
+    pub fn reply_window(
+        &self,
+        request_bytes: usize,
+        reply_bytes: usize,
+        replies: usize,
+    ) -> Duration {
+        self.byte_time() * (request_bytes + reply_bytes + 3) as u32
+            + self.return_delay * replies as u32
+            + self.slack
+    }
+
+    /// The reply window's slack in use.
+    pub fn slack(&self) -> Duration {
+        self.slack
+    }
+
+    /// The servos answer after this return delay (the arm's connect-time settings write it).
+    pub fn set_return_delay(&mut self, delay: Duration) {
+        self.return_delay = delay;
+    }
+
+    /// What the connect-time measurement found, where it ran.
+    pub fn latency_fit(&self) -> Option<LatencyFit> {
+        self.fit
     }
 
     /// PING `id`; `Ok(())` when it answers.
@@ -229,15 +313,35 @@ impl Bus {
         self.send(BROADCAST_ID, protocol::ACTION, &[])
     }
 
-    /// SYNC_READ `len` bytes at `addr` from each id; one data vector per id, in order.
+    /// SYNC_READ `len` bytes at `addr` from each id; one data vector per id, in order. A retry
+    /// asks only the servos whose answer is still missing: one lost or damaged reply costs
+    /// one short read, not all six again.
     pub fn sync_read(&mut self, addr: u8, len: u8, ids: &[u8]) -> Result<Vec<Vec<u8>>> {
-        let mut params = vec![addr, len];
-        params.extend_from_slice(ids);
-        let expect: Vec<(u8, usize)> = ids.iter().map(|id| (*id, usize::from(len))).collect();
-        let frames = self.with_retries(|bus| {
-            bus.transact(BROADCAST_ID, protocol::SYNC_READ, &params, &expect)
+        let mut got: Vec<Option<Vec<u8>>> = vec![None; ids.len()];
+        self.with_retries(|bus| {
+            let missing: Vec<usize> = (0..ids.len()).filter(|&i| got[i].is_none()).collect();
+            let mut params = vec![addr, len];
+            params.extend(missing.iter().map(|&i| ids[i]));
+            let expect: Vec<(u8, usize)> = missing
+                .iter()
+                .map(|&i| (ids[i], usize::from(len)))
+                .collect();
+            let mut slots = vec![None; expect.len()];
+            let result = bus.transact_into(
+                BROADCAST_ID,
+                protocol::SYNC_READ,
+                &params,
+                &expect,
+                &mut slots,
+            );
+            for (&i, slot) in missing.iter().zip(slots) {
+                if let Some(frame) = slot {
+                    got[i] = Some(frame.params);
+                }
+            }
+            result
         })?;
-        Ok(frames.into_iter().map(|f| f.params).collect())
+        Ok(got.into_iter().map(Option::unwrap_or_default).collect())
     }
 
     /// SYNC_WRITE `len` bytes at `addr` to each `(id, data)`; no reply.

@@ -55,7 +55,7 @@ fn bus(replies: Vec<Vec<u8>>) -> (Bus, Arc<Mutex<Vec<Vec<u8>>>>) {
     let sent = fake.sent.clone();
     let config = BusConfig {
         retries: 2,
-        latency: Duration::from_millis(1),
+        latency: Latency::Fixed(Duration::from_millis(1)),
     };
     (Bus::new(Box::new(fake), config), sent)
 }
@@ -74,12 +74,20 @@ fn sent_with(sent: &Mutex<Vec<Vec<u8>>>, code: u8) -> Vec<Vec<u8>> {
 }
 
 #[test]
-fn timeout_follows_lerobots_formula() {
+fn the_reply_window_is_wire_time_return_delay_and_slack() {
     let (bus, _) = bus(vec![]);
     assert_eq!(bus.byte_time(), Duration::from_micros(10));
+    // Until the arm's settings write a return delay of 0, the window allows for the most.
     assert_eq!(
         bus.packet_timeout(10),
-        Duration::from_micros(130) + Duration::from_millis(1)
+        Duration::from_micros(130) + MAX_RETURN_DELAY + Duration::from_millis(1)
+    );
+    let mut bus = bus;
+    bus.set_return_delay(Duration::ZERO);
+    // A sync read of six 4-byte positions: its 14 request bytes, six 10-byte replies.
+    assert_eq!(
+        bus.reply_window(14, 60, 6),
+        Duration::from_micros(770) + Duration::from_millis(1)
     );
 }
 
@@ -129,16 +137,16 @@ fn silence_fails_after_the_retries_with_a_timeout() {
         ),
         "{err}"
     );
-    // Before the first retry one marker read listens for a late reply and hears nothing: the
+    // Before the first retry two marker reads listen for a late reply and hear nothing: the
     // servo is silent, and its later timeouts need no marker until it is heard from again.
     assert_eq!(sent_with(&sent, protocol::PING).len(), 3);
     let markers = sent_with(&sent, protocol::READ);
-    assert_eq!(markers.len(), 1);
-    assert_eq!(markers[0][5..7], [0, 3], "{markers:?}");
+    let lengths: Vec<u8> = markers.iter().map(|m| m[6]).collect();
+    assert_eq!(lengths, [3, 5], "{markers:?}");
     assert_eq!(bus.stats().timeouts, 3);
     assert_eq!(bus.stats().failures, 1);
     assert!(bus.ping(3).is_err());
-    assert_eq!(sent_with(&sent, protocol::READ).len(), 1);
+    assert_eq!(sent_with(&sent, protocol::READ).len(), 2);
     assert_eq!(bus.stats().resyncs, 0);
 }
 
@@ -169,9 +177,9 @@ fn after_a_timeout_a_late_reply_is_dropped_before_the_marker_and_the_retry_gets_
 
 #[test]
 fn a_servo_taken_for_silent_that_answers_is_brought_in_step_before_its_reply_counts() {
-    // A read of Goal_Position hears nothing, nor does the marker after it: the servo is taken
-    // for silent. But it was only slow: its reply to the first read arrives during the next
-    // read, of Homing_Offset (same length). Taken as that read's answer it would give
+    // A read of Goal_Position hears nothing, nor do the two markers after it: the servo is
+    // taken for silent. But it was only slow: its reply to the first read arrives during the
+    // next read, of Homing_Offset (same length). Taken as that read's answer it would give
     // Homing_Offset Goal_Position's value; instead a marker goes first and the retry gets its
     // own reply.
     let script = vec![
@@ -179,8 +187,9 @@ fn a_servo_taken_for_silent_that_answers_is_brought_in_step_before_its_reply_cou
         vec![],
         vec![],
         vec![],
+        vec![],
         ok(1, &[0x00, 0x08]),
-        ok(1, &[1, 2, 3, 4, 5]),
+        ok(1, &[1, 2, 3, 4, 5, 6]),
         ok(1, &[0x10, 0x00]),
     ];
     let (mut bus, sent) = bus(script);
@@ -189,13 +198,13 @@ fn a_servo_taken_for_silent_that_answers_is_brought_in_step_before_its_reply_cou
     assert_eq!(bus.read_register(1, HOMING_OFFSET).unwrap(), 16);
     let stats = bus.stats();
     assert_eq!((stats.resyncs, stats.stale_replies), (1, 1));
-    // The second marker's length follows on from the first's (3, then 5).
-    let markers: Vec<_> = sent_with(&sent, protocol::READ)
+    // Each marker's length follows on from the one before, none of those still unanswered.
+    let markers: Vec<u8> = sent_with(&sent, protocol::READ)
         .into_iter()
         .filter(|p| p[5] == 0)
+        .map(|p| p[6])
         .collect();
-    assert_eq!(markers.len(), 2, "{markers:?}");
-    assert_eq!((markers[0][6], markers[1][6]), (3, 5));
+    assert_eq!(markers, [3, 5, 6]);
 }
 
 #[test]
@@ -274,4 +283,54 @@ fn an_aborted_bus_gives_up_at_once_and_works_again_once_cleared() {
     abort.clear();
     assert!(bus.ping(1).is_err(), "no reply scripted: a timeout now");
     assert_eq!(sent_with(&sent, protocol::PING).len(), 3);
+}
+
+#[test]
+fn the_fitted_slack_covers_the_worst_latency_seen_with_a_margin() {
+    use super::latency::slack_for;
+    let ms = Duration::from_millis;
+    assert_eq!(slack_for(Duration::ZERO), ms(2));
+    assert_eq!(slack_for(ms(4)), ms(8));
+    assert_eq!(slack_for(ms(16)), ms(26));
+    assert_eq!(slack_for(ms(1000)), ms(200));
+}
+
+#[test]
+fn a_fixed_latency_is_kept_and_a_measured_one_fitted_to_the_pings() {
+    let (mut bus, _) = bus(vec![]);
+    assert_eq!(bus.fit_latency(&[1, 2]).unwrap(), None);
+    assert_eq!(bus.slack(), Duration::from_millis(1));
+    let pings: Vec<Vec<u8>> = (0..4).map(|i| ok(1 + i % 2, &[])).collect();
+    let fake = Fake {
+        replies: pings.into(),
+        ..Fake::default()
+    };
+    let mut bus = Bus::new(Box::new(fake), BusConfig::default());
+    assert_eq!(bus.slack(), UNMEASURED_SLACK);
+    let fit = bus.fit_latency(&[1, 2]).unwrap().unwrap();
+    assert_eq!((fit.answered, fit.sent), (4, 4));
+    // An adapter that answers at once: the least slack.
+    assert_eq!(bus.slack(), Duration::from_millis(2));
+    assert_eq!(bus.latency_fit(), Some(fit));
+}
+
+#[test]
+fn a_sync_reads_retry_asks_only_the_servo_whose_reply_was_lost() {
+    // Servo 2's reply is lost, servo 3's still comes in its turn; the retry reads servo 2
+    // alone, and the answer holds all three.
+    let first = [ok(1, &[0x00, 0x08]), ok(3, &[0x02, 0x00])].concat();
+    let (mut bus, sent) = bus(vec![first, ok(2, &[0x01, 0x00])]);
+    let data = bus.sync_read(56, 2, &[1, 2, 3]).unwrap();
+    assert_eq!(
+        data,
+        vec![vec![0x00, 0x08], vec![0x01, 0x00], vec![0x02, 0x00]]
+    );
+    let reads = sent_with(&sent, protocol::SYNC_READ);
+    assert_eq!(reads.len(), 2);
+    assert_eq!(
+        reads[1],
+        protocol::encode_instruction(0xFE, protocol::SYNC_READ, &[56, 2, 2])
+    );
+    let stats = bus.stats();
+    assert_eq!((stats.wrong_id, stats.retries, stats.failures), (1, 1, 0));
 }

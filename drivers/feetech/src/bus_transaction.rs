@@ -22,16 +22,30 @@ enum Settled {
 /// How often a transaction waiting for its reply looks at the abort flag.
 const ABORT_POLL: Duration = Duration::from_millis(2);
 /// The resync marker after a timeout: a read from this read-only address (the firmware's
-/// version bytes), of these lengths in turn, less those the next attempt expects (no register
-/// of the bus is 3, 5 or 6 bytes long).
+/// version bytes onwards), of these lengths in turn, less those the next attempt expects and
+/// those of markers whose answers are still on their way. No read of the driver's is of these
+/// lengths (its reads are 1, 2, 4 and 15 bytes long).
 const MARKER_ADDR: u8 = 0;
-const MARKER_LENGTHS: [usize; 3] = [3, 5, 6];
-/// The first marker waits this many packet timeouts for its answer (late replies come first),
-/// the ones after it this many.
-const FIRST_PATIENCE: u32 = 4;
-const PATIENCE: u32 = 2;
+const MARKER_LENGTHS: [usize; 11] = [3, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14];
+/// A marker unanswered for this long is taken as lost: no reply comes a second late.
+const MARKER_MEMORY: Duration = Duration::from_secs(1);
+
+/// A marker sent since the last one answered: its answer may still come.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Marker {
+    id: u8,
+    len: usize,
+    sent: Instant,
+}
+/// The first marker waits this many reply windows for its answer (a late reply comes first),
+/// the ones after it one. Correctness does not depend on it (replies come back in order, and
+/// no two markers on their way share a length), only the cost does: a lost request costs the
+/// marker's round trip, a marker that was itself lost the first wait and the next marker.
+const FIRST_PATIENCE: u32 = 3;
+/// Markers that heard nothing at all this many times in a row mean a silent servo.
+const SILENT_AFTER: u32 = 2;
 /// Markers sent at most before one attempt.
-const MARKER_ATTEMPTS: usize = 4;
+const MARKER_ATTEMPTS: usize = 3;
 
 impl Bus {
     pub(super) fn with_retries<T>(
@@ -42,7 +56,10 @@ impl Bus {
         let mut tries = 0;
         loop {
             match attempt(self) {
-                Ok(v) => return Ok(v),
+                Ok(v) => {
+                    self.settle_slack();
+                    return Ok(v);
+                }
                 Err(e) => {
                     self.count(&e);
                     if !e.is_retryable() || tries >= self.config.retries {
@@ -76,6 +93,24 @@ impl Bus {
         params: &[u8],
         expect: &[(u8, usize)],
     ) -> Result<Vec<Frame>> {
+        let mut slots = vec![None; expect.len()];
+        self.transact_into(id, code, params, expect, &mut slots)?;
+        Ok(slots.into_iter().flatten().collect())
+    }
+
+    /// [`Bus::transact`] into one slot per expected packet. Where the attempt fails, the slots
+    /// it filled hold genuine answers (the servo, the length and the error bits checked, the
+    /// bus in step): a SYNC_READ's retry asks only the servos whose slot is empty. A servo
+    /// whose reply is missing while a later servo's comes (a SYNC_READ's servos answer in
+    /// turn) has its slot left empty, and the later reply still counts.
+    pub(super) fn transact_into(
+        &mut self,
+        id: u8,
+        code: u8,
+        params: &[u8],
+        expect: &[(u8, usize)],
+        slots: &mut [Option<Frame>],
+    ) -> Result<()> {
         if self.unsettled {
             let marker_id = match id {
                 protocol::BROADCAST_ID => expect.first().map_or(id, |(i, _)| *i),
@@ -84,49 +119,36 @@ impl Bus {
             match self.resync(marker_id, expect)? {
                 Settled::Answered => (self.unsettled, self.silent) = (false, None),
                 Settled::Silent => (self.unsettled, self.silent) = (false, Some(marker_id)),
+                // Not in step: no reply of this attempt could be trusted.
+                Settled::Not if marker_id != protocol::BROADCAST_ID => {
+                    return Err(Error::OutOfStep { id: marker_id });
+                }
                 Settled::Not => {}
             }
         }
         self.send(id, code, params)?;
         let reply_bytes: usize = expect.iter().map(|(_, n)| OVERHEAD + n).sum();
-        let timeout = self.packet_timeout(reply_bytes);
+        let timeout = self.reply_window(self.tx.len(), reply_bytes, expect.len());
         let deadline = Instant::now() + timeout;
-        let mut frames = Vec::with_capacity(expect.len());
-        for &(want_id, want_len) in expect {
+        let mut next = 0;
+        while next < expect.len() {
+            let (want_id, _) = expect[next];
             let result = self
                 .next_frame(deadline, want_id, (code, timeout))
                 .and_then(|frame| {
-                    if frame.id != want_id {
-                        Err(Error::WrongId {
+                    // This servo's reply, or a later one's where the servos between are silent.
+                    let k = expect[next..]
+                        .iter()
+                        .position(|(i, _)| *i == frame.id)
+                        .map(|k| next + k)
+                        .ok_or(Error::WrongId {
                             expected: want_id,
                             got: frame.id,
-                        })
-                    } else if frame.code != 0 && acknowledges(code) {
-                        // The servo executed the write (or answered the ping) and reports a
-                        // fault beside it: a torque-off to an overheated servo took effect.
-                        tracing::debug!(
-                            id = frame.id,
-                            errors = %StatusErrors(frame.code),
-                            "acknowledged with error bits"
-                        );
-                        Ok(frame)
-                    } else if frame.code != 0 {
-                        Err(Error::Servo {
-                            id: frame.id,
-                            errors: StatusErrors(frame.code),
-                        })
-                    } else if frame.params.len() != want_len {
-                        Err(Error::WrongLength {
-                            id: frame.id,
-                            expected: want_len,
-                            got: frame.params.len(),
-                        })
-                    } else {
-                        Ok(frame)
-                    }
+                        })?;
+                    check_status(code, frame, expect[k].1).map(|f| (k, f))
                 });
             match result {
-                Ok(frame) if self.silent == Some(frame.id) => {
+                Ok((_, frame)) if self.silent == Some(frame.id) => {
                     // A servo taken for silent answers. Its silence may have been a reply
                     // slower than the marker's wait, still on its way then: this packet may
                     // answer an older request. The next attempt brings the bus in step first.
@@ -134,18 +156,20 @@ impl Bus {
                     (self.silent, self.unsettled) = (None, true);
                     return Err(Error::Unmatched { id: frame.id });
                 }
-                Ok(frame) => {
+                Ok((k, frame)) => {
                     if frame.code != 0 {
                         self.stats.flagged_acks += 1;
                     }
                     self.silent = None;
-                    frames.push(frame);
+                    slots[k] = Some(frame);
+                    next = k + 1;
                 }
                 Err(e) => {
                     match e {
                         // Its reply may still come: the next attempt settles the bus first,
                         // unless this servo has been silent since a marker heard nothing.
                         Error::Timeout { received, .. } => {
+                            self.timed_out_at = Some(self.sent_at);
                             self.silent = self.silent.filter(|&s| s == want_id && received == 0);
                             self.unsettled |= self.silent.is_none();
                         }
@@ -163,7 +187,14 @@ impl Bus {
                 }
             }
         }
-        Ok(frames)
+        // A servo skipped over did not answer (its turn is past: nothing of it is on the way).
+        match expect.iter().zip(slots.iter()).find(|(_, s)| s.is_none()) {
+            Some(((missing, _), _)) => Err(Error::WrongId {
+                expected: *missing,
+                got: slots.iter().flatten().next().map_or(*missing, |f| f.id),
+            }),
+            None => Ok(()),
+        }
     }
 
     pub(super) fn send(&mut self, id: u8, code: u8, params: &[u8]) -> Result<()> {
@@ -171,6 +202,7 @@ impl Bus {
         self.tx.clear();
         protocol::encode_into(&mut self.tx, id, code, params);
         self.rx.clear();
+        self.sent_at = Instant::now();
         let result = self
             .transport
             .clear_input()
@@ -239,44 +271,48 @@ impl Bus {
     /// and every read after it the one before its own. So a marker is sent to `id` (a read
     /// from the read-only address 0, of a length this attempt does not expect), and every
     /// packet before the marker's answer is dropped: replies come back in the order of their
-    /// requests, so nothing older can follow it. A marker that times out while late packets
-    /// were still coming in is followed by another of a different length; one that hears
-    /// nothing at all ends it: the servo is silent, nothing is on its way, and until it is
-    /// heard from again its timeouts need no marker. Unsettled, the attempt after this one
-    /// tries again.
+    /// requests, so nothing older can follow it. A marker that times out is followed by
+    /// another of a different length (it may have been lost itself, or late packets were still
+    /// coming); two in a row that hear nothing at all end it: the servo is silent, and until
+    /// it is heard from again its timeouts need no marker (if it was only slow, its first
+    /// packet brings the bus in step again). Unsettled, the attempt after this one tries
+    /// again.
     fn resync(&mut self, id: u8, expect: &[(u8, usize)]) -> Result<Settled> {
         if id == protocol::BROADCAST_ID {
             return Ok(Settled::Not);
         }
-        // The lengths go on from the last resync's, so that a late answer to its last
-        // marker cannot pass for this one's.
-        let usable: Vec<usize> = MARKER_LENGTHS
-            .into_iter()
-            .filter(|l| expect.iter().all(|(_, n)| n != l))
-            .collect();
+        let now = Instant::now();
+        self.pending_markers
+            .retain(|m| now.duration_since(m.sent) < MARKER_MEMORY);
+        let mut unheard = 0;
         for attempt in 0..MARKER_ATTEMPTS {
-            let len = match usable.len() {
-                0 => MARKER_LENGTHS[0],
-                n => usable[self.marker_turn % n],
+            let Some(len) = self.free_marker_length(id, expect) else {
+                tracing::debug!(id, "every marker length has an answer on its way");
+                return Ok(Settled::Not);
             };
-            self.marker_turn = self.marker_turn.wrapping_add(1);
             self.send(id, protocol::READ, &[MARKER_ADDR, len as u8])?;
-            let patience = if attempt == 0 {
-                FIRST_PATIENCE
-            } else {
-                PATIENCE
-            };
+            self.pending_markers.push(Marker {
+                id,
+                len,
+                sent: self.sent_at,
+            });
+            let patience = if attempt == 0 { FIRST_PATIENCE } else { 1 };
             let timeout = self.packet_timeout(OVERHEAD + len) * patience;
             let deadline = Instant::now() + timeout;
             let mut heard = false;
             loop {
                 match self.next_frame(deadline, id, (protocol::READ, timeout)) {
                     Ok(frame) if frame.id == id && frame.params.len() == len => {
+                        // Every request sent before this marker has been answered or lost.
+                        self.pending_markers.clear();
                         self.stats.resyncs += 1;
                         return Ok(Settled::Answered);
                     }
-                    Ok(_) => {
+                    Ok(frame) => {
                         self.stats.stale_replies += 1;
+                        self.late_reply_seen();
+                        let answered = (frame.id, frame.params.len());
+                        self.pending_markers.retain(|m| (m.id, m.len) != answered);
                         heard = true;
                     }
                     Err(Error::Corrupt { .. }) => heard = true,
@@ -287,11 +323,32 @@ impl Bus {
                     Err(e) => return Err(e),
                 }
             }
-            if !heard {
+            unheard = if heard { 0 } else { unheard + 1 };
+            if unheard >= SILENT_AFTER {
                 return Ok(Settled::Silent);
             }
         }
         Ok(Settled::Not)
+    }
+
+    /// A marker length for `id` that this attempt does not expect and that no marker on its
+    /// way (sent since the last answered one) has: its answer can then only be its own. The
+    /// lengths go on from the last marker's.
+    fn free_marker_length(&mut self, id: u8, expect: &[(u8, usize)]) -> Option<usize> {
+        let n = MARKER_LENGTHS.len();
+        for k in 0..n {
+            let len = MARKER_LENGTHS[(self.marker_turn + k) % n];
+            let expected = expect.iter().any(|(_, l)| *l == len);
+            let pending = self
+                .pending_markers
+                .iter()
+                .any(|m| m.id == id && m.len == len);
+            if !expected && !pending {
+                self.marker_turn = (self.marker_turn + k + 1) % n;
+                return Some(len);
+            }
+        }
+        None
     }
 
     fn check_abort(&self) -> Result<()> {
@@ -326,6 +383,34 @@ impl Bus {
             port: self.transport.name().to_owned(),
             source,
         }
+    }
+}
+
+/// A status packet checked against the instruction and the data length expected: error bits
+/// that hold back a read's data, a wrong length.
+fn check_status(code: u8, frame: Frame, want_len: usize) -> Result<Frame> {
+    if frame.code != 0 && acknowledges(code) {
+        // The servo executed the write (or answered the ping) and reports a fault beside it:
+        // a torque-off to an overheated servo took effect.
+        tracing::debug!(
+            id = frame.id,
+            errors = %StatusErrors(frame.code),
+            "acknowledged with error bits"
+        );
+        Ok(frame)
+    } else if frame.code != 0 {
+        Err(Error::Servo {
+            id: frame.id,
+            errors: StatusErrors(frame.code),
+        })
+    } else if frame.params.len() != want_len {
+        Err(Error::WrongLength {
+            id: frame.id,
+            expected: want_len,
+            got: frame.params.len(),
+        })
+    } else {
+        Ok(frame)
     }
 }
 

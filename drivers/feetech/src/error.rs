@@ -29,6 +29,8 @@ pub enum Error {
         "servo {id} answered after it had fallen silent: the reply cannot be matched to its request"
     )]
     Unmatched { id: u8 },
+    #[error("the bus could not be brought back in step with servo {id}: late replies kept coming")]
+    OutOfStep { id: u8 },
     #[error("corrupted reply from servo {id}: {reason}")]
     Corrupt { id: u8, reason: String },
     #[error("expected a reply from servo {expected}, got one from {got}")]
@@ -101,6 +103,12 @@ pub enum Error {
          loop stopped and the follower's torque went off"
     )]
     Watchdog { late_ms: f64 },
+    #[error(
+        "watchdog: no read of the arm succeeded for {unread_ms:.0} ms (more than the period plus \
+         the limit: a servo not answering, a loose cable?); the loop stopped and the follower's \
+         torque went off"
+    )]
+    ReadsFailing { unread_ms: f64 },
     #[error("the transaction on {port} was aborted so that the arm could be halted")]
     Aborted { port: String },
     #[error("motor protection halted the arm: {reason} (check the arm, then reset)")]
@@ -126,6 +134,7 @@ impl Error {
                 | Error::WrongId { .. }
                 | Error::WrongLength { .. }
                 | Error::Unmatched { .. }
+                | Error::OutOfStep { .. }
         )
     }
 

@@ -62,7 +62,7 @@ pub mod transport;
 pub mod watchdog;
 
 pub use arm::{HaltMode, JointState, Safety, So101Arm, TelemetryPoll};
-pub use bus::{AbortHandle, Bus, BusConfig, BusStats};
+pub use bus::{AbortHandle, Bus, BusConfig, BusStats, Latency, LatencyFit};
 pub use calibration::{Calibration, MotorCalibration};
 pub use error::{Error, Result};
 pub use joints::JointMap;

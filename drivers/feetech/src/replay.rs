@@ -137,10 +137,8 @@ fn run(
     let dog = start_watchdog(&[&*follower], period, config.watchdog)?;
     let beat = || -> Result<()> {
         if let Some(d) = &dog {
-            if let Some(late) = d.tripped() {
-                return Err(Error::Watchdog {
-                    late_ms: late.as_secs_f64() * 1e3,
-                });
+            if let Some(e) = d.trip_error() {
+                return Err(e);
             }
             d.beat();
         }

@@ -8,7 +8,7 @@ use crate::bus::BusStats;
 use crate::error::{Error, Result};
 use crate::so101::MOTORS;
 use crate::telemetry::{MotorTelemetry, Verdict};
-use crate::watchdog::LoopWatchdog;
+use crate::watchdog::{LoopWatchdog, keep_time};
 
 /// Loop settings.
 #[derive(Debug, Clone, Copy)]
@@ -192,8 +192,13 @@ pub struct CycleSample {
 pub struct TeleopReport {
     pub cycles: u64,
     pub failed_cycles: u64,
+    /// Cycles skipped because their time had passed (the loop ran more than a period late).
+    pub skipped_cycles: u64,
     pub elapsed: Duration,
     pub leader_read_errors: u64,
+    /// Follower reads that succeeded, and those that failed after their retries (the cycle
+    /// went on: the lead limit counts from the last position read).
+    pub follower_reads: u64,
     pub follower_read_errors: u64,
     pub follower_write_errors: u64,
     pub leader_bus: BusStats,
@@ -255,11 +260,13 @@ pub fn teleoperate(
         if let Some(d) = &dog {
             d.beat();
         }
+        let reads = report.follower_reads;
         let result = cycle(leader, follower, &mut report, start, approach.as_mut());
-        if let Some(late) = dog.as_ref().and_then(LoopWatchdog::tripped) {
-            report.error = Some(Error::Watchdog {
-                late_ms: late.as_secs_f64() * 1e3,
-            });
+        if let Some(d) = dog.as_ref().filter(|_| report.follower_reads > reads) {
+            d.read_ok();
+        }
+        if let Some(e) = dog.as_ref().and_then(LoopWatchdog::trip_error) {
+            report.error = Some(e);
             break;
         }
         match result {
@@ -293,13 +300,7 @@ pub fn teleoperate(
             }
         }
         report.cycles += 1;
-        next += period;
-        let now = Instant::now();
-        if next > now {
-            std::thread::sleep(next - now);
-        } else {
-            next = now;
-        }
+        keep_time(&mut next, period, &mut report.skipped_cycles);
     }
     report.elapsed = start.elapsed();
     end_watchdog(dog, &[&*leader, &*follower]);
@@ -357,11 +358,12 @@ fn cycle(
     start: Instant,
     approach: Option<&mut Approach>,
 ) -> Result<CycleSample> {
-    let leader_pos = leader
-        .read_normalized()
-        .inspect_err(|_| report.leader_read_errors += 1)?;
+    // The follower first: its reads are what the watchdog watches, whatever the leader does.
     let follower_pos = match follower.read_normalized() {
-        Ok(p) => Some(p),
+        Ok(p) => {
+            report.follower_reads += 1;
+            Some(p)
+        }
         Err(e) if e.is_fatal() => {
             report.follower_read_errors += 1;
             return Err(e);
@@ -372,6 +374,9 @@ fn cycle(
             None
         }
     };
+    let leader_pos = leader
+        .read_normalized()
+        .inspect_err(|_| report.leader_read_errors += 1)?;
     let mut requested = follower.normalized_to_ticks(leader_pos)?;
     if let Some(a) = approach {
         requested = a.limit(follower.last_goal(), requested);

@@ -44,10 +44,14 @@ pub struct EpisodeTiming {
     pub nominal_s: f64,
     /// Capture time of the last frame minus that of the first, seconds.
     pub real_s: f64,
-    /// Frames captured more than half a period away from their nominal timestamp (measured
-    /// from the first frame).
+    /// The episode's steady offset: the median of (capture time − nominal timestamp) over
+    /// its frames, counted from the first frame, milliseconds. A camera whose frames come a
+    /// fixed time before the loop's ticks shifts every frame alike; that is not lateness.
+    pub steady_offset_ms: f64,
+    /// Frames captured more than half a period away from their nominal timestamp plus the
+    /// steady offset.
     pub off_time_frames: u64,
-    /// The largest |capture time − nominal timestamp|, milliseconds.
+    /// The largest |capture time − nominal timestamp − steady offset|, milliseconds.
     pub max_offset_ms: f64,
 }
 
@@ -97,9 +101,15 @@ impl EpisodeWriter {
         self.cols.len() == 0
     }
 
-    /// Timing so far.
+    /// Timing so far, each frame's offset from its timestamp measured against the episode's
+    /// steady offset.
     pub fn timing(&self) -> EpisodeTiming {
-        self.timing
+        let mut t = self.timing;
+        let fps = f64::from(self.spec.fps);
+        if let Some((steady, max, off)) = against_steady(&self.capture_times, fps) {
+            (t.steady_offset_ms, t.max_offset_ms, t.off_time_frames) = (steady, max, off);
+        }
+        t
     }
 
     /// Adds one frame. Never waits for the encoders: when they are behind, the frame is
@@ -176,17 +186,31 @@ impl EpisodeWriter {
         self.cols
             .capture_time_s
             .push((frame.capture_time_s - t0) as f32);
-        let offset = (frame.capture_time_s - t0) - nominal;
         let t = &mut self.timing;
         t.frames += 1;
         t.nominal_s = nominal;
         t.real_s = frame.capture_time_s - t0;
-        t.max_offset_ms = t.max_offset_ms.max(offset.abs() * 1e3);
-        if offset.abs() > 0.5 / fps {
-            t.off_time_frames += 1;
-        }
         Ok(Pushed::Recorded)
     }
+}
+
+/// The steady offset of frames captured at `capture_times` (seconds) against their nominal
+/// timestamps at `fps` (the median, from the first frame), the largest offset from it (both
+/// milliseconds) and the frames more than half a period from it; `None` for no frames.
+fn against_steady(capture_times: &[f64], fps: f64) -> Option<(f64, f64, u64)> {
+    let &t0 = capture_times.first()?;
+    let offsets: Vec<f64> = capture_times
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (c - t0) - i as f64 / fps)
+        .collect();
+    let mut sorted = offsets.clone();
+    sorted.sort_by(f64::total_cmp);
+    let steady = sorted[sorted.len() / 2];
+    let apart = |o: &f64| (o - steady).abs();
+    let max = offsets.iter().map(apart).fold(0.0, f64::max);
+    let off = offsets.iter().filter(|o| apart(o) > 0.5 / fps).count() as u64;
+    Some((steady * 1e3, max * 1e3, off))
 }
 
 pub(crate) fn sample_histogram(h: &mut [[u64; 256]; 3], rgb: &[u8], width: u32, height: u32) {
@@ -199,5 +223,30 @@ pub(crate) fn sample_histogram(h: &mut [[u64; 256]; 3], rgb: &[u8], width: u32, 
             h[1][rgb[p + 1] as usize] += 1;
             h[2][rgb[p + 2] as usize] += 1;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::against_steady;
+
+    #[test]
+    fn a_steady_offset_is_not_lateness_and_a_late_frame_is() {
+        // The first frame came 18 ms before its tick's camera phase, the rest on the grid.
+        let mut times: Vec<f64> = (0..30).map(|i| 0.018 + f64::from(i) / 30.0).collect();
+        times[0] = 0.0;
+        let (steady, max, off) = against_steady(&times, 30.0).unwrap();
+        assert!((steady - 18.0).abs() < 1e-6, "{steady}");
+        assert_eq!(off, 1, "only the first frame is off: {max}");
+        // One frame captured 25 ms late.
+        times[0] = 0.018;
+        times[10] += 0.025;
+        let (steady, max, off) = against_steady(&times, 30.0).unwrap();
+        assert!(
+            steady.abs() < 1e-6 && (max - 25.0).abs() < 1e-6,
+            "{steady} {max}"
+        );
+        assert_eq!(off, 1);
+        assert_eq!(against_steady(&[], 30.0), None);
     }
 }

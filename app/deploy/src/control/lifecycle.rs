@@ -143,11 +143,19 @@ impl ControlLoop {
         self.snap.state = RunState::EmergencyStopped;
         self.snap.estop_actions = Some(self.source.status().actions_applied);
         if self.shared.watchdog_tripped.load(Ordering::Acquire) {
-            self.snap.error = Some(format!(
-                "watchdog: the control loop missed its deadline by more than {} ms and the arm \
-                 was halted; press Reset to clear it",
-                self.config.watchdog.as_millis()
-            ));
+            let limit = self.config.watchdog.as_millis();
+            self.snap.error = Some(if self.shared.watchdog_unread.load(Ordering::Acquire) {
+                format!(
+                    "watchdog: no read of the arm succeeded for more than {limit} ms past a \
+                     period (a servo not answering, a loose cable?) and the arm was halted; \
+                     press Reset to clear it"
+                )
+            } else {
+                format!(
+                    "watchdog: the control loop missed its deadline by more than {limit} ms and \
+                     the arm was halted; press Reset to clear it"
+                )
+            });
         }
         tracing::warn!(actions = ?self.snap.estop_actions, "emergency stop");
         // What was recorded up to the stop is kept.

@@ -10,8 +10,8 @@ use crate::common::*;
 use pfp_feetech::limits::TICKS_PER_DEG;
 use pfp_feetech::registers as reg;
 use pfp_feetech::{
-    ArmRole, Bus, BusConfig, Error, HaltMode, Safety, SerialTransport, So101Arm, SpeedLimits,
-    Verdict,
+    ArmRole, Bus, BusConfig, Error, HaltMode, Latency, Safety, SerialTransport, So101Arm,
+    SpeedLimits, Verdict,
 };
 use pfp_servo_emulator::{ArmKind, Emulator, EmulatorConfig, Faults};
 
@@ -269,7 +269,7 @@ fn connect_with(emu: &Emulator, slack_ms: u64) -> Result<So101Arm, Error> {
     let bus = Bus::new(
         Box::new(transport),
         BusConfig {
-            latency: Duration::from_millis(slack_ms),
+            latency: Latency::Fixed(Duration::from_millis(slack_ms)),
             ..BusConfig::default()
         },
     );
@@ -297,6 +297,41 @@ fn a_usb_adapters_latency_needs_the_matching_slack() {
             matches!(err, Error::NoServos { .. } | Error::Timeout { .. }),
             "{latency_ms} ms: {err}"
         );
+    }
+}
+
+#[test]
+fn the_reply_window_is_fitted_to_the_adapters_latency_at_connect() {
+    for latency_ms in [0u64, 4, 16, 50] {
+        let emu = with_faults(Faults {
+            latency_ms,
+            ..Faults::default()
+        });
+        let transport = SerialTransport::open(&emu.port(), 1_000_000).unwrap();
+        let arm = So101Arm::connect(
+            Bus::new(Box::new(transport), BusConfig::default()),
+            ArmRole::Follower,
+        );
+        let mut arm = arm.unwrap();
+        let fit = arm.bus().latency_fit().unwrap();
+        let latency = Duration::from_millis(latency_ms);
+        // The window covers the latency, and is not LeRobot's fixed 50 ms where the adapter
+        // is faster.
+        assert!(
+            fit.worst >= latency && fit.slack > latency,
+            "{latency_ms} ms: {fit}"
+        );
+        if latency_ms <= 16 {
+            assert!(
+                fit.slack < Duration::from_millis(50),
+                "{latency_ms} ms: {fit}"
+            );
+        }
+        assert_eq!(arm.bus().slack(), fit.slack);
+        // Every read answers (a busy machine's scheduling may still cost one a retry).
+        for _ in 0..20 {
+            arm.read_state().unwrap();
+        }
     }
 }
 
@@ -438,7 +473,7 @@ fn a_reply_that_comes_after_its_timeout_is_never_taken_for_the_next_reads_answer
     let mut bus = Bus::new(
         Box::new(transport),
         BusConfig {
-            latency: Duration::from_millis(10),
+            latency: Latency::Fixed(Duration::from_millis(10)),
             ..BusConfig::default()
         },
     );

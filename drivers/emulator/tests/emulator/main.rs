@@ -3,6 +3,7 @@
 mod common;
 
 mod driver_over_pty;
+mod faults_over_pty;
 mod first_run_over_pty;
 mod safety_over_pty;
 mod teleop_over_pty;

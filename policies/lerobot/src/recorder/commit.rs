@@ -80,7 +80,7 @@ impl Recorder {
         Ok(EpisodeSummary {
             index: ep.index,
             frames: rows,
-            timing: ep.timing,
+            timing: ep.timing(),
             data_file,
             video_files,
         })
