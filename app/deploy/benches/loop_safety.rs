@@ -28,7 +28,7 @@ fn hardware(emu: &Emulator, dir: &Path, telemetry: bool) -> Box<HardwareConfig> 
         ArmConfig {
             port: emu.port(),
             calibration: cal,
-            latency_ms: 5,
+            latency_ms: Some(5),
         },
     );
     config.telemetry = telemetry;

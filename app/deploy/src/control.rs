@@ -28,6 +28,7 @@ use super::stats::LoopStats;
 use crate::takeover::Driver;
 
 mod lifecycle;
+mod phase;
 mod takeover;
 
 use takeover::LoopTakeover;
@@ -48,6 +49,9 @@ pub(crate) struct ControlLoop {
     halt_failed: bool,
     /// Who drives, where the operator may take over.
     takeover: Option<LoopTakeover>,
+    /// The last tick's frame capture time, and the period of the free-running camera that
+    /// took it (the ticks are placed between its frames).
+    phase_sample: Option<(Instant, std::time::Duration)>,
 }
 
 impl ControlLoop {
@@ -83,6 +87,7 @@ impl ControlLoop {
             stale_since: None,
             halt_failed: false,
             takeover,
+            phase_sample: None,
         }
     }
 
@@ -92,6 +97,12 @@ impl ControlLoop {
         let period = self.config.period();
         let start = Instant::now();
         let mut deadline = start;
+        let mut phase = phase::PhaseLock::new(period);
+        if let Some(shift) = self.acquire_phase(&mut phase) {
+            let by = std::time::Duration::from_secs_f64(shift.abs());
+            deadline = if shift >= 0.0 { start + by } else { start - by };
+            std::thread::sleep(deadline.saturating_duration_since(Instant::now()));
+        }
         while !self.shared.quit.load(Ordering::Acquire) {
             let now = Instant::now();
             self.shared.beat();
@@ -101,6 +112,15 @@ impl ControlLoop {
                 .armed
                 .store(self.snap.state == RunState::Running, Ordering::Release);
             deadline += period;
+            if let Some((captured_at, camera)) = self.phase_sample.take() {
+                let nudge = phase.nudge(now, captured_at, camera);
+                let by = std::time::Duration::from_secs_f64(nudge.abs());
+                deadline = if nudge >= 0.0 {
+                    deadline + by
+                } else {
+                    deadline - by
+                };
+            }
             let done = Instant::now();
             if done > deadline {
                 self.stats.missed_deadlines += 1;
@@ -127,6 +147,14 @@ impl ControlLoop {
         self.report(start.elapsed().as_secs_f64())
     }
 
+    /// Where the source's camera captures on its own clock: from its latest frame, the first
+    /// deadline's shift that places the ticks between its frames.
+    fn acquire_phase(&mut self, phase: &mut phase::PhaseLock) -> Option<f64> {
+        let camera = self.source.camera_period()?;
+        let sample = self.source.observe().ok()?;
+        Some(phase.acquire(Instant::now(), sample.frame.captured_at, camera))
+    }
+
     fn stop_requested(&self) -> bool {
         self.shared.estop.load(Ordering::Acquire)
             || self.shared.watchdog_tripped.load(Ordering::Acquire)
@@ -143,6 +171,10 @@ impl ControlLoop {
                 if !sample.held {
                     self.shared.good_read();
                 }
+                self.phase_sample = self
+                    .source
+                    .camera_period()
+                    .map(|p| (sample.frame.captured_at, p));
                 if self.snap.state == RunState::Running {
                     if self.recording.as_ref().is_some_and(Recording::committing) {
                         self.snap.held_ticks += 1;

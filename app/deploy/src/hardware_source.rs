@@ -373,6 +373,17 @@ impl Source for HardwareSource {
         self.arm().release_latch();
     }
 
+    fn camera_period(&self) -> Option<Duration> {
+        // The rate measured over the last frames, else the one asked for.
+        let asked = match &self.config.camera {
+            pfp_camera::CameraSpec::Pattern { fps, .. }
+            | pfp_camera::CameraSpec::Images { fps, .. }
+            | pfp_camera::CameraSpec::Usb { fps, .. } => *fps,
+        };
+        let fps = self.camera.stats().achieved_fps.unwrap_or(asked);
+        (fps > 0.0).then(|| Duration::from_secs_f64(1.0 / fps))
+    }
+
     fn telemetry(&self) -> Option<TelemetryStatus> {
         self.config.telemetry.then(|| self.telemetry.clone())
     }

@@ -201,6 +201,11 @@ pub trait Source {
     fn connection(&self) -> Option<ConnectionStatus> {
         None
     }
+    /// The frame period of a camera that captures on its own clock (hardware), whose frames
+    /// the loop's ticks are placed between; `None` where frames are made on demand.
+    fn camera_period(&self) -> Option<std::time::Duration> {
+        None
+    }
     /// The privileged oracle's action and state label, where the source has full state.
     fn privileged_action(&self) -> Option<(Action, SceneState)> {
         None

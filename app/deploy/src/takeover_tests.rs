@@ -31,7 +31,7 @@ fn a_takeover_follows_the_leader_within_the_speed_limit_and_the_estop_halts_it()
     r.config.leader = Some(ArmConfig {
         port: leader.port(),
         calibration: cal,
-        latency_ms: RIG_LATENCY_MS,
+        latency_ms: Some(RIG_LATENCY_MS),
     });
     {
         let mut bus = leader.bus();

@@ -27,7 +27,7 @@ fn run_for(
         ArmConfig {
             port: emu.port(),
             calibration: cal,
-            latency_ms: 5,
+            latency_ms: Some(5),
         },
     );
     config.eeprom_writes = pfp_deploy::arms::EepromWrites::Allow;

@@ -227,6 +227,7 @@ pub(crate) fn sample_histogram(h: &mut [[u64; 256]; 3], rgb: &[u8], width: u32, 
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::against_steady;
 
