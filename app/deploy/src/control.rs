@@ -108,9 +108,13 @@ impl ControlLoop {
             self.shared.beat();
             self.stats.tick(now);
             self.tick();
-            self.shared
-                .armed
-                .store(self.snap.state == RunState::Running, Ordering::Release);
+            let running = self.snap.state == RunState::Running;
+            // Starting read the arm (torque on reads it): the watchdog's time without a good
+            // read counts from there.
+            if running && !self.shared.armed.load(Ordering::Acquire) {
+                self.shared.good_read();
+            }
+            self.shared.armed.store(running, Ordering::Release);
             deadline += period;
             if let Some((captured_at, camera)) = self.phase_sample.take() {
                 let nudge = phase.nudge(now, captured_at, camera);

@@ -23,7 +23,9 @@ fn recording(dir: &std::path::Path, seconds: f64) -> LoopConfig {
 }
 
 fn wait_finished(handle: &LoopHandle, what: &str) -> Snapshot {
-    let s = wait_for(handle, what, |s| s.state != RunState::Running);
+    let s = wait_for(handle, what, |s| {
+        s.state == RunState::Finished || s.error.is_some()
+    });
     assert_eq!(s.state, RunState::Finished, "{:?}", s.error);
     (*s).clone()
 }
@@ -74,6 +76,10 @@ fn an_unplugged_bus_stops_the_loop_within_300_ms_through_a_usb_adapters_latency(
         r.emu.unplug();
         let s = wait_for(&handle, "the stop", |s| s.state != RunState::Running);
         let after = unplugged.elapsed();
+        eprintln!(
+            "{usb_ms} ms adapter: stopped {after:?} after the unplug: {:?}",
+            s.error
+        );
         assert!(s.error.is_some(), "{usb_ms} ms: {:?}", s.state);
         assert!(
             after < Duration::from_millis(300),
