@@ -26,6 +26,7 @@ mod replay;
 mod replay_sim;
 mod run;
 mod run_keys;
+mod run_report;
 mod setup_meshes;
 mod setup_motors;
 mod source_args;

@@ -12,15 +12,19 @@ use crate::transport::{SerialTransport, Transport};
 
 #[path = "bus_latency.rs"]
 mod latency;
+#[path = "bus_resync.rs"]
+mod resync;
 #[path = "bus_transaction.rs"]
 mod transaction;
 
-pub use latency::LatencyFit;
+pub use latency::{Latency, LatencyFit, MAX_RETURN_DELAY, UNMEASURED_SLACK};
 
 /// Knobs of the bus.
 #[derive(Debug, Clone, Copy)]
 pub struct BusConfig {
-    /// Extra attempts after a failed read or write (LeRobot: 2).
+    /// Extra attempts after a failed read or write (LeRobot: `num_retry`, 0 by default). Four:
+    /// with reply windows fitted to the adapter an attempt costs a few milliseconds, and a
+    /// SYNC_READ's retry asks only the servos still missing.
     pub retries: u8,
     /// The reply window's slack over the wire time and the servos' return delay: the USB
     /// adapter's latency and the host's scheduling.
@@ -30,34 +34,11 @@ pub struct BusConfig {
 impl Default for BusConfig {
     fn default() -> Self {
         Self {
-            retries: 2,
+            retries: 4,
             latency: Latency::Measured,
         }
     }
 }
-
-/// Where the reply window's slack comes from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Latency {
-    /// Fitted to ping round trips when the arm connects ([`Bus::fit_latency`]); until then
-    /// LeRobot's fixed 50 ms.
-    Measured,
-    /// This slack, whatever the bus measures (`--latency-ms`).
-    Fixed(Duration),
-}
-
-impl Latency {
-    /// `--latency-ms`: a fixed slack where given, else measured.
-    pub fn from_ms(ms: Option<u64>) -> Self {
-        ms.map_or(Self::Measured, |ms| Self::Fixed(Duration::from_millis(ms)))
-    }
-}
-
-/// The slack used until the bus is measured: LeRobot's fixed figure.
-pub const UNMEASURED_SLACK: Duration = Duration::from_millis(50);
-/// The most return delay a servo can be set to (Return_Delay_Time 255 × 2 µs): what the
-/// reply window allows for until the arm's connect-time settings set it to 0.
-pub const MAX_RETURN_DELAY: Duration = Duration::from_micros(510);
 
 /// Counters of what happened on the bus. Every failed attempt is counted once by kind;
 /// `failures` counts transactions that failed after all retries.
@@ -124,7 +105,7 @@ pub struct Bus {
     /// Resync markers sent so far: the next one's length follows on from the last one's; the
     /// markers sent since the last one answered.
     marker_turn: usize,
-    pending_markers: Vec<transaction::Marker>,
+    pending_markers: Vec<resync::Marker>,
     /// The reply window's slack in use ([`BusConfig::latency`], or what was measured).
     slack: Duration,
     /// Each servo's return delay, as the reply window allows for it.

@@ -7,9 +7,32 @@
 
 use std::time::{Duration, Instant};
 
-use super::{Bus, Latency};
+use super::Bus;
 use crate::error::Result;
 use crate::protocol::{self, OVERHEAD};
+
+/// Where the reply window's slack comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Latency {
+    /// Fitted to ping round trips when the arm connects ([`Bus::fit_latency`]); until then
+    /// LeRobot's fixed 50 ms.
+    Measured,
+    /// This slack, whatever the bus measures (`--latency-ms`).
+    Fixed(Duration),
+}
+
+impl Latency {
+    /// `--latency-ms`: a fixed slack where given, else measured.
+    pub fn from_ms(ms: Option<u64>) -> Self {
+        ms.map_or(Self::Measured, |ms| Self::Fixed(Duration::from_millis(ms)))
+    }
+}
+
+/// The slack used until the bus is measured: LeRobot's fixed figure.
+pub const UNMEASURED_SLACK: Duration = Duration::from_millis(50);
+/// The most return delay a servo can be set to (Return_Delay_Time 255 × 2 µs): what the
+/// reply window allows for until the arm's connect-time settings set it to 0.
+pub const MAX_RETURN_DELAY: Duration = Duration::from_micros(510);
 
 /// Pings per servo.
 const ROUNDS: usize = 2;

@@ -1,6 +1,7 @@
 //! Riding through a real bus's packet errors: a lost request costs less than one period of a
 //! 30 Hz loop, a lost goal packet is made good by the next, and teleoperation at four times
-//! the fault rates users see never stops, while a servo that stops answering still stops it.
+//! the fault rates users see never stops, while a servo that stops answering still stops it
+//! and an unplugged bus fails the next read.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::sync::atomic::AtomicBool;
@@ -166,6 +167,40 @@ fn a_servo_that_stops_answering_still_stops_teleoperation_within_300_ms() {
         assert!(
             after < Duration::from_millis(300),
             "{latency_ms} ms adapter: torque off {after:?} after the servo died"
+        );
+    }
+}
+
+#[test]
+fn an_unplugged_bus_fails_the_next_read_within_300_ms_through_a_usb_adapters_latency() {
+    for latency_ms in [16u64, 50] {
+        let emu = emulator_with(Faults {
+            latency_ms,
+            ..Faults::default()
+        });
+        let mut arm = calibrated(&emu, ArmRole::Follower, ArmKind::Follower);
+        let (failed, gone) = std::thread::scope(|s| {
+            let reader = s.spawn(|| {
+                loop {
+                    if let Err(e) = arm.read_state() {
+                        break (e, Instant::now());
+                    }
+                }
+            });
+            std::thread::sleep(Duration::from_millis(300));
+            emu.unplug();
+            while !emu.is_unplugged() {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            let gone = Instant::now();
+            (reader.join().unwrap(), gone)
+        });
+        let (err, at) = failed;
+        assert!(err.is_fatal(), "{latency_ms} ms: {err}");
+        let after = at.saturating_duration_since(gone);
+        assert!(
+            after < Duration::from_millis(300),
+            "{latency_ms} ms adapter: the read failed {after:?} after the unplug"
         );
     }
 }

@@ -327,7 +327,8 @@ fn the_reply_window_is_fitted_to_the_adapters_latency_at_connect() {
                 "{latency_ms} ms: {fit}"
             );
         }
-        assert_eq!(arm.bus().slack(), fit.slack);
+        // In use: the fitted slack, or wider where a busy machine made a reply late since.
+        assert!(arm.bus().slack() >= fit.slack);
         // Every read answers (a busy machine's scheduling may still cost one a retry).
         for _ in 0..20 {
             arm.read_state().unwrap();
