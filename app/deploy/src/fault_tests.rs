@@ -92,7 +92,7 @@ fn an_unplugged_bus_stops_the_loop_with_the_error_that_says_so_through_a_usb_ada
         // without a good read halts it first.
         let error = s.error.as_deref().unwrap_or_default();
         assert!(
-            error.contains("unplugged") || (s.watchdog_trips == 1 && error.contains("no read")),
+            error.contains("unplugged") || (s.watchdog_trips == 1 && error.contains("watchdog")),
             "{usb_ms} ms: {error}"
         );
     }

@@ -165,7 +165,11 @@ impl ControlLoop {
     /// An error: halt the arm, keep what was recorded, and stop (an emergency stop stays).
     pub(super) fn fail(&mut self, error: anyhow::Error) {
         tracing::error!("{error:#}");
-        self.snap.error = Some(format!("{error:#}"));
+        // After an emergency stop or a watchdog halt its reason stays the message: what
+        // fails after it (a transaction the halt aborted) follows from it.
+        if self.snap.state != RunState::EmergencyStopped || self.snap.error.is_none() {
+            self.snap.error = Some(format!("{error:#}"));
+        }
         if self.snap.state != RunState::EmergencyStopped {
             self.halt_source("an error");
             self.snap.state = RunState::Stopped;
