@@ -224,12 +224,19 @@ impl ControlLoop {
 
     fn act(&mut self, sample: &Sample) {
         if !self.fresh(sample) {
+            // Not fed to the policy; an episode in progress still records the tick (the frame
+            // with its own capture time, the goals held), so that the frames after it keep
+            // their timestamps.
+            if self.snap.state == RunState::Running && !self.book.resetting() {
+                self.hold(sample);
+            }
             return;
         }
         if self.book.resetting() {
             return self.reset_window(sample);
         }
         if sample.held {
+            self.snap.missed_cycles += 1;
             return self.hold(sample);
         }
         if matches!(self.controller, Controller::Teleop) {
@@ -263,10 +270,10 @@ impl ControlLoop {
         }
     }
 
-    /// A cycle whose arm read failed after its retries: the last goals stay in force, and an
-    /// episode in progress records the tick with them.
+    /// A cycle that acts on nothing (its arm read failed after its retries, or its frame is
+    /// too old): the last goals stay in force, and an episode in progress records the tick
+    /// with them.
     fn hold(&mut self, sample: &Sample) {
-        self.snap.missed_cycles += 1;
         if self.book.started.is_some() {
             self.applied(sample, self.source.status());
         }
