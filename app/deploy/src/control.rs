@@ -151,14 +151,6 @@ impl ControlLoop {
         self.report(start.elapsed().as_secs_f64())
     }
 
-    /// Where the source's camera captures on its own clock: from its latest frame, the first
-    /// deadline's shift that places the ticks between its frames.
-    fn acquire_phase(&mut self, phase: &mut phase::PhaseLock) -> Option<f64> {
-        let camera = self.source.camera_period()?;
-        let sample = self.source.observe().ok()?;
-        Some(phase.acquire(Instant::now(), sample.frame.captured_at, camera))
-    }
-
     fn stop_requested(&self) -> bool {
         self.shared.estop.load(Ordering::Acquire)
             || self.shared.watchdog_tripped.load(Ordering::Acquire)

@@ -62,6 +62,16 @@ impl PhaseLock {
     }
 }
 
+impl super::ControlLoop {
+    /// Where the source's camera captures on its own clock: from its latest frame, the first
+    /// deadline's shift that places the ticks between its frames.
+    pub(super) fn acquire_phase(&mut self, phase: &mut PhaseLock) -> Option<f64> {
+        let camera = self.source.camera_period()?;
+        let sample = self.source.observe().ok()?;
+        Some(phase.acquire(Instant::now(), sample.frame.captured_at, camera))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
