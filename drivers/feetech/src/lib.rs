@@ -29,7 +29,8 @@
 //! joint angles ([`So101Arm::read_model_rad`], [`joints::JointMap`]) are the one convention
 //! between the real arm and the simulator: arm joints zero at mid-range, the gripper mapped
 //! range end to range end.
-//! Timeouts: `byte_time × (reply bytes + 3) + latency`, byte_time = 10 bits / baud.
+//! Timeouts: `byte_time × (request + reply bytes + 3) + return delay × replies + slack`,
+//! byte_time = 10 bits / baud, the slack fitted to the adapter at connect ([`Bus::fit_latency`]).
 //!
 //! # Torque safety
 //! The driver, not the caller, enforces it: goals are clamped to the calibrated range, to a
