@@ -302,18 +302,19 @@ fn print_summary(policy: &str, r: &RunReport) {
         r.ticks, r.skipped_ticks, r.missed_cycles
     );
     if let Some(b) = &r.bus {
+        let f = &b.follower;
         println!(
             "follower bus: {} transactions, {} retries ({} timeouts, {} corrupt, {} out of \
              order), {} resyncs, {} late replies dropped, {} failed after their retries; \
              leader reads missed: {}",
-            b.transactions,
-            b.retries,
-            b.timeouts,
-            b.corrupt,
-            b.wrong_id + b.wrong_length,
-            b.resyncs,
-            b.stale_replies,
-            b.failures,
+            f.transactions,
+            f.retries,
+            f.timeouts,
+            f.corrupt,
+            f.wrong_id + f.wrong_length,
+            f.resyncs,
+            f.stale_replies,
+            f.failures,
             b.missed_leader_reads
         );
     }

@@ -4,12 +4,11 @@
 //! adapter's latency; a loop that runs late keeps its frames on the wall clock.
 #![allow(clippy::unwrap_used)]
 
-use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use pfp_servo_emulator::{Faults, HARSH};
 
-use super::hardware_tests::{rig, spawn, spawn_stalling};
+use super::hardware_tests::{rig, running_through_adapter, spawn, spawn_stalling};
 use super::tests::wait_for;
 use super::*;
 
@@ -42,7 +41,7 @@ fn a_session_at_four_times_the_typical_fault_rates_records_without_a_halt() {
     let report = handle.shutdown().unwrap();
     assert!(report.error.is_none(), "{:?}", report.error);
     assert_eq!(report.watchdog_trips, 0);
-    let bus = report.bus.unwrap();
+    let bus = report.bus.unwrap().follower;
     let lost = r.emu.stats().lost_requests;
     assert!(
         lost > 0 && bus.retries > 0,
@@ -60,19 +59,7 @@ fn a_session_at_four_times_the_typical_fault_rates_records_without_a_halt() {
 #[test]
 fn an_unplugged_bus_stops_the_loop_with_the_error_that_says_so_through_a_usb_adapters_latency() {
     for usb_ms in [16u64, 50] {
-        let mut r = rig(
-            Faults {
-                latency_ms: usb_ms,
-                ..Faults::default()
-            },
-            "pattern:64x48@60",
-        );
-        r.config.follower.latency_ms = None;
-        r.config.telemetry = false;
-        let (handle, calls) = spawn(r.config.clone(), LoopConfig::default(), 0);
-        wait_for(&handle, "the loop running", |_| {
-            calls.load(Ordering::SeqCst) >= 10
-        });
+        let (r, handle) = running_through_adapter(usb_ms);
         r.emu.unplug();
         // From when the emulator's side of the line is gone (its thread, sharing the machine
         // with every other test, may take a while to notice the cable pulled).

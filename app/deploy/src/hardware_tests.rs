@@ -245,22 +245,29 @@ fn torque_off_of(emu: &Emulator, ids: &[u8], since: Instant) -> Option<Instant> 
     latest
 }
 
+/// A rig whose emulated adapter adds `usb_ms` to every reply, its reply window measured at
+/// connect and no telemetry reads, its loop running (the policy called ten times).
+pub(crate) fn running_through_adapter(usb_ms: u64) -> (Rig, LoopHandle) {
+    let mut r = rig(
+        Faults {
+            latency_ms: usb_ms,
+            ..Faults::default()
+        },
+        "pattern:64x48@60",
+    );
+    r.config.follower.latency_ms = None;
+    r.config.telemetry = false;
+    let (handle, calls) = spawn(r.config.clone(), LoopConfig::default(), 0);
+    wait_for(&handle, "the loop running", |_| {
+        calls.load(Ordering::SeqCst) >= 10
+    });
+    (r, handle)
+}
+
 #[test]
 fn a_stalled_bus_is_torqued_off_within_300_ms_through_a_usb_adapters_latency() {
     for usb_ms in [16u64, 50] {
-        let mut r = rig(
-            Faults {
-                latency_ms: usb_ms,
-                ..Faults::default()
-            },
-            "pattern:64x48@60",
-        );
-        r.config.follower.latency_ms = None;
-        r.config.telemetry = false;
-        let (handle, calls) = spawn(r.config.clone(), LoopConfig::default(), 0);
-        wait_for(&handle, "the loop running", |_| {
-            calls.load(Ordering::SeqCst) >= 10
-        });
+        let (r, handle) = running_through_adapter(usb_ms);
         // Servo 2 stops answering: the control thread's reads wait out every timeout and
         // retry while it holds the follower.
         let stalled_at = Instant::now();

@@ -189,18 +189,8 @@ pub struct ActStats {
 /// failed after their retries.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct BusReport {
-    pub transactions: u64,
-    pub retries: u64,
-    pub timeouts: u64,
-    pub corrupt: u64,
-    pub wrong_id: u64,
-    pub wrong_length: u64,
-    /// Timeouts after which a marker brought the bus back in step, and the late replies
-    /// dropped on the way.
-    pub resyncs: u64,
-    pub stale_replies: u64,
-    /// Transactions that failed after their retries.
-    pub failures: u64,
+    #[serde(flatten)]
+    pub follower: pfp_feetech::BusStats,
     /// Follower reads (held cycles) and leader reads that failed after their retries.
     pub missed_reads: u64,
     pub missed_leader_reads: u64,
@@ -208,17 +198,8 @@ pub struct BusReport {
 
 impl BusReport {
     pub fn of(c: &ConnectionStatus) -> Self {
-        let b = c.follower_bus;
         Self {
-            transactions: b.transactions,
-            retries: b.retries,
-            timeouts: b.timeouts,
-            corrupt: b.corrupt,
-            wrong_id: b.wrong_id,
-            wrong_length: b.wrong_length,
-            resyncs: b.resyncs,
-            stale_replies: b.stale_replies,
-            failures: b.failures,
+            follower: c.follower_bus,
             missed_reads: c.missed_reads,
             missed_leader_reads: c.missed_leader_reads,
         }

@@ -42,7 +42,7 @@ impl Default for BusConfig {
 
 /// Counters of what happened on the bus. Every failed attempt is counted once by kind;
 /// `failures` counts transactions that failed after all retries.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct BusStats {
     pub transactions: u64,
     pub retries: u64,
@@ -149,16 +149,10 @@ impl Bus {
             silent: None,
             marker_turn: 0,
             pending_markers: Vec::new(),
-            slack: match config.latency {
-                Latency::Measured => UNMEASURED_SLACK,
-                Latency::Fixed(d) => d,
-            },
+            slack: config.latency.initial_slack(),
             return_delay: MAX_RETURN_DELAY,
             fit: None,
-            fitted_slack: match config.latency {
-                Latency::Measured => UNMEASURED_SLACK,
-                Latency::Fixed(d) => d,
-            },
+            fitted_slack: config.latency.initial_slack(),
             sent_at: Instant::now(),
             timed_out_at: None,
         }

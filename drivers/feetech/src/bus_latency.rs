@@ -26,6 +26,14 @@ impl Latency {
     pub fn from_ms(ms: Option<u64>) -> Self {
         ms.map_or(Self::Measured, |ms| Self::Fixed(Duration::from_millis(ms)))
     }
+
+    /// The slack in use before any measurement.
+    pub fn initial_slack(self) -> Duration {
+        match self {
+            Self::Measured => UNMEASURED_SLACK,
+            Self::Fixed(d) => d,
+        }
+    }
 }
 
 /// The slack used until the bus is measured: LeRobot's fixed figure.

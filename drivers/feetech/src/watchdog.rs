@@ -161,8 +161,8 @@ pub fn keep_time(next: &mut Instant, period: Duration, skipped: &mut u64) {
 mod tests {
     use super::*;
 
-    #[test]
-    fn a_beating_loop_is_left_alone_and_a_stalled_one_aborts_its_bus() {
+    /// A watchdog of a 10 ms loop with 40 ms of slack, and the bus abort it trips.
+    fn dog_of_a_10_ms_loop() -> (AbortHandle, LoopWatchdog) {
         let abort = AbortHandle::default();
         let dog = LoopWatchdog::start(
             vec![abort.clone()],
@@ -170,6 +170,12 @@ mod tests {
             Duration::from_millis(40),
         )
         .unwrap();
+        (abort, dog)
+    }
+
+    #[test]
+    fn a_beating_loop_is_left_alone_and_a_stalled_one_aborts_its_bus() {
+        let (abort, dog) = dog_of_a_10_ms_loop();
         for _ in 0..20 {
             dog.beat();
             std::thread::sleep(Duration::from_millis(10));
@@ -187,13 +193,7 @@ mod tests {
 
     #[test]
     fn a_loop_that_beats_but_reads_nothing_is_stopped() {
-        let abort = AbortHandle::default();
-        let dog = LoopWatchdog::start(
-            vec![abort.clone()],
-            Duration::from_millis(10),
-            Duration::from_millis(40),
-        )
-        .unwrap();
+        let (abort, dog) = dog_of_a_10_ms_loop();
         let start = Instant::now();
         dog.read_ok();
         // Every cycle on time, its read failing: one slow cycle would not count, time without
