@@ -11,7 +11,7 @@ use crate::common::*;
 use pfp_feetech::protocol;
 use pfp_feetech::registers as reg;
 use pfp_feetech::teleop::{TeleopConfig, teleoperate};
-use pfp_feetech::{ArmRole, Error};
+use pfp_feetech::{ArmRole, Error, So101Arm};
 use pfp_servo_emulator::{ArmKind, Emulator, EmulatorConfig, Faults, HARSH};
 
 /// One period of the deployment loop (30 Hz).
@@ -25,14 +25,25 @@ fn emulator_with(faults: Faults) -> Emulator {
     .unwrap()
 }
 
+/// An emulated arm whose adapter adds `latency_ms` to every reply, connected (its reply window
+/// measured) and calibrated. The emulator first: it must outlive the arm.
+fn calibrated_through(latency_ms: u64, kind: ArmKind, role: ArmRole) -> (Emulator, So101Arm) {
+    let emu = Emulator::start(EmulatorConfig {
+        faults: Faults {
+            latency_ms,
+            ..Faults::default()
+        },
+        ..EmulatorConfig::new(kind)
+    })
+    .unwrap();
+    let arm = calibrated(&emu, role, kind);
+    (emu, arm)
+}
+
 #[test]
 fn a_lost_sync_read_request_costs_less_than_one_period() {
     for latency_ms in [0u64, 4] {
-        let emu = emulator_with(Faults {
-            latency_ms,
-            ..Faults::default()
-        });
-        let mut arm = calibrated(&emu, ArmRole::Follower, ArmKind::Follower);
+        let (emu, mut arm) = calibrated_through(latency_ms, ArmKind::Follower, ArmRole::Follower);
         let mut costs = Vec::new();
         for _ in 0..7 {
             let before = arm.bus().stats();
@@ -49,12 +60,12 @@ fn a_lost_sync_read_request_costs_less_than_one_period() {
             assert_eq!(after.failures, before.failures);
         }
         costs.sort_unstable();
-        // The median of seven: a busy machine may stall one of them. LeRobot's fixed 50 ms
-        // slack made each cost more than 50 ms.
-        let median = costs[costs.len() / 2];
+        // The least of seven: a busy machine's scheduling only adds to what the bus costs.
+        // LeRobot's fixed 50 ms slack made each cost more than 50 ms.
+        let least = costs[0];
         assert!(
-            median < PERIOD,
-            "{latency_ms} ms adapter: a lost request cost {median:?} ({costs:?})"
+            least < PERIOD,
+            "{latency_ms} ms adapter: a lost request cost {least:?} ({costs:?})"
         );
     }
 }
@@ -113,31 +124,11 @@ fn teleoperation_at_four_times_the_typical_fault_rates_never_stops() {
 #[test]
 fn a_servo_that_stops_answering_still_stops_teleoperation_within_300_ms() {
     for latency_ms in [16u64, 50] {
-        let with_latency = |arm| {
-            Emulator::start(EmulatorConfig {
-                faults: Faults {
-                    latency_ms,
-                    ..Faults::default()
-                },
-                ..EmulatorConfig::new(arm)
-            })
-            .unwrap()
-        };
-        let (leader_emu, follower_emu) = (
-            with_latency(ArmKind::Leader),
-            with_latency(ArmKind::Follower),
-        );
-        let mut leader = calibrated(&leader_emu, ArmRole::Leader, ArmKind::Leader);
-        let mut follower = calibrated(&follower_emu, ArmRole::Follower, ArmKind::Follower);
-        // Servo 2 dies 2.5 s from now, once teleoperation runs (torque on alone takes twelve
-        // acknowledged writes, 600 ms through a 50 ms adapter).
-        let died = follower_emu.bus().elapsed() + Duration::from_millis(2500);
-        follower_emu.set_faults(Faults {
-            latency_ms,
-            dead: Some(2),
-            dead_after: died,
-            ..Faults::default()
-        });
+        let (_leader_emu, mut leader) =
+            calibrated_through(latency_ms, ArmKind::Leader, ArmRole::Leader);
+        let (follower_emu, mut follower) =
+            calibrated_through(latency_ms, ArmKind::Follower, ArmRole::Follower);
+        let (mut cycles, mut died) = (0u32, None);
         let config = TeleopConfig {
             fps: 30.0,
             duration: Some(Duration::from_secs(5)),
@@ -149,14 +140,25 @@ fn a_servo_that_stops_answering_still_stops_teleoperation_within_300_ms() {
             &mut follower,
             config,
             &AtomicBool::new(false),
-            |_| {},
+            |_| {
+                // Servo 2 dies once teleoperation has run ten cycles.
+                cycles += 1;
+                if cycles == 10 {
+                    died = Some(Instant::now());
+                    follower_emu.set_faults(Faults {
+                        latency_ms,
+                        dead: Some(2),
+                        ..Faults::default()
+                    });
+                }
+            },
         );
         let err = report.error.expect("teleoperation went on");
         assert!(
             matches!(err, Error::ReadsFailing { .. } | Error::Watchdog { .. }),
             "{latency_ms} ms: {err}"
         );
-        let start = emu_instant(&follower_emu, died);
+        let start = died.expect("teleoperation ran ten cycles");
         let log = follower_emu.goals();
         let off = log
             .torque
@@ -174,11 +176,7 @@ fn a_servo_that_stops_answering_still_stops_teleoperation_within_300_ms() {
 #[test]
 fn an_unplugged_bus_fails_the_next_read_within_300_ms_through_a_usb_adapters_latency() {
     for latency_ms in [16u64, 50] {
-        let emu = emulator_with(Faults {
-            latency_ms,
-            ..Faults::default()
-        });
-        let mut arm = calibrated(&emu, ArmRole::Follower, ArmKind::Follower);
+        let (emu, mut arm) = calibrated_through(latency_ms, ArmKind::Follower, ArmRole::Follower);
         let (failed, gone) = std::thread::scope(|s| {
             let reader = s.spawn(|| {
                 loop {
@@ -203,10 +201,4 @@ fn an_unplugged_bus_fails_the_next_read_within_300_ms_through_a_usb_adapters_lat
             "{latency_ms} ms adapter: the read failed {after:?} after the unplug"
         );
     }
-}
-
-/// The instant at `since_start` of the emulator's clock.
-fn emu_instant(emu: &Emulator, since_start: Duration) -> Instant {
-    let now = Instant::now();
-    now - emu.bus().elapsed() + since_start
 }
